@@ -1,0 +1,59 @@
+"""The ``netsim`` command line: parse, call a function that returns an exit code.
+
+Each sub-command lives in its own module of :mod:`netsim.commands` and provides
+``register(subparsers)``, which adds its parser and sets ``func`` (args -> exit code).
+Bad input (:class:`~netsim.errors.InputError`) prints one line to stderr and exits 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+from netsim import __version__
+from netsim.errors import InputError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # argparse exits 2 too; keep it one line
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    import netsim.commands as cmds
+
+    parser = _Parser(prog="netsim", description="Energy simulation of DC electrified commuter railways.")
+    parser.add_argument("--version", action="version", version=f"netsim {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for info in sorted(pkgutil.iter_modules(cmds.__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):
+            continue
+        mod = importlib.import_module(f"netsim.commands.{info.name}")
+        mod.register(sub)
+    return parser
+
+
+def run(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help(sys.stderr)
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except InputError as e:
+        print(f"netsim {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("netsim: interrupted; no results written as complete", file=sys.stderr)
+        return 130
+
+
+def main() -> None:
+    sys.exit(run())
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,78 @@
+"""Loading YAML data files through pydantic schemas that forbid unknown keys.
+
+Every validation problem becomes one :class:`~netsim.errors.InputError` naming the
+file and the field path (``stations[3].chainage_m``) and what was expected.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from netsim.errors import InputError
+
+M = TypeVar("M", bound=BaseModel)
+
+
+class Strict(BaseModel):
+    """Base of every schema: unknown keys are errors, models are immutable."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _field_path(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "(top level)"
+
+
+def format_validation_error(err: ValidationError, file: str | Path) -> InputError:
+    first = err.errors()[0]
+    loc = tuple(p for p in first["loc"] if not (isinstance(p, str) and p.startswith("function-")))
+    # pydantic adds the union/tag member name to loc for tagged unions; keep it, it helps
+    msg = first["msg"]
+    if first["type"] == "extra_forbidden":
+        msg = "unknown key (not in the schema)"
+    elif first["type"] == "missing":
+        msg = "required field is missing"
+    more = len(err.errors()) - 1
+    if more:
+        msg += f" (and {more} more problem{'s' if more > 1 else ''})"
+    return InputError(msg, file=file, where=_field_path(loc))
+
+
+def read_yaml(path: str | Path) -> Any:
+    path = Path(path)
+    if not path.exists():
+        raise InputError("file not found", file=path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise InputError(f"not UTF-8 text (byte {e.start})", file=path) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else None
+        raise InputError(f"not valid YAML ({getattr(e, 'problem', e)})", file=path,
+                         where=where) from None
+    if not isinstance(data, dict):
+        raise InputError("expected a mapping of keys at the top level", file=path)
+    return data
+
+
+def load_model(path: str | Path, model: type[M], data: Any | None = None) -> M:
+    """Read ``path`` (or validate ``data`` given for it) into ``model``."""
+    if data is None:
+        data = read_yaml(path)
+    try:
+        return model.model_validate(data)
+    except ValidationError as e:
+        raise format_validation_error(e, path) from None
