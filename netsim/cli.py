@@ -2,6 +2,7 @@
 
 Each sub-command lives in its own module of :mod:`netsim.commands` and provides
 ``register(subparsers)``, which adds its parser and sets ``func`` (args -> exit code).
+A module ``group__name.py`` registers ``netsim group name`` (``optimise__wess.py``).
 Bad input (:class:`~netsim.errors.InputError`) prints one line to stderr and exits 2.
 """
 
@@ -27,11 +28,20 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="netsim", description="Energy simulation of DC electrified commuter railways.")
     parser.add_argument("--version", action="version", version=f"netsim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for info in sorted(pkgutil.iter_modules(cmds.__path__), key=lambda m: m.name):
-        if info.name.startswith("_"):
+    groups: dict[str, argparse._SubParsersAction] = {}
+    names = sorted(m.name for m in pkgutil.iter_modules(cmds.__path__) if not m.name.startswith("_"))
+    # ``a.py`` is a top-level command; ``a__b.py`` is ``netsim a b`` (e.g. optimise__wess.py)
+    for name in sorted(names, key=lambda n: ("__" in n, n)):
+        mod = importlib.import_module(f"netsim.commands.{name}")
+        if "__" not in name:
+            mod.register(sub)
             continue
-        mod = importlib.import_module(f"netsim.commands.{info.name}")
-        mod.register(sub)
+        group = name.split("__", 1)[0]
+        if group not in groups:
+            gp = sub.add_parser(group, help=f"{group} sub-commands")
+            groups[group] = gp.add_subparsers(dest=f"{group}_command", metavar="SUBCOMMAND",
+                                              parser_class=_Parser)
+        mod.register(groups[group])
     return parser
 
 
