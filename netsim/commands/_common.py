@@ -39,3 +39,27 @@ def prepare_out_dir(path: str | Path) -> Path:
         raise InputError("exists and is not a directory", where="--out", file=p)
     p.mkdir(parents=True, exist_ok=True)
     return p
+
+
+def write_csv(path: Path, frame) -> None:
+    """Write a pandas DataFrame as CSV atomically."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".csv")
+    os.close(fd)
+    frame.to_csv(tmp, index=False)
+    os.replace(tmp, path)
+
+
+def load_train(vehicle: str, load: str):
+    """(VehicleFile, TrainParams) from a vehicle file name or path."""
+    from netsim.paths import resolve_data_file
+    from netsim.vehicle import load_vehicle, train_params
+    vpath = resolve_data_file(vehicle, "vehicles")
+    veh = load_vehicle(vpath)
+    return veh, train_params(veh, load, file=vpath)
+
+
+def load_line_arg(line: str):
+    from netsim.line import load_line
+    from netsim.paths import resolve_data_file
+    return load_line(resolve_data_file(line, "lines"))

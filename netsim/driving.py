@@ -1,0 +1,263 @@
+"""Driving strategies and single-train profiles over one path.
+
+Strategies (all produce a :class:`~netsim.tps.DrivingPlan`):
+
+* flat-out: accelerate, cruise at the highest allowed speed, brake (minimum time);
+* coasting from a position or to a coasting-termination speed;
+* the general five-regime control of Kim & Chien (``000_…`` Fig. 4, Table 1): accelerate,
+  1st coast from V_c1, cruise at V_M, 2nd coast from a position, brake; TC1-TC3;
+* the scenarios of Allen (``001_…`` §5.2.2): I flat-out without regeneration, II the most
+  coasting that still meets a running time (no regeneration), III flat-out with
+  regeneration (IV, optimal coasting with regeneration, is the optimiser's).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from netsim.errors import InputError
+from netsim.line import Path
+from netsim.tps import (REGIMES, DrivingPlan, PathCurves, SegmentRun, StallError)
+from netsim.units import G_M_PER_S2, J_PER_KWH, KMH_M_PER_S
+from netsim.vehicle import TrainParams
+
+DEFAULT_DT_S = 0.5           # the seeds' tick (000 Table 2)
+
+CONTROLS = ("TC1", "TC2", "TC3")
+SCENARIOS = ("I", "II", "III")
+
+
+@dataclass
+class ProfileResult:
+    """A finished station-to-station run: time series and integrated totals."""
+
+    train: TrainParams
+    path: Path
+    plan: DrivingPlan
+    dt_s: float
+    run: SegmentRun
+    note: str = ""
+
+    @property
+    def running_time_s(self) -> float:
+        return self.run.totals.time_s
+
+    @property
+    def net_energy_kwh(self) -> float:
+        t = self.run.totals
+        return (t.traction_elec_j + t.aux_j - t.regen_elec_j) / J_PER_KWH
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The time series (one row per integration step, values at the step start, plus
+        the final row at arrival); power is the step's average electrical power."""
+        recs = self.run.records or []
+        tp = self.train
+        n = len(recs) + 1
+        out = {k: np.zeros(n) for k in (
+            "time_s", "position_m", "speed_m_per_s", "acceleration_m_per_s2", "tractive_force_n",
+            "braking_force_n", "electric_braking_force_n", "resistance_n", "grade_permille",
+            "power_w", "energy_kwh")}
+        regime = []
+        e = 0.0
+        for i, r in enumerate(recs):
+            out["time_s"][i] = r.t
+            out["position_m"][i] = r.s
+            out["speed_m_per_s"][i] = r.v
+            out["acceleration_m_per_s2"][i] = r.a
+            out["tractive_force_n"][i] = r.f_t
+            out["braking_force_n"][i] = r.f_b
+            out["electric_braking_force_n"][i] = r.f_e
+            out["resistance_n"][i] = r.r
+            out["grade_permille"][i] = r.grade * 1000.0
+            p = (r.e_trac_j - r.e_regen_j) / r.dt + tp.auxiliary_power_w if r.dt > 0 else 0.0
+            out["power_w"][i] = p
+            out["energy_kwh"][i] = e
+            e += (r.e_trac_j - r.e_regen_j + tp.auxiliary_power_w * r.dt) / J_PER_KWH
+            regime.append(r.regime)
+        run = self.run
+        out["time_s"][-1] = run.t
+        out["position_m"][-1] = run.s
+        out["speed_m_per_s"][-1] = run.v
+        out["grade_permille"][-1] = self.path.grade_at(min(run.s, self.path.length_m)) * 1000.0
+        out["energy_kwh"][-1] = e
+        regime.append("stopped")
+        out["regime"] = np.array(regime, dtype=object)
+        return out
+
+    def summary(self) -> dict[str, Any]:
+        t = self.run.totals
+        tp, path = self.train, self.path
+        kwh = 1.0 / J_PER_KWH
+        pe = tp.mass_kg * G_M_PER_S2 * (path.elevation_m(path.length_m) - path.elevation_m(0.0))
+        # mechanical ledger: traction = dKE + resistance + dPE + braking  (dKE = 0 stop to stop)
+        dke = 0.5 * tp.effective_mass_kg * self.run.v ** 2
+        lhs = t.traction_work_j
+        rhs = dke + t.resistance_work_j + pe + t.braking_work_j
+        scale = max(abs(lhs), abs(t.braking_work_j), 1.0)
+        speeds = [r.v for r in (self.run.records or [])] + [self.run.v]
+        return {
+            "line_path": f"{path.origin}-{path.destination}",
+            "vehicle": tp.name,
+            "load": tp.load,
+            "dt_s": self.dt_s,
+            "plan": self.plan.describe(),
+            "running_time_s": t.time_s,
+            "distance_m": self.run.s,
+            "path_length_m": path.length_m,
+            "stop_error_m": self.run.s - path.length_m,
+            "traction_energy_kwh": t.traction_elec_j * kwh,
+            "regenerated_energy_kwh": t.regen_elec_j * kwh,
+            "auxiliary_energy_kwh": t.aux_j * kwh,
+            "net_energy_kwh": (t.traction_elec_j + t.aux_j - t.regen_elec_j) * kwh,
+            "net_traction_energy_kwh": (t.traction_elec_j - t.regen_elec_j) * kwh,
+            "max_speed_m_per_s": max(speeds) if speeds else 0.0,
+            "time_in_regime_s": dict(t.regime_time_s),
+            "distance_in_regime_m": dict(t.regime_dist_m),
+            "mechanical": {
+                "traction_work_kwh": t.traction_work_j * kwh,
+                "resistance_work_kwh": t.resistance_work_j * kwh,
+                "grade_work_kwh": t.grade_work_j * kwh,
+                "potential_energy_change_kwh": pe * kwh,
+                "braking_work_kwh": t.braking_work_j * kwh,
+                "electric_braking_work_kwh": t.regen_work_j * kwh,
+                "friction_braking_work_kwh": (t.braking_work_j - t.regen_work_j) * kwh,
+                "energy_balance_error": (lhs - rhs) / scale,
+            },
+            "note": self.note,
+        }
+
+
+def run_profile(tp: TrainParams, path: Path, plan: DrivingPlan, dt_s: float = DEFAULT_DT_S,
+                *, record: bool = True, curves: PathCurves | None = None,
+                max_time_s: float = 4 * 3600.0) -> ProfileResult:
+    """Simulate one station-to-station run under ``plan`` with an ideal supply."""
+    if not dt_s > 0:
+        raise InputError("the tick must be positive", where="--dt-s")
+    run = SegmentRun(tp, path, plan, record=record, curves=curves)
+    while not run.arrived:
+        run.advance(dt_s)
+        if run.t > max_time_s:
+            raise InputError(f"the train did not arrive within {max_time_s:.0f} s "
+                             f"(at {run.s:.0f} m of {path.length_m:.0f} m)")
+    return ProfileResult(tp, path, plan, dt_s, run)
+
+
+# --------------------------------------------------------------------------- strategies
+
+def flat_out_plan(regen: bool = True, max_speed_m_per_s: float = math.inf) -> DrivingPlan:
+    return DrivingPlan(target_speed_m_per_s=max_speed_m_per_s, regen=regen, label="flat-out")
+
+
+def flat_out_run(tp: TrainParams, path: Path, regen: bool = True, dt_s: float = DEFAULT_DT_S,
+                 record: bool = False) -> ProfileResult:
+    """The minimum-time run (accelerate, cruise, brake)."""
+    return run_profile(tp, path, flat_out_plan(regen), dt_s, record=record)
+
+
+def first_reach_position(res: ProfileResult, v: float) -> float | None:
+    """Where a recorded run first reaches speed v [m]."""
+    for r in res.run.records or []:
+        if r.v >= v - 1e-6:
+            return r.s
+    return None
+
+
+def coast_for_running_time(tp: TrainParams, path: Path, running_time_s: float, *,
+                           max_speed_m_per_s: float = math.inf, regen: bool = False,
+                           dt_s: float = DEFAULT_DT_S) -> ProfileResult:
+    """Scenario II of 001: cruise at the top speed, then coast as early as the running time
+    allows (bisection on the coasting point; running time falls as the point moves on)."""
+    base = DrivingPlan(target_speed_m_per_s=max_speed_m_per_s, regen=regen)
+    fast = run_profile(tp, path, base, dt_s)
+    if running_time_s <= fast.running_time_s + 1e-9:
+        fast.note = (f"running time {running_time_s:.1f} s is not more than the flat-out time "
+                     f"{fast.running_time_s:.1f} s: flat-out, no coasting")
+        fast.plan = DrivingPlan(max_speed_m_per_s, regen=regen, label="scenario II (flat-out)")
+        return fast
+    v_top = fast.summary()["max_speed_m_per_s"]
+    lo = first_reach_position(fast, v_top - 1e-3) or 0.0   # earliest sensible coasting point
+    hi = path.length_m
+
+    def attempt(x: float) -> ProfileResult | None:
+        try:
+            return run_profile(tp, path, DrivingPlan(max_speed_m_per_s, coast_start_m=x, regen=regen,
+                                                     label="scenario II"), dt_s)
+        except StallError:
+            return None
+    longest = attempt(lo)
+    if longest is not None and longest.running_time_s <= running_time_s:
+        longest.note = (f"coasting from {lo:.0f} m (as soon as the top speed is reached) takes "
+                        f"{longest.running_time_s:.1f} s, within the {running_time_s:.1f} s allowed")
+        return longest
+    best = fast
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        r = attempt(mid)
+        if r is None or r.running_time_s > running_time_s:
+            lo = mid
+        else:
+            hi, best = mid, r
+        if hi - lo < 0.05:
+            break
+    best.note = f"coasting from {best.plan.coast_start_m:.1f} m meets {running_time_s:.1f} s"
+    return best
+
+
+def scenario_plan(scenario: str, tp: TrainParams, path: Path, *, running_time_s: float | None,
+                  max_speed_m_per_s: float = math.inf, dt_s: float = DEFAULT_DT_S) -> ProfileResult:
+    """Scenarios I, II, III of 001 §5.2.2."""
+    if scenario == "I":
+        return run_profile(tp, path, DrivingPlan(max_speed_m_per_s, regen=False, label="scenario I"), dt_s)
+    if scenario == "III":
+        return run_profile(tp, path, DrivingPlan(max_speed_m_per_s, regen=True, label="scenario III"), dt_s)
+    if scenario == "II":
+        if running_time_s is None:
+            raise InputError("scenario II (the most coasting that meets a running time) needs "
+                             "the running time", where="--running-time-s")
+        return coast_for_running_time(tp, path, running_time_s, max_speed_m_per_s=max_speed_m_per_s,
+                                      regen=False, dt_s=dt_s)
+    raise InputError(f"unknown scenario '{scenario}' (expected one of {', '.join(SCENARIOS)}; "
+                     "IV is `netsim optimise profile`)", where="--scenario")
+
+
+def kim_chien_plan(control: str, alignment: str, *, v_m: float = 105 * KMH_M_PER_S,
+                   v_c1: float | None = None, coast2_start_m: float = 1828.0,
+                   regen: bool = False) -> DrivingPlan:
+    """The train controls of 000 Table 1 for a level, convex or concave alignment.
+
+    Defaults are Table 2: V_M 105 km/h, 1st coast at 89 km/h (97 km/h on concave), 2nd coast
+    from 1,828 m. Convex here is the dipped profile (d > 0: down first), concave the hump.
+    """
+    if control not in CONTROLS:
+        raise InputError(f"unknown control '{control}' (expected TC1, TC2 or TC3)", where="--control")
+    if alignment not in ("level", "convex", "concave"):
+        raise InputError(f"unknown alignment '{alignment}'", where="alignment")
+    if v_c1 is None:
+        v_c1 = (97 if alignment == "concave" else 89) * KMH_M_PER_S
+    label = f"{control} {alignment}"
+    if control == "TC1":                                   # Ma + Mv + Mb
+        return DrivingPlan(v_m, regen=regen, label=label)
+    if control == "TC2":
+        if alignment == "level":                           # Ma + Mv + Mc2 + Mb
+            return DrivingPlan(v_m, coast_start_m=coast2_start_m, regen=regen, label=label)
+        if alignment == "convex":                          # Ma + Mc1 + Mv + Mc2 + Mb
+            return DrivingPlan(v_m, coast1_speed_m_per_s=v_c1, coast_start_m=coast2_start_m,
+                               regen=regen, label=label)
+        return DrivingPlan(v_m, coast1_speed_m_per_s=v_c1, regen=regen, label=label)  # Ma+Mc1+Mv+Mb
+    # TC3 has no cruising: the train coasts from V_M (or from the 2nd coasting point if it
+    # comes first); at V_M on a down-grade it brakes to hold the limit
+    if alignment == "level":                               # Ma + Mc2 + Mb
+        return DrivingPlan(v_m, coast_start_m=coast2_start_m, cruise=False, regen=regen, label=label)
+    if alignment == "convex":                              # Ma + Mc1 + Mc2 + Mb
+        return DrivingPlan(v_m, coast1_speed_m_per_s=v_c1, coast_start_m=coast2_start_m,
+                           cruise=False, regen=regen, label=label)
+    return DrivingPlan(v_m, coast1_speed_m_per_s=v_c1, cruise=False,   # Ma + Mc1 + Mb
+                       regen=regen, label=label)
+
+
+__all__ = ["ProfileResult", "run_profile", "flat_out_plan", "flat_out_run", "coast_for_running_time",
+           "scenario_plan", "kim_chien_plan", "DEFAULT_DT_S", "REGIMES"]

@@ -1,0 +1,627 @@
+"""The time-driven train performance simulation (TPS) kernel.
+
+Pure physics over two narrow protocols: :class:`~netsim.vehicle.TrainParams` (rolling
+stock, SI) and :class:`~netsim.line.Path` (one direction between two stations). No SimPy,
+pandas or matplotlib here.
+
+Equations (Kim & Chien 2010, seed ``000_…``; SI throughout):
+
+* tractive effort  F_t = min(eta P / v, mu(v) m g cos(theta), F_max, F_curve(v))  (Eq. 2-5),
+  and the comfort limit  m_eff a <= m_eff a_max  (Eq. 12);
+* resistance  R = A + B v + C v_r|v_r| (modified Davis Eq. 6-7, see :mod:`netsim.vehicle`)
+  plus curvature; grade force  F_g = m g sin(theta);
+* motion  m_eff a = F_t - F_b - R - F_g,  m_eff = rho m  (Eq. 8-9);
+* integration  v' = v + a dt,  s' = s + (v + v') dt / 2  (Eq. 14-15), forces held over a
+  step; steps are split at events (a target speed reached, a coasting point, the braking
+  curve met) so regime changes land exactly where they should;
+* braking follows a braking curve from backward integration (:meth:`Curve.braking`),
+  at the comfort deceleration (Eq. 10-11, 13) unless adhesion limits it, so a stop lands
+  on its point to rounding;
+* electrical power at the shoe: traction  F_t v / eta + auxiliaries;  regeneration
+  -F_e v eta_r (seed ``001_…`` Eq. 4.19, regeneration coefficient), where F_e is the part of
+  the braking force the electric brake takes (force, power and minimum-speed limited); the
+  rest is friction.
+
+Energies are integrated per step as work over the step distance (F ds), so the mechanical
+ledger traction = d(kinetic, rotating mass included) + resistance + grade + braking closes
+to rounding; electrical energy is traction work / eta and regenerated work x eta_r.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from netsim.line import Path
+from netsim.units import G_M_PER_S2
+from netsim.vehicle import CURVATURE_N_PER_KG_DEG, TrainParams
+
+GRID_M = 1.0            # resolution of braking curves [m]
+_EPS_V = 1e-9
+
+# regimes (labels in outputs)
+ACCELERATE, COAST1, CRUISE, COAST, BRAKE, STOPPED = (
+    "accelerate", "coast1", "cruise", "coast", "brake", "stopped")
+REGIMES = (ACCELERATE, COAST1, CRUISE, COAST, BRAKE)
+
+
+class StallError(RuntimeError):
+    """The plan makes the train stop short of its destination (e.g. coasting uphill)."""
+
+
+@dataclass(frozen=True)
+class DrivingPlan:
+    """What the driver (or the optimiser) does between two stops.
+
+    * ``target_speed_m_per_s``: speed held when cruising (V_M); capped by limits.
+    * ``coast1_speed_m_per_s``: 1st coasting of ``000_…`` (starts when accelerating through
+      V_c1, ends when the speed reaches V_M; then cruise).
+    * ``coast_start_m``: 2nd coasting from this path position until the braking curve.
+    * ``coast_end_speed_m_per_s``: coasting-termination speed of ``001_…`` (V_c): coast from
+      where the cruise meets the coasting curve that reaches the braking curve at V_c.
+    * ``regen``: use the regenerative brake (scenarios III/IV); otherwise friction only.
+    """
+
+    target_speed_m_per_s: float = math.inf
+    coast1_speed_m_per_s: float | None = None
+    coast_start_m: float | None = None
+    coast_end_speed_m_per_s: float | None = None
+    regen: bool = True
+    cruise: bool = True                   # False: no cruising (TC3 of 000): coast at V_M
+    label: str = ""
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "target_speed_m_per_s": None if math.isinf(self.target_speed_m_per_s) else self.target_speed_m_per_s,
+            "coast1_speed_m_per_s": self.coast1_speed_m_per_s,
+            "coast_start_m": self.coast_start_m,
+            "coast_end_speed_m_per_s": self.coast_end_speed_m_per_s,
+            "regen": self.regen,
+            "cruise": self.cruise,
+            "label": self.label,
+        }
+
+
+# ---------------------------------------------------------------------------------------
+# forces (pure functions of the train, the path position and the speed)
+
+def grade_force_n(tp: TrainParams, grade: float) -> float:
+    """m g sin(theta) for a grade given as rise/run [-]."""
+    return tp.mass_kg * G_M_PER_S2 * grade / math.sqrt(1.0 + grade * grade)
+
+
+def resistance_n(tp: TrainParams, path: Path, s: float, v: float) -> float:
+    """Running resistance (Davis polynomial + curvature) [N]; grade excluded."""
+    r = tp.resistance_n(v)
+    d = path.curvature_at(s)
+    if d:
+        r += CURVATURE_N_PER_KG_DEG * tp.mass_kg * d
+    return r
+
+
+def max_tractive_force_n(tp: TrainParams, v: float, grade: float,
+                         power_cap_w: float | None = None) -> float:
+    """min(eta P / v, mu(v) m g cos(theta), F_max, F_curve(v))  (000 Eq. 2-5) [N]."""
+    p = tp.max_power_w if power_cap_w is None else min(tp.max_power_w, max(0.0, power_cap_w))
+    f = tp.traction_efficiency * p / v if v > 1e-6 else math.inf
+    cos_t = 1.0 / math.sqrt(1.0 + grade * grade)
+    f = min(f, tp.adhesion_mu(v) * tp.mass_kg * G_M_PER_S2 * cos_t, tp.max_tractive_force_n)
+    if tp.force_curve is not None:
+        f = min(f, float(np.interp(v, [p[0] for p in tp.force_curve], [p[1] for p in tp.force_curve])))
+    return f
+
+
+def max_braking_force_n(tp: TrainParams, v: float, grade: float) -> float:
+    """Adhesion-limited braking force mu(v) W cos(theta)  (000 Eq. 5, 10) [N]."""
+    return tp.adhesion_mu(v) * tp.mass_kg * G_M_PER_S2 / math.sqrt(1.0 + grade * grade)
+
+
+def electric_brake_share_n(tp: TrainParams, v: float, f_brake: float, regen: bool,
+                           regen_cap_w: float | None = None) -> float:
+    """Part of a braking force taken by the regenerative brake [N] (rest is friction)."""
+    if not regen or tp.regen_max_power_w <= 0 or v < tp.regen_min_speed_m_per_s or f_brake <= 0:
+        return 0.0
+    p_el = tp.regen_max_power_w if regen_cap_w is None else min(tp.regen_max_power_w, regen_cap_w)
+    f_pow = p_el / (tp.regen_efficiency * v) if v > 1e-6 else math.inf
+    return min(f_brake, tp.regen_max_force_n, f_pow)
+
+
+def braking_deceleration(tp: TrainParams, path: Path, s: float, v: float) -> float:
+    """Deceleration the braking regime applies [m/s^2]: the comfort rate b_max (000 Eq. 11,
+    13) unless adhesion cannot give it, or unless resistance and grade alone exceed it."""
+    meff = tp.effective_mass_kg
+    g = path.grade_at(s)
+    passive = resistance_n(tp, path, s, v) + grade_force_n(tp, g)
+    need = meff * tp.max_decel_m_per_s2 - passive
+    if need <= 0:
+        return passive / meff
+    return (min(need, max_braking_force_n(tp, v, g)) + passive) / meff
+
+
+@dataclass
+class Curve:
+    """A speed curve on a regular grid (v^2 linear between points) over [s0, s0 + n h]."""
+
+    s0: float
+    h: float
+    v2: list[float]
+    s_end: float
+
+    @classmethod
+    def braking(cls, tp: TrainParams, path: Path, s_target: float, v_target: float = 0.0,
+                v_top: float | None = None) -> "Curve":
+        vals = [v_target * v_target]
+        s = s_target
+        v2 = vals[0]
+        vt = tp.max_speed_m_per_s if v_top is None else v_top
+        v2_stop = vt * vt * 1.05 + 1.0
+        h = GRID_M
+        while s - h >= -1e-9 and v2 < v2_stop:
+            v = math.sqrt(v2)
+            sm = s - 0.5 * h
+            b1 = braking_deceleration(tp, path, sm, v)
+            v_mid = math.sqrt(v2 + b1 * h)
+            v2 += 2.0 * braking_deceleration(tp, path, sm, v_mid) * h
+            s -= h
+            vals.append(v2)
+        vals.reverse()
+        return cls(s0=s_target - (len(vals) - 1) * h, h=h, v2=vals, s_end=s_target)
+
+    def v2_at(self, s: float) -> float:
+        """Squared speed at s; +inf before the curve starts (no constraint there)."""
+        if s <= self.s0:
+            return math.inf if s < self.s0 - 1e-9 else self.v2[0]
+        if s >= self.s_end:
+            return self.v2[-1]
+        x = (s - self.s0) / self.h
+        i = int(x)
+        if i >= len(self.v2) - 1:
+            return self.v2[-1]
+        f = x - i
+        return self.v2[i] + f * (self.v2[i + 1] - self.v2[i])
+
+
+class CoastCurve:
+    """Backward integration of coasting from (s_c, V_c) (001 switching point, Fig. 5.3).
+
+    The train cruising at V_M starts coasting where its speed meets this curve, and the
+    coast then ends on the braking curve at V_c. Stored as v^2 on a regular grid."""
+
+    def __init__(self, tp: TrainParams, path: Path, s_c: float, v_c: float, v_top: float) -> None:
+        meff = tp.effective_mass_kg
+        h = GRID_M
+        vals = [v_c * v_c]
+        s, v2 = s_c, v_c * v_c
+        while s - h >= -1e-9 and v2 <= v_top * v_top:
+            sm = s - 0.5 * h
+            g = path.grade_at(sm)
+
+            def dec(v: float) -> float:
+                return (resistance_n(tp, path, sm, v) + grade_force_n(tp, g)) / meff
+            v_mid2 = max(0.0, v2 + dec(math.sqrt(v2)) * h)
+            v2 = max(0.0, v2 + 2.0 * dec(math.sqrt(v_mid2)) * h)
+            s -= h
+            vals.append(v2)
+        vals.reverse()
+        self.curve = Curve(s0=s_c - (len(vals) - 1) * h, h=h, v2=vals, s_end=s_c)
+
+    def v2_at(self, s: float) -> float:
+        if s >= self.curve.s_end:
+            return 0.0     # past the switching point: coast
+        return self.curve.v2_at(s)
+
+
+# ---------------------------------------------------------------------------------------
+# the segment runner
+
+@dataclass
+class StepRecord:
+    t: float
+    s: float
+    v: float
+    a: float
+    regime: str
+    f_t: float
+    f_b: float
+    f_e: float
+    r: float
+    grade: float
+    e_trac_j: float      # electrical traction energy over the step (at the shoe, no aux)
+    e_regen_j: float     # electrical regenerated energy over the step
+    dt: float
+
+
+@dataclass
+class Totals:
+    """Integrated quantities of a run [J, s]."""
+
+    time_s: float = 0.0
+    traction_work_j: float = 0.0      # F_t ds at the wheel
+    traction_elec_j: float = 0.0      # at the shoe
+    braking_work_j: float = 0.0       # all braking F_b ds
+    regen_work_j: float = 0.0         # electric brake F_e ds (mechanical)
+    regen_elec_j: float = 0.0         # returned at the shoe
+    resistance_work_j: float = 0.0
+    grade_work_j: float = 0.0
+    aux_j: float = 0.0
+    regime_time_s: dict[str, float] = field(default_factory=lambda: {r: 0.0 for r in REGIMES})
+    regime_dist_m: dict[str, float] = field(default_factory=lambda: {r: 0.0 for r in REGIMES})
+
+
+class SegmentRun:
+    """One train running one path under one plan; ``advance(dt)`` steps it in time.
+
+    Used directly by the multi-train simulation (which also passes a movement-authority
+    limit for signals and, with a network, the traction power the supply can give), and
+    by :func:`run_profile` for single-train profiles.
+    """
+
+    def __init__(self, tp: TrainParams, path: Path, plan: DrivingPlan, *, record: bool = False,
+                 curves: "PathCurves | None" = None) -> None:
+        self.tp = tp
+        self.path = path
+        self.plan = plan
+        self.meff = tp.effective_mass_kg
+        self.v_target = min(plan.target_speed_m_per_s, tp.max_speed_m_per_s)
+        # the plan's target speed is a cap like a speed limit (cruise = ride the envelope)
+        self.curves = curves or PathCurves(tp, path, v_cap=self.v_target)
+        self.s = 0.0
+        self.v = 0.0
+        self.t = 0.0
+        self.phase = ACCELERATE
+        self.arrived = False
+        self.totals = Totals()
+        self.records: list[StepRecord] | None = [] if record else None
+        self.ma_curve: Curve | None = None      # braking curve to the end of movement authority
+        self.coast_curve: CoastCurve | None = None
+        if plan.coast_end_speed_m_per_s is not None:
+            self.coast_curve = self.curves.coast_curve(plan.coast_end_speed_m_per_s, self.v_target)
+
+    # -- envelope: the highest speed allowed at s (limits, braking curves) -------------
+    def env_v2(self, s: float) -> float:
+        e = self.curves.static_v2(s)
+        if self.ma_curve is not None:
+            e = min(e, self.ma_curve.v2_at(s))
+        return e
+
+    def set_movement_authority(self, curve: Curve | None) -> None:
+        self.ma_curve = curve
+
+    # -- one sub-step with forces held constant -----------------------------------------
+    def _forces_for(self, mode: str, s: float, v: float, power_cap_w: float | None):
+        """(F_t, F_b, R, F_g, grade) for a free-running mode at (s, v)."""
+        tp = self.tp
+        g = self.path.grade_at(s)
+        r = resistance_n(tp, self.path, s, v)
+        fg = grade_force_n(tp, g)
+        if mode == ACCELERATE:
+            ft = max_tractive_force_n(tp, v, g, power_cap_w)
+            ft = min(ft, self.meff * tp.max_accel_m_per_s2 + r + fg)
+            return max(ft, 0.0), 0.0, r, fg, g
+        if mode == CRUISE:
+            need = r + fg
+            if need >= 0:
+                return min(need, max_tractive_force_n(tp, v, g, power_cap_w)), 0.0, r, fg, g
+            return 0.0, min(-need, max_braking_force_n(tp, v, g)), r, fg, g
+        return 0.0, 0.0, r, fg, g   # coasting
+
+    def _commit(self, dt: float, a: float, ft: float, fb: float, r: float, fg: float, g: float,
+                regime: str, v_end: float | None = None, ds: float | None = None,
+                regen_cap_w: float | None = None) -> None:
+        v0 = self.v
+        v1 = v0 + a * dt if v_end is None else v_end
+        if v1 < 0:
+            v1 = 0.0
+        if ds is None:
+            ds = 0.5 * (v0 + v1) * dt
+        tp = self.tp
+        fe = electric_brake_share_n(tp, v0, fb, self.plan.regen, regen_cap_w)
+        tt = self.totals
+        tt.time_s += dt
+        tt.traction_work_j += ft * ds
+        e_trac = ft * ds / tp.traction_efficiency
+        tt.traction_elec_j += e_trac
+        tt.braking_work_j += fb * ds
+        tt.regen_work_j += fe * ds
+        e_regen = fe * ds * tp.regen_efficiency
+        tt.regen_elec_j += e_regen
+        tt.resistance_work_j += r * ds
+        tt.grade_work_j += fg * ds
+        tt.aux_j += tp.auxiliary_power_w * dt
+        if regime in tt.regime_time_s:
+            tt.regime_time_s[regime] += dt
+            tt.regime_dist_m[regime] += ds
+        if self.records is not None:
+            self.records.append(StepRecord(self.t, self.s, v0, a, regime, ft, fb, fe, r, g,
+                                           e_trac, e_regen, dt))
+        self.t += dt
+        self.s += ds
+        self.v = v1
+
+    def _follow_envelope(self, dt: float, power_cap_w: float | None) -> float | None:
+        """Ride the envelope (braking curve or speed limit) for up to dt; return time used,
+        or None if the train cannot (not enough traction to hold a limit uphill)."""
+        s0, v0 = self.s, self.v
+        env = self.env_v2
+        # ds solves f(ds) = ds - (v0 + V(s0 + ds)) dt / 2 = 0; f rises with ds where the
+        # envelope falls or is flat, so a bracketing (Illinois) search is safe
+        s_stop = self._stop_point()
+        ds_max = max(0.0, s_stop - s0)
+
+        def f(x: float) -> float:
+            return x - 0.5 * (v0 + math.sqrt(max(env(s0 + x), 0.0))) * dt
+        f_hi = f(ds_max)
+        if f_hi <= 1e-12:
+            # the stop comes within this step: trapezoid to zero speed
+            tau = 2.0 * ds_max / v0 if v0 > 1e-9 else 0.0
+            if tau > 0.0:
+                self._apply_envelope_step(tau, -v0 / tau, ds_max, 0.0, power_cap_w)
+            self.s = s_stop
+            self.v = 0.0
+            return max(tau, 1e-12) if tau > 0 else dt
+        lo, hi, f_lo = 0.0, ds_max, f(0.0)
+        ds, side = hi, 0
+        for _ in range(60):
+            ds = (lo * f_hi - hi * f_lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
+            fm = f(ds)
+            if abs(fm) < 1e-10 or hi - lo < 1e-10:
+                break
+            if fm > 0:
+                hi, f_hi = ds, fm
+                if side == -1:
+                    f_lo *= 0.5
+                side = -1
+            else:
+                lo, f_lo = ds, fm
+                if side == 1:
+                    f_hi *= 0.5
+                side = 1
+        xb = self._next_grade_break(s0)
+        if s0 + ds > xb:                      # end the step on the grade change (exact ledger)
+            ds = xb - s0
+            v1 = math.sqrt(max(env(xb), 0.0))
+            if v1 > v0 + 1e-9:
+                v1 = v0
+            dt = 2.0 * ds / (v0 + v1) if v0 + v1 > 0 else dt
+            a = (v1 - v0) / dt
+            if not self._apply_envelope_step(dt, a, ds, v1, power_cap_w):
+                return None
+            self.s = xb
+            return dt
+        v1 = math.sqrt(max(env(s0 + ds), 0.0))
+        if v1 > v0 + 1e-9 and v1 > math.sqrt(env(s0)) + 1e-9:
+            v1 = v0    # envelope rising ahead (limit increase): hold, the free modes take over
+        ds = 0.5 * (v0 + v1) * dt
+        a = (v1 - v0) / dt
+        return dt if self._apply_envelope_step(dt, a, ds, v1, power_cap_w) else None
+
+    def _apply_envelope_step(self, dt, a, ds, v1, power_cap_w) -> bool:
+        tp = self.tp
+        g = self.path.grade_at(self.s)
+        r = resistance_n(tp, self.path, self.s, self.v)
+        fg = grade_force_n(tp, g)
+        net = self.meff * a + r + fg           # force the wheels must give (+) or take (-)
+        if net >= 0:
+            if self.phase in (COAST, COAST1) or \
+                    net > max_tractive_force_n(tp, self.v, g, power_cap_w) + 1e-6:
+                return False    # coasting does not power; or traction cannot hold the limit
+            ft, fb = net, 0.0
+            regime = CRUISE
+        else:
+            ft, fb = 0.0, -net
+            regime = BRAKE if a < -1e-9 else CRUISE
+        self._commit(dt, a, ft, fb, r, fg, g, regime, v_end=v1, ds=ds)
+        return True
+
+    def _next_grade_break(self, s0: float) -> float:
+        gs = self.path.grade_s
+        i = bisect.bisect_right(gs, s0 + 1e-9)
+        return gs[i] if i < len(gs) else math.inf
+
+    def _stop_point(self) -> float | None:
+        """Where the envelope reaches zero speed ahead (station or end of authority)."""
+        ends = [self.path.length_m]
+        if self.ma_curve is not None and self.ma_curve.s_end >= self.s - 1e-6:
+            ends.append(self.ma_curve.s_end)
+        return min(ends)
+
+    def _update_phase(self) -> str:
+        p = self.plan
+        if self.phase == COAST:
+            return COAST
+        if p.coast_start_m is not None and self.s >= p.coast_start_m - 1e-9:
+            self.phase = COAST
+            return COAST
+        if self.coast_curve is not None and self.v * self.v >= self.coast_curve.v2_at(self.s) - 1e-9 \
+                and self.phase in (CRUISE, COAST1, ACCELERATE) and self.v > 0.5:
+            self.phase = COAST
+            return COAST
+        if self.phase == ACCELERATE:
+            if self.v >= self.v_target - 1e-9:
+                self.phase = CRUISE if p.cruise else COAST
+            elif p.coast1_speed_m_per_s is not None and self.v >= p.coast1_speed_m_per_s - 1e-9:
+                self.phase = COAST1
+        elif self.phase == COAST1 and p.cruise and self.v >= self.v_target - 1e-9:
+            self.phase = CRUISE
+        return self.phase
+
+    def _free_step(self, dt: float, power_cap_w: float | None) -> float:
+        """Step a free-running mode; stop early at the first event. Return time used."""
+        mode = self._update_phase()
+        s0, v0 = self.s, self.v
+        ft, fb, r, fg, g = self._forces_for(mode, s0, v0, power_cap_w)
+        a = (ft - fb - r - fg) / self.meff
+        if mode == CRUISE and abs(v0 - self.v_target) < 1e-6 and v0 > 0:
+            pass   # a may be != 0 if traction/brake cannot hold; then speed drifts
+        tau = dt
+        v_end = None
+        snap = None          # a position the step must end on exactly
+        # events: speed reaching the target / coast1 speed
+        p = self.plan
+        if mode == CRUISE and v0 < self.v_target - 1e-6:
+            ft, fb, r, fg, g = self._forces_for(ACCELERATE, s0, v0, power_cap_w)  # regain speed
+            a = (ft - fb - r - fg) / self.meff
+        if a > 1e-12:
+            for vt in (self.v_target, p.coast1_speed_m_per_s if mode == ACCELERATE else None):
+                if vt is not None and v0 < vt - 1e-9 and v0 + a * tau > vt:
+                    tau = (vt - v0) / a
+                    v_end = vt
+        # coasting point, grade change (steps end there so the grade work is exact)
+        points = [self._next_grade_break(s0)]
+        if p.coast_start_m is not None and mode != COAST and s0 < p.coast_start_m:
+            points.append(p.coast_start_m)
+        for xp in points:
+            sp = xp - s0
+            if sp > 0 and v0 * tau + 0.5 * a * tau * tau > sp:
+                # s0 + v0 x + a x^2/2 = coast point
+                if abs(a) > 1e-12:
+                    disc = v0 * v0 + 2 * a * sp
+                    x = (-v0 + math.sqrt(max(disc, 0.0))) / a
+                else:
+                    x = sp / v0
+                if 0 < x < tau:
+                    tau, v_end, snap = x, None, xp
+        # envelope crossing
+        def over(x: float) -> bool:
+            v1 = v0 + a * x
+            s1 = s0 + 0.5 * (v0 + v1) * x
+            return v1 > math.sqrt(max(self.env_v2(s1), 0.0)) + 1e-9
+        if over(tau):
+            lo, hi = 0.0, tau
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                if over(mid):
+                    hi = mid
+                else:
+                    lo = mid
+                if hi - lo < 1e-7:
+                    break
+            tau, v_end, snap = lo, None, None
+        # coast curve crossing (001 switching point)
+        if self.coast_curve is not None and mode in (CRUISE, ACCELERATE, COAST1):
+            def over_c(x: float) -> bool:
+                v1 = v0 + a * x
+                s1 = s0 + 0.5 * (v0 + v1) * x
+                return v1 > 0.5 and v1 * v1 > self.coast_curve.v2_at(s1)
+            if over_c(tau) and not over_c(0.0):
+                lo, hi = 0.0, tau
+                for _ in range(40):
+                    mid = 0.5 * (lo + hi)
+                    if over_c(mid):
+                        hi = mid
+                    else:
+                        lo = mid
+                    if hi - lo < 1e-7:
+                        break
+                tau, v_end, snap = hi, None, None
+        if tau <= 1e-12:
+            return 0.0
+        regime = mode
+        if mode == CRUISE and a > 1e-9:
+            regime = ACCELERATE     # below the cruise speed (e.g. after a slowdown) and powering
+        self._commit(tau, a, ft, fb, r, fg, g, regime, v_end=v_end)
+        if snap is not None:
+            self.s = snap
+        if self.v <= 1e-9 and self.s < self.path.length_m - 0.05 and a < 0:
+            raise StallError(f"the train stops at {self.s:.1f} m of {self.path.length_m:.1f} m "
+                             f"({self.path.origin}-{self.path.destination}) while {mode}; "
+                             "start coasting later or from a higher speed")
+        return tau
+
+    def advance(self, dt: float, power_cap_w: float | None = None) -> float:
+        """Move the train for up to ``dt`` seconds; return the time actually run (less than
+        dt only when it arrives). ``power_cap_w`` caps traction power at the shoe."""
+        left = dt
+        guard = 0
+        while left > 1e-12 and not self.arrived:
+            guard += 1
+            if guard > 10000:
+                raise RuntimeError(f"TPS made no progress at s={self.s} v={self.v}")
+            if self.s >= self.path.length_m - 1e-6 and self.v <= 1e-6:
+                self.arrived = True
+                break
+            stop = self._stop_point()
+            if self.v <= 1e-9 and stop is not None and stop - self.s <= 1e-6:
+                # held at the end of movement authority
+                self._commit(left, 0.0, 0.0, 0.0, 0.0, 0.0, self.path.grade_at(self.s), STOPPED,
+                             v_end=0.0, ds=0.0)
+                left = 0.0
+                break
+            self._update_phase()
+            v_env = math.sqrt(max(self.env_v2(self.s), 0.0))
+            used = None
+            if self.v > 0 and self.v >= v_env - 1e-5:
+                used = self._follow_envelope(left, power_cap_w)
+            if used is None:
+                used = self._free_step(left, power_cap_w)
+                if used == 0.0:
+                    # an event at this very instant changed the phase: step again in the new one
+                    used = self._free_step(left, power_cap_w)
+                    if used == 0.0 and self.v > 0:
+                        used = self._follow_envelope(left, power_cap_w) or 0.0
+            left -= used
+            if self.s >= self.path.length_m - 1e-6 and self.v <= 1e-6:
+                self.s = self.path.length_m
+                self.arrived = True
+        return dt - left
+
+
+class PathCurves:
+    """Braking envelope of a path for one train: speed limits, the braking curves before
+    every limit drop and before the stop; cached per (train, path). Signals' braking
+    curves are cached here too (``signal_curve``)."""
+
+    def __init__(self, tp: TrainParams, path: Path, v_cap: float | None = None) -> None:
+        self.tp = tp
+        self.path = path
+        self.v_cap = min(tp.max_speed_m_per_s, v_cap if v_cap is not None else math.inf)
+        lim = list(zip(path.limit_s, path.limit_m_per_s))
+        self.lim_s = [x for x, _ in lim]
+        self.lim_v2 = [min(v, self.v_cap) ** 2 for _, v in lim]
+        self.curves: list[Curve] = [Curve.braking(tp, path, path.length_m, 0.0, self.v_cap)]
+        for i in range(1, len(lim)):
+            if lim[i][1] < lim[i - 1][1]:
+                self.curves.append(Curve.braking(tp, path, lim[i][0], min(lim[i][1], self.v_cap),
+                                                 min(lim[i - 1][1], self.v_cap)))
+        self._signal: dict[float, Curve] = {}
+        self._coast: dict[tuple[float, float], CoastCurve] = {}
+
+    def static_v2(self, s: float) -> float:
+        if s >= self.path.length_m:
+            return 0.0                      # the path ends at a stop
+        e = self.lim_v2[bisect.bisect_right(self.lim_s, s) - 1]
+        for c in self.curves:
+            if s >= c.s0 - 1e-9 and s <= c.s_end + 1e-9:
+                x = c.v2_at(s)
+                if x < e:
+                    e = x
+        return e
+
+    def signal_curve(self, s_signal: float) -> Curve:
+        c = self._signal.get(s_signal)
+        if c is None:
+            c = Curve.braking(self.tp, self.path, s_signal, 0.0, self.v_cap)
+            self._signal[s_signal] = c
+        return c
+
+    def coast_curve(self, v_c: float, v_top: float) -> CoastCurve:
+        key = (v_c, v_top)
+        cc = self._coast.get(key)
+        if cc is None:
+            stop = self.curves[0]
+            # where the stopping curve has speed V_c
+            v2c = v_c * v_c
+            i = next((k for k in range(len(stop.v2) - 1, -1, -1) if stop.v2[k] >= v2c), 0)
+            if i == len(stop.v2) - 1:
+                s_c = stop.s_end
+            else:
+                a, b = stop.v2[i], stop.v2[i + 1]
+                f = (a - v2c) / (a - b) if a != b else 0.0
+                s_c = stop.s0 + (i + f) * stop.h
+            cc = CoastCurve(self.tp, self.path, s_c, v_c, v_top)
+            self._coast[key] = cc
+        return cc
