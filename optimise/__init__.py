@@ -1,0 +1,1 @@
+"""Optimisers: WESS siting and sizing (:mod:`optimise.wess`), tariffs and cost models."""
