@@ -131,7 +131,7 @@ class TariffFile(Strict):
     currency: Literal["USD"] = "USD"
     default_period: str
     demand: DemandSpec | None = None
-    periods: list[PeriodSpec] = Field(min_length=1)
+    periods: list[PeriodSpec] = Field(min_length=1, max_length=64)
 
     @model_validator(mode="after")
     def _consistent(self) -> "TariffFile":
