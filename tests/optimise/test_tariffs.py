@@ -219,3 +219,11 @@ def test_overlapping_windows_rejected(tmp_path):
                         "    windows:\n      - {months: [1], days: [weekday], start: \"11:00\", end: \"13:00\"}\n")
     with pytest.raises(InputError, match="overlaps period 'peak'"):
         load_tariff(_write(tmp_path, text))
+
+
+def test_array_of_dates_and_tz_aware_index(coned):
+    dates = [dt.date(2022, 7, 13), dt.date(2022, 7, 16), dt.date(2022, 1, 3)]
+    codes = coned.period_codes((dates, [9 * 3600.0, 9 * 3600.0, 8 * 3600.0]))
+    assert [coned.period_names[c] for c in codes] == ["summer_peak", "off_peak", "winter_peak"]
+    idx = pd.DatetimeIndex(["2022-07-13 09:00"]).tz_localize("America/New_York")
+    assert coned.period_names[coned.period_codes(idx)[0]] == "summer_peak"  # local wall time
