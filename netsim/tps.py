@@ -54,6 +54,17 @@ class StallError(RuntimeError):
 
 
 @dataclass(frozen=True)
+class PlanCommand:
+    """From ``start_m`` on (until the next command): ``power`` = drive towards
+    ``speed_m_per_s`` with full effort and hold it (drifting down to it without power if
+    faster), or ``coast`` = no traction. Braking for stops and limits always applies."""
+
+    start_m: float
+    mode: str            # "power" | "coast"
+    speed_m_per_s: float = 0.0
+
+
+@dataclass(frozen=True)
 class DrivingPlan:
     """What the driver (or the optimiser) does between two stops.
 
@@ -64,6 +75,8 @@ class DrivingPlan:
     * ``coast_end_speed_m_per_s``: coasting-termination speed of ``001_…`` (V_c): coast from
       where the cruise meets the coasting curve that reaches the braking curve at V_c.
     * ``regen``: use the regenerative brake (scenarios III/IV); otherwise friction only.
+    * ``commands``: a position-triggered plan (e.g. exported by the optimiser); when given it
+      replaces the phase logic above, and ``target_speed_m_per_s`` is only the overall cap.
     """
 
     target_speed_m_per_s: float = math.inf
@@ -72,6 +85,7 @@ class DrivingPlan:
     coast_end_speed_m_per_s: float | None = None
     regen: bool = True
     cruise: bool = True                   # False: no cruising (TC3 of 000): coast at V_M
+    commands: tuple[PlanCommand, ...] = ()
     label: str = ""
 
     def describe(self) -> dict[str, Any]:
@@ -82,6 +96,8 @@ class DrivingPlan:
             "coast_end_speed_m_per_s": self.coast_end_speed_m_per_s,
             "regen": self.regen,
             "cruise": self.cruise,
+            "commands": [{"start_m": c.start_m, "mode": c.mode, "speed_m_per_s": c.speed_m_per_s}
+                         for c in self.commands],
             "label": self.label,
         }
 
@@ -267,6 +283,14 @@ class SegmentRun:
         self.plan = plan
         self.meff = tp.effective_mass_kg
         self.v_target = min(plan.target_speed_m_per_s, tp.max_speed_m_per_s)
+        self.v_cap = self.v_target
+        self._cmd_s = [c.start_m for c in plan.commands]
+        if plan.commands:
+            for c in plan.commands:
+                if c.mode not in ("power", "coast"):
+                    raise ValueError(f"unknown plan command mode {c.mode!r}")
+            if any(b < a for a, b in zip(self._cmd_s, self._cmd_s[1:])):
+                raise ValueError("plan commands must be ordered by start_m")
         # the plan's target speed is a cap like a speed limit (cruise = ride the envelope)
         self.curves = curves or PathCurves(tp, path, v_cap=self.v_target)
         self.s = 0.0
@@ -429,8 +453,22 @@ class SegmentRun:
             ends.append(self.ma_curve.s_end)
         return min(ends)
 
+    def _active_command(self) -> PlanCommand | None:
+        i = bisect.bisect_right(self._cmd_s, self.s + 1e-9) - 1
+        return self.plan.commands[i] if i >= 0 else None
+
     def _update_phase(self) -> str:
         p = self.plan
+        if p.commands:
+            c = self._active_command()
+            if c is None or c.mode == "coast":
+                self.phase = COAST if c is not None else ACCELERATE
+                if c is None:
+                    self.v_target = self.v_cap
+                return self.phase
+            self.v_target = min(c.speed_m_per_s, self.v_cap)
+            self.phase = CRUISE if self.v >= self.v_target - 1e-9 else ACCELERATE
+            return self.phase
         if self.phase == COAST:
             return COAST
         if p.coast_start_m is not None and self.s >= p.coast_start_m - 1e-9:
@@ -455,8 +493,11 @@ class SegmentRun:
         s0, v0 = self.s, self.v
         ft, fb, r, fg, g = self._forces_for(mode, s0, v0, power_cap_w)
         a = (ft - fb - r - fg) / self.meff
-        if mode == CRUISE and abs(v0 - self.v_target) < 1e-6 and v0 > 0:
-            pass   # a may be != 0 if traction/brake cannot hold; then speed drifts
+        drifting = False
+        if mode == CRUISE and v0 > self.v_target + 1e-6 and self.plan.commands:
+            ft, fb = 0.0, 0.0              # faster than the command's speed: coast down to it
+            a = -(r + fg) / self.meff
+            drifting = a < 0
         tau = dt
         v_end = None
         snap = None          # a position the step must end on exactly
@@ -465,6 +506,9 @@ class SegmentRun:
         if mode == CRUISE and v0 < self.v_target - 1e-6:
             ft, fb, r, fg, g = self._forces_for(ACCELERATE, s0, v0, power_cap_w)  # regain speed
             a = (ft - fb - r - fg) / self.meff
+        if drifting and v0 + a * tau < self.v_target:
+            tau = (self.v_target - v0) / a
+            v_end = self.v_target
         if a > 1e-12:
             for vt in (self.v_target, p.coast1_speed_m_per_s if mode == ACCELERATE else None):
                 if vt is not None and v0 < vt - 1e-9 and v0 + a * tau > vt:
@@ -474,6 +518,10 @@ class SegmentRun:
         points = [self._next_grade_break(s0)]
         if p.coast_start_m is not None and mode != COAST and s0 < p.coast_start_m:
             points.append(p.coast_start_m)
+        if p.commands:
+            i = bisect.bisect_right(self._cmd_s, s0 + 1e-9)
+            if i < len(self._cmd_s):
+                points.append(self._cmd_s[i])
         for xp in points:
             sp = xp - s0
             if sp > 0 and v0 * tau + 0.5 * a * tau * tau > sp:
@@ -521,8 +569,10 @@ class SegmentRun:
         if tau <= 1e-12:
             return 0.0
         regime = mode
-        if mode == CRUISE and a > 1e-9:
+        if mode == CRUISE and a > 1e-9 and ft > 0:
             regime = ACCELERATE     # below the cruise speed (e.g. after a slowdown) and powering
+        elif drifting:
+            regime = COAST
         self._commit(tau, a, ft, fb, r, fg, g, regime, v_end=v_end)
         if snap is not None:
             self.s = snap
