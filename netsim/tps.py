@@ -343,7 +343,10 @@ class SegmentRun:
         if ds is None:
             ds = 0.5 * (v0 + v1) * dt
         tp = self.tp
-        fe = electric_brake_share_n(tp, v0, fb, self.plan.regen, regen_cap_w)
+        # the electric brake's power limit is applied at the step's mean speed, so the
+        # regenerated power over the step is exactly the limit when it binds
+        fe = electric_brake_share_n(tp, 0.5 * (v0 + v1) if v0 >= tp.regen_min_speed_m_per_s else v0,
+                                    fb, self.plan.regen, regen_cap_w)
         tt = self.totals
         tt.time_s += dt
         tt.traction_work_j += ft * ds
@@ -387,6 +390,26 @@ class SegmentRun:
             self.s = s_stop
             self.v = 0.0
             return max(tau, 1e-12) if tau > 0 else dt
+        # riding a flat part (a cap) into a braking curve: end the step on the kink, so the
+        # braking starts where the curves meet and not spread over a step
+        e0 = env(s0)
+        if env(s0 + 0.01) >= e0 - 1e-9 and env(s0 + min(v0 * dt, ds_max)) < e0 - 1e-9:
+            a_, b_ = s0, s0 + min(v0 * dt, ds_max)
+            for _ in range(60):
+                m = 0.5 * (a_ + b_)
+                if env(m) < e0 - 1e-9:
+                    b_ = m
+                else:
+                    a_ = m
+                if b_ - a_ < 1e-9:
+                    break
+            xk = min(a_, self._next_grade_break(s0))
+            if xk - s0 > 1e-9:
+                tau = (xk - s0) / v0
+                if not self._apply_envelope_step(tau, 0.0, xk - s0, v0, power_cap_w):
+                    return None
+                self.s = xk
+                return tau
         lo, hi, f_lo = 0.0, ds_max, f(0.0)
         ds, side = hi, 0
         for _ in range(60):
