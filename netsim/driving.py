@@ -168,11 +168,19 @@ def first_reach_position(res: ProfileResult, v: float) -> float | None:
 
 def coast_for_running_time(tp: TrainParams, path: Path, running_time_s: float, *,
                            max_speed_m_per_s: float = math.inf, regen: bool = False,
-                           dt_s: float = DEFAULT_DT_S) -> ProfileResult:
+                           dt_s: float = DEFAULT_DT_S, tolerance_m: float = 0.05,
+                           curves: PathCurves | None = None,
+                           lower_speed: bool = False) -> ProfileResult:
     """Scenario II of 001: cruise at the top speed, then coast as early as the running time
-    allows (bisection on the coasting point; running time falls as the point moves on)."""
+    allows (bisection on the coasting point; running time falls as the point moves on).
+
+    If even coasting from the top speed arrives early, ``lower_speed`` lowers the speed the
+    train accelerates to before coasting until it arrives on time (accelerate, coast, brake);
+    otherwise the early arrival is returned and said in the note."""
     base = DrivingPlan(target_speed_m_per_s=max_speed_m_per_s, regen=regen)
-    fast = run_profile(tp, path, base, dt_s)
+    if curves is None:
+        curves = PathCurves(tp, path, v_cap=min(max_speed_m_per_s, tp.max_speed_m_per_s))
+    fast = run_profile(tp, path, base, dt_s, curves=curves)
     if running_time_s <= fast.running_time_s + 1e-9:
         fast.note = (f"running time {running_time_s:.1f} s is not more than the flat-out time "
                      f"{fast.running_time_s:.1f} s: flat-out, no coasting")
@@ -185,14 +193,16 @@ def coast_for_running_time(tp: TrainParams, path: Path, running_time_s: float, *
     def attempt(x: float) -> ProfileResult | None:
         try:
             return run_profile(tp, path, DrivingPlan(max_speed_m_per_s, coast_start_m=x, regen=regen,
-                                                     label="scenario II"), dt_s)
+                                                     label="scenario II"), dt_s, curves=curves)
         except StallError:
             return None
     longest = attempt(lo)
     if longest is not None and longest.running_time_s <= running_time_s:
-        longest.note = (f"coasting from {lo:.0f} m (as soon as the top speed is reached) takes "
-                        f"{longest.running_time_s:.1f} s, within the {running_time_s:.1f} s allowed")
-        return longest
+        if not lower_speed:
+            longest.note = (f"coasting from {lo:.0f} m (as soon as the top speed is reached) takes "
+                            f"{longest.running_time_s:.1f} s, within the {running_time_s:.1f} s allowed")
+            return longest
+        return _coast_from_lower_speed(tp, path, running_time_s, v_top, regen, dt_s, longest)
     best = fast
     for _ in range(40):
         mid = 0.5 * (lo + hi)
@@ -201,9 +211,32 @@ def coast_for_running_time(tp: TrainParams, path: Path, running_time_s: float, *
             lo = mid
         else:
             hi, best = mid, r
-        if hi - lo < 0.05:
+        if hi - lo < tolerance_m:
             break
     best.note = f"coasting from {best.plan.coast_start_m:.1f} m meets {running_time_s:.1f} s"
+    return best
+
+
+def _coast_from_lower_speed(tp, path, running_time_s, v_top, regen, dt_s, fallback) -> ProfileResult:
+    """Accelerate to v, coast, brake: bisection on v so the run takes the time allowed."""
+    lo, hi = 1.0, v_top
+    best = fallback
+    for _ in range(30):
+        v = 0.5 * (lo + hi)
+        try:
+            r = run_profile(tp, path, DrivingPlan(v, cruise=False, regen=regen, label="coast from speed"),
+                            dt_s, record=False)
+        except StallError:
+            lo = v
+            continue
+        if r.running_time_s > running_time_s:
+            lo = v
+        else:
+            hi, best = v, r
+        if hi - lo < 0.02:
+            break
+    best.note = (f"accelerate to {best.plan.target_speed_m_per_s * 3.6:.1f} km/h, coast and brake: "
+                 f"{best.running_time_s:.1f} s of {running_time_s:.1f} s")
     return best
 
 

@@ -297,6 +297,7 @@ class SegmentRun:
         self.v = 0.0
         self.t = 0.0
         self.phase = ACCELERATE
+        self.held = False        # stopped at a signal: power again to the plan speed first
         self.arrived = False
         self.totals = Totals()
         self.records: list[StepRecord] | None = [] if record else None
@@ -304,6 +305,25 @@ class SegmentRun:
         self.coast_curve: CoastCurve | None = None
         if plan.coast_end_speed_m_per_s is not None:
             self.coast_curve = self.curves.coast_curve(plan.coast_end_speed_m_per_s, self.v_target)
+
+    # -- snapshot / restore (the network coupling re-steps a tick with less power) -------
+    def snapshot(self) -> tuple:
+        t = self.totals
+        return (self.s, self.v, self.t, self.phase, self.arrived, self.v_target, self.held,
+                (t.time_s, t.traction_work_j, t.traction_elec_j, t.braking_work_j, t.regen_work_j,
+                 t.regen_elec_j, t.resistance_work_j, t.grade_work_j, t.aux_j),
+                dict(t.regime_time_s), dict(t.regime_dist_m),
+                len(self.records) if self.records is not None else 0)
+
+    def restore(self, snap: tuple) -> None:
+        (self.s, self.v, self.t, self.phase, self.arrived, self.v_target, self.held, sc, rt, rd,
+         nrec) = snap
+        t = self.totals
+        (t.time_s, t.traction_work_j, t.traction_elec_j, t.braking_work_j, t.regen_work_j,
+         t.regen_elec_j, t.resistance_work_j, t.grade_work_j, t.aux_j) = sc
+        t.regime_time_s, t.regime_dist_m = rt, rd
+        if self.records is not None:
+            del self.records[nrec:]
 
     # -- envelope: the highest speed allowed at s (limits, braking curves) -------------
     def env_v2(self, s: float) -> float:
@@ -482,6 +502,13 @@ class SegmentRun:
 
     def _update_phase(self) -> str:
         p = self.plan
+        if self.held:
+            if self.v < self.v_target - 1e-9:
+                self.phase = ACCELERATE
+                return ACCELERATE
+            self.held = False
+            if self.phase == COAST and p.cruise:
+                self.phase = CRUISE
         if p.commands:
             c = self._active_command()
             if c is None or c.mode == "coast":
@@ -622,6 +649,7 @@ class SegmentRun:
                 # held at the end of movement authority
                 self._commit(left, 0.0, 0.0, 0.0, 0.0, 0.0, self.path.grade_at(self.s), STOPPED,
                              v_end=0.0, ds=0.0)
+                self.held = True
                 left = 0.0
                 break
             self._update_phase()

@@ -1,0 +1,552 @@
+"""The multi-train simulation of one service day (SimPy).
+
+* One SimPy process per trip: it waits for its scheduled departure, runs each segment, dwells,
+  and never departs before the scheduled time. A segment follows the plan for the time the
+  timetable gives it (a cached plan for the scheduled running time; flat-out when late).
+* Fixed-block signalling: each block section of each track is a ``simpy.Resource`` of
+  capacity 1. A block process per trip requests the blocks of its route in order; the train's
+  movement authority ends at the end of the last block it holds, so a follower brakes to and
+  waits at a red signal and goes when the block ahead clears (the leader's tail leaves it).
+* A clock process steps every train on the line each tick (after all other events of that
+  instant: it is scheduled at a lower priority), then asks the supply for the tick: with the
+  ideal supply every train gets what it asks; with the network supply the power flow is
+  solved with the trains' tick-average powers and the voltages limit the next tick's
+  traction (see :mod:`netsim.coupling`).
+
+Deterministic: no randomness, and SimPy orders simultaneous events by (time, priority, id).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time as _time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterable, Protocol
+
+import numpy as np
+import simpy
+
+from netsim.driving import coast_for_running_time, first_reach_position, run_profile
+from netsim.errors import InputError
+from netsim.line import Line, Path
+from netsim.tps import DrivingPlan, PathCurves, SegmentRun, StallError
+from netsim.units import J_PER_KWH
+from netsim.vehicle import TrainParams
+
+CLOCK_PRIORITY = 2          # after NORMAL (1) and URGENT (0) events of the same instant
+DEFAULT_TICK_S = 1.0
+DEFAULT_MIN_DWELL_S = 20.0  # shortest dwell of a late train [s] (assumption)
+
+
+def fmt_hms(t: float | None) -> str:
+    if t is None or (isinstance(t, float) and math.isnan(t)):
+        return ""
+    t = int(round(t))
+    return f"{t // 3600:02d}:{t % 3600 // 60:02d}:{t % 60:02d}"
+
+
+# --------------------------------------------------------------------------- plans
+
+class Planner(Protocol):
+    def plan(self, tp: TrainParams, path: Path, available_s: float) -> tuple[DrivingPlan, str]: ...
+
+
+class CoastingPlanner:
+    """Plans by the kernel itself: the most coasting (with regeneration) that meets the
+    running time available, flat-out when that is not more than the flat-out time.
+
+    Cached by (train, path, available time rounded to ``resolution_s``)."""
+
+    def __init__(self, dt_s: float, resolution_s: float = 1.0) -> None:
+        self.dt_s = dt_s
+        self.resolution_s = resolution_s
+        self._flat: dict[tuple, tuple[float, float]] = {}
+        self._cache: dict[tuple, tuple[DrivingPlan, str]] = {}
+        self.curves: dict[tuple, PathCurves] = {}
+
+    def curves_for(self, tp: TrainParams, path: Path, v_cap: float) -> PathCurves:
+        key = (id(tp), path.origin, path.destination, v_cap)
+        c = self.curves.get(key)
+        if c is None:
+            c = PathCurves(tp, path, v_cap=v_cap)
+            self.curves[key] = c
+        return c
+
+    def flat_out(self, tp: TrainParams, path: Path) -> tuple[float, float]:
+        key = (id(tp), path.origin, path.destination)
+        if key not in self._flat:
+            r = run_profile(tp, path, DrivingPlan(regen=True), self.dt_s,
+                            curves=self.curves_for(tp, path, tp.max_speed_m_per_s))
+            v_top = r.summary()["max_speed_m_per_s"]
+            self._flat[key] = (r.running_time_s, first_reach_position(r, v_top - 1e-3) or 0.0)
+        return self._flat[key]
+
+    def plan(self, tp: TrainParams, path: Path, available_s: float) -> tuple[DrivingPlan, str]:
+        t_flat, _ = self.flat_out(tp, path)
+        if available_s <= t_flat + 0.5:
+            return DrivingPlan(regen=True, label="flat-out"), "flat-out"
+        t_key = round(available_s / self.resolution_s) * self.resolution_s
+        key = (id(tp), path.origin, path.destination, t_key)
+        hit = self._cache.get(key)
+        if hit is None:
+            res = coast_for_running_time(tp, path, t_key - 0.5 * self.resolution_s, regen=True,
+                                         dt_s=self.dt_s, tolerance_m=1.0, lower_speed=True,
+                                         curves=self.curves_for(tp, path, tp.max_speed_m_per_s))
+            hit = (res.plan, "coasting")
+            self._cache[key] = hit
+        return hit
+
+
+# --------------------------------------------------------------------------- signalling
+
+class _LateTimeout(simpy.events.Event):
+    """A timeout processed after every other event of its instant (the clock tick)."""
+
+    def __init__(self, env: simpy.Environment, delay: float) -> None:
+        super().__init__(env)
+        self._ok = True
+        self._value = None
+        env.schedule(self, CLOCK_PRIORITY, delay)
+
+
+class Block:
+    __slots__ = ("track", "index", "start_m", "end_m", "res")
+
+    def __init__(self, env, track: int, index: int, start_m: float, end_m: float) -> None:
+        self.track, self.index, self.start_m, self.end_m = track, index, start_m, end_m
+        self.res = simpy.Resource(env, capacity=1)
+
+
+def build_blocks(env, line: Line, tracks: int, default_block_length_m: float) -> list[list[Block]]:
+    b = line.block_boundaries_m(default_block_length_m)
+    return [[Block(env, tr, i, b[i], b[i + 1]) for i in range(len(b) - 1)] for tr in range(tracks)]
+
+
+# --------------------------------------------------------------------------- per trip state
+
+@dataclass
+class StopRecord:
+    station: str
+    stop_sequence: int
+    sched_arr: float | None
+    sched_dep: float | None
+    arr: float | None = None
+    dep: float | None = None
+    plan: str = ""
+
+
+class TrainOnLine:
+    """A trip's train while it is on the line (from first departure to last arrival)."""
+
+    def __init__(self, sim: "DaySimulation", trip, tp: TrainParams) -> None:
+        self.sim = sim
+        self.trip = trip
+        self.tp = tp
+        self.direction = 1 if trip.direction == "eastbound" else -1
+        self.track = 0 if self.direction > 0 else 1
+        line = sim.line
+        self.chain = [line.station(s.station).chainage_m for s in trip.stops]
+        self.records = [StopRecord(s.station, s.stop_sequence, s.arrival_s, s.departure_s)
+                        for s in trip.stops]
+        lo, hi = min(self.chain[0], self.chain[-1]), max(self.chain[0], self.chain[-1])
+        blocks = [b for b in sim.blocks[self.track] if b.end_m > lo + 1e-6 and b.start_m < hi - 1e-6]
+        self.route = blocks if self.direction > 0 else blocks[::-1]
+        self.granted: list[tuple[Block, Any]] = []     # held blocks, in route order
+        self.n_granted_total = 0
+        self.run: SegmentRun | None = None
+        self.seg = -1
+        self.seg_origin_m = self.chain[0]
+        self.arrived_event = None
+        self.ma_key: float | None = None
+        self.power_cap_w: float | None = None
+        self.voltage_v = float("nan")
+        self.tick_power_w = 0.0          # tick-average electrical power (+ draw, - regen)
+        self.tick_regen_w = 0.0
+        self.tick_trac_w = 0.0
+        self.energy = {"traction_j": 0.0, "regen_j": 0.0, "aux_j": 0.0, "distance_m": 0.0}
+        self.first_step_pending = False
+        self.done = False
+        self.index = -1
+
+    # position of the head [m chainage]
+    @property
+    def head_m(self) -> float:
+        if self.run is None:
+            return self.seg_origin_m
+        return self.seg_origin_m + self.direction * self.run.s
+
+    @property
+    def speed(self) -> float:
+        return self.run.v if self.run is not None and not self.run.arrived else 0.0
+
+    def ma_end_m(self) -> float:
+        """Chainage where the movement authority ends (end of the last contiguous block held)."""
+        if not self.granted:
+            return self.head_m
+        last = self.granted[-1][0]
+        return last.end_m if self.direction > 0 else last.start_m
+
+    def update_ma(self) -> None:
+        run = self.run
+        if run is None or run.arrived:
+            return
+        ma = self.ma_end_m()
+        s_ma = self.direction * (ma - self.seg_origin_m)
+        if s_ma >= run.path.length_m - 1e-6:
+            if self.ma_key is not None:
+                run.set_movement_authority(None)
+                self.ma_key = None
+            return
+        if self.ma_key != s_ma:
+            run.set_movement_authority(run.curves.signal_curve(max(s_ma, 0.0)))
+            self.ma_key = s_ma
+
+    def release_cleared_blocks(self) -> None:
+        tail = self.head_m - self.direction * self.tp.length_m
+        while self.granted:
+            blk, req = self.granted[0]
+            end = blk.end_m if self.direction > 0 else blk.start_m
+            # the block is clear when the tail has passed its far end (and the head is beyond)
+            if (tail - end) * self.direction > 1e-6:
+                blk.res.release(req)
+                self.granted.pop(0)
+                self.sim.trace(self.trip.trip_id, "block_clear", f"{blk.track}:{blk.index}")
+            else:
+                break
+
+    def release_all(self) -> None:
+        for blk, req in self.granted:
+            blk.res.release(req)
+        self.granted.clear()
+
+
+# --------------------------------------------------------------------------- supplies
+
+class IdealSupply:
+    """Every train gets the power it asks for, and all regeneration is received."""
+
+    name = "ideal"
+
+    def begin_day(self, sim: "DaySimulation") -> None:
+        pass
+
+    def cap_for(self, train: TrainOnLine) -> float | None:
+        return None
+
+    def solve_tick(self, sim: "DaySimulation", trains: list[TrainOnLine], t: float, dt: float) -> None:
+        for tr in trains:
+            tr.voltage_v = float("nan")
+
+    def restep_needed(self, trains: list[TrainOnLine]) -> list[TrainOnLine]:
+        return []
+
+    def summary(self) -> dict[str, Any]:
+        return {}
+
+
+# --------------------------------------------------------------------------- the day
+
+@dataclass
+class SimOptions:
+    tick_s: float = DEFAULT_TICK_S
+    min_dwell_s: float = DEFAULT_MIN_DWELL_S
+    default_block_length_m: float = 1500.0
+    record_series: bool = True
+    progress: bool = False
+    trace: bool = False
+
+
+@dataclass
+class DayResult:
+    service_id: str
+    trips: int
+    stop_rows: list[dict[str, Any]]
+    trip_rows: list[dict[str, Any]]
+    series: dict[str, np.ndarray]
+    summary: dict[str, Any]
+    events: list[tuple[float, str, str, str]] = field(default_factory=list)
+    wall_s: float = 0.0
+
+
+class DaySimulation:
+    def __init__(self, line: Line, trips: list, trains_for: Callable[[Any], TrainParams],
+                 options: SimOptions | None = None, supply=None, planner: Planner | None = None,
+                 service_id: str = "") -> None:
+        self.line = line
+        self.trips = list(trips)
+        self.trains_for = trains_for
+        self.opt = options or SimOptions()
+        self.supply = supply or IdealSupply()
+        self.planner = planner or CoastingPlanner(self.opt.tick_s)
+        self.service_id = service_id
+        self.env = simpy.Environment()
+        self.blocks = build_blocks(self.env, line, max(2, line.spec.tracks), self.opt.default_block_length_m)
+        self.on_line: list[TrainOnLine] = []
+        self.events: list[tuple[float, str, str, str]] = []
+        self._wake = self.env.event()
+        self._series: dict[str, list] = {k: [] for k in ("time_s", "train", "chainage_m", "speed_m_per_s",
+                                                          "power_w", "voltage_v", "track")}
+        self.trip_index: dict[str, int] = {}
+        self.ticks = 0
+
+    # ------------------------------------------------------------------ tracing
+    def trace(self, trip_id: str, what: str, where: str = "") -> None:
+        if self.opt.trace:
+            self.events.append((round(self.env.now, 6), trip_id, what, where))
+
+    # ------------------------------------------------------------------ processes
+    def _trip_process(self, trip, tp: TrainParams):
+        env = self.env
+        tr = TrainOnLine(self, trip, tp)
+        tr.index = self.trip_index[trip.trip_id]
+        first_dep = trip.stops[0].departure_s
+        if first_dep is None:
+            first_dep = trip.stops[0].arrival_s
+        if first_dep > env.now:
+            yield env.timeout(first_dep - env.now)
+        env.process(self._block_process(tr))
+        self.on_line.append(tr)
+        self._kick()
+        for i in range(len(trip.stops) - 1):
+            rec = tr.records[i]
+            sched_dep = trip.stops[i].departure_s if trip.stops[i].departure_s is not None else trip.stops[i].arrival_s
+            if i > 0:
+                ready = rec.arr + self.opt.min_dwell_s
+                wait = max(sched_dep, ready) - env.now
+                if wait > 0:
+                    yield env.timeout(wait)
+            sched_arr = trip.stops[i + 1].arrival_s
+            if sched_arr is None:
+                sched_arr = trip.stops[i + 1].departure_s
+            path = self.line.path(trip.stops[i].station, trip.stops[i + 1].station)
+            available = sched_arr - max(env.now, sched_dep)
+            plan, kind = self.planner.plan(tp, path, available)
+            curves = self.planner.curves_for(tp, path, min(plan.target_speed_m_per_s, tp.max_speed_m_per_s))
+            tr.seg = i
+            tr.seg_origin_m = tr.chain[i]
+            tr.run = SegmentRun(tp, path, plan, curves=curves)
+            tr.ma_key = None
+            tr.update_ma()
+            tr.first_step_pending = True
+            tr.arrived_event = env.event()
+            self.trace(trip.trip_id, "ready", f"{trip.stops[i].station} {kind}")
+            rec.plan = kind
+            yield tr.arrived_event
+            tr.records[i + 1].arr = tr.arrival_time
+            self.trace(trip.trip_id, "arrive", trip.stops[i + 1].station)
+        tr.done = True
+        tr.release_all()
+        self.on_line.remove(tr)
+        self._finish(tr)
+
+    def _block_process(self, tr: TrainOnLine):
+        for blk in tr.route:
+            req = blk.res.request()
+            if not req.triggered:
+                self.trace(tr.trip.trip_id, "signal_red", f"{blk.track}:{blk.index}")
+            yield req
+            if tr.done:
+                blk.res.release(req)
+                return
+            tr.granted.append((blk, req))
+            tr.n_granted_total += 1
+            self.trace(tr.trip.trip_id, "block_granted", f"{blk.track}:{blk.index}")
+            tr.update_ma()
+
+    def _kick(self) -> None:
+        if not self._wake.triggered:
+            self._wake.succeed()
+
+    def _clock(self):
+        env = self.env
+        dt = self.opt.tick_s
+        while True:
+            if not self.on_line:
+                self._wake = env.event()
+                yield self._wake
+                # tick at the instant of waking, after the other events of that instant
+                yield _LateTimeout(env, 0.0)
+            self._tick(env.now, dt)
+            yield _LateTimeout(env, dt)
+
+    # ------------------------------------------------------------------ the tick
+    def _tick(self, t: float, dt: float) -> None:
+        trains = self.on_line
+        if not trains:
+            return
+        self.ticks += 1
+        snaps = []
+        for tr in trains:
+            snaps.append(self._step_train(tr, t, dt, self.supply.cap_for(tr)))
+        self.supply.solve_tick(self, trains, t, dt)
+        # network coupling: trains the supply could not feed re-run the tick with less power
+        for _ in range(3):
+            redo = self.supply.restep_needed(trains)
+            if not redo:
+                break
+            for tr in redo:
+                k = trains.index(tr)
+                snap = snaps[k]
+                if snap is None:
+                    continue
+                tr.run.restore(snap[0])
+                tr.energy.update(snap[1])
+                tr.first_step_pending = snap[2]
+                self._step_train(tr, t, dt, tr.power_cap_w)
+            self.supply.solve_tick(self, trains, t, dt)
+        arrived = []
+        for tr in trains:
+            if tr.run is not None and tr.run.arrived and tr.arrived_event is not None \
+                    and not tr.arrived_event.triggered:
+                arrived.append(tr)
+            tr.release_cleared_blocks()
+        if self.opt.record_series:
+            s = self._series
+            for tr in trains:
+                s["time_s"].append(t)
+                s["train"].append(tr.index)
+                s["chainage_m"].append(tr.head_m)
+                s["speed_m_per_s"].append(tr.speed)
+                s["power_w"].append(tr.tick_power_w)
+                s["voltage_v"].append(tr.voltage_v)
+                s["track"].append(tr.track)
+        for tr in arrived:
+            tr.arrived_event.succeed()
+
+    def _step_train(self, tr: TrainOnLine, t: float, dt: float, cap: float | None):
+        run = tr.run
+        aux = tr.tp.auxiliary_power_w
+        if run is None or run.arrived or tr.arrived_event is None or tr.arrived_event.triggered:
+            # dwelling (or waiting to depart): auxiliaries only
+            tr.energy["aux_j"] += aux * dt
+            tr.tick_power_w = aux
+            tr.tick_trac_w = 0.0
+            tr.tick_regen_w = 0.0
+            return None
+        snap = (run.snapshot(), dict(tr.energy), tr.first_step_pending)
+        tt = run.totals
+        e_tr0, e_rg0, s0 = tt.traction_elec_j, tt.regen_elec_j, run.s
+        try:
+            used = run.advance(dt, cap)
+        except StallError as e:
+            raise InputError(f"trip {tr.trip.trip_id}: {e}") from None
+        if tr.first_step_pending and run.s > s0:
+            tr.records[tr.seg].dep = t        # it starts moving in this tick
+            tr.first_step_pending = False
+            self.trace(tr.trip.trip_id, "depart", tr.records[tr.seg].station)
+        if run.arrived:
+            tr.arrival_time = t + used
+        d_tr = tt.traction_elec_j - e_tr0
+        d_rg = tt.regen_elec_j - e_rg0
+        tr.energy["traction_j"] += d_tr
+        tr.energy["regen_j"] += d_rg
+        tr.energy["aux_j"] += aux * dt
+        tr.energy["distance_m"] += run.s - s0
+        tr.tick_trac_w = d_tr / dt
+        tr.tick_regen_w = d_rg / dt
+        tr.tick_power_w = (d_tr - d_rg) / dt + aux
+        return snap
+
+    # ------------------------------------------------------------------ results
+    def _finish(self, tr: TrainOnLine) -> None:
+        self._finished.append(tr)
+
+    def run(self) -> DayResult:
+        wall0 = _time.perf_counter()
+        env = self.env
+        self._finished: list[TrainOnLine] = []
+        self.supply.begin_day(self)
+        order = sorted(self.trips, key=lambda tp_: (self._first_dep(tp_), tp_.trip_id))
+        for i, trip in enumerate(order):
+            self.trip_index[trip.trip_id] = i
+        for trip in order:
+            env.process(self._trip_process(trip, self.trains_for(trip)))
+        env.process(self._clock())
+        if not order:
+            return self._result(order, wall0)
+        horizon = max(self._last_arr(t) for t in order)
+        step = 1800.0
+        t_end = horizon + 4 * 3600.0       # a trip still running 4 h after the last is stuck
+        last_print = -1
+        while len(self._finished) < len(order) and env.peek() != math.inf and env.now < t_end:
+            env.run(until=min(env.now + step, t_end))
+            if self.opt.progress:
+                pct = int(100 * len(self._finished) / len(order))
+                if pct != last_print:
+                    last_print = pct
+                    print(f"\r  {self.service_id or 'day'}: {fmt_hms(env.now)}  "
+                          f"{len(self._finished)}/{len(order)} trips  ({pct} %)",
+                          end="", file=sys.stderr, flush=True)
+        if self.opt.progress:
+            print(file=sys.stderr)
+        if len(self._finished) < len(order):
+            stuck = [tr.trip.trip_id for tr in self.on_line][:5]
+            raise InputError(f"{len(order) - len(self._finished)} trips did not finish (e.g. {stuck}): "
+                             "deadlock at signals or a trip that cannot run")
+        return self._result(order, wall0)
+
+    @staticmethod
+    def _first_dep(trip) -> float:
+        s = trip.stops[0]
+        return s.departure_s if s.departure_s is not None else s.arrival_s
+
+    @staticmethod
+    def _last_arr(trip) -> float:
+        s = trip.stops[-1]
+        return s.arrival_s if s.arrival_s is not None else s.departure_s
+
+    def _result(self, order, wall0) -> DayResult:
+        stop_rows, trip_rows = [], []
+        delays = []
+        by_id = {tr.trip.trip_id: tr for tr in self._finished}
+        for trip in order:
+            tr = by_id.get(trip.trip_id)
+            if tr is None:
+                continue
+            for k, r in enumerate(tr.records):
+                arr_delay = (r.arr - r.sched_arr) if (r.arr is not None and r.sched_arr is not None) else None
+                dep_delay = (r.dep - r.sched_dep) if (r.dep is not None and r.sched_dep is not None) else None
+                if arr_delay is not None and k > 0:
+                    delays.append(arr_delay)
+                stop_rows.append({
+                    "service_id": trip.service_id, "trip_id": trip.trip_id, "direction": trip.direction,
+                    "stop_sequence": r.stop_sequence, "station": r.station,
+                    "scheduled_arrival": fmt_hms(r.sched_arr), "scheduled_departure": fmt_hms(r.sched_dep),
+                    "simulated_arrival": fmt_hms(r.arr), "simulated_departure": fmt_hms(r.dep),
+                    "scheduled_arrival_s": r.sched_arr, "scheduled_departure_s": r.sched_dep,
+                    "simulated_arrival_s": r.arr, "simulated_departure_s": r.dep,
+                    "arrival_delay_s": arr_delay, "departure_delay_s": dep_delay,
+                })
+            e = tr.energy
+            trip_rows.append({
+                "trip_id": trip.trip_id, "direction": trip.direction, "vehicle": tr.tp.name,
+                "load": tr.tp.load, "distance_m": e["distance_m"],
+                "traction_energy_kwh": e["traction_j"] / J_PER_KWH,
+                "regenerated_energy_kwh": e["regen_j"] / J_PER_KWH,
+                "auxiliary_energy_kwh": e["aux_j"] / J_PER_KWH,
+                "final_delay_s": (tr.records[-1].arr - tr.records[-1].sched_arr)
+                if tr.records[-1].sched_arr is not None else None,
+            })
+        tot = {k: sum(r[k] for r in trip_rows) for k in
+               ("distance_m", "traction_energy_kwh", "regenerated_energy_kwh", "auxiliary_energy_kwh")}
+        summary = {
+            "service_id": self.service_id,
+            "trips": len(trip_rows),
+            "train_km": tot["distance_m"] / 1000.0,
+            "traction_energy_kwh": tot["traction_energy_kwh"],
+            "regenerated_energy_kwh": tot["regenerated_energy_kwh"],
+            "auxiliary_energy_kwh": tot["auxiliary_energy_kwh"],
+            "net_energy_kwh": tot["traction_energy_kwh"] + tot["auxiliary_energy_kwh"]
+            - tot["regenerated_energy_kwh"],
+            # delay = lateness at the stops (early arrival counts as 0); deviation keeps the sign
+            "mean_delay_s": float(np.mean(np.maximum(delays, 0.0))) if delays else 0.0,
+            "max_delay_s": float(max(0.0, np.max(delays))) if delays else 0.0,
+            "mean_arrival_deviation_s": float(np.mean(delays)) if delays else 0.0,
+            "ticks": self.ticks,
+            "supply": self.supply.name,
+        }
+        summary.update(self.supply.summary())
+        series = {k: np.asarray(v) for k, v in self._series.items()}
+        return DayResult(self.service_id, len(trip_rows), stop_rows, trip_rows, series, summary,
+                         self.events, _time.perf_counter() - wall0)
