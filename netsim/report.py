@@ -60,3 +60,29 @@ def table(rows: list[tuple[str, Any]], title: str = "") -> str:
             v = f"{v:,.2f}"
         out.append(f"  {k:<{w}}  {v}")
     return "\n".join(out)
+
+
+def plot_train_graph(days: dict, line, path: Path) -> None:
+    """Time-distance diagram of each simulated service day (stations on the y axis)."""
+    n = len(days)
+    fig, axes = plt.subplots(n, 1, figsize=(14, 3.6 * n), squeeze=False)
+    codes = [s.code for s in line.stations]
+    chain = [s.chainage_m / 1000.0 for s in line.stations]
+    for ax, (service, day) in zip(axes[:, 0], days.items()):
+        ser = day.series
+        if len(ser.get("time_s", [])):
+            t = ser["time_s"] / 3600.0
+            x = ser["chainage_m"] / 1000.0
+            tr = ser["train"]
+            order = np.lexsort((t, tr))
+            t, x, tr, trk = t[order], x[order], tr[order], ser["track"][order]
+            cut = np.flatnonzero(np.diff(tr)) + 1
+            for ts, xs, ks in zip(np.split(t, cut), np.split(x, cut), np.split(trk, cut)):
+                ax.plot(ts, xs, lw=0.7, color="tab:red" if ks[0] == 0 else "tab:blue")
+        ax.set_yticks(chain, codes, fontsize=7)
+        ax.set_ylabel("station")
+        ax.set_xlim(4, 26)
+        ax.grid(alpha=0.3)
+        ax.set_title(f"{service}: {day.trips} trips (red eastbound, blue westbound)", fontsize=9)
+    axes[-1, 0].set_xlabel("time of day [h]")
+    save_figure(fig, path)

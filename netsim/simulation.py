@@ -241,6 +241,12 @@ class IdealSupply:
     def restep_needed(self, trains: list[TrainOnLine]) -> list[TrainOnLine]:
         return []
 
+    def finish_tick(self) -> None:
+        pass
+
+    def series(self) -> dict[str, np.ndarray]:
+        return {}
+
     def summary(self) -> dict[str, Any]:
         return {}
 
@@ -267,6 +273,8 @@ class DayResult:
     summary: dict[str, Any]
     events: list[tuple[float, str, str, str]] = field(default_factory=list)
     wall_s: float = 0.0
+    trip_ids: list[str] = field(default_factory=list)     # series "train" index -> trip_id
+    supply_series: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 class DaySimulation:
@@ -289,6 +297,8 @@ class DaySimulation:
                                                           "power_w", "voltage_v", "track")}
         self.trip_index: dict[str, int] = {}
         self.ticks = 0
+        self.mech_residual_j = 0.0
+        self.mech_scale_j = 0.0
 
     # ------------------------------------------------------------------ tracing
     def trace(self, trip_id: str, what: str, where: str = "") -> None:
@@ -334,6 +344,11 @@ class DaySimulation:
             rec.plan = kind
             yield tr.arrived_event
             tr.records[i + 1].arr = tr.arrival_time
+            tt = tr.run.totals
+            # the segment's mechanical ledger: traction = resistance + grade + braking (+ KE = 0)
+            resid = tt.traction_work_j - tt.resistance_work_j - tt.grade_work_j - tt.braking_work_j
+            self.mech_residual_j += abs(resid)
+            self.mech_scale_j += abs(tt.traction_work_j) + abs(tt.braking_work_j)
             self.trace(trip.trip_id, "arrive", trip.stops[i + 1].station)
         tr.done = True
         tr.release_all()
@@ -395,6 +410,7 @@ class DaySimulation:
                 tr.first_step_pending = snap[2]
                 self._step_train(tr, t, dt, tr.power_cap_w)
             self.supply.solve_tick(self, trains, t, dt)
+        self.supply.finish_tick()
         arrived = []
         for tr in trains:
             if tr.run is not None and tr.run.arrived and tr.arrived_event is not None \
@@ -545,8 +561,10 @@ class DaySimulation:
             "mean_arrival_deviation_s": float(np.mean(delays)) if delays else 0.0,
             "ticks": self.ticks,
             "supply": self.supply.name,
+            "mechanical_balance_error": self.mech_residual_j / max(self.mech_scale_j, 1.0),
         }
         summary.update(self.supply.summary())
         series = {k: np.asarray(v) for k, v in self._series.items()}
         return DayResult(self.service_id, len(trip_rows), stop_rows, trip_rows, series, summary,
-                         self.events, _time.perf_counter() - wall0)
+                         self.events, _time.perf_counter() - wall0, [t.trip_id for t in order],
+                         self.supply.series())

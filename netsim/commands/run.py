@@ -1,18 +1,97 @@
-"""``netsim run TIMETABLE``: the multi-train simulation (issue #4 lands it)."""
+"""``netsim run TIMETABLE``: simulate a timetable's service days and annualise them."""
 
 from __future__ import annotations
 
 import sys
 
+import pandas as pd
+
+from netsim.calendar import DAY_TYPES
+from netsim.commands._common import prepare_out_dir, write_csv, write_json
+from netsim.paths import DATA_DIR
+from netsim.report import plot_train_graph
+from netsim.runner import RunConfig, run_timetable
+
 
 def register(sub) -> None:
-    p = sub.add_parser("run", help="simulate a timetable (multi-train, with the power network)")
-    p.add_argument("timetable")
-    p.add_argument("--out", default="out/run")
+    p = sub.add_parser("run", help="simulate a timetable (many trains, signals, supply)")
+    p.add_argument("timetable", help="timetable CSV (see timetables/README.md)")
+    p.add_argument("--line", default=str(DATA_DIR / "lines" / "babylon.yaml"))
+    p.add_argument("--vehicle", default=str(DATA_DIR / "vehicles" / "m7_10car.yaml"),
+                   help="vehicle of trips that name none")
+    p.add_argument("--service", choices=(*DAY_TYPES, "all"), default="all")
+    p.add_argument("--supply", choices=("ideal", "network"), default="ideal")
+    p.add_argument("--network", help="network YAML (with --supply network)")
+    p.add_argument("--wess", help="WESS YAML added to the network")
+    p.add_argument("--tariff", help="tariff YAML for energy cost")
+    p.add_argument("--dt-s", type=float, default=1.0, help="tick [s] (default 1)")
+    p.add_argument("--no-series", action="store_true", help="do not write the per-tick time series")
+    p.add_argument("--out", default="out/run", help="output directory (default out/run)")
     p.set_defaults(func=_run)
 
 
 def _run(args) -> int:
-    print("netsim run: the multi-train simulation is not yet available "
-          "(see `netsim profile` for one train)", file=sys.stderr)
+    cfg = RunConfig(timetable=args.timetable, line=args.line, vehicle=args.vehicle,
+                    services=DAY_TYPES if args.service == "all" else (args.service,),
+                    supply=args.supply, network=args.network, wess=args.wess, tariff=args.tariff,
+                    tick_s=args.dt_s, progress=True, record_series=not args.no_series)
+    print(f"netsim run {args.timetable}: {', '.join(cfg.services)}, {cfg.supply} supply, "
+          f"tick {cfg.tick_s:g} s", file=sys.stderr)
+    res = run_timetable(cfg)
+    out = prepare_out_dir(args.out)
+    write_outputs(res, out)
+    print_table(res, out)
     return 0
+
+
+def write_outputs(res, out) -> dict:
+    rows = [r for d in res.days.values() for r in d.stop_rows]
+    write_csv(out / "trips.csv", pd.DataFrame(rows))
+    write_csv(out / "trip_energy.csv",
+              pd.DataFrame([dict(service_id=s, **r) for s, d in res.days.items() for r in d.trip_rows]))
+    frames = []
+    for s, d in res.days.items():
+        if len(d.series.get("time_s", [])):
+            f = pd.DataFrame(d.series)
+            f.insert(0, "service_id", s)
+            f.insert(1, "trip_id", pd.Categorical.from_codes(f.pop("train"), d.trip_ids))
+            frames.append(f)
+    if frames:
+        series = pd.concat(frames, ignore_index=True)
+        series["service_id"] = series["service_id"].astype("category")
+        for c in ("chainage_m", "speed_m_per_s", "power_w", "voltage_v"):
+            series[c] = series[c].astype("float32")
+        tmp = out / ".tmp-train_series.parquet"
+        series.to_parquet(tmp, index=False)
+        tmp.replace(out / "train_series.parquet")
+    plot_train_graph(res.days, res.line, out / "train_graph.png")
+    summary = {
+        "timetable": str(res.config.timetable),
+        "line": res.line.name,
+        "supply": res.config.supply,
+        "tick_s": res.config.tick_s,
+        "service_days": {s: d.summary for s, d in res.days.items()},
+        "annual": res.annual,
+        "files": ["trips.csv", "trip_energy.csv", "train_series.parquet", "train_graph.png"],
+    }
+    summary.update(res.summary)
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+def print_table(res, out) -> None:
+    keys = [("trips", "trips", "{:,.0f}"), ("train_km", "train-km", "{:,.0f}"),
+            ("traction_energy_kwh", "traction [kWh]", "{:,.0f}"),
+            ("regenerated_energy_kwh", "regenerated [kWh]", "{:,.0f}"),
+            ("auxiliary_energy_kwh", "auxiliary [kWh]", "{:,.0f}"),
+            ("net_energy_kwh", "net [kWh]", "{:,.0f}"),
+            ("mean_delay_s", "mean delay [s]", "{:,.1f}"), ("max_delay_s", "max delay [s]", "{:,.1f}")]
+    cols = list(res.days) + ["year 2022"]
+    print(f"{'':20s}" + "".join(f"{c:>14s}" for c in cols))
+    for k, label, fmt in keys:
+        vals = [d.summary.get(k) for d in res.days.values()] + [res.annual.get(k)]
+        print(f"{label:20s}" + "".join(f"{fmt.format(v):>14s}" if v is not None else f"{'':>14s}"
+                                       for v in vals))
+    wall = sum(d.wall_s for d in res.days.values())
+    print(f"simulated in {wall:.1f} s; wrote {out}/summary.json, trips.csv, trip_energy.csv, "
+          "train_series.parquet, train_graph.png")

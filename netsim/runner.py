@@ -1,0 +1,151 @@
+"""The orchestrator of ``netsim run``: load and validate, simulate each service day,
+check each day's energy balance, annualise over the 2022 calendar, report.
+
+Library use::
+
+    from netsim.runner import RunConfig, run_timetable
+    result = run_timetable(RunConfig(timetable="timetables/babylon_2022.csv"))
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from netsim.calendar import DAY_TYPES, day_type_counts
+from netsim.errors import EnergyBalanceError, InputError
+from netsim.line import Line, load_line
+from netsim.paths import DATA_DIR, resolve_data_file
+from netsim.simulation import DayResult, DaySimulation, IdealSupply, SimOptions
+from netsim.units import J_PER_KWH
+from netsim.vehicle import TrainParams, load_vehicle, train_params
+
+BALANCE_TOLERANCE = 1e-3      # a ledger that does not close to 0.1 % is an error
+
+
+@dataclass
+class RunConfig:
+    timetable: str
+    line: str = str(DATA_DIR / "lines" / "babylon.yaml")
+    vehicle: str = str(DATA_DIR / "vehicles" / "m7_10car.yaml")
+    services: tuple[str, ...] = DAY_TYPES
+    supply: str = "ideal"
+    network: str | None = None
+    wess: str | None = None
+    tariff: str | None = None
+    tick_s: float = 1.0
+    year: int = 2022
+    progress: bool = False
+    record_series: bool = True
+    planner: Any = None
+
+
+@dataclass
+class RunResult:
+    config: RunConfig
+    line: Line
+    days: dict[str, DayResult]
+    annual: dict[str, Any]
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+class VehicleBook:
+    """TrainParams per (vehicle name, load), loaded once."""
+
+    def __init__(self, default_vehicle: str) -> None:
+        self.default = default_vehicle
+        self._files: dict[str, Any] = {}
+        self._params: dict[tuple[str, str], TrainParams] = {}
+
+    def get(self, vehicle: str | None, load: str | None) -> TrainParams:
+        name = vehicle or self.default
+        load = load or "peak"
+        key = (name, load)
+        tp = self._params.get(key)
+        if tp is None:
+            path = resolve_data_file(name, "vehicles")
+            if name not in self._files:
+                self._files[name] = load_vehicle(path)
+            tp = train_params(self._files[name], load, file=path)
+            self._params[key] = tp
+        return tp
+
+
+def make_supply(cfg: RunConfig, line: Line):
+    if cfg.supply == "ideal":
+        return IdealSupply()
+    if cfg.supply == "network":
+        from netsim.coupling import NetworkSupply
+        return NetworkSupply.from_files(cfg.network, cfg.wess, line)
+    raise InputError(f"unknown supply '{cfg.supply}' (expected ideal or network)", where="--supply")
+
+
+def check_day_balance(day: DayResult, tick_s: float) -> float:
+    """The day's ledger must close: tick series vs trip totals, and every segment's
+    mechanical ledger. Returns the relative error; raises EnergyBalanceError if it does not."""
+    s = day.summary
+    errs = [s.get("mechanical_balance_error", 0.0)]
+    if day.series and len(day.series.get("power_w", [])):
+        series_kwh = float(np.sum(day.series["power_w"]) * tick_s / J_PER_KWH)
+        ref = s["net_energy_kwh"]
+        errs.append(abs(series_kwh - ref) / max(abs(ref), 1.0))
+    if "energy_balance_error" in s:
+        errs.append(abs(s["energy_balance_error"]))
+    err = max(errs)
+    if not err <= BALANCE_TOLERANCE:
+        raise EnergyBalanceError(f"{day.service_id}: the energy ledger does not close "
+                                 f"(relative error {err:.2e} > {BALANCE_TOLERANCE:g})")
+    return err
+
+
+ADDITIVE_KEYS = ("trips", "train_km", "traction_energy_kwh", "regenerated_energy_kwh",
+                 "auxiliary_energy_kwh", "net_energy_kwh", "substation_energy_kwh",
+                 "regen_reused_by_trains_kwh", "regen_to_wess_kwh", "regen_burnt_kwh", "line_loss_kwh",
+                 "substation_loss_kwh", "wess_loss_kwh")
+
+
+def annualise(days: dict[str, DayResult], year: int) -> dict[str, Any]:
+    counts = day_type_counts(year)
+    out: dict[str, Any] = {"year": year, "days": counts}
+    missing = [d for d in DAY_TYPES if d not in days and counts[d]]
+    if missing:
+        out["note"] = f"service days not simulated (counted as zero): {', '.join(missing)}"
+    for k in ADDITIVE_KEYS:
+        vals = [days[d].summary.get(k) for d in days]
+        if all(v is None for v in vals):
+            continue
+        out[k] = sum(counts[d] * (days[d].summary.get(k) or 0.0) for d in days)
+    return out
+
+
+def run_timetable(cfg: RunConfig) -> RunResult:
+    from netsim.timetable import load_timetable
+    if not cfg.tick_s > 0:
+        raise InputError("must be positive", where="--dt-s")
+    line = load_line(resolve_data_file(cfg.line, "lines"))
+    tt = load_timetable(cfg.timetable, line)
+    book = VehicleBook(cfg.vehicle)
+    for trip in tt.trips:            # validate every vehicle and load before simulating
+        book.get(trip.vehicle, trip.load)
+    supply = make_supply(cfg, line)
+    days: dict[str, DayResult] = {}
+    planner = cfg.planner
+    for service in cfg.services:
+        trips = list(tt.by_service(service))
+        if not trips:
+            continue
+        sim = DaySimulation(line, trips, lambda t: book.get(t.vehicle, t.load),
+                            SimOptions(tick_s=cfg.tick_s, progress=cfg.progress,
+                                       record_series=cfg.record_series),
+                            supply=supply, planner=planner, service_id=service)
+        planner = sim.planner                     # plans are shared between the days
+        day = sim.run()
+        day.summary["energy_check_error"] = check_day_balance(day, cfg.tick_s)
+        days[service] = day
+    if not days:
+        raise InputError(f"no trips for the service days {', '.join(cfg.services)}", file=cfg.timetable)
+    annual = annualise(days, cfg.year)
+    return RunResult(cfg, line, days, annual)
