@@ -1,0 +1,520 @@
+"""Timetables: the CSV format, its loader (every row checked) and its writer.
+
+The format (documented for users in ``timetables/README.md``) has one row per (trip, stop):
+
+``service_id, trip_id, direction, stop_sequence, station, arrival_time, departure_time``
+and the optional ``vehicle`` and ``load``.
+
+- ``service_id`` is the service day type: ``weekday``, ``saturday`` or ``sunday``
+  (:mod:`netsim.calendar` maps each 2022 date to one; holidays run Sunday service).
+- ``direction``: ``eastbound`` (increasing chainage, Jamaica -> Seaford) or ``westbound``.
+- ``stop_sequence``: 1, 2, 3, ... along the trip, no gaps or repeats.
+- ``station``: a station code of the line file; a station passed without stopping is omitted.
+- times ``HH:MM:SS`` after midnight of the service day; 24:00:00 and later are allowed (GTFS).
+  First stop: ``arrival_time`` empty (the trip starts there) or at/before the departure (a dwell
+  at the origin). Last stop: ``departure_time`` empty (the trip ends there) or equal to the
+  arrival. Intermediate stops need both, arrival <= departure.
+
+:func:`load_timetable` checks every row against a :class:`~netsim.line.Line` and reports all
+problems at once, each with its CSV line number (the header is line 1), in one
+:class:`~netsim.errors.InputError`. :func:`write_timetable` writes a :class:`Timetable` so that
+load -> write -> load round-trips, and a second write is byte-identical to the first.
+
+The data model is frozen dataclasses with times in seconds after midnight of the service day [s].
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import re
+import tempfile
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Iterator, Mapping
+
+from netsim.calendar import DAY_TYPES, dates_of_year, service_day_type
+from netsim.errors import InputError
+
+REQUIRED_COLUMNS = ("service_id", "trip_id", "direction", "stop_sequence", "station",
+                    "arrival_time", "departure_time")
+OPTIONAL_COLUMNS = ("vehicle", "load")
+COLUMNS = REQUIRED_COLUMNS + OPTIONAL_COLUMNS
+SERVICE_IDS = DAY_TYPES                       # weekday, saturday, sunday
+DIRECTIONS = ("eastbound", "westbound")
+DIRECTION_SIGN = {"eastbound": +1, "westbound": -1}   # sign of the chainage change
+#: Problems listed in full in one error message; the rest are counted.
+MAX_LISTED_PROBLEMS = 20
+#: Latest time of day accepted [h]: a service day's trips end before 48:00:00.
+MAX_HOURS = 47
+
+_TIME_RE = re.compile(r"^(\d{1,2}):([0-5]\d):([0-5]\d)$")
+_TOKEN_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
+
+
+# ----------------------------------------------------------------------------- data model
+
+@dataclass(frozen=True)
+class Stop:
+    """A scheduled call at a station; times [s] after midnight of the service day."""
+
+    station: str
+    arrival_s: float | None
+    departure_s: float | None
+    stop_sequence: int
+
+    @property
+    def time_in_s(self) -> float:
+        """Arrival, or the departure where the trip starts here [s]."""
+        return self.arrival_s if self.arrival_s is not None else self.departure_s  # type: ignore[return-value]
+
+    @property
+    def time_out_s(self) -> float:
+        """Departure, or the arrival where the trip ends here [s]."""
+        return self.departure_s if self.departure_s is not None else self.arrival_s  # type: ignore[return-value]
+
+    @property
+    def dwell_s(self) -> float:
+        """Scheduled dwell [s] (0 where one of the times is absent)."""
+        return self.time_out_s - self.time_in_s
+
+
+@dataclass(frozen=True)
+class Leg:
+    """A scheduled run between two consecutive stops of a trip."""
+
+    origin: str
+    destination: str
+    departure_s: float
+    arrival_s: float
+
+    @property
+    def running_time_s(self) -> float:
+        """Scheduled running time, departure to arrival [s]."""
+        return self.arrival_s - self.departure_s
+
+
+@dataclass(frozen=True)
+class Trip:
+    trip_id: str
+    service_id: str
+    direction: str
+    stops: tuple[Stop, ...]
+    vehicle: str | None = None
+    load: str | None = None
+
+    @property
+    def direction_sign(self) -> int:
+        """+1 eastbound (increasing chainage), -1 westbound."""
+        return DIRECTION_SIGN[self.direction]
+
+    @property
+    def origin(self) -> str:
+        return self.stops[0].station
+
+    @property
+    def destination(self) -> str:
+        return self.stops[-1].station
+
+    @property
+    def first_departure_s(self) -> float:
+        """Departure from the first stop [s after midnight of the service day]."""
+        return self.stops[0].time_out_s
+
+    @property
+    def last_arrival_s(self) -> float:
+        """Arrival at the last stop [s]."""
+        return self.stops[-1].time_in_s
+
+    def legs(self) -> tuple[Leg, ...]:
+        """The runs between consecutive stops, with their scheduled running times."""
+        return tuple(Leg(a.station, b.station, a.time_out_s, b.time_in_s)
+                     for a, b in zip(self.stops, self.stops[1:]))
+
+    def time_at(self, station: str) -> Stop:
+        """The stop of this trip at a station (KeyError if it does not call there)."""
+        for s in self.stops:
+            if s.station == station:
+                return s
+        raise KeyError(f"trip {self.trip_id} does not call at {station}")
+
+
+@dataclass(frozen=True)
+class Timetable:
+    """A set of trips (any service day types), ordered as in the file."""
+
+    trips: tuple[Trip, ...]
+    source: str | None = None
+    _index: Mapping[str, Trip] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_index", {t.trip_id: t for t in self.trips})
+
+    def __len__(self) -> int:
+        return len(self.trips)
+
+    def __iter__(self) -> Iterator[Trip]:
+        return iter(self.trips)
+
+    @property
+    def service_ids(self) -> tuple[str, ...]:
+        """The day types present, in the order weekday, saturday, sunday."""
+        present = {t.service_id for t in self.trips}
+        return tuple(d for d in SERVICE_IDS if d in present)
+
+    def by_service(self, day_type: str) -> tuple[Trip, ...]:
+        """The trips of one service day type, sorted by first departure (then trip_id)."""
+        if day_type not in SERVICE_IDS:
+            raise InputError(f"unknown service day type {day_type!r} (expected one of "
+                             f"{', '.join(SERVICE_IDS)})", where="--service")
+        return tuple(sorted((t for t in self.trips if t.service_id == day_type),
+                            key=lambda t: (t.first_departure_s, t.trip_id)))
+
+    def trip(self, trip_id: str) -> Trip:
+        """The trip with this id (KeyError if none)."""
+        return self._index[trip_id]
+
+
+# ----------------------------------------------------------------------------- times
+
+def parse_time(text: str) -> float:
+    """``HH:MM:SS`` (H:MM:SS accepted; hours up to 47) -> seconds after midnight [s]."""
+    m = _TIME_RE.match(text)
+    if not m or int(m.group(1)) > MAX_HOURS:
+        raise ValueError(f"bad time {text!r}: expected HH:MM:SS (00:00:00-{MAX_HOURS}:59:59)")
+    h, mi, s = (int(g) for g in m.groups())
+    return float(3600 * h + 60 * mi + s)
+
+
+def format_time(seconds: float) -> str:
+    """Seconds after midnight [s] (whole seconds) -> ``HH:MM:SS``."""
+    total = int(round(seconds))
+    if abs(total - seconds) > 1e-6 or total < 0:
+        raise ValueError(f"times must be whole non-negative seconds, got {seconds!r}")
+    h, rem = divmod(total, 3600)
+    return f"{h:02d}:{rem // 60:02d}:{rem % 60:02d}"
+
+
+# ----------------------------------------------------------------------------- loader
+
+@dataclass
+class _Row:
+    line: int
+    service_id: str
+    trip_id: str
+    direction: str
+    seq: int | None
+    station: str
+    station_ok: bool
+    arrival: float | None
+    departure: float | None
+    times_ok: bool
+    vehicle: str | None
+    load: str | None
+
+
+def _problem_error(problems: list[tuple[int, str]], file: str | None) -> InputError:
+    problems = sorted(problems, key=lambda p: p[0])
+    n = len(problems)
+    lines = [f"{n} problem{'s' if n != 1 else ''} in the timetable:"]
+    lines += [f"  line {ln}: {msg}" for ln, msg in problems[:MAX_LISTED_PROBLEMS]]
+    if n > MAX_LISTED_PROBLEMS:
+        lines.append(f"  ... and {n - MAX_LISTED_PROBLEMS} more")
+    return InputError("\n".join(lines), file=file)
+
+
+def _read_text(path: Path) -> str:
+    if not path.exists():
+        raise InputError("file not found", file=path)
+    if path.is_dir():
+        raise InputError("is a directory, expected a timetable CSV file", file=path)
+    data = path.read_bytes()
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = data[: e.start].count(b"\n") + 1
+        raise _problem_error([(line, f"not UTF-8 text (byte {e.start} is 0x{data[e.start]:02x}); "
+                                     "save the file as UTF-8")], str(path)) from None
+
+
+def load_timetable(path: str | Path, line: Any) -> Timetable:
+    """Load and check a timetable CSV against a line (:class:`netsim.line.Line`).
+
+    Every row is checked; all problems are reported together, with CSV line numbers, in one
+    :class:`InputError` (first line: how many problems; at most 20 listed).
+    """
+    path = Path(path)
+    text = _read_text(path)
+    return parse_timetable(text, line, source=str(path))
+
+
+def parse_timetable(text: str, line: Any, source: str | None = None) -> Timetable:
+    """Parse and check timetable CSV text (see :func:`load_timetable`)."""
+    if not text.strip():
+        raise _problem_error([(1, "empty file: expected a header line with the columns "
+                                  + ", ".join(REQUIRED_COLUMNS))], source)
+    problems: list[tuple[int, str]] = []
+    reader = csv.reader(io.StringIO(text, newline=""))
+    header = [h.strip() for h in next(reader)]
+    missing = [c for c in REQUIRED_COLUMNS if c not in header]
+    unknown = [c for c in header if c not in COLUMNS]
+    dups = sorted(c for c, k in Counter(header).items() if k > 1)
+    if missing:
+        problems.append((1, f"missing column{'s' if len(missing) > 1 else ''}: {', '.join(missing)}"))
+    if unknown:
+        problems.append((1, f"unknown column{'s' if len(unknown) > 1 else ''}: "
+                            f"{', '.join(repr(c) for c in unknown)} (allowed: {', '.join(COLUMNS)})"))
+    if dups:
+        problems.append((1, f"repeated column{'s' if len(dups) > 1 else ''}: {', '.join(dups)}"))
+    if problems:
+        raise _problem_error(problems, source)
+    col = {c: header.index(c) for c in header}
+    codes = set(line.codes)
+    chain = {s.code: s.chainage_m for s in line.stations}
+
+    rows: list[_Row] = []
+    for rec in reader:
+        ln = reader.line_num
+        if not rec or all(not f.strip() for f in rec):
+            continue                                   # blank line
+        if len(rec) != len(header):
+            problems.append((ln, f"expected {len(header)} fields, got {len(rec)}"))
+            continue
+        get = {c: rec[i].strip() for c, i in col.items()}
+        sid, tid, dirn = get["service_id"], get["trip_id"], get["direction"]
+        if sid not in SERVICE_IDS:
+            problems.append((ln, f"unknown service_id {sid!r} (expected {', '.join(SERVICE_IDS)})"))
+        if not tid:
+            problems.append((ln, "empty trip_id"))
+        if dirn not in DIRECTIONS:
+            problems.append((ln, f"unknown direction {dirn!r} (expected {' or '.join(DIRECTIONS)})"))
+        seq: int | None = None
+        try:
+            seq = int(get["stop_sequence"])
+            if seq < 1:
+                raise ValueError
+        except ValueError:
+            problems.append((ln, f"bad stop_sequence {get['stop_sequence']!r}: expected a whole "
+                                 "number 1, 2, 3, ..."))
+            seq = None
+        st = get["station"]
+        st_ok = st in codes
+        if not st_ok:
+            problems.append((ln, f"unknown station {st!r} (the line has {', '.join(line.codes)})"))
+        times: dict[str, float | None] = {}
+        t_ok = True
+        for key in ("arrival_time", "departure_time"):
+            raw = get[key]
+            if not raw:
+                times[key] = None
+                continue
+            try:
+                times[key] = parse_time(raw)
+            except ValueError as e:
+                problems.append((ln, f"{key}: {e}"))
+                times[key] = None
+                t_ok = False
+        if times["arrival_time"] is None and times["departure_time"] is None and t_ok:
+            problems.append((ln, "no arrival_time and no departure_time"))
+            t_ok = False
+        opt = {}
+        for key in OPTIONAL_COLUMNS:
+            v = get.get(key, "") or None
+            if v is not None and not _TOKEN_RE.match(v):
+                problems.append((ln, f"bad {key} {v!r}: expected a name of letters, digits, _ . -"))
+            opt[key] = v
+        rows.append(_Row(ln, sid, tid, dirn, seq, st, st_ok, times["arrival_time"],
+                         times["departure_time"], t_ok, opt["vehicle"], opt["load"]))
+
+    if not rows and not problems:
+        problems.append((1, "no trips: the file has a header but no rows"))
+
+    # group rows into trips, in order of first appearance
+    groups: dict[str, list[_Row]] = {}
+    for r in rows:
+        if r.trip_id:
+            groups.setdefault(r.trip_id, []).append(r)
+
+    trips: list[Trip] = []
+    for tid, rs in groups.items():
+        first = rs[0]
+        ok = True
+        for r in rs[1:]:
+            if r.service_id != first.service_id:
+                problems.append((r.line, f"trip {tid}: trip_id already used by a trip of service "
+                                         f"{first.service_id!r} (line {first.line}); trip ids must be "
+                                         f"unique across services, this row says {r.service_id!r}"))
+                ok = False
+            for attr in ("direction", "vehicle", "load"):
+                a, b = getattr(first, attr), getattr(r, attr)
+                if a != b:
+                    problems.append((r.line, f"trip {tid}: {attr} {b or '(empty)'!r} differs from "
+                                             f"{a or '(empty)'!r} on line {first.line}"))
+                    ok = False
+        if len(rs) < 2:
+            problems.append((first.line, f"trip {tid}: a trip needs at least 2 stops, it has {len(rs)}"))
+            ok = False
+        if any(r.seq is None for r in rs):
+            ok = False
+            trips_rows = []
+        else:
+            trips_rows = sorted(rs, key=lambda r: (r.seq, r.line))
+            seen: dict[int, int] = {}
+            for i, r in enumerate(trips_rows):
+                if r.seq in seen:
+                    problems.append((r.line, f"trip {tid}: duplicate stop_sequence {r.seq} "
+                                             f"(also on line {seen[r.seq]})"))
+                    ok = False
+                    continue
+                seen[r.seq] = r.line
+            expected = 1
+            for r in trips_rows:
+                if r.seq == expected - 1:      # duplicate, reported above
+                    continue
+                if r.seq != expected:
+                    gap = (f"{expected}" if r.seq == expected + 1 else f"{expected}-{r.seq - 1}")
+                    problems.append((r.line, f"trip {tid}: stop_sequence {r.seq} leaves a gap "
+                                             f"({gap} missing); expected 1, 2, 3, ..."))
+                    ok = False
+                expected = r.seq + 1
+        if not trips_rows or any(r.seq is None for r in rs):
+            continue
+        sign = DIRECTION_SIGN.get(first.direction)
+        n = len(trips_rows)
+        # station order along the direction of travel
+        if sign is not None and all(r.station_ok for r in trips_rows) and n >= 2:
+            steps = [chain[b.station] - chain[a.station] for a, b in zip(trips_rows, trips_rows[1:])]
+            if all(d * sign < 0 for d in steps):
+                problems.append((trips_rows[1].line,
+                                 f"trip {tid} runs against its direction: {first.direction} means "
+                                 f"{'increasing' if sign > 0 else 'decreasing'} chainage, but "
+                                 f"{trips_rows[0].station} -> {trips_rows[-1].station} goes the other way"))
+                ok = False
+            else:
+                for (a, b), d in zip(zip(trips_rows, trips_rows[1:]), steps):
+                    if d * sign <= 0:
+                        what = "calls at the same station twice" if d == 0 else "jumps back"
+                        problems.append((b.line, f"trip {tid} {what}: {a.station} (line {a.line}) -> "
+                                                 f"{b.station} is not {first.direction}"))
+                        ok = False
+        # times along the trip
+        for i, r in enumerate(trips_rows):
+            if not r.times_ok:
+                ok = False
+                continue
+            is_first, is_last = i == 0, i == n - 1
+            if r.departure is None and not is_last:
+                problems.append((r.line, f"trip {tid}: departure_time missing at {r.station} "
+                                         "(only the last stop may leave it empty)"))
+                ok = False
+            if r.arrival is None and not is_first:
+                problems.append((r.line, f"trip {tid}: arrival_time missing at {r.station} "
+                                         "(only the first stop may leave it empty)"))
+                ok = False
+            if r.arrival is not None and r.departure is not None:
+                if r.departure < r.arrival:
+                    problems.append((r.line, f"trip {tid}: departure {format_time(r.departure)} before "
+                                             f"arrival {format_time(r.arrival)} at {r.station}"))
+                    ok = False
+                elif is_last and r.departure != r.arrival and n > 1:
+                    problems.append((r.line, f"trip {tid}: at the last stop {r.station} departure_time "
+                                             "must be empty or equal to arrival_time"))
+                    ok = False
+        for a, b in zip(trips_rows, trips_rows[1:]):
+            if not (a.times_ok and b.times_ok):
+                continue
+            t_out = a.departure if a.departure is not None else a.arrival
+            t_in = b.arrival if b.arrival is not None else b.departure
+            if t_out is not None and t_in is not None and t_in <= t_out:
+                problems.append((b.line, f"trip {tid}: times go backwards: arrival {format_time(t_in)} "
+                                         f"at {b.station} is not after departure {format_time(t_out)} "
+                                         f"from {a.station} (line {a.line})"))
+                ok = False
+        if ok:
+            trips.append(Trip(tid, first.service_id, first.direction,
+                              tuple(Stop(r.station, r.arrival, r.departure, r.seq) for r in trips_rows),
+                              first.vehicle, first.load))
+    if problems:
+        raise _problem_error(problems, source)
+    return Timetable(tuple(trips), source)
+
+
+# ----------------------------------------------------------------------------- writer
+
+def timetable_rows(tt: Timetable) -> Iterator[list[str]]:
+    """The CSV rows (header first) of a timetable, as :func:`write_timetable` writes them."""
+    opt = [c for c in OPTIONAL_COLUMNS if any(getattr(t, c) is not None for t in tt.trips)]
+    yield list(REQUIRED_COLUMNS) + opt
+    for t in tt.trips:
+        for s in t.stops:
+            yield ([t.service_id, t.trip_id, t.direction, str(s.stop_sequence), s.station,
+                    "" if s.arrival_s is None else format_time(s.arrival_s),
+                    "" if s.departure_s is None else format_time(s.departure_s)]
+                   + [getattr(t, c) or "" for c in opt])
+
+
+def timetable_csv(tt: Timetable) -> str:
+    """The timetable as CSV text (``\\n`` line ends; optional columns only where used)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    for row in timetable_rows(tt):
+        w.writerow(row)
+    return buf.getvalue()
+
+
+def write_timetable(tt: Timetable, path: str | Path) -> Path:
+    """Write a timetable CSV atomically (a temp file renamed); returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = timetable_csv(tt)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".csv")
+    with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+    return path
+
+
+# ----------------------------------------------------------------------------- calendar helpers
+
+def trips_per_hour(trips: Iterable[Trip], station: str, *, at: str = "departure") -> Counter:
+    """How many of ``trips`` call at ``station`` in each clock hour (0..47) of the service day.
+
+    ``at`` = "departure" counts by the departure time there (arrival if the trip ends there),
+    "arrival" by the arrival (departure if it starts there).
+    """
+    c: Counter = Counter()
+    for t in trips:
+        for s in t.stops:
+            if s.station == station:
+                sec = s.time_out_s if at == "departure" else s.time_in_s
+                c[int(sec // 3600)] += 1
+    return c
+
+
+def annual_trips_by_period(tt: Timetable, tariff: Any, *, year: int = 2022,
+                           direction: str | None = "eastbound") -> dict[str, int]:
+    """Trips a year per tariff period, each counted at its departure from its first stop.
+
+    Every date of ``year`` runs the trips of its service day type
+    (:func:`netsim.calendar.service_day_type`); the period comes from the tariff's
+    ``period_codes((dates, seconds))`` (the vectorised form of ``period_of(datetime)``; times
+    beyond 24:00:00 fall on the next date).
+    """
+    import numpy as np
+
+    per_type = {d: [t.first_departure_s for t in tt.trips
+                    if t.service_id == d and (direction is None or t.direction == direction)]
+                for d in SERVICE_IDS}
+    dates, secs = [], []
+    for day in dates_of_year(year):
+        deps = per_type[service_day_type(day)]
+        dates += [np.datetime64(day, "D")] * len(deps)
+        secs += deps
+    out = {name: 0 for name in tariff.period_names}
+    if secs:
+        codes = tariff.period_codes((np.array(dates, dtype="datetime64[D]"), np.array(secs, dtype=float)))
+        for code, k in zip(*np.unique(codes, return_counts=True)):
+            out[tariff.period_names[int(code)]] = int(k)
+    return out
