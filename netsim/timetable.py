@@ -275,12 +275,15 @@ def parse_timetable(text: str, line: Any, source: str | None = None) -> Timetabl
     chain = {s.code: s.chainage_m for s in line.stations}
 
     rows: list[_Row] = []
+    broken: set[str] = set()           # trips with an unreadable row: no trip-level checks
     for rec in reader:
         ln = reader.line_num
         if not rec or all(not f.strip() for f in rec):
             continue                                   # blank line
         if len(rec) != len(header):
             problems.append((ln, f"expected {len(header)} fields, got {len(rec)}"))
+            if len(rec) > col["trip_id"]:
+                broken.add(rec[col["trip_id"]].strip())   # skip follow-on trip checks
             continue
         get = {c: rec[i].strip() for c, i in col.items()}
         sid, tid, dirn = get["service_id"], get["trip_id"], get["direction"]
@@ -319,6 +322,11 @@ def parse_timetable(text: str, line: Any, source: str | None = None) -> Timetabl
         if times["arrival_time"] is None and times["departure_time"] is None and t_ok:
             problems.append((ln, "no arrival_time and no departure_time"))
             t_ok = False
+        arr, dep = times["arrival_time"], times["departure_time"]
+        if arr is not None and dep is not None and dep < arr:
+            problems.append((ln, f"trip {tid}: departure {format_time(dep)} before arrival "
+                                 f"{format_time(arr)} at {st}"))
+            t_ok = False
         opt = {}
         for key in OPTIONAL_COLUMNS:
             v = get.get(key, "") or None
@@ -353,12 +361,13 @@ def parse_timetable(text: str, line: Any, source: str | None = None) -> Timetabl
                     problems.append((r.line, f"trip {tid}: {attr} {b or '(empty)'!r} differs from "
                                              f"{a or '(empty)'!r} on line {first.line}"))
                     ok = False
+        if not ok or tid in broken:
+            continue                           # rows of different trips mixed: no further checks
         if len(rs) < 2:
             problems.append((first.line, f"trip {tid}: a trip needs at least 2 stops, it has {len(rs)}"))
-            ok = False
+            continue
         if any(r.seq is None for r in rs):
-            ok = False
-            trips_rows = []
+            continue
         else:
             trips_rows = sorted(rs, key=lambda r: (r.seq, r.line))
             seen: dict[int, int] = {}
@@ -379,8 +388,8 @@ def parse_timetable(text: str, line: Any, source: str | None = None) -> Timetabl
                                              f"({gap} missing); expected 1, 2, 3, ..."))
                     ok = False
                 expected = r.seq + 1
-        if not trips_rows or any(r.seq is None for r in rs):
-            continue
+        if not ok:
+            continue                           # sequence problems: order checks would mislead
         sign = DIRECTION_SIGN.get(first.direction)
         n = len(trips_rows)
         # station order along the direction of travel
@@ -414,11 +423,7 @@ def parse_timetable(text: str, line: Any, source: str | None = None) -> Timetabl
                                          "(only the first stop may leave it empty)"))
                 ok = False
             if r.arrival is not None and r.departure is not None:
-                if r.departure < r.arrival:
-                    problems.append((r.line, f"trip {tid}: departure {format_time(r.departure)} before "
-                                             f"arrival {format_time(r.arrival)} at {r.station}"))
-                    ok = False
-                elif is_last and r.departure != r.arrival and n > 1:
+                if is_last and r.departure != r.arrival:
                     problems.append((r.line, f"trip {tid}: at the last stop {r.station} departure_time "
                                              "must be empty or equal to arrival_time"))
                     ok = False
