@@ -240,11 +240,14 @@ def _read_text(path: Path) -> str:
 
 
 def load_timetable(path: str | Path, line: Any) -> Timetable:
-    """Load and check a timetable CSV against a line (:class:`netsim.line.Line`).
+    """Load and check a timetable CSV against a line (:class:`netsim.line.Line`, or a line file path).
 
     Every row is checked; all problems are reported together, with CSV line numbers, in one
     :class:`InputError` (first line: how many problems; at most 20 listed).
     """
+    if isinstance(line, (str, Path)):
+        from netsim.line import load_line
+        line = load_line(line)
     path = Path(path)
     text = _read_text(path)
     return parse_timetable(text, line, source=str(path))

@@ -68,3 +68,17 @@ def test_follow_case_follower_meets_a_red_signal(line, tp):
     clear_s = float(arr["time_s"][i])
     assert 65 <= clear_s <= 80, clear_s
     assert lead.first_departure_s + clear_s > fol.first_departure_s
+
+
+@pytest.mark.parametrize("name", ["babylon_2022", "two_train_sync", "two_train_sync_shifted",
+                                  "two_train_follow"])
+def test_bundled_files_are_in_the_writers_canonical_form(line, name):
+    from netsim.timetable import timetable_csv
+    path = f"timetables/{name}.csv"
+    with open(path, encoding="utf-8", newline="") as fh:
+        assert timetable_csv(load_timetable(path, line)) == fh.read()
+
+
+def test_line_may_be_given_as_a_path():
+    tt = load_timetable("timetables/two_train_sync.csv", "data/lines/babylon.yaml")
+    assert len(tt) == 2
