@@ -81,7 +81,7 @@ def plot_train_graph(days: dict, line, path: Path) -> None:
                 ax.plot(ts, xs, lw=0.7, color="tab:red" if ks[0] == 0 else "tab:blue")
         ax.set_yticks(chain, codes, fontsize=7)
         ax.set_ylabel("station")
-        ax.set_xlim(4, 26)
+        ax.set_xlim(4, 27)
         ax.grid(alpha=0.3)
         ax.set_title(f"{service}: {day.trips} trips (red eastbound, blue westbound)", fontsize=9)
     axes[-1, 0].set_xlabel("time of day [h]")

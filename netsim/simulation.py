@@ -168,6 +168,9 @@ class TrainOnLine:
         self.first_step_pending = False
         self.done = False
         self.index = -1
+        self.on_line_since = 0.0
+        self.ready_at = 0.0
+        self.arrival_time = None
 
     # position of the head [m chainage]
     @property
@@ -301,9 +304,9 @@ class DaySimulation:
         self.mech_scale_j = 0.0
 
     # ------------------------------------------------------------------ tracing
-    def trace(self, trip_id: str, what: str, where: str = "") -> None:
+    def trace(self, trip_id: str, what: str, where: str = "", at: float | None = None) -> None:
         if self.opt.trace:
-            self.events.append((round(self.env.now, 6), trip_id, what, where))
+            self.events.append((round(self.env.now if at is None else at, 6), trip_id, what, where))
 
     # ------------------------------------------------------------------ processes
     def _trip_process(self, trip, tp: TrainParams):
@@ -316,6 +319,7 @@ class DaySimulation:
         if first_dep > env.now:
             yield env.timeout(first_dep - env.now)
         env.process(self._block_process(tr))
+        tr.on_line_since = env.now
         self.on_line.append(tr)
         self._kick()
         for i in range(len(trip.stops) - 1):
@@ -336,6 +340,7 @@ class DaySimulation:
             tr.seg = i
             tr.seg_origin_m = tr.chain[i]
             tr.run = SegmentRun(tp, path, plan, curves=curves)
+            tr.ready_at = env.now
             tr.ma_key = None
             tr.update_ma()
             tr.first_step_pending = True
@@ -380,10 +385,9 @@ class DaySimulation:
             if not self.on_line:
                 self._wake = env.event()
                 yield self._wake
-                # tick at the instant of waking, after the other events of that instant
-                yield _LateTimeout(env, 0.0)
-            self._tick(env.now, dt)
+            # the tick at t steps every train over (t - dt, t], after all other events at t
             yield _LateTimeout(env, dt)
+            self._tick(env.now - dt, dt)
 
     # ------------------------------------------------------------------ the tick
     def _tick(self, t: float, dt: float) -> None:
@@ -419,8 +423,9 @@ class DaySimulation:
             tr.release_cleared_blocks()
         if self.opt.record_series:
             s = self._series
+            t_end = t + dt
             for tr in trains:
-                s["time_s"].append(t)
+                s["time_s"].append(t_end)
                 s["train"].append(tr.index)
                 s["chainage_m"].append(tr.head_m)
                 s["speed_m_per_s"].append(tr.speed)
@@ -433,7 +438,11 @@ class DaySimulation:
     def _step_train(self, tr: TrainOnLine, t: float, dt: float, cap: float | None):
         run = tr.run
         aux = tr.tp.auxiliary_power_w
-        if run is None or run.arrived or tr.arrived_event is None or tr.arrived_event.triggered:
+        if t < tr.on_line_since - 1e-9:          # joined the line during this interval
+            tr.tick_power_w = tr.tick_trac_w = tr.tick_regen_w = 0.0
+            return None
+        if run is None or run.arrived or tr.arrived_event is None or tr.arrived_event.triggered \
+                or tr.ready_at > t + 1e-9:
             # dwelling (or waiting to depart): auxiliaries only
             tr.energy["aux_j"] += aux * dt
             tr.tick_power_w = aux
@@ -450,7 +459,7 @@ class DaySimulation:
         if tr.first_step_pending and run.s > s0:
             tr.records[tr.seg].dep = t        # it starts moving in this tick
             tr.first_step_pending = False
-            self.trace(tr.trip.trip_id, "depart", tr.records[tr.seg].station)
+            self.trace(tr.trip.trip_id, "depart", tr.records[tr.seg].station, at=t)
         if run.arrived:
             tr.arrival_time = t + used
         d_tr = tt.traction_elec_j - e_tr0
@@ -489,12 +498,13 @@ class DaySimulation:
             env.run(until=min(env.now + step, t_end))
             if self.opt.progress:
                 pct = int(100 * len(self._finished) / len(order))
-                if pct != last_print:
+                tty = sys.stderr.isatty()
+                if pct != last_print and (tty or pct // 25 != last_print // 25):
                     last_print = pct
-                    print(f"\r  {self.service_id or 'day'}: {fmt_hms(env.now)}  "
+                    print(f"{chr(13) if tty else ''}  {self.service_id or 'day'}: {fmt_hms(env.now)}  "
                           f"{len(self._finished)}/{len(order)} trips  ({pct} %)",
-                          end="", file=sys.stderr, flush=True)
-        if self.opt.progress:
+                          end="" if tty else "\n", file=sys.stderr, flush=True)
+        if self.opt.progress and sys.stderr.isatty():
             print(file=sys.stderr)
         if len(self._finished) < len(order):
             stuck = [tr.trip.trip_id for tr in self.on_line][:5]
@@ -533,6 +543,7 @@ class DaySimulation:
                     "scheduled_arrival_s": r.sched_arr, "scheduled_departure_s": r.sched_dep,
                     "simulated_arrival_s": r.arr, "simulated_departure_s": r.dep,
                     "arrival_delay_s": arr_delay, "departure_delay_s": dep_delay,
+                    "plan": r.plan,
                 })
             e = tr.energy
             trip_rows.append({
