@@ -125,6 +125,12 @@ def run_timetable(cfg: RunConfig) -> RunResult:
     from netsim.timetable import load_timetable
     if not cfg.tick_s > 0:
         raise InputError("must be positive", where="--dt-s")
+    if cfg.tariff:       # fail before simulating, not after
+        from optimise.tariffs import load_tariff
+        load_tariff(resolve_data_file(cfg.tariff, "tariffs"))
+        if set(cfg.services) != set(DAY_TYPES):
+            raise InputError("pricing a year needs every service day type (--service all)",
+                             where="--tariff")
     line = load_line(resolve_data_file(cfg.line, "lines"))
     tt = load_timetable(cfg.timetable, line)
     book = VehicleBook(cfg.vehicle)
@@ -148,4 +154,9 @@ def run_timetable(cfg: RunConfig) -> RunResult:
     if not days:
         raise InputError(f"no trips for the service days {', '.join(cfg.services)}", file=cfg.timetable)
     annual = annualise(days, cfg.year)
+    if cfg.tariff:
+        from netsim.pricing import price_run
+        from optimise.tariffs import load_tariff
+        annual["tariff"] = price_run(days, load_tariff(resolve_data_file(cfg.tariff, "tariffs")),
+                                     cfg.tick_s, cfg.year)
     return RunResult(cfg, line, days, annual)

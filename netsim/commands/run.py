@@ -92,6 +92,13 @@ def print_table(res, out) -> None:
         vals = [d.summary.get(k) for d in res.days.values()] + [res.annual.get(k)]
         print(f"{label:20s}" + "".join(f"{fmt.format(v):>14s}" if v is not None else f"{'':>14s}"
                                        for v in vals))
+    tar = res.annual.get("tariff")
+    if tar:
+        cost = tar.get("total_cost_usd")
+        print(f"2022 under {tar['tariff']}: {tar['annual_energy_kwh']:,.0f} kWh from the supply"
+              + (f", ${cost:,.0f}" if cost is not None else "")
+              + (f" (demand charges ${tar['demand_cost_usd']:,.0f})" if "demand_cost_usd" in tar else "")
+              + f", CO2 {tar['co2_kg'] / 1000:,.0f} t ({tar['co2_lb']:,.0f} lb)")
     wall = sum(d.wall_s for d in res.days.values())
     print(f"simulated in {wall:.1f} s; wrote {out}/summary.json, trips.csv, trip_energy.csv, "
           "train_series.parquet, train_graph.png")
