@@ -1,0 +1,178 @@
+"""Schema and loaders of the DC traction network files (``data/networks/*.yaml``).
+
+Every field carries its unit in its name; unknown keys and impossible values are
+rejected with the field path (see :mod:`netsim.schema`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, field_validator, model_validator
+
+from netsim.errors import InputError
+from netsim.schema import Strict, load_model
+
+SCHEMA_VERSION = 1
+
+
+class SubstationConfig(Strict):
+    """A rectifier substation: no-load voltage behind an equivalent source resistance."""
+
+    name: str = Field(min_length=1)
+    chainage_m: float
+    no_load_voltage_v: float = Field(gt=0)
+    source_resistance_ohm: float = Field(gt=0)
+    # a diode rectifier cannot take power back; a reversible (inverting) one can
+    reversible: bool = False
+
+
+class ConductorConfig(Strict):
+    """Resistances per km of ONE track: its conductor (third) rail and its return (running) rails."""
+
+    third_rail_ohm_per_km: float = Field(gt=0)
+    return_ohm_per_km: float = Field(ge=0)
+
+
+class TrainLimitsConfig(Strict):
+    """Voltage limits at a train's shoe [V] (EN 50163 style)."""
+
+    max_voltage_v: float = Field(gt=0)           # regeneration is clamped here
+    current_limit_start_v: float = Field(gt=0)   # traction power starts to fall below this
+    min_voltage_v: float = Field(gt=0)           # traction power is zero at and below this
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "TrainLimitsConfig":
+        if not self.min_voltage_v < self.current_limit_start_v < self.max_voltage_v:
+            raise ValueError("need min_voltage_v < current_limit_start_v < max_voltage_v, got "
+                             f"{self.min_voltage_v} / {self.current_limit_start_v} / "
+                             f"{self.max_voltage_v}")
+        return self
+
+
+class WessConfig(Strict):
+    """A wayside energy storage system connected to every track at ``chainage_m``."""
+
+    name: str = Field(min_length=1)
+    chainage_m: float
+    energy_kwh: float = Field(gt=0)
+    power_kw: float = Field(gt=0)
+    charge_efficiency: float = Field(gt=0, le=1)
+    discharge_efficiency: float = Field(gt=0, le=1)
+    soc_min: float = Field(ge=0, lt=1)
+    soc_max: float = Field(gt=0, le=1)
+    soc_initial: float = Field(ge=0, le=1)
+    charge_threshold_v: float = Field(gt=0)
+    discharge_threshold_v: float = Field(gt=0)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "WessConfig":
+        if not self.soc_min < self.soc_max:
+            raise ValueError(f"need soc_min < soc_max, got {self.soc_min} / {self.soc_max}")
+        if not self.soc_min <= self.soc_initial <= self.soc_max:
+            raise ValueError(f"soc_initial {self.soc_initial} is outside "
+                             f"[soc_min, soc_max] = [{self.soc_min}, {self.soc_max}]")
+        if not self.discharge_threshold_v < self.charge_threshold_v:
+            raise ValueError("need discharge_threshold_v < charge_threshold_v, got "
+                             f"{self.discharge_threshold_v} / {self.charge_threshold_v}")
+        return self
+
+
+class NetworkConfig(Strict):
+    """A DC traction power network along one line of ``tracks`` parallel tracks."""
+
+    schema_version: Literal[1]
+    name: str = Field(min_length=1)
+    nominal_voltage_v: float = Field(gt=0)
+    line_start_m: float = 0.0
+    line_end_m: float
+    tracks: int = Field(ge=1, le=16)
+    substations: list[SubstationConfig] = Field(min_length=1)
+    conductors: ConductorConfig
+    train_limits: TrainLimitsConfig
+    wess: list[WessConfig] = Field(default_factory=list)
+
+    @field_validator("substations")
+    @classmethod
+    def _increasing(cls, subs: list[SubstationConfig]) -> list[SubstationConfig]:
+        for k in range(1, len(subs)):
+            if not subs[k].chainage_m > subs[k - 1].chainage_m:
+                raise ValueError(f"substations[{k}].chainage_m ({subs[k].chainage_m}) must be "
+                                 f"greater than substations[{k - 1}].chainage_m "
+                                 f"({subs[k - 1].chainage_m}): list them in chainage order")
+        return subs
+
+    @model_validator(mode="after")
+    def _within_line(self) -> "NetworkConfig":
+        if not self.line_end_m > self.line_start_m:
+            raise ValueError(f"line_end_m ({self.line_end_m}) must exceed line_start_m "
+                             f"({self.line_start_m})")
+        for k, s in enumerate(self.substations):
+            if not self.line_start_m <= s.chainage_m <= self.line_end_m:
+                raise ValueError(f"substations[{k}].chainage_m ({s.chainage_m}) is outside the "
+                                 f"line [{self.line_start_m}, {self.line_end_m}]")
+        _check_wess(self.wess, self)
+        return self
+
+
+def _check_wess(wess: list[WessConfig], net: NetworkConfig) -> None:
+    names = set()
+    for k, w in enumerate(wess):
+        if not net.line_start_m <= w.chainage_m <= net.line_end_m:
+            raise ValueError(f"wess[{k}].chainage_m ({w.chainage_m}) is outside the line "
+                             f"[{net.line_start_m}, {net.line_end_m}]")
+        if w.charge_threshold_v >= net.train_limits.max_voltage_v:
+            raise ValueError(f"wess[{k}].charge_threshold_v ({w.charge_threshold_v}) must be below "
+                             f"train_limits.max_voltage_v ({net.train_limits.max_voltage_v}), "
+                             "or braking trains burn their energy before the WESS charges")
+        if w.name in names:
+            raise ValueError(f"wess[{k}].name {w.name!r} is used twice")
+        names.add(w.name)
+
+
+class WessFile(Strict):
+    """A separate file of WESS (``--wess FILE``) that adds to or replaces a network's own."""
+
+    schema_version: Literal[1]
+    replace: bool = True   # true: these replace the network's WESS; false: they are added
+    wess: list[WessConfig]
+
+
+def load_network(path: str | Path) -> NetworkConfig:
+    """Read and validate a network YAML file; bad content raises :class:`InputError`."""
+    return load_model(path, NetworkConfig)
+
+
+def load_wess(path: str | Path) -> WessFile:
+    """Read and validate a WESS YAML file (``schema_version``, ``replace``, ``wess: [...]``)."""
+    return load_model(path, WessFile)
+
+
+def with_wess(cfg: NetworkConfig, wess: WessFile | list[WessConfig], *, replace: bool | None = None,
+              file: str | Path | None = None) -> NetworkConfig:
+    """A copy of ``cfg`` whose WESS are replaced by (or extended with) ``wess``.
+
+    The combination is validated again (sites on the line, thresholds below the train
+    voltage limit, unique names); a problem raises :class:`InputError` naming ``file``.
+    """
+    if isinstance(wess, WessFile):
+        items, rep = list(wess.wess), wess.replace
+    else:
+        items, rep = list(wess), True
+    if replace is not None:
+        rep = replace
+    merged = items if rep else list(cfg.wess) + items
+    try:
+        _check_wess(merged, cfg)
+    except ValueError as e:
+        raise InputError(str(e), file=file) from None
+    return cfg.model_copy(update={"wess": merged})
+
+
+def load_network_with_wess(path: str | Path, wess_path: str | Path | None = None) -> NetworkConfig:
+    """``load_network(path)``, then the WESS of ``wess_path`` if given."""
+    cfg = load_network(path)
+    if wess_path is not None:
+        cfg = with_wess(cfg, load_wess(wess_path), file=wess_path)
+    return cfg

@@ -1,0 +1,302 @@
+"""Build (config objects -> arrays, once per network) and the per-tick ``solve``.
+
+>>> net = build_network(load_network("data/networks/babylon.yaml"))
+>>> soc = net.initial_state()
+>>> res = net.solve(track, chainage_m, power_w, soc, dt_s=1.0)
+>>> soc = res.soc            # carry the WESS state of charge to the next tick
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from netsim.errors import ConvergenceError
+from power.config import NetworkConfig
+from power.results import Snapshot
+from power.solver import BusSystem, element_tables, initial_states, newton
+
+_EMPTY_I = np.zeros(0, dtype=np.int64)
+_EMPTY_F = np.zeros(0)
+
+
+class Network:
+    """A DC traction network as arrays, ready to be solved every tick.
+
+    Attributes (SI): ``bus_x`` [m] busbar chainages (substations and WESS sites, where all
+    tracks are paralleled); ``sub_*`` per substation (``sub_e`` [V], ``sub_r`` [Ohm],
+    ``sub_reversible``); ``wess_*`` per WESS (``wess_energy_j`` [J], ``wess_pmax_w`` [W],
+    ``wess_eta_c``, ``wess_eta_d``, SoC window, thresholds [V]); ``r_ohm_per_m``: loop
+    resistance (conductor + return) of one track; ``v_max``, ``v_cl``, ``v_min`` [V]:
+    the train limits.
+    """
+
+    def __init__(self, cfg: NetworkConfig, *, tol_v: float = 1e-8, max_iter: int = 60,
+                 max_outer: int = 40):
+        self.cfg = cfg
+        self.name = cfg.name
+        self.tracks = int(cfg.tracks)
+        self.line_start_m = float(cfg.line_start_m)
+        self.line_end_m = float(cfg.line_end_m)
+        self.tol_v = float(tol_v)
+        self.tol_p = 1e-6           # [W] slack of the active-set tests on clamped powers
+        self.max_iter = int(max_iter)
+        self.max_outer = int(max_outer)
+        # conductor (third rail) + return (running rails) of one track, in series [Ohm/m]
+        self.r_ohm_per_m = (cfg.conductors.third_rail_ohm_per_km
+                            + cfg.conductors.return_ohm_per_km) / 1000.0
+        lim = cfg.train_limits
+        self.v_max, self.v_cl, self.v_min = lim.max_voltage_v, lim.current_limit_start_v, \
+            lim.min_voltage_v
+
+        subs = cfg.substations
+        self.sub_names = [s.name for s in subs]
+        self.sub_x = np.array([s.chainage_m for s in subs], float)
+        self.sub_e = np.array([s.no_load_voltage_v for s in subs], float)
+        self.sub_r = np.array([s.source_resistance_ohm for s in subs], float)
+        self.sub_reversible = np.array([s.reversible for s in subs], bool)
+
+        w = cfg.wess
+        self.wess_names = [x.name for x in w]
+        self.wess_x = np.array([x.chainage_m for x in w], float)
+        self.wess_energy_j = np.array([x.energy_kwh * 3.6e6 for x in w], float)
+        self.wess_pmax_w = np.array([x.power_kw * 1e3 for x in w], float)
+        self.wess_eta_c = np.array([x.charge_efficiency for x in w], float)
+        self.wess_eta_d = np.array([x.discharge_efficiency for x in w], float)
+        self.wess_soc_min = np.array([x.soc_min for x in w], float)
+        self.wess_soc_max = np.array([x.soc_max for x in w], float)
+        self.wess_soc_initial = np.array([x.soc_initial for x in w], float)
+        self.wess_v_charge = np.array([x.charge_threshold_v for x in w], float)
+        self.wess_v_discharge = np.array([x.discharge_threshold_v for x in w], float)
+
+        # busbars: every substation and WESS site (sites closer than 1 mm are one busbar)
+        xs = np.concatenate([self.sub_x, self.wess_x])
+        order = np.sort(xs)
+        keep = np.concatenate([[True], np.diff(order) > 1e-3])
+        self.bus_x = order[keep]
+        mb = self.bus_x.size
+        self.sub_bus = np.abs(self.bus_x[None, :] - self.sub_x[:, None]).argmin(axis=1)
+        self.wess_bus = (np.abs(self.bus_x[None, :] - self.wess_x[:, None]).argmin(axis=1)
+                         if w else _EMPTY_I)
+
+        # conductor Laplacian between adjacent busbars: all tracks in parallel
+        y = np.zeros((mb, mb))
+        seg_len = np.diff(self.bus_x)
+        gseg = self.tracks / (self.r_ohm_per_m * seg_len)
+        for k, gk in enumerate(gseg):
+            y[k, k] += gk
+            y[k + 1, k + 1] += gk
+            y[k, k + 1] -= gk
+            y[k + 1, k] -= gk
+        self.bus = BusSystem(y, self.sub_bus, 1.0 / self.sub_r, self.sub_e)
+        self._all_on = np.ones(len(subs), bool)
+
+        # slots: 0 = west stub, 1..mb-1 = chains between busbars, mb = east stub
+        self.slot_ia = np.concatenate([[0], np.arange(mb - 1), [mb - 1]]).astype(np.int64)
+        self.slot_ib = np.concatenate([[0], np.arange(1, mb), [mb - 1]]).astype(np.int64)
+        self.slot_x0 = np.concatenate([[self.bus_x[0]], self.bus_x[:-1], [self.bus_x[-1]]])
+        self.slot_sign = np.concatenate([[-1.0], np.ones(mb - 1), [1.0]])
+        self.slot_inv_len = np.concatenate([[0.0], 1.0 / seg_len, [0.0]])
+        self.slot_len = np.concatenate([[self.bus_x[0] - self.line_start_m], seg_len,
+                                        [self.line_end_m - self.bus_x[-1]]])
+
+        nw = len(w)
+        self.n_wess = nw
+        self._w_wess = np.zeros((nw, mb))
+        if nw:
+            self._w_wess[np.arange(nw), self.wess_bus] = 1.0
+        self._noload = None
+        self._noload = self._solve_noload()
+
+    # ------------------------------------------------------------------ geometry
+    def locate(self, track: np.ndarray, chainage_m: np.ndarray):
+        """Where points sit: ``(slot, u [m], w_a, w_b, seg)`` (see :mod:`power.solver`)."""
+        s = np.searchsorted(self.bus_x, chainage_m, side="right")
+        u = (chainage_m - self.slot_x0[s]) * self.slot_sign[s]
+        wb = u * self.slot_inv_len[s]
+        return s, u, 1.0 - wb, wb, s * self.tracks + track
+
+    def _point_matrices(self, track, x):
+        """``W`` (n x mb) and the local chain Green's function ``Z_loc`` (n x n) [Ohm]."""
+        n = x.shape[0]
+        s, u, wa, wb, seg = self.locate(track, x)
+        w = np.zeros((n, self.bus_x.size))
+        rows = np.arange(n)
+        w[rows, self.slot_ia[s]] = wa
+        w[rows, self.slot_ib[s]] += wb
+        same = seg[:, None] == seg[None, :]
+        umin = np.minimum(u[:, None], u[None, :])
+        umax = np.maximum(u[:, None], u[None, :])
+        zloc = (self.r_ohm_per_m * umin) * (1.0 - umax * self.slot_inv_len[s][:, None])
+        zloc *= same
+        return w, zloc
+
+    # ------------------------------------------------------------------ state
+    def initial_state(self) -> np.ndarray:
+        """WESS state of charge at the start [fraction of capacity], one per WESS."""
+        return self.wess_soc_initial.copy()
+
+    def wess_available(self, soc: np.ndarray, dt_s: float):
+        """``(charge_w, discharge_w)`` [W] at the WESS terminals over a tick of ``dt_s``.
+
+        Limited by the power rating and by the energy the SoC window allows:
+        charge <= (soc_max - soc) E / (eta_c dt), discharge <= (soc - soc_min) E eta_d / dt.
+        """
+        room = np.maximum(self.wess_soc_max - soc, 0.0) * self.wess_energy_j
+        left = np.maximum(soc - self.wess_soc_min, 0.0) * self.wess_energy_j
+        pc = np.minimum(self.wess_pmax_w, room / (self.wess_eta_c * dt_s))
+        pd = np.minimum(self.wess_pmax_w, left * self.wess_eta_d / dt_s)
+        return pc, pd
+
+    # ------------------------------------------------------------------ solve
+    def _solve_noload(self) -> Snapshot:
+        nw = self.n_wess
+        soc = self.wess_soc_initial
+        return self._solve(_EMPTY_I, _EMPTY_F, _EMPTY_F, soc, 1.0, np.zeros(nw), np.zeros(nw))
+
+    def solve(self, track, chainage_m, power_w, state: np.ndarray | None = None,
+              dt_s: float = 1.0) -> Snapshot:
+        """Solve one snapshot.
+
+        Parameters
+        ----------
+        track : int array (n,)        track index of each train, 0 .. tracks-1
+        chainage_m : float array (n,) train position [m], line_start_m .. line_end_m
+        power_w : float array (n,)    electrical power at the shoe [W], auxiliaries
+                                      included: + traction drawn, - regeneration offered
+        state : float array (n_wess,) WESS state of charge [fraction]; None = initial
+        dt_s : float                  tick [s]: bounds the WESS energy over the tick
+
+        Returns a :class:`~power.results.Snapshot`; raises
+        :class:`~netsim.errors.ConvergenceError` (with a diagnosis) if it cannot converge.
+        """
+        soc = self.wess_soc_initial if state is None else np.asarray(state, float)
+        if soc.shape != (self.n_wess,):
+            raise ValueError(f"state must hold {self.n_wess} WESS states of charge, "
+                             f"got shape {soc.shape}")
+        if not dt_s > 0:
+            raise ValueError(f"dt_s must be positive, got {dt_s}")
+        track = np.asarray(track, dtype=np.int64)
+        x = np.asarray(chainage_m, dtype=float)
+        p = np.asarray(power_w, dtype=float)
+        n = x.shape[0]
+        if not (track.shape == x.shape == p.shape and x.ndim == 1):
+            raise ValueError("track, chainage_m and power_w must be 1-D arrays of one length")
+        if self.n_wess:
+            pc, pd = self.wess_available(soc, dt_s)
+        else:
+            pc = pd = _EMPTY_F
+        if n == 0:
+            nl = self._noload
+            vw = nl.wess_voltage_v
+            idle = ((vw < self.wess_v_charge) | (pc <= 0)) & ((vw > self.wess_v_discharge)
+                                                              | (pd <= 0))
+            if idle.all():
+                return nl.with_soc(soc.copy(), dt_s)
+        else:
+            if (track.min() < 0 or track.max() >= self.tracks or x.min() < self.line_start_m
+                    or x.max() > self.line_end_m or not np.isfinite(p).all()):
+                raise ValueError(self._bad_input(track, x, p))
+        return self._solve(track, x, p, soc, dt_s, pc, pd)
+
+    def _bad_input(self, track, x, p) -> str:
+        for k in range(x.shape[0]):
+            if not 0 <= track[k] < self.tracks:
+                return f"train {k}: track {track[k]} is not in 0..{self.tracks - 1}"
+            if not self.line_start_m <= x[k] <= self.line_end_m:
+                return (f"train {k}: chainage_m {x[k]} is outside the line "
+                        f"[{self.line_start_m}, {self.line_end_m}]")
+            if not np.isfinite(p[k]):
+                return f"train {k}: power_w {p[k]} is not finite"
+        return "bad input"
+
+    def _solve(self, track, x, p, soc, dt_s, pc, pd) -> Snapshot:
+        n, nw = x.shape[0], self.n_wess
+        if n:
+            w_tr, zloc = self._point_matrices(track, x)
+            wf = np.concatenate([w_tr, self._w_wess]) if nw else w_tr
+        else:
+            wf, zloc = self._w_wess, None
+        # element parameters: trains then WESS
+        regen = p < 0.0
+        trac = np.concatenate([~regen, np.zeros(nw, bool)])
+        p_req = np.concatenate([np.where(regen, 0.0, p), np.zeros(nw)])
+        va = np.concatenate([np.full(n, self.v_max), self.wess_v_discharge])
+        vb = np.concatenate([np.full(n, np.inf), self.wess_v_charge])
+        p_lo = np.concatenate([np.where(regen, p, 0.0), -pd])
+        p_hi = np.concatenate([np.zeros(n), pc])
+        el, va, vb = element_tables(trac, p_req, self.v_min, self.v_cl, va, vb, p_lo, p_hi,
+                                    self.tol_v, self.tol_p)
+
+        conducting = self._all_on
+        seen = set()
+        x_un = None
+        st = None
+        total_it = 0
+        for outer in range(self.max_outer):
+            zb, v0b, geff = self.bus.get(conducting)
+            a = wf @ zb                       # (N x mb)
+            z = a @ wf.T
+            if n:
+                z[:n, :n] += zloc
+            v0 = wf @ v0b
+            if st is None:
+                st = initial_states(v0, va, vb, trac)
+                x_un = v0.copy()
+            try:
+                x_un, st, v, i, its = newton(z, v0, x_un, st, el, tol_v=self.tol_v,
+                                             max_iter=self.max_iter, it0=total_it)
+            except ConvergenceError as e:
+                raise ConvergenceError(self._describe(e, track, x, p)) from None
+            total_it += its
+            vbus = v0b - a.T @ i
+            vsub = vbus[self.sub_bus]
+            block = conducting & ~self.sub_reversible & (vsub > self.sub_e + self.tol_v)
+            unblock = ~conducting & (vsub < self.sub_e - self.tol_v)
+            if not (block.any() or unblock.any()):
+                break
+            seen.add(conducting.tobytes())
+            conducting = (conducting & ~block) | unblock
+            if conducting.tobytes() in seen:
+                # cycling between patterns: change one rectifier at a time
+                k = int(np.flatnonzero(block | unblock)[0])
+                conducting = self._prev_pattern(conducting, block, unblock, k)
+                if conducting.tobytes() in seen:
+                    raise ConvergenceError(
+                        f"power flow: rectifier conduction pattern cycles after {outer + 1} "
+                        f"passes ({total_it} iterations); substation "
+                        f"{self.sub_names[k]!r} at busbar voltage {vsub[k]:.6g} V vs no-load "
+                        f"{self.sub_e[k]:.6g} V")
+        else:
+            raise ConvergenceError(f"power flow: rectifier states not settled in "
+                                   f"{self.max_outer} passes ({total_it} iterations)")
+        # results from the linear map (exact Kirchhoff for the final currents)
+        v_lin = v0 - z @ i
+        isub = geff * (self.sub_e - vsub)
+        return Snapshot(self, track, x, p, v_lin, i, st % 5, vbus, isub, conducting, soc, dt_s,
+                        total_it)
+
+    @staticmethod
+    def _prev_pattern(conducting, block, unblock, k):
+        c = conducting.copy()
+        # undo all but the k-th change
+        c = c ^ (block | unblock)
+        c[k] = not c[k]
+        return c
+
+    def _describe(self, e: ConvergenceError, track, x, p) -> str:
+        k = getattr(e, "element", None)
+        n = x.shape[0]
+        if k is None:
+            who = "?"
+        elif k < n:
+            kind = "regenerating" if p[k] < 0 else "motoring"
+            who = (f"train {k} ({kind}, {p[k] / 1e3:.1f} kW requested, track {int(track[k])}, "
+                   f"chainage {x[k]:.1f} m)")
+        else:
+            who = f"WESS {self.wess_names[k - n]!r}"
+        return f"{who}: {e}"
+
+
+def build_network(cfg: NetworkConfig, **kw) -> Network:
+    """Arrays of ``cfg`` (once per network); see :class:`Network` for options."""
+    return Network(cfg, **kw)

@@ -1,0 +1,314 @@
+"""Results layer: the arrays of one solved snapshot, its ledger terms and records.
+
+Sign conventions (all powers in W, at the network side of each element):
+
+* train ``granted_power_w``: signed like the request; + traction actually delivered
+  (after current limiting), - regeneration actually accepted by the network.
+* ``burnt_w`` >= 0: regeneration offered but not accepted (dissipated on board).
+* ``curtailed_w`` >= 0: traction requested but not delivered (low voltage).
+* substation ``power_w`` = E I: power taken from the supply behind the source
+  resistance (negative only for a reversible substation returning power);
+  ``loss_w`` = (E - V_bus) I: its source-resistance loss; ``busbar_power_w`` = V_bus I.
+* WESS ``power_w``: + charging (taken from the network), - discharging (given to it);
+  ``loss_w`` >= 0: conversion loss inside the WESS.
+
+Power balance of every snapshot (Tellegen's theorem on the linear network):
+
+    sum(substation power) + WESS discharge + regen accepted
+        = traction granted + line loss + substation loss + WESS charge
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+class Snapshot:
+    """One solved snapshot (arrays in input order; see the module doc for signs)."""
+
+    __slots__ = ("net", "track", "chainage_m", "requested_w", "voltage_v", "current_a",
+                 "state", "bus_voltage_v", "substation_current_a", "substation_conducting",
+                 "soc_before", "dt_s", "iterations", "converged", "_cache")
+
+    def __init__(self, net, track, chainage_m, requested_w, v_points, i_points, state, vbus,
+                 isub, conducting, soc_before, dt_s, iterations):
+        self.net = net
+        n = chainage_m.shape[0]
+        self.track = track
+        self.chainage_m = chainage_m
+        self.requested_w = requested_w
+        self.voltage_v = v_points           # all points: trains then WESS
+        self.current_a = i_points           # drawn from the network [A]
+        self.state = state                  # element state 0..4 (see power.solver)
+        self.bus_voltage_v = vbus
+        self.substation_current_a = isub    # supplied into the network [A]
+        self.substation_conducting = conducting
+        self.soc_before = soc_before
+        self.dt_s = dt_s
+        self.iterations = int(iterations)
+        self.converged = True
+        self._cache: dict[str, Any] = {"n": n}
+
+    def with_soc(self, soc, dt_s) -> "Snapshot":
+        """This snapshot (zero trains, idle WESS) for another SoC and tick."""
+        s = Snapshot(self.net, self.track, self.chainage_m, self.requested_w, self.voltage_v,
+                     self.current_a, self.state, self.bus_voltage_v, self.substation_current_a,
+                     self.substation_conducting, soc, dt_s, 0)
+        return s
+
+    # ---------------------------------------------------------------- per train
+    @property
+    def n_trains(self) -> int:
+        return self._cache["n"]
+
+    @property
+    def power_w(self) -> np.ndarray:
+        """Power drawn by every point (trains then WESS) [W]: V I."""
+        c = self._cache
+        if "p" not in c:
+            c["p"] = self.voltage_v * self.current_a
+        return c["p"]
+
+    @property
+    def train_voltage_v(self) -> np.ndarray:
+        return self.voltage_v[: self.n_trains]
+
+    @property
+    def train_current_a(self) -> np.ndarray:
+        return self.current_a[: self.n_trains]
+
+    @property
+    def granted_power_w(self) -> np.ndarray:
+        """Per train [W], signed like the request (see module doc)."""
+        return self.power_w[: self.n_trains]
+
+    @property
+    def burnt_w(self) -> np.ndarray:
+        """Per train [W] >= 0: regeneration offered but not accepted."""
+        c = self._cache
+        if "burnt" not in c:
+            req = self.requested_w
+            c["burnt"] = np.where(req < 0, np.maximum(self.granted_power_w - req, 0.0), 0.0)
+        return c["burnt"]
+
+    @property
+    def curtailed_w(self) -> np.ndarray:
+        """Per train [W] >= 0: traction requested but not delivered."""
+        req = self.requested_w
+        return np.where(req > 0, np.maximum(req - self.granted_power_w, 0.0), 0.0)
+
+    @property
+    def regen_clamped(self) -> np.ndarray:
+        """Per train: True where regeneration is held at the train's maximum voltage."""
+        return (self.requested_w < 0) & (self.state[: self.n_trains] == 1)
+
+    # ---------------------------------------------------------------- substations
+    @property
+    def substation_voltage_v(self) -> np.ndarray:
+        return self.bus_voltage_v[self.net.sub_bus]
+
+    @property
+    def substation_power_w(self) -> np.ndarray:
+        """E I per substation [W] (power from the supply)."""
+        return self.net.sub_e * self.substation_current_a
+
+    @property
+    def substation_busbar_power_w(self) -> np.ndarray:
+        return self.substation_voltage_v * self.substation_current_a
+
+    @property
+    def substation_loss_w(self) -> np.ndarray:
+        """(E - V_bus) I per substation [W] >= 0: source-resistance loss."""
+        return (self.net.sub_e - self.substation_voltage_v) * self.substation_current_a
+
+    # ---------------------------------------------------------------- WESS
+    @property
+    def wess_voltage_v(self) -> np.ndarray:
+        return self.voltage_v[self.n_trains:]
+
+    @property
+    def wess_power_w(self) -> np.ndarray:
+        """Per WESS [W]: + charging, - discharging (network side)."""
+        return self.power_w[self.n_trains:]
+
+    @property
+    def wess_loss_w(self) -> np.ndarray:
+        """Per WESS [W]: (1 - eta_c) P charging, (1/eta_d - 1) |P| discharging."""
+        pw = self.wess_power_w
+        net = self.net
+        return np.where(pw > 0, (1.0 - net.wess_eta_c) * pw,
+                        (1.0 / net.wess_eta_d - 1.0) * np.maximum(-pw, 0.0))
+
+    @property
+    def wess_stored_w(self) -> np.ndarray:
+        """Per WESS [W]: rate of change of stored energy (= power_w - loss_w)."""
+        return self.wess_power_w - self.wess_loss_w
+
+    @property
+    def soc(self) -> np.ndarray:
+        """WESS state of charge after this tick [fraction]: pass it to the next solve."""
+        c = self._cache
+        if "soc" not in c:
+            net = self.net
+            if net.n_wess == 0:
+                c["soc"] = self.soc_before
+            else:
+                s = self.soc_before + self.wess_stored_w * self.dt_s / net.wess_energy_j
+                # the power limits keep it inside the window; clip only rounding
+                c["soc"] = np.clip(s, np.minimum(net.wess_soc_min, self.soc_before),
+                                   np.maximum(net.wess_soc_max, self.soc_before))
+        return c["soc"]
+
+    # ---------------------------------------------------------------- ledger (scalars, W)
+    @property
+    def line_loss_w(self) -> float:
+        """Conductor + return losses [W]: sum(V_bus I_sub) - sum(V_i I_i) (Tellegen)."""
+        c = self._cache
+        if "line" not in c:
+            c["line"] = float(self.substation_busbar_power_w.sum() - self.power_w.sum())
+        return c["line"]
+
+    @property
+    def traction_w(self) -> float:
+        return float(np.maximum(self.granted_power_w, 0.0).sum())
+
+    @property
+    def traction_requested_w(self) -> float:
+        return float(np.maximum(self.requested_w, 0.0).sum())
+
+    @property
+    def regen_offered_w(self) -> float:
+        return float(np.maximum(-self.requested_w, 0.0).sum())
+
+    @property
+    def regen_accepted_w(self) -> float:
+        return float(np.maximum(-self.granted_power_w, 0.0).sum())
+
+    @property
+    def regen_burnt_w(self) -> float:
+        return float(self.burnt_w.sum())
+
+    @property
+    def substation_total_w(self) -> float:
+        return float(self.substation_power_w.sum())
+
+    @property
+    def substation_loss_total_w(self) -> float:
+        return float(self.substation_loss_w.sum())
+
+    @property
+    def wess_charge_w(self) -> float:
+        return float(np.maximum(self.wess_power_w, 0.0).sum())
+
+    @property
+    def wess_discharge_w(self) -> float:
+        return float(np.maximum(-self.wess_power_w, 0.0).sum())
+
+    @property
+    def wess_loss_total_w(self) -> float:
+        return float(self.wess_loss_w.sum())
+
+    @property
+    def regen_to_wess_w(self) -> float:
+        """Ledger convention: accepted regeneration is credited first to WESS charging."""
+        return min(self.regen_accepted_w, self.wess_charge_w)
+
+    @property
+    def regen_to_supply_w(self) -> float:
+        """... then to power returned through reversible substations ..."""
+        back = float(np.maximum(-self.substation_power_w, 0.0).sum())
+        return min(self.regen_accepted_w - self.regen_to_wess_w, back)
+
+    @property
+    def regen_reused_w(self) -> float:
+        """... and the rest to other trains (including the line loss of carrying it)."""
+        return self.regen_accepted_w - self.regen_to_wess_w - self.regen_to_supply_w
+
+    @property
+    def balance_error_w(self) -> float:
+        """Sources - sinks of the snapshot's power balance [W] (should be ~0)."""
+        return ((self.substation_total_w + self.wess_discharge_w + self.regen_accepted_w)
+                - (self.traction_w + self.line_loss_w + self.substation_loss_total_w
+                   + self.wess_charge_w))
+
+    @property
+    def min_train_voltage_v(self) -> float:
+        return float(self.train_voltage_v.min()) if self.n_trains else float("nan")
+
+    @property
+    def max_train_voltage_v(self) -> float:
+        return float(self.train_voltage_v.max()) if self.n_trains else float("nan")
+
+    def ledger(self) -> dict[str, float]:
+        """The scalar ledger terms of this snapshot [W] (multiply by dt for J)."""
+        return {
+            "substation_w": self.substation_total_w,
+            "substation_loss_w": self.substation_loss_total_w,
+            "traction_requested_w": self.traction_requested_w,
+            "traction_w": self.traction_w,
+            "traction_curtailed_w": float(self.curtailed_w.sum()),
+            "regen_offered_w": self.regen_offered_w,
+            "regen_accepted_w": self.regen_accepted_w,
+            "regen_reused_w": self.regen_reused_w,
+            "regen_to_wess_w": self.regen_to_wess_w,
+            "regen_to_supply_w": self.regen_to_supply_w,
+            "regen_burnt_w": self.regen_burnt_w,
+            "line_loss_w": self.line_loss_w,
+            "wess_charge_w": self.wess_charge_w,
+            "wess_discharge_w": self.wess_discharge_w,
+            "wess_loss_w": self.wess_loss_total_w,
+            "balance_error_w": self.balance_error_w,
+        }
+
+    # ---------------------------------------------------------------- records
+    def node_records(self, train_ids: list[str] | None = None) -> list[dict[str, Any]]:
+        """One record per node: substation busbars, trains, WESS (for ``nodes.csv``)."""
+        net = self.net
+        out: list[dict[str, Any]] = []
+        vs, isub, ps = self.substation_voltage_v, self.substation_current_a, \
+            self.substation_power_w
+        for k, name in enumerate(net.sub_names):
+            out.append({"node": name, "kind": "substation", "track": "",
+                        "chainage_m": float(net.sub_x[k]), "voltage_v": float(vs[k]),
+                        "current_a": float(isub[k]), "power_w": float(ps[k])})
+        n = self.n_trains
+        p = self.power_w
+        for k in range(n):
+            tid = train_ids[k] if train_ids is not None else f"train_{k}"
+            out.append({"node": tid, "kind": "train", "track": int(self.track[k]),
+                        "chainage_m": float(self.chainage_m[k]),
+                        "voltage_v": float(self.voltage_v[k]),
+                        "current_a": float(self.current_a[k]), "power_w": float(p[k])})
+        for k, name in enumerate(net.wess_names):
+            out.append({"node": name, "kind": "wess", "track": "",
+                        "chainage_m": float(net.wess_x[k]),
+                        "voltage_v": float(self.voltage_v[n + k]),
+                        "current_a": float(self.current_a[n + k]), "power_w": float(p[n + k])})
+        return out
+
+    def summary(self) -> dict[str, Any]:
+        """A JSON-ready summary of the snapshot (``summary.json``)."""
+        net = self.net
+        return {
+            "network": net.name,
+            "converged": self.converged,
+            "iterations": self.iterations,
+            "trains": self.n_trains,
+            "substations": {
+                name: {"power_w": float(self.substation_power_w[k]),
+                       "loss_w": float(self.substation_loss_w[k]),
+                       "current_a": float(self.substation_current_a[k]),
+                       "busbar_voltage_v": float(self.substation_voltage_v[k]),
+                       "conducting": bool(self.substation_conducting[k])}
+                for k, name in enumerate(net.sub_names)},
+            "wess": {
+                name: {"power_w": float(self.wess_power_w[k]),
+                       "loss_w": float(self.wess_loss_w[k]),
+                       "soc_before": float(self.soc_before[k]), "soc_after": float(self.soc[k])}
+                for k, name in enumerate(net.wess_names)},
+            **self.ledger(),
+            "min_train_voltage_v": self.min_train_voltage_v,
+            "max_train_voltage_v": self.max_train_voltage_v,
+        }

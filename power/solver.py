@@ -1,0 +1,243 @@
+"""The nodal solver: pure numpy/scipy on arrays (no config objects, no records).
+
+Network reduction (see ``docs/power.md``)
+-----------------------------------------
+The network is a set of chains (one per track between adjacent *busbars*) joined at
+the busbars.  Busbars are the substations and the WESS sites, where all tracks are
+paralleled.  Every non-linear element (train, WESS) is a current injection at a point.
+For injections ``I`` [A] (positive = drawn from the network) the linear part gives,
+by superposition,
+
+    V = V0 - Z I                                    (1)
+
+with ``V0`` the no-load voltage at the points and ``Z`` the transfer-resistance matrix
+
+    Z = W Z_B W^T + Z_loc                           (2)
+
+``Z_B = Y_B^-1`` is the inverse of the busbar nodal matrix (tridiagonal conductor
+conductances, tracks in parallel, plus the source conductance of every conducting
+substation).  Row ``i`` of ``W`` splits a point's injection between the two busbars of
+its chain in proportion to position (``1 - u/L`` and ``u/L``), and ``Z_loc`` is the
+Green's function of a chain with both ends held:  ``r u_min (L - u_max) / L`` for two
+points of the same chain (``r u_min`` on an open-ended stub beyond the last busbar),
+zero otherwise.  ``Z_B`` is cached per rectifier conduction pattern.
+
+Non-linear elements (outer loop)
+--------------------------------
+* traction train: ``p(V) = P s(V)``, ``s = clip((V - V_min)/(V_cl - V_min), 0, 1)``;
+  current ``I = p/V``.
+* clamp-type element (regenerating train, WESS): a monotone power-voltage characteristic
+  made of constant-power pieces joined by vertical pieces (voltage clamps)::
+
+      state 0: p = p_lo        (V <= V_a)
+      state 1: V = V_a,        p_lo <= p <= 0
+      state 2: p = 0           (V_a <= V <= V_b)
+      state 3: V = V_b,        0 <= p <= p_hi
+      state 4: p = p_hi        (V >= V_b)
+
+  regenerating train: ``V_a = V_max``, ``p_lo = P < 0`` (offered), ``V_b = +inf``;
+  WESS: ``V_a`` = discharge threshold, ``p_lo = -P_discharge_available``,
+  ``V_b`` = charge threshold, ``p_hi = P_charge_available``.
+
+Newton's method solves (1) for the mixed unknowns ``x_i = V_i`` (free states) or
+``x_i = I_i`` (clamped states) with a backtracking line search; after each step the
+active set (states) is updated from the element's voltage (free) or power (clamped).
+Rectifier diodes are an outer active set on the busbar voltages.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg.lapack import dgesv
+
+from netsim.errors import ConvergenceError
+
+INF = np.inf
+V_FLOOR = 1.0          # [V] voltages are kept above this inside the iteration (p/V)
+LEAK_FRACTION = 1e-9   # reverse leakage of a blocked rectifier, only when ALL are blocked
+
+
+def _diag(err: ConvergenceError, element: int, iteration: int, residual_v: float):
+    """Attach the diagnosis (element index, iteration, residual [V]) to the error."""
+    err.element = element
+    err.iteration = iteration
+    err.residual_v = residual_v
+    return err
+
+
+class BusSystem:
+    """Busbar nodal matrices for each rectifier conduction pattern (cached).
+
+    Arrays: ``y_cond`` [S] (mb x mb conductor Laplacian), ``sub_bus`` (bus index of each
+    substation), ``g`` [S] source conductances, ``e`` [V] no-load voltages.
+    """
+
+    def __init__(self, y_cond: np.ndarray, sub_bus: np.ndarray, g: np.ndarray, e: np.ndarray):
+        self.y_cond = y_cond
+        self.sub_bus = sub_bus
+        self.g = g
+        self.e = e
+        self.mb = y_cond.shape[0]
+        self._cache: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def source_conductance(self, conducting: np.ndarray) -> np.ndarray:
+        """Per-substation conductance [S] for a conduction pattern (bool array)."""
+        if conducting.any():
+            return np.where(conducting, self.g, 0.0)
+        # every rectifier blocked: keep a voltage reference through a reverse leakage
+        return self.g * LEAK_FRACTION
+
+    def get(self, conducting: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(Z_B [Ohm], V0_B [V], g_eff [S])`` for a conduction pattern."""
+        key = conducting.tobytes()
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        g_eff = self.source_conductance(conducting)
+        y = self.y_cond.copy()
+        gbus = np.zeros(self.mb)
+        np.add.at(gbus, self.sub_bus, g_eff)
+        jbus = np.zeros(self.mb)
+        np.add.at(jbus, self.sub_bus, g_eff * self.e)
+        y[np.diag_indices(self.mb)] += gbus
+        zb = np.linalg.inv(y)
+        zb = 0.5 * (zb + zb.T)
+        v0b = zb @ jbus
+        out = (zb, v0b, g_eff)
+        if len(self._cache) < 4096:
+            self._cache[key] = out
+        return out
+
+
+def evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, v0, z):
+    """Element voltages, currents, their derivatives and the residual of (1).
+
+    Returns ``(V, I, dI, R, clamped)``; for clamped elements ``dI`` is 1 (the unknown is
+    the current itself) and the Jacobian column is ``Z[:, j]``.
+    """
+    clamped = clamped_tab[st]
+    v = np.where(clamped, vc_tab[st], x)
+    vs = np.maximum(v, V_FLOOR)
+    frac = (v - vmin) * inv_dv
+    inband = (frac > 0.0) & (frac < 1.0)
+    frac = np.clip(frac, 0.0, 1.0)
+    pconst = p_tab[st]
+    p = np.where(trac, p_req * frac, pconst)
+    dp = np.where(trac & inband, p_req * inv_dv, 0.0)
+    i = np.where(clamped, x, p / vs)
+    di = np.where(clamped, 1.0, (dp - p / vs) / vs)
+    r = v - v0 + z @ i
+    return v, i, di, r, clamped
+
+
+def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0):
+    """Solve (1) with the element laws; returns ``(x, st, v, i, iterations)``.
+
+    ``el`` holds the per-element arrays (see :func:`element_tables`).  Raises
+    :class:`ConvergenceError` with a diagnosis if not converged in ``max_iter``.
+    """
+    n = x.shape[0]
+    if n == 0:
+        return x, st, x, x, 0
+    (clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, lo_tab, hi_tab, qtol_tab,
+     has_clamp) = el
+    diag = np.arange(n) * (n + 1)
+    v, i, di, r, clamped = evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req, vmin,
+                                    inv_dv, v0, z)
+    rn = float(np.abs(r).max())
+    it = 0
+    history = []
+    while True:
+        changed = False
+        if has_clamp:
+            # active-set update: free elements by voltage, clamped ones by power
+            q = np.where(clamped, i * v, v)
+            up = q > hi_tab[st] + qtol_tab[st]
+            down = q < lo_tab[st] - qtol_tab[st]
+            if up.any() or down.any():
+                newst = st + up.astype(np.int64) - down.astype(np.int64)
+                newcl = clamped_tab[newst]
+                # keep continuity: a newly clamped element starts from its present current,
+                # a newly freed one from its clamp voltage
+                x = np.where(newcl & ~clamped, i, np.where(~newcl & clamped, v, x))
+                st = newst
+                v, i, di, r, clamped = evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req,
+                                                vmin, inv_dv, v0, z)
+                rn = float(np.abs(r).max())
+                changed = True
+        if not changed and rn <= tol_v:
+            return x, st, v, i, it
+        if it >= max_iter:
+            k = int(np.abs(r).argmax())
+            raise _diag(ConvergenceError(
+                f"power flow did not converge in {it0 + it} iterations: worst element {k} "
+                f"(state {int(st[k]) % 5}, V = {v[k]:.6g} V, I = {i[k]:.6g} A) has residual "
+                f"{r[k]:.3e} V > tolerance {tol_v:.1e} V"
+                + ("; the active set kept changing (" + ", ".join(history[-6:]) + ")"
+                   if history else "")), k, it0 + it, float(r[k]))
+        it += 1
+        # Jacobian J = Z diag(dI) + diag(free).  Z is symmetric, so the C-ordered array
+        # diag(dI) Z + diag(free) is J^T and its transpose view is J in Fortran order,
+        # which LAPACK takes without a copy.
+        jt = z * di[:, None]
+        jt.flat[diag] += ~clamped
+        lu, piv, dx, info = dgesv(jt.T, r, overwrite_a=1)
+        if info != 0:
+            k = max(int(info) - 1, 0)
+            raise _diag(ConvergenceError(
+                f"power flow: singular Jacobian at iteration {it0 + it} (element {k}, state "
+                f"{int(st[k]) % 5}): two clamped elements at the same point, or an element with "
+                "no path to a source"), k, it0 + it, float("nan"))
+        # backtracking line search on the max-norm of the residual
+        step = 1.0
+        for _ in range(30):
+            xt = x - step * dx
+            xt = np.where(clamped, xt, np.maximum(xt, V_FLOOR))
+            vt, it_, dit, rt, clt = evaluate(xt, st, clamped_tab, vc_tab, p_tab, trac, p_req,
+                                             vmin, inv_dv, v0, z)
+            rnt = float(np.abs(rt).max())
+            if rnt < rn or rnt <= tol_v:
+                break
+            step *= 0.5
+        x, v, i, di, r, clamped, rn = xt, vt, it_, dit, rt, clt, rnt
+        if changed:
+            history.append(f"it {it0 + it}: states {st.tolist()}")
+
+
+def element_tables(trac, p_req, vmin, vcl, va, vb, p_lo, p_hi, tol_v, tol_p):
+    """Per-element lookup tables indexed by state, flattened for ``take``.
+
+    Returned tables have shape (N, 5) and are indexed with ``st`` given as flat indices
+    (``5 * k + state``); the solver works with those flat state indices.
+    """
+    n = trac.shape[0]
+    # degenerate clamps (nothing to give or take) are removed
+    va = np.where(p_lo < 0.0, va, -INF)
+    vb = np.where(p_hi > 0.0, vb, INF)
+    zero = np.zeros(n)
+    inf = np.full(n, INF)
+    clamped_tab = np.tile(np.array([False, True, False, True, False]), n)
+    vc_tab = np.column_stack([zero, va, zero, vb, zero]).ravel()
+    p_tab = np.column_stack([p_lo, zero, zero, zero, p_hi]).ravel()
+    # bounds on q (V for free states, p for clamped states)
+    lo_tab = np.column_stack([-inf, p_lo, va, zero, vb]).ravel()
+    hi_tab = np.column_stack([va, zero, vb, p_hi, inf]).ravel()
+    tp = np.full(n, tol_p)
+    tv = np.full(n, tol_v)
+    qtol_tab = np.column_stack([tv, tp, tv, tp, tv]).ravel()
+    # traction elements never leave state 2 (free); their bounds are infinite
+    lo_tab = lo_tab.reshape(n, 5)
+    hi_tab = hi_tab.reshape(n, 5)
+    lo_tab[trac, 2] = -INF
+    hi_tab[trac, 2] = INF
+    inv_dv = 1.0 / (vcl - vmin)
+    has_clamp = bool((~trac).any())
+    return (clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, lo_tab.ravel(),
+            hi_tab.ravel(), qtol_tab, has_clamp), va, vb
+
+
+def initial_states(v0, va, vb, trac):
+    """Start each clamp-type element in the free state its no-load voltage implies."""
+    s = np.where(v0 < va, 0, np.where(v0 > vb, 4, 2))
+    s = np.where(trac, 2, s)
+    return np.arange(v0.shape[0]) * 5 + s
