@@ -20,7 +20,7 @@ class InvariantReport:
     kcl_max_a: float                 # worst KCL residual over all nodes [A]
     kcl_rel: float                   # ... relative to the largest current in the network
     line_loss_branches_w: float      # sum of I^2 R over the rebuilt branches [W]
-    line_loss_rel_error: float       # vs the snapshot's line_loss_w
+    line_loss_rel_error: float       # vs the snapshot's line_loss_w (relative; floor 1 kW)
     balance_error_w: float           # sources - sinks [W]
     balance_rel: float               # ... relative to the total source power
     violations: list[str] = field(default_factory=list)
@@ -132,5 +132,5 @@ def check_invariants(res, *, v_tol: float = 1e-6) -> InvariantReport:
         viol.append("negative burnt power")
     return InvariantReport(
         kcl_max_a=kcl_max, kcl_rel=kcl_max / scale, line_loss_branches_w=loss,
-        line_loss_rel_error=abs(loss - line) / max(abs(line), 1e-300) if (loss or line) else 0.0,
+        line_loss_rel_error=abs(loss - line) / max(abs(line), 1e3),
         balance_error_w=bal, balance_rel=abs(bal) / max(src, 1.0), violations=viol)

@@ -8,12 +8,21 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from netsim.errors import ConvergenceError
 from power.config import NetworkConfig
 from power.results import Snapshot
 from power.solver import BusSystem, element_tables, initial_states, newton
+
+try:  # the compiled kernel (same algorithm); numpy is the fallback and the reference
+    if os.environ.get("NETSIM_NO_NUMBA"):
+        raise ImportError("disabled by NETSIM_NO_NUMBA")
+    from power._kernel import solve_kernel
+except ImportError:  # pragma: no cover - depends on the environment
+    solve_kernel = None
 
 _EMPTY_I = np.zeros(0, dtype=np.int64)
 _EMPTY_F = np.zeros(0)
@@ -31,7 +40,7 @@ class Network:
     """
 
     def __init__(self, cfg: NetworkConfig, *, tol_v: float = 1e-8, max_iter: int = 60,
-                 max_outer: int = 40):
+                 max_outer: int = 40, backend: str = "auto"):
         self.cfg = cfg
         self.name = cfg.name
         self.tracks = int(cfg.tracks)
@@ -41,6 +50,11 @@ class Network:
         self.tol_p = 1e-6           # [W] slack of the active-set tests on clamped powers
         self.max_iter = int(max_iter)
         self.max_outer = int(max_outer)
+        if backend not in ("auto", "numba", "numpy"):
+            raise ValueError(f"backend must be auto, numba or numpy, got {backend!r}")
+        if backend == "numba" and solve_kernel is None:
+            raise ValueError("backend 'numba' requested but numba is not available")
+        self.backend = "numpy" if backend == "numpy" or solve_kernel is None else "numba"
         # conductor (third rail) + return (running rails) of one track, in series [Ohm/m]
         self.r_ohm_per_m = (cfg.conductors.third_rail_ohm_per_km
                             + cfg.conductors.return_ohm_per_km) / 1000.0
@@ -210,6 +224,42 @@ class Network:
         return "bad input"
 
     def _solve(self, track, x, p, soc, dt_s, pc, pd) -> Snapshot:
+        if self.backend == "numba":
+            return self._solve_compiled(track, x, p, soc, dt_s, pc, pd)
+        return self._solve_numpy(track, x, p, soc, dt_s, pc, pd)
+
+    def _solve_compiled(self, track, x, p, soc, dt_s, pc, pd) -> Snapshot:
+        (status, v, i, st, vbus, isub, conducting, its, elem, resid) = solve_kernel(
+            track, x, p, x.shape[0], self.bus_x, self.slot_ia, self.slot_ib, self.slot_x0,
+            self.slot_sign, self.slot_inv_len, self.tracks, self.r_ohm_per_m,
+            self.bus.y_cond, self.sub_bus, self.bus.g, self.sub_e, self.sub_reversible,
+            self.wess_bus, self.wess_v_discharge, self.wess_v_charge, pc, pd, self.v_max,
+            self.v_cl, self.v_min, self.tol_v, self.tol_p, self.max_iter, self.max_outer)
+        if status != 0:
+            if status == 1:
+                msg = (f"power flow did not converge in {its} iterations: worst element "
+                       f"{elem} (state {int(st[elem])}, V = {v[elem]:.6g} V, I = "
+                       f"{i[elem]:.6g} A) has residual {resid:.3e} V > tolerance "
+                       f"{self.tol_v:.1e} V")
+            elif status == 2:
+                msg = (f"power flow: singular Jacobian at iteration {its} (element {elem}, "
+                       f"state {int(st[elem])}): two clamped elements at the same point, or "
+                       "an element with no path to a source")
+            elif status == 3:
+                msg = (f"power flow: rectifier conduction pattern cycles ({its} iterations); "
+                       f"substation {self.sub_names[elem]!r} at busbar voltage {resid:.6g} V "
+                       f"vs no-load {self.sub_e[elem]:.6g} V")
+                elem = None
+            else:
+                msg = (f"power flow: rectifier states not settled in {self.max_outer} passes "
+                       f"({its} iterations)")
+                elem = None
+            err = ConvergenceError(msg)
+            err.element = None if elem is None or elem < 0 else int(elem)
+            raise ConvergenceError(self._describe(err, track, x, p))
+        return Snapshot(self, track, x, p, v, i, st, vbus, isub, conducting, soc, dt_s, its)
+
+    def _solve_numpy(self, track, x, p, soc, dt_s, pc, pd) -> Snapshot:
         n, nw = x.shape[0], self.n_wess
         if n:
             w_tr, zloc = self._point_matrices(track, x)
@@ -287,7 +337,7 @@ class Network:
         k = getattr(e, "element", None)
         n = x.shape[0]
         if k is None:
-            who = "?"
+            return str(e)
         elif k < n:
             kind = "regenerating" if p[k] < 0 else "motoring"
             who = (f"train {k} ({kind}, {p[k] / 1e3:.1f} kW requested, track {int(track[k])}, "

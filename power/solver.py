@@ -54,7 +54,7 @@ from netsim.errors import ConvergenceError
 
 INF = np.inf
 V_FLOOR = 1.0          # [V] voltages are kept above this inside the iteration (p/V)
-LEAK_FRACTION = 1e-9   # reverse leakage of a blocked rectifier, only when ALL are blocked
+LEAK_FRACTION = 1e-6   # reverse leakage of a blocked rectifier, only when ALL are blocked
 
 
 def _diag(err: ConvergenceError, element: int, iteration: int, residual_v: float):

@@ -1,0 +1,402 @@
+"""The same solver as :mod:`power.solver`, compiled with numba (one call per snapshot).
+
+The numpy solver spends almost all its time in per-call overheads of small array
+operations (about 1 us each, ~20 per Newton iteration); the network itself is tiny
+(13 busbars, <= ~50 elements).  This kernel runs the identical algorithm -- geometry,
+reduced matrix (2), Newton with the element active sets, rectifier passes -- as
+compiled loops, which is what the per-tick budget of the coupled simulation needs.
+The tests check that both give the same snapshot.  ``NETSIM_NO_NUMBA=1`` (or numba
+missing) selects the numpy solver.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+V_FLOOR = 1.0
+LEAK_FRACTION = 1e-6
+
+
+@njit(cache=True)
+def _inverse(a):
+    """Inverse of a small SPD matrix by Gauss-Jordan with partial pivoting."""
+    n = a.shape[0]
+    m = a.copy()
+    inv = np.eye(n)
+    for c in range(n):
+        piv = c
+        best = abs(m[c, c])
+        for r in range(c + 1, n):
+            if abs(m[r, c]) > best:
+                best = abs(m[r, c])
+                piv = r
+        if piv != c:
+            for k in range(n):
+                t = m[c, k]; m[c, k] = m[piv, k]; m[piv, k] = t
+                t = inv[c, k]; inv[c, k] = inv[piv, k]; inv[piv, k] = t
+        d = 1.0 / m[c, c]
+        for k in range(n):
+            m[c, k] *= d
+            inv[c, k] *= d
+        for r in range(n):
+            if r != c:
+                f = m[r, c]
+                if f != 0.0:
+                    for k in range(n):
+                        m[r, k] -= f * m[c, k]
+                        inv[r, k] -= f * inv[c, k]
+    return inv
+
+
+@njit(cache=True)
+def _lu_solve(a, b):
+    """Solve a x = b in place (a, b overwritten); returns (x, info) with info = 0 if ok."""
+    n = a.shape[0]
+    for c in range(n):
+        piv = c
+        best = abs(a[c, c])
+        for r in range(c + 1, n):
+            if abs(a[r, c]) > best:
+                best = abs(a[r, c])
+                piv = r
+        if best == 0.0:
+            return b, c + 1
+        if piv != c:
+            for k in range(c, n):
+                t = a[c, k]; a[c, k] = a[piv, k]; a[piv, k] = t
+            t = b[c]; b[c] = b[piv]; b[piv] = t
+        d = 1.0 / a[c, c]
+        for r in range(c + 1, n):
+            f = a[r, c] * d
+            if f != 0.0:
+                for k in range(c + 1, n):
+                    a[r, k] -= f * a[c, k]
+                b[r] -= f * b[c]
+    for r in range(n - 1, -1, -1):
+        s = b[r]
+        for k in range(r + 1, n):
+            s -= a[r, k] * b[k]
+        b[r] = s / a[r, r]
+    return b, 0
+
+
+@njit(cache=True)
+def _bus(y_cond, sub_bus, g, e, conducting):
+    mb = y_cond.shape[0]
+    ns = g.shape[0]
+    any_on = False
+    for k in range(ns):
+        if conducting[k]:
+            any_on = True
+    y = y_cond.copy()
+    j = np.zeros(mb)
+    geff = np.zeros(ns)
+    for k in range(ns):
+        gk = g[k] if conducting[k] else (0.0 if any_on else g[k] * LEAK_FRACTION)
+        geff[k] = gk
+        y[sub_bus[k], sub_bus[k]] += gk
+        j[sub_bus[k]] += gk * e[k]
+    zb = _inverse(y)
+    for r in range(mb):
+        for c in range(r + 1, mb):
+            s = 0.5 * (zb[r, c] + zb[c, r])
+            zb[r, c] = s
+            zb[c, r] = s
+    v0b = zb @ j
+    return zb, v0b, geff
+
+
+@njit(cache=True)
+def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di, r):
+    n = x.shape[0]
+    for k in range(n):
+        s = st[k]
+        if s == 1 or s == 3:
+            v[k] = va[k] if s == 1 else vb[k]
+            i[k] = x[k]
+            di[k] = 1.0
+        else:
+            vk = x[k]
+            v[k] = vk
+            vs = vk if vk > V_FLOOR else V_FLOOR
+            dp = 0.0
+            if kind[k] == 0:
+                f = (vk - vmin) * inv_dv
+                if f <= 0.0:
+                    pk = 0.0
+                elif f >= 1.0:
+                    pk = preq[k]
+                else:
+                    pk = preq[k] * f
+                    dp = preq[k] * inv_dv
+            else:
+                pk = plo[k] if s == 0 else (0.0 if s == 2 else phi[k])
+            i[k] = pk / vs
+            di[k] = (dp - pk / vs) / vs
+    rn = 0.0
+    for a in range(n):
+        acc = v[a] - v0[a]
+        for b in range(n):
+            acc += z[a, b] * i[b]
+        r[a] = acc
+        if abs(acc) > rn:
+            rn = abs(acc)
+    return rn
+
+
+@njit(cache=True)
+def solve_kernel(track, xpos, preq_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, slot_sign,
+                 slot_inv_len, tracks, r_per_m, y_cond, sub_bus, g, e, reversible, wess_bus,
+                 wess_vd, wess_vc, pc, pd, vmax, vcl, vmin, tol_v, tol_p, max_iter, max_outer):
+    """Returns (status, v, i, st, vbus, isub, conducting, iterations, elem, resid).
+
+    status 0 = converged; 1 = Newton not converged; 2 = singular Jacobian;
+    3 = rectifier patterns cycle; 4 = rectifier passes exhausted.
+    """
+    nw = wess_bus.shape[0]
+    n = ntr + nw
+    mb = bus_x.shape[0]
+    ns = g.shape[0]
+    ia = np.empty(n, np.int64)
+    ib = np.empty(n, np.int64)
+    wa = np.empty(n)
+    wb = np.empty(n)
+    u = np.empty(n)
+    seg = np.empty(n, np.int64)
+    invl = np.empty(n)
+    kind = np.zeros(n, np.int64)
+    preq = np.zeros(n)
+    va = np.empty(n)
+    vb = np.empty(n)
+    plo = np.zeros(n)
+    phi = np.zeros(n)
+    for k in range(ntr):
+        s = np.searchsorted(bus_x, xpos[k], side="right")
+        ia[k] = slot_ia[s]
+        ib[k] = slot_ib[s]
+        u[k] = (xpos[k] - slot_x0[s]) * slot_sign[s]
+        invl[k] = slot_inv_len[s]
+        wb[k] = u[k] * invl[k]
+        wa[k] = 1.0 - wb[k]
+        seg[k] = s * tracks + track[k]
+        if preq_in[k] < 0.0:
+            kind[k] = 1
+            plo[k] = preq_in[k]
+            va[k] = vmax
+        else:
+            preq[k] = preq_in[k]
+            va[k] = -np.inf
+        vb[k] = np.inf
+    for q in range(nw):
+        k = ntr + q
+        ia[k] = wess_bus[q]
+        ib[k] = wess_bus[q]
+        wa[k] = 1.0
+        wb[k] = 0.0
+        u[k] = 0.0
+        invl[k] = 0.0
+        seg[k] = -1 - q
+        kind[k] = 1
+        plo[k] = -pd[q]
+        phi[k] = pc[q]
+        va[k] = wess_vd[q] if pd[q] > 0.0 else -np.inf
+        vb[k] = wess_vc[q] if pc[q] > 0.0 else np.inf
+    inv_dv = 1.0 / (vcl - vmin)
+    zloc = np.zeros((n, n))
+    for a in range(ntr):
+        for b in range(ntr):
+            if seg[a] == seg[b]:
+                umin = u[a] if u[a] < u[b] else u[b]
+                umax = u[a] if u[a] > u[b] else u[b]
+                zloc[a, b] = r_per_m * umin * (1.0 - umax * invl[a])
+    conducting = np.ones(ns, np.bool_)
+    seen = np.zeros((max_outer + 1, ns), np.bool_)
+    nseen = 0
+    z = np.empty((n, n))
+    v0 = np.empty(n)
+    x = np.empty(n)
+    st = np.empty(n, np.int64)
+    v = np.empty(n)
+    i = np.zeros(n)
+    di = np.empty(n)
+    r = np.empty(n)
+    vbus = np.empty(mb)
+    isub = np.zeros(ns)
+    jac = np.empty((n, n))
+    rhs = np.empty(n)
+    xt = np.empty(n)
+    vt = np.empty(n)
+    it_ = np.empty(n)
+    dit = np.empty(n)
+    rt = np.empty(n)
+    total = 0
+    geff = np.zeros(ns)
+    for outer in range(max_outer):
+        zb, v0b, geff = _bus(y_cond, sub_bus, g, e, conducting)
+        for a in range(n):
+            v0[a] = wa[a] * v0b[ia[a]] + wb[a] * v0b[ib[a]]
+            for b in range(a, n):
+                zz = (wa[a] * (wa[b] * zb[ia[a], ia[b]] + wb[b] * zb[ia[a], ib[b]])
+                      + wb[a] * (wa[b] * zb[ib[a], ia[b]] + wb[b] * zb[ib[a], ib[b]]))
+                zz += zloc[a, b]
+                z[a, b] = zz
+                z[b, a] = zz
+        if outer == 0:
+            for k in range(n):
+                x[k] = v0[k]
+                if kind[k] == 0:
+                    st[k] = 2
+                elif v0[k] < va[k]:
+                    st[k] = 0
+                elif v0[k] > vb[k]:
+                    st[k] = 4
+                else:
+                    st[k] = 2
+        rn = _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di, r)
+        its = 0
+        while True:
+            changed = False
+            for k in range(n):
+                if kind[k] == 0:
+                    continue
+                s = st[k]
+                ns_ = s
+                if s == 0:
+                    if v[k] > va[k] + tol_v:
+                        ns_ = 1
+                elif s == 2:
+                    if v[k] < va[k] - tol_v:
+                        ns_ = 1
+                    elif v[k] > vb[k] + tol_v:
+                        ns_ = 3
+                elif s == 4:
+                    if v[k] < vb[k] - tol_v:
+                        ns_ = 3
+                elif s == 1:
+                    q = i[k] * v[k]
+                    if q < plo[k] - tol_p:
+                        ns_ = 0
+                    elif q > tol_p:
+                        ns_ = 2
+                else:
+                    q = i[k] * v[k]
+                    if q < -tol_p:
+                        ns_ = 2
+                    elif q > phi[k] + tol_p:
+                        ns_ = 4
+                if ns_ != s:
+                    newcl = ns_ == 1 or ns_ == 3
+                    oldcl = s == 1 or s == 3
+                    if newcl and not oldcl:
+                        x[k] = i[k]
+                    elif oldcl and not newcl:
+                        x[k] = v[k]
+                    st[k] = ns_
+                    changed = True
+            if changed:
+                rn = _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i,
+                               di, r)
+            if (not changed) and rn <= tol_v:
+                break
+            if its >= max_iter:
+                worst = 0
+                for k in range(n):
+                    if abs(r[k]) > abs(r[worst]):
+                        worst = k
+                return (1, v, i, st, vbus, isub, conducting, total + its, worst, r[worst])
+            its += 1
+            for a in range(n):
+                for b in range(n):
+                    jac[a, b] = z[a, b] * di[b]
+                if not (st[a] == 1 or st[a] == 3):
+                    jac[a, a] += 1.0
+                rhs[a] = r[a]
+            dx, info = _lu_solve(jac, rhs)
+            if info != 0:
+                return (2, v, i, st, vbus, isub, conducting, total + its, info - 1, np.nan)
+            step = 1.0
+            rnt = 0.0
+            for _ in range(30):
+                for k in range(n):
+                    xv = x[k] - step * dx[k]
+                    if not (st[k] == 1 or st[k] == 3):
+                        if xv < V_FLOOR:
+                            xv = V_FLOOR
+                    xt[k] = xv
+                rnt = _evaluate(xt, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, vt,
+                                it_, dit, rt)
+                if rnt < rn or rnt <= tol_v:
+                    break
+                step *= 0.5
+            for k in range(n):
+                x[k] = xt[k]
+                v[k] = vt[k]
+                i[k] = it_[k]
+                di[k] = dit[k]
+                r[k] = rt[k]
+            rn = rnt
+        total += its
+        # rectifier diodes: busbar voltages from the converged currents
+        c = np.zeros(mb)
+        for k in range(n):
+            c[ia[k]] += wa[k] * i[k]
+            c[ib[k]] += wb[k] * i[k]
+        for a in range(mb):
+            acc = v0b[a]
+            for b in range(mb):
+                acc -= zb[a, b] * c[b]
+            vbus[a] = acc
+        change = False
+        for k in range(ns):
+            vs = vbus[sub_bus[k]]
+            if conducting[k] and (not reversible[k]) and vs > e[k] + tol_v:
+                change = True
+            elif (not conducting[k]) and vs < e[k] - tol_v:
+                change = True
+        if not change:
+            for k in range(ns):
+                isub[k] = geff[k] * (e[k] - vbus[sub_bus[k]])
+            # node voltages from the linear map (exact Kirchhoff for these currents)
+            for a in range(n):
+                acc = v0[a]
+                for b in range(n):
+                    acc -= z[a, b] * i[b]
+                v[a] = acc
+            return (0, v, i, st, vbus, isub, conducting, total, -1, 0.0)
+        seen[nseen, :] = conducting
+        nseen += 1
+        newc = conducting.copy()
+        first = -1
+        for k in range(ns):
+            vs = vbus[sub_bus[k]]
+            if conducting[k] and (not reversible[k]) and vs > e[k] + tol_v:
+                newc[k] = False
+                if first < 0:
+                    first = k
+            elif (not conducting[k]) and vs < e[k] - tol_v:
+                newc[k] = True
+                if first < 0:
+                    first = k
+        if _seen(seen, nseen, newc):
+            newc = conducting.copy()
+            newc[first] = not newc[first]
+            if _seen(seen, nseen, newc):
+                return (3, v, i, st, vbus, isub, conducting, total, first, vbus[sub_bus[first]])
+        conducting = newc
+    return (4, v, i, st, vbus, isub, conducting, total, -1, 0.0)
+
+
+@njit(cache=True)
+def _seen(seen, nseen, c):
+    for q in range(nseen):
+        same = True
+        for k in range(c.shape[0]):
+            if seen[q, k] != c[k]:
+                same = False
+                break
+        if same:
+            return True
+    return False
