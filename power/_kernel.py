@@ -400,3 +400,62 @@ def _seen(seen, nseen, c):
         if same:
             return True
     return False
+
+
+@njit(cache=True)
+def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d):
+    """The scalar ledger terms of a snapshot in one pass (see power.results.TERMS)."""
+    out = np.zeros(15)
+    sub_w = 0.0
+    sub_loss = 0.0
+    back = 0.0
+    bus_w = 0.0
+    for k in range(sub_e.shape[0]):
+        vb = vbus[sub_bus[k]]
+        pk = sub_e[k] * isub[k]
+        sub_w += pk
+        sub_loss += (sub_e[k] - vb) * isub[k]
+        bus_w += vb * isub[k]
+        if pk < 0.0:
+            back -= pk
+    pts = 0.0
+    vmin = np.inf
+    vmax = -np.inf
+    for k in range(v.shape[0]):
+        pk = v[k] * i[k]
+        pts += pk
+        if k < n:
+            rk = req[k]
+            if v[k] < vmin:
+                vmin = v[k]
+            if v[k] > vmax:
+                vmax = v[k]
+            if rk > 0.0:
+                out[2] += rk
+                if pk > 0.0:
+                    out[3] += pk
+                if rk - pk > 0.0:
+                    out[4] += rk - pk
+            elif rk < 0.0:
+                out[5] -= rk
+                if pk > rk:
+                    out[7] += pk - rk
+            if pk < 0.0:
+                out[6] -= pk
+            elif rk <= 0.0 and pk > 0.0:
+                out[3] += pk
+        else:
+            q = k - n
+            if pk > 0.0:
+                out[9] += pk
+                out[11] += (1.0 - eta_c[q]) * pk
+            else:
+                out[10] -= pk
+                out[11] += (1.0 / eta_d[q] - 1.0) * (-pk)
+    out[0] = sub_w
+    out[1] = sub_loss
+    out[8] = bus_w - pts
+    out[12] = back
+    out[13] = vmin if n > 0 else np.nan
+    out[14] = vmax if n > 0 else np.nan
+    return out

@@ -25,6 +25,46 @@ from typing import Any
 import numpy as np
 
 
+try:
+    from power._kernel import ledger_terms as _ledger_kernel
+except ImportError:  # pragma: no cover - numba missing
+    _ledger_kernel = None
+
+
+def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d) -> np.ndarray:
+    """The scalar ledger terms (numpy reference of ``power._kernel.ledger_terms``).
+
+    Index: 0 substation E I, 1 substation loss, 2 traction requested, 3 traction granted,
+    4 traction curtailed, 5 regen offered, 6 regen accepted, 7 regen burnt, 8 line loss,
+    9 WESS charge, 10 WESS discharge, 11 WESS loss, 12 power returned by substations,
+    13 min and 14 max train voltage.  Powers in W, voltages in V.
+    """
+    vb = vbus[sub_bus]
+    psub = sub_e * isub
+    p = v * i
+    pt, rq = p[:n], req
+    pw = p[n:]
+    out = np.zeros(15)
+    out[0] = psub.sum()
+    out[1] = ((sub_e - vb) * isub).sum()
+    out[2] = rq[rq > 0].sum()
+    out[3] = pt[pt > 0].sum()
+    out[4] = np.maximum(rq - pt, 0.0)[rq > 0].sum()
+    out[5] = -rq[rq < 0].sum()
+    out[6] = -pt[pt < 0].sum()
+    out[7] = np.maximum(pt - rq, 0.0)[rq < 0].sum()
+    out[8] = (vb * isub).sum() - p.sum()
+    out[9] = pw[pw > 0].sum()
+    out[10] = -pw[pw < 0].sum()
+    out[11] = ((1 - eta_c) * np.maximum(pw, 0) + (1 / eta_d - 1) * np.maximum(-pw, 0)).sum()
+    out[12] = -psub[psub < 0].sum()
+    out[13] = pt.min() if n else np.nan
+    out[14] = pt.max() if n else np.nan
+    if n:
+        out[13], out[14] = v[:n].min(), v[:n].max()
+    return out
+
+
 class Snapshot:
     """One solved snapshot (arrays in input order; see the module doc for signs)."""
 
@@ -162,53 +202,63 @@ class Snapshot:
         return c["soc"]
 
     # ---------------------------------------------------------------- ledger (scalars, W)
+    def _terms(self) -> np.ndarray:
+        c = self._cache
+        t = c.get("terms")
+        if t is None:
+            net = self.net
+            args = (self.requested_w, self.voltage_v, self.current_a, self.n_trains, net.sub_e,
+                    self.substation_current_a, self.bus_voltage_v, net.sub_bus, net.wess_eta_c,
+                    net.wess_eta_d)
+            t = _ledger_kernel(*args) if (_ledger_kernel is not None
+                                          and net.backend == "numba") else ledger_terms(*args)
+            c["terms"] = t
+        return t
+
     @property
     def line_loss_w(self) -> float:
         """Conductor + return losses [W]: sum(V_bus I_sub) - sum(V_i I_i) (Tellegen)."""
-        c = self._cache
-        if "line" not in c:
-            c["line"] = float(self.substation_busbar_power_w.sum() - self.power_w.sum())
-        return c["line"]
+        return float(self._terms()[8])
 
     @property
     def traction_w(self) -> float:
-        return float(np.maximum(self.granted_power_w, 0.0).sum())
+        return float(self._terms()[3])
 
     @property
     def traction_requested_w(self) -> float:
-        return float(np.maximum(self.requested_w, 0.0).sum())
+        return float(self._terms()[2])
 
     @property
     def regen_offered_w(self) -> float:
-        return float(np.maximum(-self.requested_w, 0.0).sum())
+        return float(self._terms()[5])
 
     @property
     def regen_accepted_w(self) -> float:
-        return float(np.maximum(-self.granted_power_w, 0.0).sum())
+        return float(self._terms()[6])
 
     @property
     def regen_burnt_w(self) -> float:
-        return float(self.burnt_w.sum())
+        return float(self._terms()[7])
 
     @property
     def substation_total_w(self) -> float:
-        return float(self.substation_power_w.sum())
+        return float(self._terms()[0])
 
     @property
     def substation_loss_total_w(self) -> float:
-        return float(self.substation_loss_w.sum())
+        return float(self._terms()[1])
 
     @property
     def wess_charge_w(self) -> float:
-        return float(np.maximum(self.wess_power_w, 0.0).sum())
+        return float(self._terms()[9])
 
     @property
     def wess_discharge_w(self) -> float:
-        return float(np.maximum(-self.wess_power_w, 0.0).sum())
+        return float(self._terms()[10])
 
     @property
     def wess_loss_total_w(self) -> float:
-        return float(self.wess_loss_w.sum())
+        return float(self._terms()[11])
 
     @property
     def regen_to_wess_w(self) -> float:
@@ -218,8 +268,7 @@ class Snapshot:
     @property
     def regen_to_supply_w(self) -> float:
         """... then to power returned through reversible substations ..."""
-        back = float(np.maximum(-self.substation_power_w, 0.0).sum())
-        return min(self.regen_accepted_w - self.regen_to_wess_w, back)
+        return min(self.regen_accepted_w - self.regen_to_wess_w, float(self._terms()[12]))
 
     @property
     def regen_reused_w(self) -> float:
@@ -229,37 +278,43 @@ class Snapshot:
     @property
     def balance_error_w(self) -> float:
         """Sources - sinks of the snapshot's power balance [W] (should be ~0)."""
-        return ((self.substation_total_w + self.wess_discharge_w + self.regen_accepted_w)
-                - (self.traction_w + self.line_loss_w + self.substation_loss_total_w
-                   + self.wess_charge_w))
+        t = self._terms()
+        return float((t[0] + t[10] + t[6]) - (t[3] + t[8] + t[1] + t[9]))
 
     @property
     def min_train_voltage_v(self) -> float:
-        return float(self.train_voltage_v.min()) if self.n_trains else float("nan")
+        return float(self._terms()[13])
 
     @property
     def max_train_voltage_v(self) -> float:
-        return float(self.train_voltage_v.max()) if self.n_trains else float("nan")
+        return float(self._terms()[14])
+
+    def ledger_array(self) -> np.ndarray:
+        """The raw ledger terms [W, V] (index in :func:`ledger_terms`); cheapest per tick."""
+        return self._terms()
 
     def ledger(self) -> dict[str, float]:
         """The scalar ledger terms of this snapshot [W] (multiply by dt for J)."""
+        t = self._terms().tolist()
+        to_wess = min(t[6], t[9])
+        to_supply = min(t[6] - to_wess, t[12])
         return {
-            "substation_w": self.substation_total_w,
-            "substation_loss_w": self.substation_loss_total_w,
-            "traction_requested_w": self.traction_requested_w,
-            "traction_w": self.traction_w,
-            "traction_curtailed_w": float(self.curtailed_w.sum()),
-            "regen_offered_w": self.regen_offered_w,
-            "regen_accepted_w": self.regen_accepted_w,
-            "regen_reused_w": self.regen_reused_w,
-            "regen_to_wess_w": self.regen_to_wess_w,
-            "regen_to_supply_w": self.regen_to_supply_w,
-            "regen_burnt_w": self.regen_burnt_w,
-            "line_loss_w": self.line_loss_w,
-            "wess_charge_w": self.wess_charge_w,
-            "wess_discharge_w": self.wess_discharge_w,
-            "wess_loss_w": self.wess_loss_total_w,
-            "balance_error_w": self.balance_error_w,
+            "substation_w": t[0],
+            "substation_loss_w": t[1],
+            "traction_requested_w": t[2],
+            "traction_w": t[3],
+            "traction_curtailed_w": t[4],
+            "regen_offered_w": t[5],
+            "regen_accepted_w": t[6],
+            "regen_reused_w": t[6] - to_wess - to_supply,
+            "regen_to_wess_w": to_wess,
+            "regen_to_supply_w": to_supply,
+            "regen_burnt_w": t[7],
+            "line_loss_w": t[8],
+            "wess_charge_w": t[9],
+            "wess_discharge_w": t[10],
+            "wess_loss_w": t[11],
+            "balance_error_w": (t[0] + t[10] + t[6]) - (t[3] + t[8] + t[1] + t[9]),
         }
 
     # ---------------------------------------------------------------- records

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from netsim.errors import ConvergenceError
-from power import build_network, check_invariants, load_network, with_wess, WessConfig
+from power import WessConfig, build_network, check_invariants, load_network, with_wess
+from power.results import ledger_terms
 from tests.power.conftest import make_cfg, net_of, wess_dict
 
 E, RS = 820.0, 0.025
@@ -92,6 +93,12 @@ def test_kcl_and_balance_hold_on_random_snapshots_and_backends_agree():
             assert abs(res.balance_error_w) <= 1e-9 * max(src, 1.0)
             assert res.max_train_voltage_v <= 900.0 + 1e-6 if n else True
         assert np.allclose(out[0].voltage_v, out[1].voltage_v, rtol=0, atol=1e-6)
+        # the compiled ledger and its numpy reference agree
+        a = out[0]
+        ref = ledger_terms(a.requested_w, a.voltage_v, a.current_a, a.n_trains, a.net.sub_e,
+                           a.substation_current_a, a.bus_voltage_v, a.net.sub_bus,
+                           a.net.wess_eta_c, a.net.wess_eta_d)
+        assert np.allclose(a._terms(), ref, rtol=1e-12, atol=1e-6, equal_nan=True)
         assert np.allclose(out[0].soc, out[1].soc, rtol=0, atol=1e-12)
         soc = out[0].soc
 

@@ -1,0 +1,112 @@
+"""Benchmark: one power-flow snapshot of the Babylon network (issue 5 target: <= 100 us
+with 20 trains, mixed traction and regeneration).
+
+    /work/venv/bin/python bench/bench_powerflow.py [--wess] [--snapshots 200] [--repeat 50]
+
+Prints the median time per snapshot over many different random snapshots, the Newton
+iterations they needed, a breakdown (argument checks, compiled kernel, result object,
+ledger), the cost by number of trains, and the numpy reference backend for comparison.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import power  # noqa: E402
+from power._kernel import solve_kernel  # noqa: E402
+
+NET = Path(__file__).resolve().parents[1] / "data" / "networks" / "babylon.yaml"
+WESS = NET.parent / "babylon_wess_example.yaml"
+
+
+def snapshots(rng, count, n, line_end):
+    """Random but plausible snapshots: ~2/3 of trains motoring (0.3-6 MW, the upper end
+    a 10-car M7 at full power), ~1/3 braking (0.3-4 MW offered)."""
+    out = []
+    for _ in range(count):
+        tr = rng.integers(0, 2, n).astype(np.int64)
+        x = rng.uniform(0.0, line_end, n)
+        regen = rng.random(n) < 1 / 3
+        p = np.where(regen, -rng.uniform(0.3e6, 4e6, n), rng.uniform(0.3e6, 6e6, n))
+        out.append((tr, x, p))
+    return out
+
+
+def per_call(fn, repeat):
+    t0 = time.perf_counter()
+    for _ in range(repeat):
+        fn()
+    return (time.perf_counter() - t0) / repeat
+
+
+def median_us(net, snaps, repeat, soc):
+    times = []
+    for tr, x, p in snaps:
+        times.append(per_call(lambda: net.solve(tr, x, p, soc, 1.0), repeat))
+    return 1e6 * statistics.median(times), 1e6 * max(times)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--wess", action="store_true", help="add the example WESS (3 sites)")
+    ap.add_argument("--snapshots", type=int, default=200)
+    ap.add_argument("--repeat", type=int, default=50)
+    ap.add_argument("--trains", type=int, default=20)
+    a = ap.parse_args()
+    cfg = power.load_network_with_wess(NET, WESS if a.wess else None)
+    net = power.build_network(cfg)
+    soc = net.initial_state()
+    rng = np.random.default_rng(2026)
+    snaps = snapshots(rng, a.snapshots, a.trains, cfg.line_end_m)
+    for tr, x, p in snaps[:3]:          # compile / warm up
+        net.solve(tr, x, p, soc, 1.0)
+    its = [net.solve(tr, x, p, soc, 1.0).iterations for tr, x, p in snaps]
+    med, worst = median_us(net, snaps, a.repeat, soc)
+    print(f"Babylon network ({net.bus_x.size} busbars, {net.n_wess} WESS), {a.trains} trains, "
+          f"{a.snapshots} random snapshots x {a.repeat} repeats, backend {net.backend}")
+    print(f"  time per snapshot: median {med:.1f} us, slowest snapshot {worst:.1f} us "
+          f"(target <= 100 us)")
+    print(f"  Newton iterations: median {statistics.median(its):.0f}, max {max(its)}")
+
+    # breakdown on the median-iteration snapshot
+    k = int(np.argsort(its)[len(its) // 2])
+    tr, x, p = snaps[k]
+    pc, pd = net.wess_available(soc, 1.0)
+    args = (tr, x, p, x.shape[0], net.bus_x, net.slot_ia, net.slot_ib, net.slot_x0,
+            net.slot_sign, net.slot_inv_len, net.tracks, net.r_ohm_per_m, net.bus.y_cond,
+            net.sub_bus, net.bus.g, net.sub_e, net.sub_reversible, net.wess_bus,
+            net.wess_v_discharge, net.wess_v_charge, pc, pd, net.v_max, net.v_cl, net.v_min,
+            net.tol_v, net.tol_p, net.max_iter, net.max_outer)
+    rep = a.repeat * 20
+    t_total = per_call(lambda: net.solve(tr, x, p, soc, 1.0), rep)
+    t_kernel = per_call(lambda: solve_kernel(*args), rep)
+    res = net.solve(tr, x, p, soc, 1.0)
+    t_ledger = per_call(lambda: power.Snapshot.ledger(net.solve(tr, x, p, soc, 1.0)), rep) \
+        - t_total
+    print(f"  breakdown (snapshot with {its[k]} iterations): total {1e6 * t_total:.1f} us = "
+          f"kernel {1e6 * t_kernel:.1f} us + checks/arrays/result object "
+          f"{1e6 * (t_total - t_kernel):.1f} us; ledger() on top: {1e6 * t_ledger:.1f} us")
+    _ = res
+
+    print("  by number of trains (median us over 50 snapshots):")
+    for n in (0, 1, 5, 10, 20, 30):
+        s = snapshots(rng, 50, n, cfg.line_end_m)
+        m, _ = median_us(net, s, a.repeat, soc)
+        print(f"    {n:2d} trains: {m:7.1f} us")
+
+    netp = power.build_network(cfg, backend="numpy")
+    mp, _ = median_us(netp, snaps[:40], max(a.repeat // 5, 5), soc)
+    print(f"  numpy reference backend, {a.trains} trains: median {mp:.1f} us")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
