@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 V_FLOOR = 1.0
-LEAK_FRACTION = 1e-6
+SAFE_AFTER = 8   # active-set updates before the one-at-a-time mode
 
 
 @njit(cache=True)
@@ -85,6 +85,9 @@ def _lu_solve(a, b):
 
 @njit(cache=True)
 def _bus(y_cond, sub_bus, g, e, conducting):
+    """(Z_B, V0_B, g_eff, island).  With no rectifier conducting the network is an island:
+    Z_B is then its Green's function grounded at busbar 0 and V0_B = 0 (the island's
+    potential V_ref is a separate unknown)."""
     mb = y_cond.shape[0]
     ns = g.shape[0]
     any_on = False
@@ -94,19 +97,26 @@ def _bus(y_cond, sub_bus, g, e, conducting):
     y = y_cond.copy()
     j = np.zeros(mb)
     geff = np.zeros(ns)
-    for k in range(ns):
-        gk = g[k] if conducting[k] else (0.0 if any_on else g[k] * LEAK_FRACTION)
-        geff[k] = gk
-        y[sub_bus[k], sub_bus[k]] += gk
-        j[sub_bus[k]] += gk * e[k]
-    zb = _inverse(y)
+    zb = np.zeros((mb, mb))
+    if any_on:
+        for k in range(ns):
+            if conducting[k]:
+                geff[k] = g[k]
+                y[sub_bus[k], sub_bus[k]] += g[k]
+                j[sub_bus[k]] += g[k] * e[k]
+        zb = _inverse(y)
+    elif mb > 1:
+        m = _inverse(y[1:, 1:].copy())
+        for r in range(1, mb):
+            for c in range(1, mb):
+                zb[r, c] = m[r - 1, c - 1]
     for r in range(mb):
         for c in range(r + 1, mb):
-            s = 0.5 * (zb[r, c] + zb[c, r])
-            zb[r, c] = s
-            zb[c, r] = s
+            sym = 0.5 * (zb[r, c] + zb[c, r])
+            zb[r, c] = sym
+            zb[c, r] = sym
     v0b = zb @ j
-    return zb, v0b, geff
+    return zb, v0b, geff, not any_on
 
 
 @njit(cache=True)
@@ -154,7 +164,8 @@ def solve_kernel(track, xpos, preq_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, sl
     """Returns (status, v, i, st, vbus, isub, conducting, iterations, elem, resid).
 
     status 0 = converged; 1 = Newton not converged; 2 = singular Jacobian;
-    3 = rectifier patterns cycle; 4 = rectifier passes exhausted.
+    4 = rectifier passes exhausted (elem = a substation still changing, resid = its
+    busbar voltage).
     """
     nw = wess_bus.shape[0]
     n = ntr + nw
@@ -215,6 +226,10 @@ def solve_kernel(track, xpos, preq_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, sl
     conducting = np.ones(ns, np.bool_)
     seen = np.zeros((max_outer + 1, ns), np.bool_)
     nseen = 0
+    single = False
+    was_island = False
+    last = -1
+    lastv = 0.0
     z = np.empty((n, n))
     v0 = np.empty(n)
     x = np.empty(n)
@@ -225,17 +240,15 @@ def solve_kernel(track, xpos, preq_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, sl
     r = np.empty(n)
     vbus = np.empty(mb)
     isub = np.zeros(ns)
-    jac = np.empty((n, n))
-    rhs = np.empty(n)
-    xt = np.empty(n)
-    vt = np.empty(n)
-    it_ = np.empty(n)
-    dit = np.empty(n)
-    rt = np.empty(n)
     total = 0
     geff = np.zeros(ns)
+    vref = 0.0
+    iscale = 1000.0                # [Ohm] weight of an island's KCL: |sum I| <= tol_v / 1000
     for outer in range(max_outer):
-        zb, v0b, geff = _bus(y_cond, sub_bus, g, e, conducting)
+        zb, v0b, geff, island = _bus(y_cond, sub_bus, g, e, conducting)
+        if island:
+            for a in range(mb):
+                v0b[a] = vref
         for a in range(n):
             v0[a] = wa[a] * v0b[ia[a]] + wb[a] * v0b[ib[a]]
             for b in range(a, n):
@@ -255,89 +268,26 @@ def solve_kernel(track, xpos, preq_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, sl
                     st[k] = 4
                 else:
                     st[k] = 2
-        rn = _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di, r)
-        its = 0
-        while True:
-            changed = False
-            for k in range(n):
-                if kind[k] == 0:
-                    continue
-                s = st[k]
-                ns_ = s
-                if s == 0:
-                    if v[k] > va[k] + tol_v:
-                        ns_ = 1
-                elif s == 2:
-                    if v[k] < va[k] - tol_v:
-                        ns_ = 1
-                    elif v[k] > vb[k] + tol_v:
-                        ns_ = 3
-                elif s == 4:
-                    if v[k] < vb[k] - tol_v:
-                        ns_ = 3
-                elif s == 1:
-                    q = i[k] * v[k]
-                    if q < plo[k] - tol_p:
-                        ns_ = 0
-                    elif q > tol_p:
-                        ns_ = 2
-                else:
-                    q = i[k] * v[k]
-                    if q < -tol_p:
-                        ns_ = 2
-                    elif q > phi[k] + tol_p:
-                        ns_ = 4
-                if ns_ != s:
-                    newcl = ns_ == 1 or ns_ == 3
-                    oldcl = s == 1 or s == 3
-                    if newcl and not oldcl:
-                        x[k] = i[k]
-                    elif oldcl and not newcl:
-                        x[k] = v[k]
-                    st[k] = ns_
-                    changed = True
-            if changed:
-                rn = _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i,
-                               di, r)
-            if (not changed) and rn <= tol_v:
-                break
-            if its >= max_iter:
-                worst = 0
-                for k in range(n):
-                    if abs(r[k]) > abs(r[worst]):
-                        worst = k
-                return (1, v, i, st, vbus, isub, conducting, total + its, worst, r[worst])
-            its += 1
+        if island and not was_island:
+            # entering an island (every rectifier blocked): start from its physical branch,
+            # braking trains held at their maximum voltage (otherwise Newton may find the
+            # low-voltage solution where line losses eat the surplus)
+            vref = vmax
+            for k in range(ntr):
+                if kind[k] == 1:
+                    x[k] = 0.5 * plo[k] / vmax    # a current inside the clamp's band
+                    st[k] = 1
+        was_island = island
+        status, its, vref, worst, resid = _newton(
+            z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, r, tol_v,
+            tol_p, max_iter, island, vref, iscale)
+        if status != 0:
+            return (status, v, i, st, vbus, isub, conducting, total + its, worst, resid)
+        if island:
+            for a in range(mb):
+                v0b[a] = vref
             for a in range(n):
-                for b in range(n):
-                    jac[a, b] = z[a, b] * di[b]
-                if not (st[a] == 1 or st[a] == 3):
-                    jac[a, a] += 1.0
-                rhs[a] = r[a]
-            dx, info = _lu_solve(jac, rhs)
-            if info != 0:
-                return (2, v, i, st, vbus, isub, conducting, total + its, info - 1, np.nan)
-            step = 1.0
-            rnt = 0.0
-            for _ in range(30):
-                for k in range(n):
-                    xv = x[k] - step * dx[k]
-                    if not (st[k] == 1 or st[k] == 3):
-                        if xv < V_FLOOR:
-                            xv = V_FLOOR
-                    xt[k] = xv
-                rnt = _evaluate(xt, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, vt,
-                                it_, dit, rt)
-                if rnt < rn or rnt <= tol_v:
-                    break
-                step *= 0.5
-            for k in range(n):
-                x[k] = xt[k]
-                v[k] = vt[k]
-                i[k] = it_[k]
-                di[k] = dit[k]
-                r[k] = rt[k]
-            rn = rnt
+                v0[a] = vref
         total += its
         # rectifier diodes: busbar voltages from the converged currents
         c = np.zeros(mb)
@@ -349,6 +299,7 @@ def solve_kernel(track, xpos, preq_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, sl
             for b in range(mb):
                 acc -= zb[a, b] * c[b]
             vbus[a] = acc
+        vref = vbus[0]
         change = False
         for k in range(ns):
             vs = vbus[sub_bus[k]]
@@ -380,13 +331,166 @@ def solve_kernel(track, xpos, preq_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, sl
                 newc[k] = True
                 if first < 0:
                     first = k
-        if _seen(seen, nseen, newc):
+        if single or _seen(seen, nseen, newc):
+            # the all-at-once update cycles: from now on change only the lowest-index
+            # violator (Murty's least-index rule, finite for the linear complementarity
+            # problem of a P-matrix such as this network's)
+            single = True
             newc = conducting.copy()
             newc[first] = not newc[first]
-            if _seen(seen, nseen, newc):
-                return (3, v, i, st, vbus, isub, conducting, total, first, vbus[sub_bus[first]])
         conducting = newc
-    return (4, v, i, st, vbus, isub, conducting, total, -1, 0.0)
+        last = first
+        lastv = vbus[sub_bus[first]]
+    return (4, v, i, st, vbus, isub, conducting, total, last, lastv)
+
+
+@njit(cache=True)
+def _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di, r, island,
+              vref, iscale):
+    if island:
+        for a in range(v0.shape[0]):
+            v0[a] = vref
+    rn = _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di, r)
+    s = 0.0
+    if island:
+        for a in range(i.shape[0]):
+            s += i[a]
+        if abs(s) * iscale > rn:
+            rn = abs(s) * iscale
+    return rn, s
+
+
+@njit(cache=True)
+def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, r, tol_v,
+            tol_p, max_iter, island, vref, iscale):
+    """Newton with active sets on (1); in an island the extra unknown is V_ref and the
+    extra equation is the island's KCL, sum(I) = 0.  Returns (status, its, vref, k, res)."""
+    n = x.shape[0]
+    m = n + 1 if island else n
+    jac = np.empty((m, m))
+    rhs = np.empty(m)
+    xt = np.empty(n)
+    vt = np.empty(n)
+    it_ = np.empty(n)
+    dit = np.empty(n)
+    rt = np.empty(n)
+    rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di, r,
+                      island, vref, iscale)
+    its = 0
+    n_changes = 0
+    while True:
+        changed = False
+        # fast mode: update every element's state at every iterate; after SAFE_AFTER
+        # updates (a cycling active set) only at converged iterates, one element at a time
+        safe = n_changes >= SAFE_AFTER
+        # clamps are added all at once, but released one per iteration (the one furthest
+        # outside its power band): releasing two clamps that fight each other at once can
+        # throw the iteration onto a branch with no solution
+        best = -1
+        best_ex = 0.0
+        best_ns = 0
+        for k in range(n):
+            if kind[k] == 0 or (safe and (changed or rn > tol_v)):
+                continue
+            sk = st[k]
+            ns_ = sk
+            ex = 0.0
+            if sk == 0:
+                if v[k] > va[k] + tol_v:
+                    ns_ = 1
+            elif sk == 2:
+                if v[k] < va[k] - tol_v:
+                    ns_ = 1
+                elif v[k] > vb[k] + tol_v:
+                    ns_ = 3
+            elif sk == 4:
+                if v[k] < vb[k] - tol_v:
+                    ns_ = 3
+            elif sk == 1:
+                q = i[k] * v[k]
+                if q < plo[k] - tol_p:
+                    ns_ = 0
+                    ex = plo[k] - q
+                elif q > tol_p:
+                    ns_ = 2
+                    ex = q
+            else:
+                q = i[k] * v[k]
+                if q < -tol_p:
+                    ns_ = 2
+                    ex = -q
+                elif q > phi[k] + tol_p:
+                    ns_ = 4
+                    ex = q - phi[k]
+            if ns_ != sk:
+                if sk == 1 or sk == 3:
+                    if ex > best_ex:
+                        best_ex = ex
+                        best = k
+                        best_ns = ns_
+                else:
+                    x[k] = i[k]
+                    st[k] = ns_
+                    changed = True
+        if best >= 0 and not (safe and changed):
+            x[best] = v[best]
+            st[best] = best_ns
+            changed = True
+        if changed:
+            n_changes += 1
+            rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i,
+                              di, r, island, vref, iscale)
+        if (not changed) and rn <= tol_v:
+            return 0, its, vref, -1, 0.0
+        if its >= max_iter:
+            worst = 0
+            for k in range(n):
+                if abs(r[k]) > abs(r[worst]):
+                    worst = k
+            return 1, its, vref, worst, r[worst]
+        its += 1
+        for a in range(n):
+            for b in range(n):
+                jac[a, b] = z[a, b] * di[b]
+            if not (st[a] == 1 or st[a] == 3):
+                jac[a, a] += 1.0
+            rhs[a] = r[a]
+        if island:
+            for a in range(n):
+                jac[a, n] = -1.0
+                jac[n, a] = di[a] * iscale
+            jac[n, n] = 0.0
+            rhs[n] = s * iscale
+        dx, info = _lu_solve(jac, rhs)
+        if info != 0:
+            return 2, its, vref, min(info - 1, n - 1), np.nan
+        step = 1.0
+        rnt = 0.0
+        st_ = 0.0
+        vreft = vref
+        for _ in range(30):
+            for k in range(n):
+                xv = x[k] - step * dx[k]
+                if not (st[k] == 1 or st[k] == 3):
+                    if xv < V_FLOOR:
+                        xv = V_FLOOR
+                xt[k] = xv
+            if island:
+                vreft = vref - step * dx[n]
+            rnt, st_ = _residual(xt, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, vt,
+                                 it_, dit, rt, island, vreft, iscale)
+            if rnt < rn or rnt <= tol_v:
+                break
+            step *= 0.5
+        for k in range(n):
+            x[k] = xt[k]
+            v[k] = vt[k]
+            i[k] = it_[k]
+            di[k] = dit[k]
+            r[k] = rt[k]
+        vref = vreft
+        rn = rnt
+        s = st_
 
 
 @njit(cache=True)

@@ -113,7 +113,11 @@ def check_invariants(res, *, v_tol: float = 1e-6) -> InvariantReport:
                 flow_out_bus[ib] -= i_tail if i_tail is not None else 0.0
     kcl.extend(np.abs(inj_bus - flow_out_bus).tolist())
     kcl_max = max(kcl) if kcl else 0.0
-    scale = max(imax, 1.0)
+    # currents are judged against the largest current in the network, or the current the
+    # largest request would draw at nominal voltage (an island of clamped braking trains
+    # carries almost nothing), at least 1 A
+    req = float(np.abs(res.requested_w).max(initial=0.0)) / net.cfg.nominal_voltage_v
+    scale = max(imax, req, 1.0)
     line = res.line_loss_w
     src = res.substation_total_w + res.wess_discharge_w + res.regen_accepted_w
     bal = res.balance_error_w

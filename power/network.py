@@ -39,7 +39,7 @@ class Network:
     the train limits.
     """
 
-    def __init__(self, cfg: NetworkConfig, *, tol_v: float = 1e-8, max_iter: int = 60,
+    def __init__(self, cfg: NetworkConfig, *, tol_v: float = 1e-8, max_iter: int = 200,
                  max_outer: int = 40, backend: str = "auto"):
         self.cfg = cfg
         self.name = cfg.name
@@ -245,14 +245,11 @@ class Network:
                 msg = (f"power flow: singular Jacobian at iteration {its} (element {elem}, "
                        f"state {int(st[elem])}): two clamped elements at the same point, or "
                        "an element with no path to a source")
-            elif status == 3:
-                msg = (f"power flow: rectifier conduction pattern cycles ({its} iterations); "
-                       f"substation {self.sub_names[elem]!r} at busbar voltage {resid:.6g} V "
-                       f"vs no-load {self.sub_e[elem]:.6g} V")
-                elem = None
             else:
+                k = int(elem)
                 msg = (f"power flow: rectifier states not settled in {self.max_outer} passes "
-                       f"({its} iterations)")
+                       f"({its} iterations); substation {self.sub_names[k]!r} at busbar "
+                       f"voltage {resid:.6g} V vs no-load {self.sub_e[k]:.6g} V")
                 elem = None
             err = ConvergenceError(msg)
             err.element = None if elem is None or elem < 0 else int(elem)
@@ -279,11 +276,15 @@ class Network:
 
         conducting = self._all_on
         seen = set()
+        single = False
+        was_island = False
         x_un = None
         st = None
         total_it = 0
+        vref = 0.0
+        iscale = 1000.0   # [Ohm] weight of an island's KCL: |sum I| <= tol_v / 1000 A
         for outer in range(self.max_outer):
-            zb, v0b, geff = self.bus.get(conducting)
+            zb, v0b, geff, island = self.bus.get(conducting)
             a = wf @ zb                       # (N x mb)
             z = a @ wf.T
             if n:
@@ -292,46 +293,56 @@ class Network:
             if st is None:
                 st = initial_states(v0, va, vb, trac)
                 x_un = v0.copy()
+            if island and not was_island:
+                # entering an island (every rectifier blocked): start from its physical
+                # branch, braking trains held at their maximum voltage (otherwise Newton may
+                # find the low-voltage solution where line losses eat the surplus)
+                vref = self.v_max
+                brake = np.flatnonzero(regen)
+                x_un = x_un.copy()
+                x_un[brake] = 0.5 * p[brake] / self.v_max   # a current inside the band
+                st = st.copy()
+                st[brake] = brake * 5 + 1
+            was_island = island
             try:
-                x_un, st, v, i, its = newton(z, v0, x_un, st, el, tol_v=self.tol_v,
-                                             max_iter=self.max_iter, it0=total_it)
+                x_un, st, v, i, its, vref = newton(z, v0, x_un, st, el, tol_v=self.tol_v,
+                                                   max_iter=self.max_iter, it0=total_it,
+                                                   island=island, vref=vref, iscale=iscale)
             except ConvergenceError as e:
                 raise ConvergenceError(self._describe(e, track, x, p)) from None
             total_it += its
+            if island:
+                v0b = v0b + vref
+                v0 = v0 + vref
             vbus = v0b - a.T @ i
+            vref = float(vbus[0])
             vsub = vbus[self.sub_bus]
             block = conducting & ~self.sub_reversible & (vsub > self.sub_e + self.tol_v)
             unblock = ~conducting & (vsub < self.sub_e - self.tol_v)
             if not (block.any() or unblock.any()):
                 break
             seen.add(conducting.tobytes())
-            conducting = (conducting & ~block) | unblock
-            if conducting.tobytes() in seen:
-                # cycling between patterns: change one rectifier at a time
+            newc = (conducting & ~block) | unblock
+            if single or newc.tobytes() in seen:
+                # the all-at-once update cycles: from now on change only the lowest-index
+                # violator (Murty's least-index rule, finite for the linear complementarity
+                # problem of a P-matrix such as this network's)
+                single = True
                 k = int(np.flatnonzero(block | unblock)[0])
-                conducting = self._prev_pattern(conducting, block, unblock, k)
-                if conducting.tobytes() in seen:
-                    raise ConvergenceError(
-                        f"power flow: rectifier conduction pattern cycles after {outer + 1} "
-                        f"passes ({total_it} iterations); substation "
-                        f"{self.sub_names[k]!r} at busbar voltage {vsub[k]:.6g} V vs no-load "
-                        f"{self.sub_e[k]:.6g} V")
+                newc = conducting.copy()
+                newc[k] = not newc[k]
+            conducting = newc
         else:
-            raise ConvergenceError(f"power flow: rectifier states not settled in "
-                                   f"{self.max_outer} passes ({total_it} iterations)")
+            k = int(np.flatnonzero(block | unblock)[0])
+            raise ConvergenceError(
+                f"power flow: rectifier states not settled in {self.max_outer} passes "
+                f"({total_it} iterations); substation {self.sub_names[k]!r} at busbar voltage "
+                f"{vsub[k]:.6g} V vs no-load {self.sub_e[k]:.6g} V")
         # results from the linear map (exact Kirchhoff for the final currents)
         v_lin = v0 - z @ i
         isub = geff * (self.sub_e - vsub)
         return Snapshot(self, track, x, p, v_lin, i, st % 5, vbus, isub, conducting, soc, dt_s,
                         total_it)
-
-    @staticmethod
-    def _prev_pattern(conducting, block, unblock, k):
-        c = conducting.copy()
-        # undo all but the k-th change
-        c = c ^ (block | unblock)
-        c[k] = not c[k]
-        return c
 
     def _describe(self, e: ConvergenceError, track, x, p) -> str:
         k = getattr(e, "element", None)

@@ -54,7 +54,7 @@ from netsim.errors import ConvergenceError
 
 INF = np.inf
 V_FLOOR = 1.0          # [V] voltages are kept above this inside the iteration (p/V)
-LEAK_FRACTION = 1e-6   # reverse leakage of a blocked rectifier, only when ALL are blocked
+SAFE_AFTER = 8         # active-set updates before the one-at-a-time mode
 
 
 def _diag(err: ConvergenceError, element: int, iteration: int, residual_v: float):
@@ -80,30 +80,33 @@ class BusSystem:
         self.mb = y_cond.shape[0]
         self._cache: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
-    def source_conductance(self, conducting: np.ndarray) -> np.ndarray:
-        """Per-substation conductance [S] for a conduction pattern (bool array)."""
-        if conducting.any():
-            return np.where(conducting, self.g, 0.0)
-        # every rectifier blocked: keep a voltage reference through a reverse leakage
-        return self.g * LEAK_FRACTION
+    def get(self, conducting: np.ndarray):
+        """``(Z_B [Ohm], V0_B [V], g_eff [S], island)`` for a conduction pattern.
 
-    def get(self, conducting: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(Z_B [Ohm], V0_B [V], g_eff [S])`` for a conduction pattern."""
+        With no rectifier conducting the network is an island: ``Z_B`` is then its Green's
+        function grounded at busbar 0, ``V0_B = 0``, and the island's potential ``V_ref``
+        is an extra unknown of the Newton iteration (with the island's KCL, sum(I) = 0).
+        """
         key = conducting.tobytes()
         hit = self._cache.get(key)
         if hit is not None:
             return hit
-        g_eff = self.source_conductance(conducting)
+        island = not conducting.any()
+        g_eff = np.where(conducting, self.g, 0.0)
         y = self.y_cond.copy()
         gbus = np.zeros(self.mb)
         np.add.at(gbus, self.sub_bus, g_eff)
         jbus = np.zeros(self.mb)
         np.add.at(jbus, self.sub_bus, g_eff * self.e)
         y[np.diag_indices(self.mb)] += gbus
-        zb = np.linalg.inv(y)
+        zb = np.zeros((self.mb, self.mb))
+        if not island:
+            zb = np.linalg.inv(y)
+        elif self.mb > 1:
+            zb[1:, 1:] = np.linalg.inv(y[1:, 1:])
         zb = 0.5 * (zb + zb.T)
         v0b = zb @ jbus
-        out = (zb, v0b, g_eff)
+        out = (zb, v0b, g_eff, island)
         if len(self._cache) < 4096:
             self._cache[key] = out
         return out
@@ -130,43 +133,77 @@ def evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, v0, z
     return v, i, di, r, clamped
 
 
-def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0):
-    """Solve (1) with the element laws; returns ``(x, st, v, i, iterations)``.
+def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, iscale=1.0):
+    """Solve (1) with the element laws; returns ``(x, st, v, i, iterations, vref)``.
+
+    In an island (no rectifier conducting) ``v0`` is ``vref`` everywhere, ``vref`` is an
+    extra unknown and ``iscale * sum(I) = 0`` the extra equation.
 
     ``el`` holds the per-element arrays (see :func:`element_tables`).  Raises
     :class:`ConvergenceError` with a diagnosis if not converged in ``max_iter``.
     """
     n = x.shape[0]
     if n == 0:
-        return x, st, x, x, 0
+        return x, st, x, x, 0, vref
     (clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, lo_tab, hi_tab, qtol_tab,
      has_clamp) = el
     diag = np.arange(n) * (n + 1)
-    v, i, di, r, clamped = evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req, vmin,
-                                    inv_dv, v0, z)
-    rn = float(np.abs(r).max())
+
+    def ev(x, vref):
+        vv0 = np.full(n, vref) if island else v0
+        v, i, di, r, clamped = evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req, vmin,
+                                        inv_dv, vv0, z)
+        rn = float(np.abs(r).max())
+        s = 0.0
+        if island:
+            s = float(i.sum())
+            rn = max(rn, abs(s) * iscale)
+        return v, i, di, r, clamped, rn, s
+
+    v, i, di, r, clamped, rn, ssum = ev(x, vref)
     it = 0
     history = []
+    n_changes = 0
     while True:
         changed = False
-        if has_clamp:
+        # fast mode: update every element's state at every iterate; after SAFE_AFTER
+        # updates (a cycling active set) only at converged iterates, one element at a time
+        safe = n_changes >= SAFE_AFTER
+        if has_clamp and (not safe or rn <= tol_v):
             # active-set update: free elements by voltage, clamped ones by power
             q = np.where(clamped, i * v, v)
             up = q > hi_tab[st] + qtol_tab[st]
             down = q < lo_tab[st] - qtol_tab[st]
+            # clamps are added all at once, but released one per iteration (the one
+            # furthest outside its power band): releasing two clamps that fight each other
+            # at once can throw the iteration onto a branch with no solution
+            rel = clamped & (up | down)
+            if rel.any():
+                ex = np.where(rel, np.where(up, q - hi_tab[st], lo_tab[st] - q), -np.inf)
+                rel[:] = False
+                rel[int(ex.argmax())] = True
+                keep = ~clamped | rel
+                up &= keep
+                down &= keep
+            if safe:
+                add = ~clamped & (up | down)
+                first = np.flatnonzero(add)[:1] if add.any() else np.flatnonzero(up | down)[:1]
+                keep = np.zeros(n, bool)
+                keep[first] = True
+                up &= keep
+                down &= keep
             if up.any() or down.any():
+                n_changes += 1
                 newst = st + up.astype(np.int64) - down.astype(np.int64)
                 newcl = clamped_tab[newst]
                 # keep continuity: a newly clamped element starts from its present current,
                 # a newly freed one from its clamp voltage
                 x = np.where(newcl & ~clamped, i, np.where(~newcl & clamped, v, x))
                 st = newst
-                v, i, di, r, clamped = evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req,
-                                                vmin, inv_dv, v0, z)
-                rn = float(np.abs(r).max())
+                v, i, di, r, clamped, rn, ssum = ev(x, vref)
                 changed = True
         if not changed and rn <= tol_v:
-            return x, st, v, i, it
+            return x, st, v, i, it, vref
         if it >= max_iter:
             k = int(np.abs(r).argmax())
             raise _diag(ConvergenceError(
@@ -181,7 +218,15 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0):
         # which LAPACK takes without a copy.
         jt = z * di[:, None]
         jt.flat[diag] += ~clamped
-        lu, piv, dx, info = dgesv(jt.T, r, overwrite_a=1)
+        if island:
+            # bordered system: column -1 for V_ref, row iscale * dI for the island's KCL
+            j = np.zeros((n + 1, n + 1))
+            j[:n, :n] = jt.T
+            j[:n, n] = -1.0
+            j[n, :n] = iscale * di
+            lu, piv, dx, info = dgesv(j, np.append(r, iscale * ssum), overwrite_a=1)
+        else:
+            lu, piv, dx, info = dgesv(jt.T, r, overwrite_a=1)
         if info != 0:
             k = max(int(info) - 1, 0)
             raise _diag(ConvergenceError(
@@ -191,15 +236,14 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0):
         # backtracking line search on the max-norm of the residual
         step = 1.0
         for _ in range(30):
-            xt = x - step * dx
+            xt = x - step * dx[:n]
             xt = np.where(clamped, xt, np.maximum(xt, V_FLOOR))
-            vt, it_, dit, rt, clt = evaluate(xt, st, clamped_tab, vc_tab, p_tab, trac, p_req,
-                                             vmin, inv_dv, v0, z)
-            rnt = float(np.abs(rt).max())
+            vreft = vref - step * dx[n] if island else vref
+            vt, it_, dit, rt, clt, rnt, st_ = ev(xt, vreft)
             if rnt < rn or rnt <= tol_v:
                 break
             step *= 0.5
-        x, v, i, di, r, clamped, rn = xt, vt, it_, dit, rt, clt, rnt
+        x, v, i, di, r, clamped, rn, ssum, vref = xt, vt, it_, dit, rt, clt, rnt, st_, vreft
         if changed:
             history.append(f"it {it0 + it}: states {st.tolist()}")
 

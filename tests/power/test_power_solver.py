@@ -23,10 +23,7 @@ def closed_form_v(e, p, g):
 
 def one(net, track, x, p, soc=None, dt=1.0):
     res = net.solve(np.array(track), np.array(x, float), np.array(p, float), soc, dt)
-    # with every rectifier blocked the island's reference is the 1e-6 reverse leakage, whose
-    # common-mode resistance (~1e4 Ohm) limits the round-off of Kirchhoff's law to ~1e-8
-    rtol = 1e-7 if not res.substation_conducting.any() else 1e-9
-    check_invariants(res).assert_ok(rtol)
+    check_invariants(res).assert_ok(1e-9)
     return res
 
 
@@ -133,8 +130,7 @@ def test_diode_substation_never_conducts_backwards_reversible_one_does(backend):
     big = one(net, [0, 0], [100.0, 2900.0], [-3.0e6, 1.0e6])
     big_r = one(net_r, [0, 0], [100.0, 2900.0], [-3.0e6, 1.0e6])
     assert not big.substation_conducting.any() and big.regen_burnt_w > 1e5
-    leak = 2 * 1e-6 * (1 / RS) * (900.0 - E)     # [A] bound on the reverse leakage
-    assert (big.substation_current_a >= -leak).all()
+    assert (big.substation_current_a == 0.0).all()
     assert big_r.regen_burnt_w < 1e-6 and big_r.substation_current_a[0] < -1000.0
 
 
@@ -144,11 +140,10 @@ def test_regeneration_with_no_receiver_is_burnt_at_the_voltage_limit(backend):
     res = one(net, [0], [1200.0], [-2.0e6])
     assert res.train_voltage_v[0] == pytest.approx(900.0, abs=1e-9)
     assert res.regen_clamped[0]
-    # every rectifier is blocked: only their reverse leakage (1e-6 of the forward
-    # conductance, used only in this state) takes power
-    leak_bound = 2 * 1e-6 * (1 / RS) * (900.0 - E) * 900.0
-    assert res.regen_accepted_w <= leak_bound + 1e-6
-    assert res.regen_burnt_w == pytest.approx(2.0e6, abs=leak_bound + 1e-6)
+    # every rectifier is blocked (an island): nothing can take the power
+    assert not res.substation_conducting.any() and (res.substation_current_a == 0).all()
+    assert abs(res.regen_accepted_w) < 1e-3
+    assert res.regen_burnt_w == pytest.approx(2.0e6, abs=1e-3)
     assert res.regen_offered_w == pytest.approx(res.regen_accepted_w + res.regen_burnt_w,
                                                 rel=1e-12)
 
