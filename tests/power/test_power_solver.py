@@ -9,6 +9,7 @@ import pytest
 
 from netsim.errors import ConvergenceError
 from power import WessConfig, build_network, check_invariants, load_network, with_wess
+from power import load_wess as power_wess
 from power.results import ledger_terms
 from tests.power.conftest import make_cfg, net_of, wess_dict
 
@@ -281,3 +282,36 @@ def test_bad_arguments_are_rejected():
         net.solve(np.array([0]), np.array([-5.0]), np.array([1e6]))
     with pytest.raises(ValueError, match="state"):
         net.solve(np.array([0]), np.array([5.0]), np.array([1e6]), np.array([0.5]))
+
+
+# ---------------------------------------------------------------- regressions (stress run)
+def test_island_with_more_regeneration_than_load_finds_the_physical_root(backend):
+    """Braking 1.40 MW near a train motoring 1.23 MW, far from any other load: every
+    rectifier blocks, the braker holds 900 V and burns the surplus.  (The island also has
+    a low-voltage root where line losses eat the surplus; it made the rectifier passes
+    cycle before islands started from the clamped state.)"""
+    net = build_network(load_network("data/networks/babylon.yaml"), backend=backend)
+    res = one(net, [1, 1], [12006.21611041, 15152.99406363], [1226040.37243761,
+                                                                -1396144.37330007])
+    assert not res.substation_conducting.any()
+    assert res.regen_clamped[1] and res.train_voltage_v[1] == pytest.approx(900.0, abs=1e-9)
+    assert res.train_voltage_v[0] > 820.0
+    assert res.granted_power_w[0] == pytest.approx(1226040.37243761, rel=1e-9)
+    assert 0 < res.regen_burnt_w < 1396144.37330007
+    assert res.regen_accepted_w == pytest.approx(1226040.37243761 + res.line_loss_w, rel=1e-9)
+
+
+def test_braking_train_beside_a_charging_wess_converges(backend):
+    """A braking train 222 m from a WESS holding its charge threshold: clamping both made
+    them fight (8.9 kA between 900 V and 860 V) and the active set cycled."""
+    cfg = with_wess(load_network("data/networks/babylon.yaml"),
+                    power_wess("data/networks/babylon_wess_example.yaml"))
+    net = build_network(cfg, backend=backend)
+    soc = np.array([0.11583333, 0.16550626, 0.14939974])
+    res = one(net, [1, 1, 0, 1, 0],
+              [13589.73171429, 24845.66956124, 19630.60195352, 8339.02186017, 13085.9256614],
+              [4171781.56851303, -638564.35020061, -500241.46977853, 7090008.69512558,
+               -4319879.9660355], soc)
+    assert res.regen_burnt_w < 1e-6
+    assert res.wess_voltage_v[2] == pytest.approx(860.0, abs=1e-8)   # Merrick holds 860 V
+    assert 0 < res.wess_power_w[2] < 2.4e6
