@@ -160,10 +160,12 @@ def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di
 @njit(cache=True)
 def solve_kernel(track, xpos, preq_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, slot_sign,
                  slot_inv_len, tracks, r_per_m, y_cond, sub_bus, g, e, reversible, wess_bus,
-                 wess_vd, wess_vc, pc, pd, vmax, vcl, vmin, tol_v, tol_p, max_iter, max_outer):
+                 wess_vd, wess_vc, pc, pd, vmax, vcl, vmin, tol_v, tol_p, max_iter, max_outer,
+                 zb_all, v0b_all, line_start, line_end):
     """Returns (status, v, i, st, vbus, isub, conducting, iterations, elem, resid).
 
     status 0 = converged; 1 = Newton not converged; 2 = singular Jacobian;
+    5 = bad input (elem = the train);
     4 = rectifier passes exhausted (elem = a substation still changing, resid = its
     busbar voltage).
     """
@@ -171,6 +173,11 @@ def solve_kernel(track, xpos, preq_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, sl
     n = ntr + nw
     mb = bus_x.shape[0]
     ns = g.shape[0]
+    for k in range(ntr):
+        if (track[k] < 0 or track[k] >= tracks or not (xpos[k] >= line_start)
+                or not (xpos[k] <= line_end) or not np.isfinite(preq_in[k])):
+            return (5, np.zeros(0), np.zeros(0), np.zeros(0, np.int64), np.zeros(mb),
+                    np.zeros(ns), np.ones(ns, np.bool_), 0, k, 0.0)
     ia = np.empty(n, np.int64)
     ib = np.empty(n, np.int64)
     wa = np.empty(n)
@@ -245,7 +252,10 @@ def solve_kernel(track, xpos, preq_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, sl
     vref = 0.0
     iscale = 1000.0                # [Ohm] weight of an island's KCL: |sum I| <= tol_v / 1000
     for outer in range(max_outer):
-        zb, v0b, geff, island = _bus(y_cond, sub_bus, g, e, conducting)
+        if outer == 0:          # all rectifiers conducting: precomputed at build time
+            zb, v0b, geff, island = zb_all, v0b_all.copy(), g, False
+        else:
+            zb, v0b, geff, island = _bus(y_cond, sub_bus, g, e, conducting)
         if island:
             for a in range(mb):
                 v0b[a] = vref

@@ -103,6 +103,9 @@ class Network:
             y[k + 1, k] -= gk
         self.bus = BusSystem(y, self.sub_bus, 1.0 / self.sub_r, self.sub_e)
         self._all_on = np.ones(len(subs), bool)
+        zb_all, v0b_all, _, _ = self.bus.get(self._all_on)
+        self._zb_all = np.ascontiguousarray(zb_all)
+        self._v0b_all = np.ascontiguousarray(v0b_all)
 
         # slots: 0 = west stub, 1..mb-1 = chains between busbars, mb = east stub
         self.slot_ia = np.concatenate([[0], np.arange(mb - 1), [mb - 1]]).astype(np.int64)
@@ -206,7 +209,7 @@ class Network:
                                                               | (pd <= 0))
             if idle.all():
                 return nl.with_soc(soc.copy(), dt_s)
-        else:
+        elif self.backend == "numpy":      # (the compiled kernel checks them itself)
             if (track.min() < 0 or track.max() >= self.tracks or x.min() < self.line_start_m
                     or x.max() > self.line_end_m or not np.isfinite(p).all()):
                 raise ValueError(self._bad_input(track, x, p))
@@ -234,7 +237,10 @@ class Network:
             self.slot_sign, self.slot_inv_len, self.tracks, self.r_ohm_per_m,
             self.bus.y_cond, self.sub_bus, self.bus.g, self.sub_e, self.sub_reversible,
             self.wess_bus, self.wess_v_discharge, self.wess_v_charge, pc, pd, self.v_max,
-            self.v_cl, self.v_min, self.tol_v, self.tol_p, self.max_iter, self.max_outer)
+            self.v_cl, self.v_min, self.tol_v, self.tol_p, self.max_iter, self.max_outer,
+            self._zb_all, self._v0b_all, self.line_start_m, self.line_end_m)
+        if status == 5:
+            raise ValueError(self._bad_input(track, x, p))
         if status != 0:
             if status == 1:
                 msg = (f"power flow did not converge in {its} iterations: worst element "
