@@ -9,16 +9,18 @@ Public API::
     res = net.solve(track, chainage_m, power_w, soc, dt_s)   # every tick -> Snapshot
     soc = res.soc
     check_invariants(res)                       # KCL at every node, power balance
+    led = EnergyLedger(); led.add(res, dt_s); led.summary()   # energies over many ticks
 """
 
 from power.config import (NetworkConfig, SubstationConfig, WessConfig, WessFile, load_network,
                           load_network_with_wess, load_wess, with_wess)
 from power.invariants import InvariantReport, check_invariants
+from power.ledger import EnergyLedger
 from power.network import Network, build_network
 from power.results import Snapshot
 
 __all__ = [
     "NetworkConfig", "SubstationConfig", "WessConfig", "WessFile", "load_network",
     "load_network_with_wess", "load_wess", "with_wess", "Network", "build_network", "Snapshot",
-    "check_invariants", "InvariantReport",
+    "check_invariants", "InvariantReport", "EnergyLedger",
 ]

@@ -11,7 +11,6 @@ missing) selects the numpy solver.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from numba import njit

@@ -69,15 +69,22 @@ def test_bad_trains_csv_exits_2_with_one_message(tmp_path, capsys, body, header,
     assert "Traceback" not in err
 
 
-def test_bad_network_exits_2(tmp_path, capsys):
+@pytest.mark.parametrize("mutate, where", [
+    (lambda d: d["conductors"].update(return_ohm_per_km=-1), "conductors.return_ohm_per_km"),
+    (lambda d: d.update(colour="red"), "colour: unknown key"),
+    (lambda d: d["substations"].reverse(), "substations[1].chainage_m"),
+    (lambda d: d["substations"][0].update(chainage_m=-100), "outside the line"),
+])
+def test_bad_network_exits_2(tmp_path, capsys, mutate, where):
     d = yaml.safe_load(open("data/networks/babylon.yaml"))
-    d["conductors"]["return_ohm_per_km"] = -1
+    mutate(d)
     n = tmp_path / "bad.yaml"
     n.write_text(yaml.safe_dump(d))
     t = _trains(tmp_path, "E1,0,3000,1e6\n")
     assert run(["powerflow", str(n), "--trains", str(t), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
-    assert "conductors.return_ohm_per_km" in err and err.count("\n") == 1
+    assert where in err and str(n) in err and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()
 
 
 def test_missing_files_exit_2(tmp_path, capsys):

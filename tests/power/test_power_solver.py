@@ -315,3 +315,28 @@ def test_braking_train_beside_a_charging_wess_converges(backend):
     assert res.regen_burnt_w < 1e-6
     assert res.wess_voltage_v[2] == pytest.approx(860.0, abs=1e-8)   # Merrick holds 860 V
     assert 0 < res.wess_power_w[2] < 2.4e6
+
+
+# ---------------------------------------------------------------- ledger over many ticks
+def test_energy_ledger_of_a_braking_then_motoring_train_with_a_wess_closes(backend):
+    from power import EnergyLedger
+    net = _wess_net(backend, energy_kwh=0.5, power_kw=2000.0, eta_c=0.9, eta_d=0.8)
+    led = EnergyLedger()
+    soc = net.initial_state()
+    soc0 = soc.copy()
+    for t in range(60):
+        p = -1.5e6 if t < 30 else 2.5e6
+        res = one(net, [0], [2100.0], [p], soc, dt=0.5)
+        led.add(res, 0.5)
+        soc = res.soc
+    s = led.summary()
+    assert abs(s["energy_balance_error"]) < 1e-12
+    # stored energy change equals the SoC change, and the WESS losses show its efficiencies
+    assert s["wess_stored_change_kwh"] == pytest.approx((soc[0] - soc0[0]) * 0.5, abs=1e-12)
+    assert s["wess_loss_kwh"] == pytest.approx(0.1 * s["wess_charge_kwh"]
+                                               + 0.25 * s["wess_discharge_kwh"], rel=1e-12)
+    assert s["regen_to_wess_kwh"] > 0 and s["regen_burnt_kwh"] > 0      # it filled up
+    assert s["regenerated_energy_kwh"] == pytest.approx(1.5e6 * 15 / 3.6e6, rel=1e-12)
+    assert s["regen_accepted_kwh"] + s["regen_burnt_kwh"] == pytest.approx(
+        s["regenerated_energy_kwh"], rel=1e-9)
+    assert 0 < s["receptivity"] < 1 and s["max_train_voltage_v"] <= 900.0 + 1e-9
