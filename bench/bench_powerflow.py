@@ -47,11 +47,17 @@ def per_call(fn, repeat):
     return (time.perf_counter() - t0) / repeat
 
 
-def median_us(net, snaps, repeat, soc):
+def median_us(net, snaps, repeat, soc, detail=False):
     times = []
     for tr, x, p in snaps:
         times.append(per_call(lambda: net.solve(tr, x, p, soc, 1.0), repeat))
-    return 1e6 * statistics.median(times), 1e6 * max(times)
+    if not detail:
+        return 1e6 * statistics.median(times), 1e6 * max(times)
+    t = np.array(times) * 1e6
+    k = int(t.argmax())
+    tr, x, p = snaps[k]
+    again = 1e6 * min(per_call(lambda: net.solve(tr, x, p, soc, 1.0), repeat) for _ in range(5))
+    return float(np.median(t)), float(np.percentile(t, 95)), float(t.max()), again, k
 
 
 def main() -> int:
@@ -69,11 +75,11 @@ def main() -> int:
     for tr, x, p in snaps[:3]:          # compile / warm up
         net.solve(tr, x, p, soc, 1.0)
     its = [net.solve(tr, x, p, soc, 1.0).iterations for tr, x, p in snaps]
-    med, worst = median_us(net, snaps, a.repeat, soc)
+    med, p95, worst, again, kw = median_us(net, snaps, a.repeat, soc, detail=True)
     print(f"Babylon network ({net.bus_x.size} busbars, {net.n_wess} WESS), {a.trains} trains, "
           f"{a.snapshots} random snapshots x {a.repeat} repeats, backend {net.backend}")
-    print(f"  time per snapshot: median {med:.1f} us, slowest snapshot {worst:.1f} us "
-          f"(target <= 100 us)")
+    print(f"  time per snapshot: median {med:.1f} us, 95th percentile {p95:.1f} us, slowest "
+          f"{worst:.1f} us (re-timed: {again:.1f} us, {its[kw]} iterations); target <= 100 us")
     print(f"  Newton iterations: median {statistics.median(its):.0f}, max {max(its)}")
 
     # breakdown on the median-iteration snapshot

@@ -572,3 +572,35 @@ def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d):
     out[13] = vmin if n > 0 else np.nan
     out[14] = vmax if n > 0 else np.nan
     return out
+
+
+@njit(cache=True)
+def wess_limits(soc, dt, soc_min, soc_max, energy_j, pmax, eta_c, eta_d):
+    """(charge_w, discharge_w) available over a tick (see Network.wess_available)."""
+    n = soc.shape[0]
+    pc = np.empty(n)
+    pd = np.empty(n)
+    for k in range(n):
+        room = max(soc_max[k] - soc[k], 0.0) * energy_j[k]
+        left = max(soc[k] - soc_min[k], 0.0) * energy_j[k]
+        pc[k] = min(pmax[k], room / (eta_c[k] * dt))
+        pd[k] = min(pmax[k], left * eta_d[k] / dt)
+    return pc, pd
+
+
+@njit(cache=True)
+def wess_update(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d):
+    """(loss_w, soc_after) of the WESS for network-side powers ``pw`` (+ charging)."""
+    n = soc.shape[0]
+    loss = np.empty(n)
+    out = np.empty(n)
+    for k in range(n):
+        if pw[k] > 0.0:
+            loss[k] = (1.0 - eta_c[k]) * pw[k]
+        else:
+            loss[k] = (1.0 / eta_d[k] - 1.0) * (-pw[k])
+        s = soc[k] + (pw[k] - loss[k]) * dt / energy_j[k]
+        lo = min(soc_min[k], soc[k])
+        hi = max(soc_max[k], soc[k])
+        out[k] = min(max(s, lo), hi)
+    return loss, out

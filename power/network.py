@@ -20,9 +20,9 @@ from power.solver import BusSystem, element_tables, initial_states, newton
 try:  # the compiled kernel (same algorithm); numpy is the fallback and the reference
     if os.environ.get("NETSIM_NO_NUMBA"):
         raise ImportError("disabled by NETSIM_NO_NUMBA")
-    from power._kernel import solve_kernel
+    from power._kernel import solve_kernel, wess_limits
 except ImportError:  # pragma: no cover - depends on the environment
-    solve_kernel = None
+    solve_kernel = wess_limits = None
 
 _EMPTY_I = np.zeros(0, dtype=np.int64)
 _EMPTY_F = np.zeros(0)
@@ -199,7 +199,12 @@ class Network:
         if not (track.shape == x.shape == p.shape and x.ndim == 1):
             raise ValueError("track, chainage_m and power_w must be 1-D arrays of one length")
         if self.n_wess:
-            pc, pd = self.wess_available(soc, dt_s)
+            if self.backend == "numba":
+                pc, pd = wess_limits(soc, float(dt_s), self.wess_soc_min, self.wess_soc_max,
+                                     self.wess_energy_j, self.wess_pmax_w, self.wess_eta_c,
+                                     self.wess_eta_d)
+            else:
+                pc, pd = self.wess_available(soc, dt_s)
         else:
             pc = pd = _EMPTY_F
         if n == 0:

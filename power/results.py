@@ -27,8 +27,9 @@ import numpy as np
 
 try:
     from power._kernel import ledger_terms as _ledger_kernel
+    from power._kernel import wess_update as _wess_update
 except ImportError:  # pragma: no cover - numba missing
-    _ledger_kernel = None
+    _ledger_kernel = _wess_update = None
 
 
 def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d) -> np.ndarray:
@@ -173,13 +174,34 @@ class Snapshot:
         """Per WESS [W]: + charging, - discharging (network side)."""
         return self.power_w[self.n_trains:]
 
+    def _wess(self):
+        """(loss_w, soc_after) of the WESS, computed once."""
+        c = self._cache
+        w = c.get("wess")
+        if w is None:
+            net = self.net
+            pw = self.wess_power_w
+            if net.n_wess == 0:
+                w = (pw, self.soc_before)
+            elif _wess_update is not None and net.backend == "numba":
+                w = _wess_update(pw, self.soc_before, float(self.dt_s), net.wess_soc_min,
+                                 net.wess_soc_max, net.wess_energy_j, net.wess_eta_c,
+                                 net.wess_eta_d)
+            else:
+                loss = np.where(pw > 0, (1.0 - net.wess_eta_c) * pw,
+                                (1.0 / net.wess_eta_d - 1.0) * np.maximum(-pw, 0.0))
+                s = self.soc_before + (pw - loss) * self.dt_s / net.wess_energy_j
+                # the power limits keep it inside the window; clip only rounding
+                s = np.clip(s, np.minimum(net.wess_soc_min, self.soc_before),
+                            np.maximum(net.wess_soc_max, self.soc_before))
+                w = (loss, s)
+            c["wess"] = w
+        return w
+
     @property
     def wess_loss_w(self) -> np.ndarray:
         """Per WESS [W]: (1 - eta_c) P charging, (1/eta_d - 1) |P| discharging."""
-        pw = self.wess_power_w
-        net = self.net
-        return np.where(pw > 0, (1.0 - net.wess_eta_c) * pw,
-                        (1.0 / net.wess_eta_d - 1.0) * np.maximum(-pw, 0.0))
+        return self._wess()[0]
 
     @property
     def wess_stored_w(self) -> np.ndarray:
@@ -189,17 +211,7 @@ class Snapshot:
     @property
     def soc(self) -> np.ndarray:
         """WESS state of charge after this tick [fraction]: pass it to the next solve."""
-        c = self._cache
-        if "soc" not in c:
-            net = self.net
-            if net.n_wess == 0:
-                c["soc"] = self.soc_before
-            else:
-                s = self.soc_before + self.wess_stored_w * self.dt_s / net.wess_energy_j
-                # the power limits keep it inside the window; clip only rounding
-                c["soc"] = np.clip(s, np.minimum(net.wess_soc_min, self.soc_before),
-                                   np.maximum(net.wess_soc_max, self.soc_before))
-        return c["soc"]
+        return self._wess()[1]
 
     # ---------------------------------------------------------------- ledger (scalars, W)
     def _terms(self) -> np.ndarray:
