@@ -340,3 +340,22 @@ def test_energy_ledger_of_a_braking_then_motoring_train_with_a_wess_closes(backe
     assert s["regen_accepted_kwh"] + s["regen_burnt_kwh"] == pytest.approx(
         s["regenerated_energy_kwh"], rel=1e-9)
     assert 0 < s["receptivity"] < 1 and s["max_train_voltage_v"] <= 900.0 + 1e-9
+
+
+def test_trains_on_stubs_at_busbars_and_at_the_line_ends(backend):
+    """Open-ended stubs beyond the outer substations, trains exactly at busbars."""
+    net = net_of(make_cfg([(1000, E, RS, False), (3000, E, RS, False)], tracks=2,
+                          line=(0, 4000)), backend)
+    x = [0.0, 500.0, 1000.0, 1000.0, 3000.0, 3500.0, 4000.0]
+    tr = [0, 1, 0, 1, 1, 0, 0]
+    p = [1.0e6, -0.5e6, 2.0e6, 1.5e6, -1.0e6, 0.8e6, 1.2e6]
+    res = one(net, tr, x, p)
+    # a stub is a radial feeder: the train at the end of the west stub sees the busbar
+    # voltage minus r * 1000 m * (its own current), with the other stub train on track 1
+    v_bus0 = res.substation_voltage_v[0]
+    i0 = res.train_current_a[0]
+    assert res.train_voltage_v[0] == pytest.approx(v_bus0 - R_PER_M * 1000.0 * i0, rel=1e-12)
+    # trains at a busbar have its voltage
+    assert res.train_voltage_v[2] == pytest.approx(v_bus0, abs=1e-9)
+    assert res.train_voltage_v[3] == pytest.approx(v_bus0, abs=1e-9)
+    assert res.train_voltage_v[4] == pytest.approx(res.substation_voltage_v[1], abs=1e-9)
