@@ -264,7 +264,9 @@ class Network:
                 elem = None
             err = ConvergenceError(msg)
             err.element = None if elem is None or elem < 0 else int(elem)
-            raise ConvergenceError(self._describe(err, track, x, p))
+            err.iteration = int(its)
+            err.residual_v = float(resid) if status == 1 else float("nan")
+            raise self._diagnosed(err, track, x, p)
         return Snapshot(self, track, x, p, v, i, st, vbus, isub, conducting, soc, dt_s, its)
 
     def _solve_numpy(self, track, x, p, soc, dt_s, pc, pd) -> Snapshot:
@@ -320,7 +322,7 @@ class Network:
                                                    max_iter=self.max_iter, it0=total_it,
                                                    island=island, vref=vref, iscale=iscale)
             except ConvergenceError as e:
-                raise ConvergenceError(self._describe(e, track, x, p)) from None
+                raise self._diagnosed(e, track, x, p) from None
             total_it += its
             if island:
                 v0b = v0b + vref
@@ -355,18 +357,25 @@ class Network:
         return Snapshot(self, track, x, p, v_lin, i, st % 5, vbus, isub, conducting, soc, dt_s,
                         total_it)
 
-    def _describe(self, e: ConvergenceError, track, x, p) -> str:
+    def _diagnosed(self, e: ConvergenceError, track, x, p) -> ConvergenceError:
+        """The error with the element named: ``element`` (index: trains, then WESS),
+        ``element_name``, ``iteration`` and ``residual_v`` attributes and in the message."""
         k = getattr(e, "element", None)
         n = x.shape[0]
         if k is None:
-            return str(e)
+            who = None
         elif k < n:
             kind = "regenerating" if p[k] < 0 else "motoring"
             who = (f"train {k} ({kind}, {p[k] / 1e3:.1f} kW requested, track {int(track[k])}, "
                    f"chainage {x[k]:.1f} m)")
         else:
             who = f"WESS {self.wess_names[k - n]!r}"
-        return f"{who}: {e}"
+        out = ConvergenceError(f"{who}: {e}" if who else str(e))
+        out.element = k
+        out.element_name = who
+        out.iteration = getattr(e, "iteration", None)
+        out.residual_v = getattr(e, "residual_v", None)
+        return out
 
 
 def build_network(cfg: NetworkConfig, **kw) -> Network:

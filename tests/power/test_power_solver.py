@@ -272,6 +272,8 @@ def test_non_convergence_raises_with_a_diagnosis(backend):
         net.solve(np.array([0, 1]), np.array([1000.0, 20000.0]), np.array([8e6, -3e6]))
     msg = str(e.value)
     assert "train" in msg and "iteration" in msg and "residual" in msg
+    assert e.value.element in (0, 1) and e.value.iteration >= 1
+    assert abs(e.value.residual_v) > net.tol_v
 
 
 def test_bad_arguments_are_rejected():
