@@ -186,15 +186,16 @@ class Network:
         Returns a :class:`~power.results.Snapshot`; raises
         :class:`~netsim.errors.ConvergenceError` (with a diagnosis) if it cannot converge.
         """
-        soc = self.wess_soc_initial if state is None else np.asarray(state, float)
+        soc = self.wess_soc_initial if state is None else np.array(state, float)
         if soc.shape != (self.n_wess,):
             raise ValueError(f"state must hold {self.n_wess} WESS states of charge, "
                              f"got shape {soc.shape}")
         if not dt_s > 0:
             raise ValueError(f"dt_s must be positive, got {dt_s}")
-        track = np.asarray(track, dtype=np.int64)
-        x = np.asarray(chainage_m, dtype=float)
-        p = np.asarray(power_w, dtype=float)
+        # copies: the snapshot keeps them, and the caller may reuse its arrays next tick
+        track = np.array(track, dtype=np.int64)
+        x = np.array(chainage_m, dtype=float)
+        p = np.array(power_w, dtype=float)
         n = x.shape[0]
         if not (track.shape == x.shape == p.shape and x.ndim == 1):
             raise ValueError("track, chainage_m and power_w must be 1-D arrays of one length")
