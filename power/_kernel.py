@@ -17,6 +17,7 @@ from numba import njit
 
 V_FLOOR = 1.0
 SAFE_AFTER = 8   # active-set updates before the one-at-a-time mode
+CLAMP_DROOP_OHM = 1e-6   # see power.solver.CLAMP_DROOP_OHM
 
 
 @njit(cache=True)
@@ -124,7 +125,7 @@ def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di
     for k in range(n):
         s = st[k]
         if s == 1 or s == 3:
-            v[k] = va[k] if s == 1 else vb[k]
+            v[k] = (va[k] if s == 1 else vb[k]) + CLAMP_DROOP_OHM * x[k]
             i[k] = x[k]
             di[k] = 1.0
         else:
@@ -463,6 +464,8 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
                 jac[a, b] = z[a, b] * di[b]
             if not (st[a] == 1 or st[a] == 3):
                 jac[a, a] += 1.0
+            else:
+                jac[a, a] += CLAMP_DROOP_OHM
             rhs[a] = r[a]
         if island:
             for a in range(n):

@@ -55,6 +55,11 @@ from netsim.errors import ConvergenceError
 INF = np.inf
 V_FLOOR = 1.0          # [V] voltages are kept above this inside the iteration (p/V)
 SAFE_AFTER = 8         # active-set updates before the one-at-a-time mode
+# A clamped element holds V = V_clamp + r_d I (a 1 uOhm droop: 5 mV at 5 kA, always on the
+# safe side: a braking train injects, I < 0, so it stays below its limit).  It makes the
+# split between elements clamped at one electrical node (two braking trains passing a
+# substation on both tracks) determinate instead of singular.
+CLAMP_DROOP_OHM = 1e-6
 
 
 def _diag(err: ConvergenceError, element: int, iteration: int, residual_v: float):
@@ -115,11 +120,13 @@ class BusSystem:
 def evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, v0, z):
     """Element voltages, currents, their derivatives and the residual of (1).
 
+    Clamped elements: ``V = V_clamp + r_d I`` (``CLAMP_DROOP_OHM``).
+
     Returns ``(V, I, dI, R, clamped)``; for clamped elements ``dI`` is 1 (the unknown is
     the current itself) and the Jacobian column is ``Z[:, j]``.
     """
     clamped = clamped_tab[st]
-    v = np.where(clamped, vc_tab[st], x)
+    v = np.where(clamped, vc_tab[st] + CLAMP_DROOP_OHM * x, x)
     vs = np.maximum(v, V_FLOOR)
     frac = (v - vmin) * inv_dv
     inband = (frac > 0.0) & (frac < 1.0)
@@ -217,7 +224,7 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
         # diag(dI) Z + diag(free) is J^T and its transpose view is J in Fortran order,
         # which LAPACK takes without a copy.
         jt = z * di[:, None]
-        jt.flat[diag] += ~clamped
+        jt.flat[diag] += np.where(clamped, CLAMP_DROOP_OHM, 1.0)
         if island:
             # bordered system: column -1 for V_ref, row iscale * dI for the island's KCL
             j = np.zeros((n + 1, n + 1))

@@ -11,9 +11,11 @@ from netsim.errors import ConvergenceError
 from power import WessConfig, build_network, check_invariants, load_network, with_wess
 from power import load_wess as power_wess
 from power.results import ledger_terms
+from power.solver import CLAMP_DROOP_OHM
 from tests.power.conftest import make_cfg, net_of, wess_dict
 
 E, RS = 820.0, 0.025
+DROOP = CLAMP_DROOP_OHM
 R_PER_M = (0.014 + 0.0075) / 1000.0
 
 
@@ -139,7 +141,10 @@ def test_regeneration_with_no_receiver_is_burnt_at_the_voltage_limit(backend):
     L = 3000.0
     net = net_of(make_cfg([(0, E, RS, False), (L, E, RS, False)], line=(0, L)), backend)
     res = one(net, [0], [1200.0], [-2.0e6])
-    assert res.train_voltage_v[0] == pytest.approx(900.0, abs=1e-9)
+    # held at the limit (less its 1 uOhm droop times the injected current: < 1 mV)
+    assert res.train_voltage_v[0] == pytest.approx(900.0 + DROOP * res.train_current_a[0],
+                                                   abs=1e-9)
+    assert 900.0 - 1e-3 < res.train_voltage_v[0] <= 900.0
     assert res.regen_clamped[0]
     # every rectifier is blocked (an island): nothing can take the power
     assert not res.substation_conducting.any() and (res.substation_current_a == 0).all()
@@ -212,7 +217,8 @@ def test_wess_charges_at_its_threshold_with_its_efficiency(backend):
     soc0 = net.initial_state()
     res = one(net, [0], [2100.0], [-1.5e6], soc0, dt=2.0)
     pw = res.wess_power_w[0]
-    assert res.wess_voltage_v[0] == pytest.approx(860.0, abs=1e-8)   # holds its threshold
+    # holds its threshold (plus its 1 uOhm droop times its current: ~2 mV here)
+    assert res.wess_voltage_v[0] == pytest.approx(860.0 + DROOP * res.current_a[1], abs=1e-9)
     assert 0 < pw < 1.5e6 and res.regen_burnt_w < 1e-6
     assert res.wess_loss_w[0] == pytest.approx(0.1 * pw, rel=1e-12)
     e_j = 10.0 * 3.6e6
@@ -296,7 +302,9 @@ def test_island_with_more_regeneration_than_load_finds_the_physical_root(backend
     res = one(net, [1, 1], [12006.21611041, 15152.99406363], [1226040.37243761,
                                                                 -1396144.37330007])
     assert not res.substation_conducting.any()
-    assert res.regen_clamped[1] and res.train_voltage_v[1] == pytest.approx(900.0, abs=1e-9)
+    assert res.regen_clamped[1]
+    assert res.train_voltage_v[1] == pytest.approx(900.0 + DROOP * res.train_current_a[1],
+                                                   abs=1e-9)
     assert res.train_voltage_v[0] > 820.0
     assert res.granted_power_w[0] == pytest.approx(1226040.37243761, rel=1e-9)
     assert 0 < res.regen_burnt_w < 1396144.37330007
@@ -315,7 +323,9 @@ def test_braking_train_beside_a_charging_wess_converges(backend):
               [4171781.56851303, -638564.35020061, -500241.46977853, 7090008.69512558,
                -4319879.9660355], soc)
     assert res.regen_burnt_w < 1e-6
-    assert res.wess_voltage_v[2] == pytest.approx(860.0, abs=1e-8)   # Merrick holds 860 V
+    # Merrick holds 860 V (plus its droop)
+    assert res.wess_voltage_v[2] == pytest.approx(860.0 + DROOP * res.current_a[5 + 2],
+                                                  abs=1e-9)
     assert 0 < res.wess_power_w[2] < 2.4e6
 
 
@@ -361,3 +371,15 @@ def test_trains_on_stubs_at_busbars_and_at_the_line_ends(backend):
     assert res.train_voltage_v[2] == pytest.approx(v_bus0, abs=1e-9)
     assert res.train_voltage_v[3] == pytest.approx(v_bus0, abs=1e-9)
     assert res.train_voltage_v[4] == pytest.approx(res.substation_voltage_v[1], abs=1e-9)
+
+
+def test_braking_trains_at_one_busbar_on_both_tracks_share_the_clamp(backend):
+    """Two braking trains passing a substation on both tracks are one electrical node; with
+    both clamped, the droop splits what the network accepts evenly (not a singular
+    system)."""
+    net = net_of(make_cfg([(0, E, RS, False), (3000, E, RS, False), (6000, E, RS, False)],
+                          tracks=2, line=(0, 6000)), backend)
+    res = one(net, [0, 1, 0], [3000.0, 3000.0, 4000.0], [-4e6, -4e6, 1e6])
+    assert res.regen_clamped[:2].all()
+    assert res.train_current_a[0] == pytest.approx(res.train_current_a[1], rel=1e-9)
+    assert res.regen_burnt_w > 1e6
