@@ -383,3 +383,33 @@ def test_braking_trains_at_one_busbar_on_both_tracks_share_the_clamp(backend):
     assert res.regen_clamped[:2].all()
     assert res.train_current_a[0] == pytest.approx(res.train_current_a[1], rel=1e-9)
     assert res.regen_burnt_w > 1e6
+
+
+def test_clustered_snapshots_all_converge_with_kirchhoff(backend):
+    """Trains bunched together, piled at the line ends and at busbars; heavy motoring,
+    all braking, or mixed; on a network with WESS and some reversible substations."""
+    base = load_network("data/networks/babylon.yaml")
+    subs = [s.model_copy(update={"reversible": k % 4 == 1})
+            for k, s in enumerate(base.substations)]
+    cfg = with_wess(base.model_copy(update={"substations": subs}),
+                    power_wess("data/networks/babylon_wess_example.yaml"))
+    net = build_network(cfg, backend=backend)
+    rng = np.random.default_rng(2024)
+    soc = net.initial_state()
+    for _ in range(120 if backend == "numba" else 30):
+        n = int(rng.integers(1, 31))
+        tr = rng.integers(0, 2, n)
+        x = np.clip(rng.normal(rng.uniform(0, 30095), rng.uniform(50, 8000), n), 0, 30095)
+        x[rng.random(n) < 0.1] = 11400.0                       # at Valley Stream busbar
+        mode = rng.integers(0, 3)
+        if mode == 0:
+            p = rng.uniform(6e6, 10e6, n)
+        elif mode == 1:
+            p = -rng.uniform(1e6, 6e6, n)
+        else:
+            p = np.where(rng.random(n) < .5, -rng.uniform(.1e6, 5e6, n), rng.uniform(.1e6, 9e6, n))
+        res = net.solve(tr, x, p, soc, 1.0)
+        check_invariants(res).assert_ok(1e-9)
+        assert res.max_train_voltage_v <= 900.0 + 1e-9     # (round-off)
+        assert (res.curtailed_w >= 0).all() and (res.burnt_w >= 0).all()
+        soc = res.soc
