@@ -1,0 +1,609 @@
+"""The same solver as :mod:`power.solver`, compiled with numba (one call per snapshot).
+
+The numpy solver spends almost all its time in per-call overheads of small array
+operations (about 1 us each, ~20 per Newton iteration); the network itself is tiny
+(13 busbars, <= ~50 elements).  This kernel runs the identical algorithm -- geometry,
+reduced matrix (2), Newton with the element active sets, rectifier passes -- as
+compiled loops, which is what the per-tick budget of the coupled simulation needs.
+The tests check that both give the same snapshot.  ``NETSIM_NO_NUMBA=1`` (or numba
+missing) selects the numpy solver.
+"""
+
+from __future__ import annotations
+
+
+import numpy as np
+from numba import njit
+
+V_FLOOR = 1.0
+SAFE_AFTER = 8   # active-set updates before the one-at-a-time mode
+CLAMP_DROOP_OHM = 1e-6   # see power.solver.CLAMP_DROOP_OHM
+
+
+@njit(cache=True)
+def _inverse(a):
+    """Inverse of a small SPD matrix by Gauss-Jordan with partial pivoting."""
+    n = a.shape[0]
+    m = a.copy()
+    inv = np.eye(n)
+    for c in range(n):
+        piv = c
+        best = abs(m[c, c])
+        for r in range(c + 1, n):
+            if abs(m[r, c]) > best:
+                best = abs(m[r, c])
+                piv = r
+        if piv != c:
+            for k in range(n):
+                t = m[c, k]; m[c, k] = m[piv, k]; m[piv, k] = t
+                t = inv[c, k]; inv[c, k] = inv[piv, k]; inv[piv, k] = t
+        d = 1.0 / m[c, c]
+        for k in range(n):
+            m[c, k] *= d
+            inv[c, k] *= d
+        for r in range(n):
+            if r != c:
+                f = m[r, c]
+                if f != 0.0:
+                    for k in range(n):
+                        m[r, k] -= f * m[c, k]
+                        inv[r, k] -= f * inv[c, k]
+    return inv
+
+
+@njit(cache=True)
+def _lu_solve(a, b):
+    """Solve a x = b in place (a, b overwritten); returns (x, info) with info = 0 if ok."""
+    n = a.shape[0]
+    for c in range(n):
+        piv = c
+        best = abs(a[c, c])
+        for r in range(c + 1, n):
+            if abs(a[r, c]) > best:
+                best = abs(a[r, c])
+                piv = r
+        if best == 0.0:
+            return b, c + 1
+        if piv != c:
+            for k in range(c, n):
+                t = a[c, k]; a[c, k] = a[piv, k]; a[piv, k] = t
+            t = b[c]; b[c] = b[piv]; b[piv] = t
+        d = 1.0 / a[c, c]
+        for r in range(c + 1, n):
+            f = a[r, c] * d
+            if f != 0.0:
+                for k in range(c + 1, n):
+                    a[r, k] -= f * a[c, k]
+                b[r] -= f * b[c]
+    for r in range(n - 1, -1, -1):
+        s = b[r]
+        for k in range(r + 1, n):
+            s -= a[r, k] * b[k]
+        b[r] = s / a[r, r]
+    return b, 0
+
+
+@njit(cache=True)
+def _bus(y_cond, sub_bus, g, e, conducting):
+    """(Z_B, V0_B, g_eff, island).  With no rectifier conducting the network is an island:
+    Z_B is then its Green's function grounded at busbar 0 and V0_B = 0 (the island's
+    potential V_ref is a separate unknown)."""
+    mb = y_cond.shape[0]
+    ns = g.shape[0]
+    any_on = False
+    for k in range(ns):
+        if conducting[k]:
+            any_on = True
+    y = y_cond.copy()
+    j = np.zeros(mb)
+    geff = np.zeros(ns)
+    zb = np.zeros((mb, mb))
+    if any_on:
+        for k in range(ns):
+            if conducting[k]:
+                geff[k] = g[k]
+                y[sub_bus[k], sub_bus[k]] += g[k]
+                j[sub_bus[k]] += g[k] * e[k]
+        zb = _inverse(y)
+    elif mb > 1:
+        m = _inverse(y[1:, 1:].copy())
+        for r in range(1, mb):
+            for c in range(1, mb):
+                zb[r, c] = m[r - 1, c - 1]
+    for r in range(mb):
+        for c in range(r + 1, mb):
+            sym = 0.5 * (zb[r, c] + zb[c, r])
+            zb[r, c] = sym
+            zb[c, r] = sym
+    v0b = zb @ j
+    return zb, v0b, geff, not any_on
+
+
+@njit(cache=True)
+def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di, r):
+    n = x.shape[0]
+    for k in range(n):
+        s = st[k]
+        if s == 1 or s == 3:
+            v[k] = (va[k] if s == 1 else vb[k]) + CLAMP_DROOP_OHM * x[k]
+            i[k] = x[k]
+            di[k] = 1.0
+        else:
+            vk = x[k]
+            v[k] = vk
+            vs = vk if vk > V_FLOOR else V_FLOOR
+            dp = 0.0
+            if kind[k] == 0:
+                f = (vk - vmin) * inv_dv
+                if f <= 0.0:
+                    pk = 0.0
+                elif f >= 1.0:
+                    pk = preq[k]
+                else:
+                    pk = preq[k] * f
+                    dp = preq[k] * inv_dv
+            else:
+                pk = plo[k] if s == 0 else (0.0 if s == 2 else phi[k])
+            i[k] = pk / vs
+            di[k] = (dp - pk / vs) / vs
+    rn = 0.0
+    for a in range(n):
+        acc = v[a] - v0[a]
+        for b in range(n):
+            acc += z[a, b] * i[b]
+        r[a] = acc
+        if abs(acc) > rn:
+            rn = abs(acc)
+    return rn
+
+
+@njit(cache=True)
+def solve_kernel(track, xpos, preq_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, slot_sign,
+                 slot_inv_len, tracks, r_per_m, y_cond, sub_bus, g, e, reversible, wess_bus,
+                 wess_vd, wess_vc, pc, pd, vmax, vcl, vmin, tol_v, tol_p, max_iter, max_outer,
+                 zb_all, v0b_all, line_start, line_end):
+    """Returns (status, v, i, st, vbus, isub, conducting, iterations, elem, resid).
+
+    status 0 = converged; 1 = Newton not converged; 2 = singular Jacobian;
+    5 = bad input (elem = the train);
+    4 = rectifier passes exhausted (elem = a substation still changing, resid = its
+    busbar voltage).
+    """
+    nw = wess_bus.shape[0]
+    n = ntr + nw
+    mb = bus_x.shape[0]
+    ns = g.shape[0]
+    for k in range(ntr):
+        if (track[k] < 0 or track[k] >= tracks or not (xpos[k] >= line_start)
+                or not (xpos[k] <= line_end) or not np.isfinite(preq_in[k])):
+            return (5, np.zeros(0), np.zeros(0), np.zeros(0, np.int64), np.zeros(mb),
+                    np.zeros(ns), np.ones(ns, np.bool_), 0, k, 0.0)
+    ia = np.empty(n, np.int64)
+    ib = np.empty(n, np.int64)
+    wa = np.empty(n)
+    wb = np.empty(n)
+    u = np.empty(n)
+    seg = np.empty(n, np.int64)
+    invl = np.empty(n)
+    kind = np.zeros(n, np.int64)
+    preq = np.zeros(n)
+    va = np.empty(n)
+    vb = np.empty(n)
+    plo = np.zeros(n)
+    phi = np.zeros(n)
+    for k in range(ntr):
+        s = np.searchsorted(bus_x, xpos[k], side="right")
+        ia[k] = slot_ia[s]
+        ib[k] = slot_ib[s]
+        u[k] = (xpos[k] - slot_x0[s]) * slot_sign[s]
+        invl[k] = slot_inv_len[s]
+        wb[k] = u[k] * invl[k]
+        wa[k] = 1.0 - wb[k]
+        seg[k] = s * tracks + track[k]
+        if preq_in[k] < 0.0:
+            kind[k] = 1
+            plo[k] = preq_in[k]
+            va[k] = vmax
+        else:
+            preq[k] = preq_in[k]
+            va[k] = -np.inf
+        vb[k] = np.inf
+    for q in range(nw):
+        k = ntr + q
+        ia[k] = wess_bus[q]
+        ib[k] = wess_bus[q]
+        wa[k] = 1.0
+        wb[k] = 0.0
+        u[k] = 0.0
+        invl[k] = 0.0
+        seg[k] = -1 - q
+        kind[k] = 1
+        plo[k] = -pd[q]
+        phi[k] = pc[q]
+        va[k] = wess_vd[q] if pd[q] > 0.0 else -np.inf
+        vb[k] = wess_vc[q] if pc[q] > 0.0 else np.inf
+    inv_dv = 1.0 / (vcl - vmin)
+    zloc = np.zeros((n, n))
+    for a in range(ntr):
+        for b in range(ntr):
+            if seg[a] == seg[b]:
+                umin = u[a] if u[a] < u[b] else u[b]
+                umax = u[a] if u[a] > u[b] else u[b]
+                zloc[a, b] = r_per_m * umin * (1.0 - umax * invl[a])
+    conducting = np.ones(ns, np.bool_)
+    seen = np.zeros((max_outer + 1, ns), np.bool_)
+    nseen = 0
+    single = False
+    was_island = False
+    last = -1
+    lastv = 0.0
+    z = np.empty((n, n))
+    v0 = np.empty(n)
+    x = np.empty(n)
+    st = np.empty(n, np.int64)
+    v = np.empty(n)
+    i = np.zeros(n)
+    di = np.empty(n)
+    r = np.empty(n)
+    vbus = np.empty(mb)
+    isub = np.zeros(ns)
+    total = 0
+    geff = np.zeros(ns)
+    vref = 0.0
+    iscale = 1000.0                # [Ohm] weight of an island's KCL: |sum I| <= tol_v / 1000
+    for outer in range(max_outer):
+        if outer == 0:          # all rectifiers conducting: precomputed at build time
+            zb, v0b, geff, island = zb_all, v0b_all.copy(), g, False
+        else:
+            zb, v0b, geff, island = _bus(y_cond, sub_bus, g, e, conducting)
+        if island:
+            for a in range(mb):
+                v0b[a] = vref
+        for a in range(n):
+            v0[a] = wa[a] * v0b[ia[a]] + wb[a] * v0b[ib[a]]
+            for b in range(a, n):
+                zz = (wa[a] * (wa[b] * zb[ia[a], ia[b]] + wb[b] * zb[ia[a], ib[b]])
+                      + wb[a] * (wa[b] * zb[ib[a], ia[b]] + wb[b] * zb[ib[a], ib[b]]))
+                zz += zloc[a, b]
+                z[a, b] = zz
+                z[b, a] = zz
+        if outer == 0:
+            for k in range(n):
+                x[k] = v0[k]
+                if kind[k] == 0:
+                    st[k] = 2
+                elif v0[k] < va[k]:
+                    st[k] = 0
+                elif v0[k] > vb[k]:
+                    st[k] = 4
+                else:
+                    st[k] = 2
+        if island and not was_island:
+            # entering an island (every rectifier blocked): start from its physical branch,
+            # braking trains held at their maximum voltage (otherwise Newton may find the
+            # low-voltage solution where line losses eat the surplus)
+            vref = vmax
+            for k in range(ntr):
+                if kind[k] == 1:
+                    x[k] = 0.5 * plo[k] / vmax    # a current inside the clamp's band
+                    st[k] = 1
+        was_island = island
+        status, its, vref, worst, resid = _newton(
+            z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, r, tol_v,
+            tol_p, max_iter, island, vref, iscale)
+        if status != 0:
+            return (status, v, i, st, vbus, isub, conducting, total + its, worst, resid)
+        if island:
+            for a in range(mb):
+                v0b[a] = vref
+            for a in range(n):
+                v0[a] = vref
+        total += its
+        # rectifier diodes: busbar voltages from the converged currents
+        c = np.zeros(mb)
+        for k in range(n):
+            c[ia[k]] += wa[k] * i[k]
+            c[ib[k]] += wb[k] * i[k]
+        for a in range(mb):
+            acc = v0b[a]
+            for b in range(mb):
+                acc -= zb[a, b] * c[b]
+            vbus[a] = acc
+        vref = vbus[0]
+        change = False
+        for k in range(ns):
+            vs = vbus[sub_bus[k]]
+            if conducting[k] and (not reversible[k]) and vs > e[k] + tol_v:
+                change = True
+            elif (not conducting[k]) and vs < e[k] - tol_v:
+                change = True
+        if not change:
+            for k in range(ns):
+                isub[k] = geff[k] * (e[k] - vbus[sub_bus[k]])
+            # node voltages from the linear map (exact Kirchhoff for these currents)
+            for a in range(n):
+                acc = v0[a]
+                for b in range(n):
+                    acc -= z[a, b] * i[b]
+                v[a] = acc
+            return (0, v, i, st, vbus, isub, conducting, total, -1, 0.0)
+        seen[nseen, :] = conducting
+        nseen += 1
+        newc = conducting.copy()
+        first = -1
+        for k in range(ns):
+            vs = vbus[sub_bus[k]]
+            if conducting[k] and (not reversible[k]) and vs > e[k] + tol_v:
+                newc[k] = False
+                if first < 0:
+                    first = k
+            elif (not conducting[k]) and vs < e[k] - tol_v:
+                newc[k] = True
+                if first < 0:
+                    first = k
+        if single or _seen(seen, nseen, newc):
+            # the all-at-once update cycles: from now on change only the lowest-index
+            # violator (Murty's least-index rule, finite for the linear complementarity
+            # problem of a P-matrix such as this network's)
+            single = True
+            newc = conducting.copy()
+            newc[first] = not newc[first]
+        conducting = newc
+        last = first
+        lastv = vbus[sub_bus[first]]
+    return (4, v, i, st, vbus, isub, conducting, total, last, lastv)
+
+
+@njit(cache=True)
+def _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di, r, island,
+              vref, iscale):
+    if island:
+        for a in range(v0.shape[0]):
+            v0[a] = vref
+    rn = _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di, r)
+    s = 0.0
+    if island:
+        for a in range(i.shape[0]):
+            s += i[a]
+        if abs(s) * iscale > rn:
+            rn = abs(s) * iscale
+    return rn, s
+
+
+@njit(cache=True)
+def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, r, tol_v,
+            tol_p, max_iter, island, vref, iscale):
+    """Newton with active sets on (1); in an island the extra unknown is V_ref and the
+    extra equation is the island's KCL, sum(I) = 0.  Returns (status, its, vref, k, res)."""
+    n = x.shape[0]
+    m = n + 1 if island else n
+    jac = np.empty((m, m))
+    rhs = np.empty(m)
+    xt = np.empty(n)
+    vt = np.empty(n)
+    it_ = np.empty(n)
+    dit = np.empty(n)
+    rt = np.empty(n)
+    rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di, r,
+                      island, vref, iscale)
+    its = 0
+    n_changes = 0
+    while True:
+        changed = False
+        # fast mode: update every element's state at every iterate; after SAFE_AFTER
+        # updates (a cycling active set) only at converged iterates, one element at a time
+        safe = n_changes >= SAFE_AFTER
+        # clamps are added all at once, but released one per iteration (the one furthest
+        # outside its power band): releasing two clamps that fight each other at once can
+        # throw the iteration onto a branch with no solution
+        best = -1
+        best_ex = 0.0
+        best_ns = 0
+        for k in range(n):
+            if kind[k] == 0 or (safe and (changed or rn > tol_v)):
+                continue
+            sk = st[k]
+            ns_ = sk
+            ex = 0.0
+            if sk == 0:
+                if v[k] > va[k] + tol_v:
+                    ns_ = 1
+            elif sk == 2:
+                if v[k] < va[k] - tol_v:
+                    ns_ = 1
+                elif v[k] > vb[k] + tol_v:
+                    ns_ = 3
+            elif sk == 4:
+                if v[k] < vb[k] - tol_v:
+                    ns_ = 3
+            elif sk == 1:
+                q = i[k] * v[k]
+                if q < plo[k] - tol_p:
+                    ns_ = 0
+                    ex = plo[k] - q
+                elif q > tol_p:
+                    ns_ = 2
+                    ex = q
+            else:
+                q = i[k] * v[k]
+                if q < -tol_p:
+                    ns_ = 2
+                    ex = -q
+                elif q > phi[k] + tol_p:
+                    ns_ = 4
+                    ex = q - phi[k]
+            if ns_ != sk:
+                if sk == 1 or sk == 3:
+                    if ex > best_ex:
+                        best_ex = ex
+                        best = k
+                        best_ns = ns_
+                else:
+                    x[k] = i[k]
+                    st[k] = ns_
+                    changed = True
+        if best >= 0 and not (safe and changed):
+            x[best] = v[best]
+            st[best] = best_ns
+            changed = True
+        if changed:
+            n_changes += 1
+            rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i,
+                              di, r, island, vref, iscale)
+        if (not changed) and rn <= tol_v:
+            return 0, its, vref, -1, 0.0
+        if its >= max_iter:
+            worst = 0
+            for k in range(n):
+                if abs(r[k]) > abs(r[worst]):
+                    worst = k
+            return 1, its, vref, worst, r[worst]
+        its += 1
+        for a in range(n):
+            for b in range(n):
+                jac[a, b] = z[a, b] * di[b]
+            if not (st[a] == 1 or st[a] == 3):
+                jac[a, a] += 1.0
+            else:
+                jac[a, a] += CLAMP_DROOP_OHM
+            rhs[a] = r[a]
+        if island:
+            for a in range(n):
+                jac[a, n] = -1.0
+                jac[n, a] = di[a] * iscale
+            jac[n, n] = 0.0
+            rhs[n] = s * iscale
+        dx, info = _lu_solve(jac, rhs)
+        if info != 0:
+            return 2, its, vref, min(info - 1, n - 1), np.nan
+        step = 1.0
+        rnt = 0.0
+        st_ = 0.0
+        vreft = vref
+        for _ in range(30):
+            for k in range(n):
+                xv = x[k] - step * dx[k]
+                if not (st[k] == 1 or st[k] == 3):
+                    if xv < V_FLOOR:
+                        xv = V_FLOOR
+                xt[k] = xv
+            if island:
+                vreft = vref - step * dx[n]
+            rnt, st_ = _residual(xt, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, vt,
+                                 it_, dit, rt, island, vreft, iscale)
+            if rnt < rn or rnt <= tol_v:
+                break
+            step *= 0.5
+        for k in range(n):
+            x[k] = xt[k]
+            v[k] = vt[k]
+            i[k] = it_[k]
+            di[k] = dit[k]
+            r[k] = rt[k]
+        vref = vreft
+        rn = rnt
+        s = st_
+
+
+@njit(cache=True)
+def _seen(seen, nseen, c):
+    for q in range(nseen):
+        same = True
+        for k in range(c.shape[0]):
+            if seen[q, k] != c[k]:
+                same = False
+                break
+        if same:
+            return True
+    return False
+
+
+@njit(cache=True)
+def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d):
+    """The scalar ledger terms of a snapshot in one pass (see power.results.TERMS)."""
+    out = np.zeros(15)
+    sub_w = 0.0
+    sub_loss = 0.0
+    back = 0.0
+    bus_w = 0.0
+    for k in range(sub_e.shape[0]):
+        vb = vbus[sub_bus[k]]
+        pk = sub_e[k] * isub[k]
+        sub_w += pk
+        sub_loss += (sub_e[k] - vb) * isub[k]
+        bus_w += vb * isub[k]
+        if pk < 0.0:
+            back -= pk
+    pts = 0.0
+    vmin = np.inf
+    vmax = -np.inf
+    for k in range(v.shape[0]):
+        pk = v[k] * i[k]
+        pts += pk
+        if k < n:
+            rk = req[k]
+            if v[k] < vmin:
+                vmin = v[k]
+            if v[k] > vmax:
+                vmax = v[k]
+            if rk > 0.0:
+                out[2] += rk
+                if pk > 0.0:
+                    out[3] += pk
+                if rk - pk > 0.0:
+                    out[4] += rk - pk
+            elif rk < 0.0:
+                out[5] -= rk
+                if pk > rk:
+                    out[7] += pk - rk
+            if pk < 0.0:
+                out[6] -= pk
+            elif rk <= 0.0 and pk > 0.0:
+                out[3] += pk
+        else:
+            q = k - n
+            if pk > 0.0:
+                out[9] += pk
+                out[11] += (1.0 - eta_c[q]) * pk
+            else:
+                out[10] -= pk
+                out[11] += (1.0 / eta_d[q] - 1.0) * (-pk)
+    out[0] = sub_w
+    out[1] = sub_loss
+    out[8] = bus_w - pts
+    out[12] = back
+    out[13] = vmin if n > 0 else np.nan
+    out[14] = vmax if n > 0 else np.nan
+    return out
+
+
+@njit(cache=True)
+def wess_limits(soc, dt, soc_min, soc_max, energy_j, pmax, eta_c, eta_d):
+    """(charge_w, discharge_w) available over a tick (see Network.wess_available)."""
+    n = soc.shape[0]
+    pc = np.empty(n)
+    pd = np.empty(n)
+    for k in range(n):
+        room = max(soc_max[k] - soc[k], 0.0) * energy_j[k]
+        left = max(soc[k] - soc_min[k], 0.0) * energy_j[k]
+        pc[k] = min(pmax[k], room / (eta_c[k] * dt))
+        pd[k] = min(pmax[k], left * eta_d[k] / dt)
+    return pc, pd
+
+
+@njit(cache=True)
+def wess_update(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d):
+    """(loss_w, soc_after) of the WESS for network-side powers ``pw`` (+ charging)."""
+    n = soc.shape[0]
+    loss = np.empty(n)
+    out = np.empty(n)
+    for k in range(n):
+        if pw[k] > 0.0:
+            loss[k] = (1.0 - eta_c[k]) * pw[k]
+        else:
+            loss[k] = (1.0 / eta_d[k] - 1.0) * (-pw[k])
+        s = soc[k] + (pw[k] - loss[k]) * dt / energy_j[k]
+        lo = min(soc_min[k], soc[k])
+        hi = max(soc_max[k], soc[k])
+        out[k] = min(max(s, lo), hi)
+    return loss, out
