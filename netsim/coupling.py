@@ -2,10 +2,10 @@
 
 Every tick, after the trains have stepped, the network is solved with each train's
 tick-average electrical power (auxiliaries included; dwelling trains draw auxiliaries
-only). Where the network cannot deliver a train's traction (current limiting at low
-voltage), that train's tick is run again with its traction power capped at what the
-network gives, and the network is solved again (up to three rounds), so the train's motion
-and the network's energy agree. Regeneration the network cannot take is burnt on board; the
+only) and its rating. Where the network cannot deliver a train's traction (the train's
+current limit at low voltage: min(request, rating x f(V))), that train's tick is run again
+with its average traction power capped at what the network gives, and the network is solved
+again (up to three rounds), so the train's motion and the network's energy agree. Regeneration the network cannot take is burnt on board; the
 train brakes the same either way.
 
 Ledger per tick [J]: substation energy (E I, source losses included), substation loss,
@@ -32,7 +32,7 @@ from netsim.errors import ConvergenceError, InputError
 from netsim.paths import DATA_DIR, resolve_data_file
 from netsim.units import J_PER_KWH
 
-CURTAIL_TOL_W = 1000.0        # re-step a train whose traction is cut by more than this [W]
+CURTAIL_TOL_W = 100.0         # re-step a train whose traction is cut by more than this [W]
 
 LEDGER_KEYS = ("substation_j", "substation_loss_j", "line_loss_j", "delivered_j",
                "regen_offered_j", "regen_accepted_j", "regen_burnt_j", "regen_returned_j",
@@ -92,8 +92,11 @@ class NetworkSupply:
         track = np.fromiter((tr.track for tr in trains), np.int64, n)
         x = np.fromiter((tr.head_m for tr in trains), float, n)
         p = np.fromiter((tr.tick_power_w for tr in trains), float, n)
+        # each train's current limit acts on its rating (full traction + auxiliaries), so a
+        # train asking for part power in the low-voltage band is not cut
+        rating = np.fromiter((tr.tp.max_power_w + tr.tp.auxiliary_power_w for tr in trains), float, n)
         try:
-            snap = self.net.solve(track, x, p, self.soc, dt)
+            snap = self.net.solve(track, x, p, self.soc, dt, rating_w=rating)
         except ConvergenceError as e:
             raise ConvergenceError(f"{sim.service_id} at {t:.0f} s: {e}") from None
         self.solves += 1
@@ -105,9 +108,12 @@ class NetworkSupply:
 
     def restep_needed(self, trains) -> list:
         trains_, snap, t, dt, p = self._last
+        terms = snap.ledger_array()
+        if terms[4] <= CURTAIL_TOL_W:          # total traction curtailed this tick [W]
+            return []
         cut = snap.curtailed_w
         redo = []
-        for k in np.flatnonzero(cut > np.maximum(CURTAIL_TOL_W, 1e-3 * np.abs(p))):
+        for k in np.flatnonzero(cut > np.maximum(CURTAIL_TOL_W, 1e-5 * np.abs(p))):
             tr = trains[k]
             if tr.run is None or tr.run.arrived:
                 continue        # a dwelling train's auxiliaries: nothing to re-run
@@ -122,36 +128,33 @@ class NetworkSupply:
         trains, snap, t, dt, p = self._last
         for tr in trains:
             tr.power_cap_w = None
-        led = self.led
-        subs = snap.substation_power_w
-        sub_e = float(subs.sum())
-        returned = float(-subs[subs < 0].sum())
-        accepted = snap.regen_accepted_w
-        charge = snap.wess_charge_w
+        (sub_e, sub_loss, _req, granted, _cut, offered, accepted, burnt, line_loss, charge,
+         discharge, wess_loss, returned, vmin, vmax) = snap.ledger_array().tolist()
         to_wess = min(charge, max(accepted - returned, 0.0))
-        granted = snap.granted_power_w
+        led = self.led
         led["substation_j"] += sub_e * dt
-        led["substation_loss_j"] += snap.substation_loss_total_w * dt
-        led["line_loss_j"] += snap.line_loss_w * dt
-        led["delivered_j"] += float(granted[granted > 0].sum()) * dt
-        led["regen_offered_j"] += snap.regen_offered_w * dt
+        led["substation_loss_j"] += sub_loss * dt
+        led["line_loss_j"] += line_loss * dt
+        led["delivered_j"] += granted * dt
+        led["regen_offered_j"] += offered * dt
         led["regen_accepted_j"] += accepted * dt
-        led["regen_burnt_j"] += snap.regen_burnt_w * dt
+        led["regen_burnt_j"] += burnt * dt
         led["regen_returned_j"] += returned * dt
         led["regen_to_wess_j"] += to_wess * dt
         led["wess_charge_j"] += charge * dt
-        led["wess_discharge_j"] += snap.wess_discharge_w * dt
-        led["wess_loss_j"] += snap.wess_loss_total_w * dt
-        # what the trains' own kernels drew (traction + aux, positive requests)
+        led["wess_discharge_j"] += discharge * dt
+        led["wess_loss_j"] += wess_loss * dt
+        # what the trains' own kernels drew (traction + aux: the positive requests)
         led["train_side_j"] += float(p[p > 0].sum()) * dt
         if snap.n_trains:
-            v = snap.train_voltage_v
-            self.vmin = min(self.vmin, float(v.min()))
-            self.vmax = max(self.vmax, float(v.max()))
+            if vmin < self.vmin:
+                self.vmin = vmin
+            if vmax > self.vmax:
+                self.vmax = vmax
         self.soc = snap.soc
         self.ticks += 1
         self.t_series.append(t)
-        self.sub_series.append(np.asarray(subs, dtype=np.float32))
+        self.sub_series.append(snap.substation_power_w.astype(np.float32))
         if len(self.soc):
             self.soc_series.append(np.asarray(self.soc, dtype=np.float32))
 

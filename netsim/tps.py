@@ -336,7 +336,19 @@ class SegmentRun:
         self.ma_curve = curve
 
     # -- one sub-step with forces held constant -----------------------------------------
-    def _forces_for(self, mode: str, s: float, v: float, power_cap_w: float | None):
+    def _capped_force(self, v: float, r: float, fg: float, cap_w: float, dt: float) -> float:
+        """The constant tractive force whose electrical energy over dt is cap_w dt:
+        F (v dt + (F - R - F_g) dt^2 / (2 m_eff)) = eta cap dt  (the supply's limit is an
+        average over the tick, so it binds on the energy, not only at the step start)."""
+        if cap_w <= 0:
+            return 0.0
+        a2 = dt / (2.0 * self.meff)
+        b = v - (r + fg) * a2
+        c = self.tp.traction_efficiency * cap_w
+        return (-b + math.sqrt(b * b + 4.0 * a2 * c)) / (2.0 * a2)
+
+    def _forces_for(self, mode: str, s: float, v: float, power_cap_w: float | None,
+                    dt: float | None = None):
         """(F_t, F_b, R, F_g, grade) for a free-running mode at (s, v)."""
         tp = self.tp
         g = self.path.grade_at(s)
@@ -345,6 +357,8 @@ class SegmentRun:
         if mode == ACCELERATE:
             ft = max_tractive_force_n(tp, v, g, power_cap_w)
             ft = min(ft, self.meff * tp.max_accel_m_per_s2 + r + fg)
+            if power_cap_w is not None and dt:
+                ft = min(ft, self._capped_force(v, r, fg, power_cap_w, dt))
             return max(ft, 0.0), 0.0, r, fg, g
         if mode == CRUISE:
             need = r + fg
@@ -541,7 +555,7 @@ class SegmentRun:
         """Step a free-running mode; stop early at the first event. Return time used."""
         mode = self._update_phase()
         s0, v0 = self.s, self.v
-        ft, fb, r, fg, g = self._forces_for(mode, s0, v0, power_cap_w)
+        ft, fb, r, fg, g = self._forces_for(mode, s0, v0, power_cap_w, dt)
         a = (ft - fb - r - fg) / self.meff
         drifting = False
         if mode == CRUISE and v0 > self.v_target + 1e-6 and self.plan.commands:
@@ -554,7 +568,7 @@ class SegmentRun:
         # events: speed reaching the target / coast1 speed
         p = self.plan
         if mode == CRUISE and v0 < self.v_target - 1e-6:
-            ft, fb, r, fg, g = self._forces_for(ACCELERATE, s0, v0, power_cap_w)  # regain speed
+            ft, fb, r, fg, g = self._forces_for(ACCELERATE, s0, v0, power_cap_w, dt)  # regain speed
             a = (ft - fb - r - fg) / self.meff
         if drifting and v0 + a * tau < self.v_target:
             tau = (self.v_target - v0) / a

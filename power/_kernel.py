@@ -134,14 +134,19 @@ def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di
             vs = vk if vk > V_FLOOR else V_FLOOR
             dp = 0.0
             if kind[k] == 0:
+                # traction: current limit caps the power at rating x f (rating in phi)
                 f = (vk - vmin) * inv_dv
                 if f <= 0.0:
                     pk = 0.0
                 elif f >= 1.0:
                     pk = preq[k]
                 else:
-                    pk = preq[k] * f
-                    dp = preq[k] * inv_dv
+                    cap = phi[k] * f
+                    if cap < preq[k]:
+                        pk = cap
+                        dp = phi[k] * inv_dv
+                    else:
+                        pk = preq[k]
             else:
                 pk = plo[k] if s == 0 else (0.0 if s == 2 else phi[k])
             i[k] = pk / vs
@@ -158,7 +163,7 @@ def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di
 
 
 @njit(cache=True)
-def solve_kernel(track, xpos, preq_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, slot_sign,
+def solve_kernel(track, xpos, preq_in, prate_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, slot_sign,
                  slot_inv_len, tracks, r_per_m, y_cond, sub_bus, g, e, reversible, wess_bus,
                  wess_vd, wess_vc, pc, pd, vmax, vcl, vmin, tol_v, tol_p, max_iter, max_outer,
                  zb_all, v0b_all, line_start, line_end):
@@ -206,6 +211,7 @@ def solve_kernel(track, xpos, preq_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, sl
             va[k] = vmax
         else:
             preq[k] = preq_in[k]
+            phi[k] = prate_in[k] if prate_in[k] > preq_in[k] else preq_in[k]
             va[k] = -np.inf
         vb[k] = np.inf
     for q in range(nw):

@@ -171,7 +171,7 @@ class Network:
         return self._solve(_EMPTY_I, _EMPTY_F, _EMPTY_F, soc, 1.0, np.zeros(nw), np.zeros(nw))
 
     def solve(self, track, chainage_m, power_w, state: np.ndarray | None = None,
-              dt_s: float = 1.0) -> Snapshot:
+              dt_s: float = 1.0, rating_w=None) -> Snapshot:
         """Solve one snapshot.
 
         Parameters
@@ -182,6 +182,10 @@ class Network:
                                       included: + traction drawn, - regeneration offered
         state : float array (n_wess,) WESS state of charge [fraction]; None = initial
         dt_s : float                  tick [s]: bounds the WESS energy over the tick
+        rating_w : float array (n,)   traction power rating of each train [W] (its draw at
+                                      full power, auxiliaries included); below the current-
+                                      limit voltage a train gets min(request, rating x f(V)).
+                                      None: the request itself (the cap scales the request)
 
         Returns a :class:`~power.results.Snapshot`; raises
         :class:`~netsim.errors.ConvergenceError` (with a diagnosis) if it cannot converge.
@@ -199,6 +203,13 @@ class Network:
         n = x.shape[0]
         if not (track.shape == x.shape == p.shape and x.ndim == 1):
             raise ValueError("track, chainage_m and power_w must be 1-D arrays of one length")
+        if rating_w is None:
+            rate = p
+        else:
+            rate = np.asarray(rating_w, dtype=float)
+            if rate.shape != p.shape:
+                raise ValueError("rating_w must have the shape of power_w")
+            rate = np.maximum(rate, p)
         if self.n_wess:
             if self.backend == "numba":
                 pc, pd = wess_limits(soc, float(dt_s), self.wess_soc_min, self.wess_soc_max,
@@ -219,7 +230,7 @@ class Network:
             if (track.min() < 0 or track.max() >= self.tracks or x.min() < self.line_start_m
                     or x.max() > self.line_end_m or not np.isfinite(p).all()):
                 raise ValueError(self._bad_input(track, x, p))
-        return self._solve(track, x, p, soc, dt_s, pc, pd)
+        return self._solve(track, x, p, soc, dt_s, pc, pd, rate)
 
     def _bad_input(self, track, x, p) -> str:
         for k in range(x.shape[0]):
@@ -232,14 +243,16 @@ class Network:
                 return f"train {k}: power_w {p[k]} is not finite"
         return "bad input"
 
-    def _solve(self, track, x, p, soc, dt_s, pc, pd) -> Snapshot:
+    def _solve(self, track, x, p, soc, dt_s, pc, pd, rate=None) -> Snapshot:
+        if rate is None:
+            rate = p
         if self.backend == "numba":
-            return self._solve_compiled(track, x, p, soc, dt_s, pc, pd)
-        return self._solve_numpy(track, x, p, soc, dt_s, pc, pd)
+            return self._solve_compiled(track, x, p, soc, dt_s, pc, pd, rate)
+        return self._solve_numpy(track, x, p, soc, dt_s, pc, pd, rate)
 
-    def _solve_compiled(self, track, x, p, soc, dt_s, pc, pd) -> Snapshot:
+    def _solve_compiled(self, track, x, p, soc, dt_s, pc, pd, rate) -> Snapshot:
         (status, v, i, st, vbus, isub, conducting, its, elem, resid) = solve_kernel(
-            track, x, p, x.shape[0], self.bus_x, self.slot_ia, self.slot_ib, self.slot_x0,
+            track, x, p, rate, x.shape[0], self.bus_x, self.slot_ia, self.slot_ib, self.slot_x0,
             self.slot_sign, self.slot_inv_len, self.tracks, self.r_ohm_per_m,
             self.bus.y_cond, self.sub_bus, self.bus.g, self.sub_e, self.sub_reversible,
             self.wess_bus, self.wess_v_discharge, self.wess_v_charge, pc, pd, self.v_max,
@@ -270,7 +283,7 @@ class Network:
             raise self._diagnosed(err, track, x, p)
         return Snapshot(self, track, x, p, v, i, st, vbus, isub, conducting, soc, dt_s, its)
 
-    def _solve_numpy(self, track, x, p, soc, dt_s, pc, pd) -> Snapshot:
+    def _solve_numpy(self, track, x, p, soc, dt_s, pc, pd, rate) -> Snapshot:
         n, nw = x.shape[0], self.n_wess
         if n:
             w_tr, zloc = self._point_matrices(track, x)
@@ -285,8 +298,9 @@ class Network:
         vb = np.concatenate([np.full(n, np.inf), self.wess_v_charge])
         p_lo = np.concatenate([np.where(regen, p, 0.0), -pd])
         p_hi = np.concatenate([np.zeros(n), pc])
+        p_rate = np.concatenate([np.where(regen, 0.0, rate), np.zeros(nw)])
         el, va, vb = element_tables(trac, p_req, self.v_min, self.v_cl, va, vb, p_lo, p_hi,
-                                    self.tol_v, self.tol_p)
+                                    self.tol_v, self.tol_p, p_rate)
 
         conducting = self._all_on
         seen = set()

@@ -117,7 +117,7 @@ class BusSystem:
         return out
 
 
-def evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, v0, z):
+def evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, v0, z, p_rate=None):
     """Element voltages, currents, their derivatives and the residual of (1).
 
     Clamped elements: ``V = V_clamp + r_d I`` (``CLAMP_DROOP_OHM``).
@@ -132,8 +132,12 @@ def evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, v0, z
     inband = (frac > 0.0) & (frac < 1.0)
     frac = np.clip(frac, 0.0, 1.0)
     pconst = p_tab[st]
-    p = np.where(trac, p_req * frac, pconst)
-    dp = np.where(trac & inband, p_req * inv_dv, 0.0)
+    # traction: the train's current limit caps its power at rating x frac (rating >= request)
+    rate = p_req if p_rate is None else p_rate
+    cap = rate * frac
+    limited = trac & inband & (cap < p_req)
+    p = np.where(trac, np.minimum(p_req, cap), pconst)
+    dp = np.where(limited, rate * inv_dv, 0.0)
     i = np.where(clamped, x, p / vs)
     di = np.where(clamped, 1.0, (dp - p / vs) / vs)
     r = v - v0 + z @ i
@@ -153,13 +157,13 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
     if n == 0:
         return x, st, x, x, 0, vref
     (clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, lo_tab, hi_tab, qtol_tab,
-     has_clamp) = el
+     has_clamp, p_rate) = el
     diag = np.arange(n) * (n + 1)
 
     def ev(x, vref):
         vv0 = np.full(n, vref) if island else v0
         v, i, di, r, clamped = evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req, vmin,
-                                        inv_dv, vv0, z)
+                                        inv_dv, vv0, z, p_rate)
         rn = float(np.abs(r).max())
         s = 0.0
         if island:
@@ -255,7 +259,7 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
             history.append(f"it {it0 + it}: states {st.tolist()}")
 
 
-def element_tables(trac, p_req, vmin, vcl, va, vb, p_lo, p_hi, tol_v, tol_p):
+def element_tables(trac, p_req, vmin, vcl, va, vb, p_lo, p_hi, tol_v, tol_p, p_rate=None):
     """Per-element lookup tables indexed by state, flattened for ``take``.
 
     Returned tables have shape (N, 5) and are indexed with ``st`` given as flat indices
@@ -283,8 +287,9 @@ def element_tables(trac, p_req, vmin, vcl, va, vb, p_lo, p_hi, tol_v, tol_p):
     hi_tab[trac, 2] = INF
     inv_dv = 1.0 / (vcl - vmin)
     has_clamp = bool((~trac).any())
+    p_rate = p_req if p_rate is None else np.maximum(p_rate, p_req)
     return (clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, lo_tab.ravel(),
-            hi_tab.ravel(), qtol_tab, has_clamp), va, vb
+            hi_tab.ravel(), qtol_tab, has_clamp, p_rate), va, vb
 
 
 def initial_states(v0, va, vb, trac):
