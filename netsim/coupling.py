@@ -83,6 +83,10 @@ class NetworkSupply:
         self._nsub = nsub
         self._last = None
         self._dt = None
+        self.burn_t: list[float] = []
+        self.burn_x: list[float] = []
+        self.burn_track: list[int] = []
+        self.burn_w: list[float] = []
 
     def cap_for(self, train) -> float | None:
         return None     # traction is capped only when the network says so (re-step)
@@ -155,6 +159,13 @@ class NetworkSupply:
         self.ticks += 1
         self.t_series.append(t)
         self.sub_series.append(snap.substation_power_w.astype(np.float32))
+        if burnt > 0.0:                      # where regeneration was burnt (WESS siting input)
+            b = snap.burnt_w
+            for k in np.flatnonzero(b > 0.0):
+                self.burn_t.append(t)
+                self.burn_x.append(float(snap.chainage_m[k]))
+                self.burn_track.append(int(snap.track[k]))
+                self.burn_w.append(float(b[k]))
         if len(self.soc):
             self.soc_series.append(np.asarray(self.soc, dtype=np.float32))
 
@@ -197,7 +208,14 @@ class NetworkSupply:
         }
 
     def series(self) -> dict[str, np.ndarray]:
+        """Per tick (``time_s`` = tick start [s]): ``substation_power_w`` (ticks x substations,
+        E I [W]), ``wess_soc`` (ticks x WESS); and the regeneration burnt on board as sparse
+        events ``burnt_time_s``, ``burnt_chainage_m``, ``burnt_track``, ``burnt_w``."""
         return {"time_s": np.asarray(self.t_series),
                 "substation_power_w": np.vstack(self.sub_series) if self.sub_series
                 else np.zeros((0, self._nsub)),
-                "wess_soc": np.vstack(self.soc_series) if self.soc_series else np.zeros((0, 0))}
+                "substation_chainage_m": np.array([sb.chainage_m for sb in self.cfg.substations]),
+                "wess_soc": np.vstack(self.soc_series) if self.soc_series else np.zeros((0, 0)),
+                "burnt_time_s": np.asarray(self.burn_t), "burnt_chainage_m": np.asarray(self.burn_x),
+                "burnt_track": np.asarray(self.burn_track, dtype=np.int64),
+                "burnt_w": np.asarray(self.burn_w)}
