@@ -1,12 +1,16 @@
 """``netsim optimise wess``: WESS siting with a MILP (Pyomo + HiGHS).
 
 Paper mode (``--paper TABLE``) reproduces the dissertation's siting model from a table of
-per-segment energies (docs/wess.md). Network mode (``--timetable``) is reserved: it answers
-that it is not yet available (exit 2).
+per-segment energies (docs/wess.md). Outputs in ``--out DIR``: ``summary.json`` (written last,
+atomically), ``by_number_of_units.csv`` (Table 5.10) and ``net_benefit_vs_units.png`` (Fig. 5.11).
 
-Outputs in ``--out DIR``: ``summary.json`` (written last, atomically), ``by_number_of_units.csv``
-(Table 5.10) and ``net_benefit_vs_units.png`` (Fig. 5.11). An infeasible or unbounded model is
-reported in one line on stderr with exit code 2, and no summary is written.
+Network mode (``--timetable T``) simulates a weekday and a weekend day on the coupled network
+without WESS, sizes and sites stores with the MILP of :mod:`optimise.wess.network`, writes the
+design as ``DIR/design_wess.yaml``, re-simulates the days with it and reports predicted vs
+simulated annual savings (``DIR/summary.json``, ``DIR/wess_dispatch.png``).
+
+An infeasible or unbounded model is reported in one line on stderr with exit code 2, and no
+summary is written.
 """
 
 from __future__ import annotations
@@ -18,6 +22,8 @@ import tempfile
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from netsim.commands._common import prepare_out_dir, write_json
 from netsim.paths import DATA_DIR
@@ -62,11 +68,13 @@ def register(sub) -> None:
     mode.add_argument("--paper", metavar="TABLE",
                       help="paper mode: CSV of per-segment energies per train without/with WESS "
                            "(e.g. data/published/allen2022_table5_8.csv)")
-    mode.add_argument("--timetable", metavar="T", help="network mode (not yet available)")
+    mode.add_argument("--timetable", metavar="T",
+                      help="network mode: timetable CSV simulated on the coupled network")
     p.add_argument("--trains", metavar="CSV", default=str(DEFAULT_TRAINS),
                    help="trains per year in each tariff period (default: Allen 2022 Table 5.5)")
-    p.add_argument("--tariff", metavar="FILE", default=DEFAULT_TARIFF,
-                   help="tariff YAML with energy rates (default: coned_tou_allen2022)")
+    p.add_argument("--tariff", metavar="FILE", action="append", default=None,
+                   help="tariff YAML (default: coned_tou_allen2022); network mode: repeat to add "
+                        "tariffs (e.g. energy rates of one and demand charges of another)")
     p.add_argument("--costs", metavar="FILE", default=DEFAULT_COSTS,
                    help="WESS cost YAML (default: allen2022_costs)")
     p.add_argument("--tariff-scale", type=_nonneg, default=1.0, metavar="F",
@@ -81,16 +89,36 @@ def register(sub) -> None:
                    help="repayment period / life [years] (default from the cost file, 15)")
     p.add_argument("--units", type=_count, default=None, metavar="N",
                    help="force exactly N units")
+    n = p.add_argument_group("network mode")
+    n.add_argument("--network", metavar="N", default=None,
+                   help="network YAML (default: data/networks/babylon.yaml)")
+    n.add_argument("--line", metavar="FILE", default=None, help="line YAML (default: babylon)")
+    n.add_argument("--candidates", metavar="FILE|stations", default="stations",
+                   help="candidate sites: a YAML file, or 'stations' (every station of the line)")
+    n.add_argument("--step-s", type=_positive, default=60.0, metavar="S",
+                   help="MILP time step [s]: the 1 s ticks are summed into steps (default 60)")
+    n.add_argument("--weekend", choices=("saturday", "sunday"), default="saturday",
+                   help="the weekend day simulated; it stands for both weekend day types")
+    n.add_argument("--cost-scale", type=_nonneg, default=1.0, metavar="F",
+                   help="multiplies the per-kWh, per-kW and per-site capital costs")
+    n.add_argument("--reach-m", type=_positive, default=3000.0, metavar="M",
+                   help="charging reach along the line [m] (default 3000)")
+    n.add_argument("--discharge-reach-m", type=_positive, default=1500.0, metavar="M",
+                   help="discharge reach to a substation [m] (default 1500)")
+    n.add_argument("--time-limit-s", type=_positive, default=None, metavar="S",
+                   help="solver time limit [s]")
+    n.add_argument("--no-resimulate", action="store_true",
+                   help="skip the re-simulation of the chosen design")
     p.add_argument("--out", default="out/wess", metavar="DIR", help="output directory")
     p.set_defaults(func=_run)
 
 
 def _run(args) -> int:
-    import sys
     if args.timetable is not None:
-        print("netsim optimise wess: network mode (--timetable) is not yet available; "
-              "use --paper TABLE", file=sys.stderr)
-        return 2
+        return _network(args)
+    if args.tariff and len(args.tariff) > 1:
+        from netsim.errors import InputError
+        raise InputError("paper mode takes one tariff", where="--tariff")
     return _paper(args)
 
 
@@ -102,7 +130,7 @@ def _paper(args) -> int:
 
     segments = pm.load_segment_table(args.paper)
     trains = pm.load_trains_per_period(args.trains)
-    tariff = load_tariff(args.tariff)
+    tariff = load_tariff(args.tariff[0] if args.tariff else DEFAULT_TARIFF)
     costs = load_wess_costs(args.costs)
     unit = costs.unit_annual(args.interest_rate, args.life_years)
     inp = pm.paper_inputs(segments, trains, tariff, unit.annual_usd_per_year,
@@ -219,3 +247,205 @@ def _print(best, rows, outcome) -> None:
         print(f"{r['n_units']:>5} {','.join(map(str, r['sites'])):<24} "
               f"{r['wess_cost_usd_per_year']:>13,.0f} {r['total_benefit_usd_per_year']:>15,.0f} "
               f"{r['net_benefit_usd_per_year']:>13,.0f}")
+
+
+# ============================================================================ network mode
+
+def network_mode(timetable: str, out: Path, *, network: str | None = None, line: str | None = None,
+                 tariffs: list[str] | None = None, costs_file: str = DEFAULT_COSTS,
+                 candidates: str = "stations", step_s: float = 60.0, weekend: str = "saturday",
+                 budget_usd: float | None = None, units: int | None = None,
+                 interest_rate: float | None = None, life_years: float | None = None,
+                 cost_scale: float = 1.0, reach_m: float = 3000.0, discharge_reach_m: float = 1500.0,
+                 time_limit_s: float | None = None, resimulate: bool = True) -> dict[str, Any]:
+    """Simulate (no WESS) -> MILP -> design file -> re-simulate -> summary dict (also written)."""
+    import time
+
+    import yaml
+
+    import power
+    from netsim.paths import resolve_data_file
+    from netsim.runner import RunConfig, run_timetable
+    from optimise.costs import load_wess_costs
+    from optimise.tariffs import load_tariff
+    from optimise.wess import network as nw
+    from optimise.wess.pipeline import require_solution
+
+    tars = [load_tariff(t) for t in (tariffs or [DEFAULT_TARIFF])]
+    sizing = load_wess_costs(costs_file).sizing(interest_rate, life_years)
+    sizing = replace(sizing, capital_usd_per_kwh=sizing.capital_usd_per_kwh * cost_scale,
+                     capital_usd_per_kw=sizing.capital_usd_per_kw * cost_scale,
+                     capital_usd_per_site=sizing.capital_usd_per_site * cost_scale)
+    net_path = resolve_data_file(network, "networks") if network else DATA_DIR / "networks" / "babylon.yaml"
+    net_cfg = power.load_network(net_path)
+    store = nw.StoreSpec()
+    transfer = nw.TransferModel(
+        loop_ohm_per_m=(net_cfg.conductors.third_rail_ohm_per_km + net_cfg.conductors.return_ohm_per_km) / 1e3,
+        max_voltage_v=net_cfg.train_limits.max_voltage_v, charge_threshold_v=store.charge_threshold_v,
+        nominal_voltage_v=float(np.mean([s.no_load_voltage_v for s in net_cfg.substations])),
+        reach_m=reach_m, discharge_reach_m=discharge_reach_m)
+    services = ("weekday", weekend)
+    represents = {"weekday": ("weekday",), weekend: ("saturday", "sunday")}
+    base_cfg = dict(timetable=timetable, services=services, supply="network", network=str(net_path))
+    if line:
+        base_cfg["line"] = line
+    t0 = time.perf_counter()
+    base = run_timetable(RunConfig(**base_cfg))
+    sim_base_s = time.perf_counter() - t0
+    if candidates == "stations":
+        cands = nw.station_candidates(base.line.stations)
+        cand_src = "stations of the line"
+    else:
+        cands = nw.load_candidates(candidates)
+        cand_src = str(resolve_data_file(candidates, "wess"))
+    days = [nw.DaySeries.from_supply_series(d, base.days[d].supply_series, base.config.tick_s,
+                                            represents[d]) for d in services if d in base.days]
+    t0 = time.perf_counter()
+    inp = nw.network_inputs(days, cands, tars, sizing, transfer, store=store, step_s=step_s,
+                            budget_usd_per_year=budget_usd, n_units=units)
+    prep_s = time.perf_counter() - t0
+    run = nw.solve_network(inp, time_limit_s=time_limit_s)
+    require_solution(run.outcome, "WESS network", nw.infeasibility_hint(inp))
+    res = run.result
+    design = nw.design_wess_yaml(res, store)
+    design_path = out / "design_wess.yaml"
+    header = ("# WESS design chosen by `netsim optimise wess --timetable` (network mode MILP).\n"
+              "# Sizes: MILP optimum; efficiencies, SoC window and voltage thresholds: StoreSpec\n"
+              "# defaults (ASSUMPTIONS, as data/networks/babylon_wess_example.yaml); soc_initial:\n"
+              "# the MILP's state of charge at the start of the weekday.\n")
+    design_path.write_text(header + yaml.safe_dump(design, sort_keys=False), encoding="utf-8")
+
+    base_demand = [d.demand_kwh for d in inp.days]
+    baseline = nw.annual_cost_of_demand(inp, base_demand)
+    simulated: dict[str, Any] | None = None
+    sim_wess_s = None
+    if resimulate and design["wess"]:
+        t0 = time.perf_counter()
+        sim = run_timetable(RunConfig(**base_cfg, wess=str(design_path)))
+        sim_wess_s = time.perf_counter() - t0
+        sim_demand = [nw.step_demand(d, sim.days[d.day_type].supply_series["time_s"],
+                                     sim.days[d.day_type].supply_series["substation_power_w"],
+                                     sim.config.tick_s) for d in inp.days]
+        with_wess = nw.annual_cost_of_demand(inp, sim_demand)
+        simulated = {
+            "energy_saved_kwh_per_year": baseline["energy_kwh_per_year"] - with_wess["energy_kwh_per_year"],
+            "energy_saved_kwh_per_day": {d.day_type: float(b.sum() - s.sum())
+                                         for d, b, s in zip(inp.days, base_demand, sim_demand)},
+            "energy_savings_usd_per_year": baseline["energy_cost_usd_per_year"] - with_wess["energy_cost_usd_per_year"],
+            "demand_savings_usd_per_year": baseline["demand_cost_usd_per_year"] - with_wess["demand_cost_usd_per_year"],
+            "total_savings_usd_per_year": baseline["total_cost_usd_per_year"] - with_wess["total_cost_usd_per_year"],
+            "net_benefit_usd_per_year": baseline["total_cost_usd_per_year"] - with_wess["total_cost_usd_per_year"]
+            - res.wess_cost_usd_per_year,
+            "with_wess": with_wess,
+            "ledger": {d: {k: sim.days[d].summary.get(k) for k in _LEDGER_KEYS} for d in sim.days},
+        }
+    pred = res.as_dict()
+    summary: dict[str, Any] = {
+        "mode": "network",
+        "inputs": {"timetable": timetable, "network": str(net_path), "tariffs": [t.file for t in tars],
+                   "costs_file": costs_file, "cost_scale": cost_scale,
+                   "sizing_usd_per_year": dict(zip(("per_kwh", "per_kw", "per_site"),
+                                                   sizing.annual_coefficients())),
+                   "candidates": cand_src, "step_s": step_s,
+                   "represented_days": {d.day_type: {"stands_for": list(represents[d.day_type]),
+                                                     "days_per_year": d.n_days} for d in inp.days},
+                   "budget_usd_per_year": budget_usd, "forced_units": units,
+                   "transfer": transfer.__dict__, "store": store.__dict__},
+        "sites": [s.name for s in res.sites],
+        "design": pred["sites"],
+        "design_file": str(design_path),
+        "baseline": {**baseline, "ledger": {d: {k: base.days[d].summary.get(k) for k in _LEDGER_KEYS}
+                                            for d in base.days}},
+        "predicted": {k: v for k, v in pred.items() if k != "sites"},
+        "simulated": simulated,
+        "solver": run.outcome.as_dict(),
+        "times_s": {"simulation_without_wess": sim_base_s, "milp_inputs": prep_s,
+                    "milp_build": run.build_s, "milp_solve": run.outcome.solve_time_s,
+                    "simulation_with_wess": sim_wess_s},
+    }
+    _plot_network(out / "wess_dispatch.png", inp, res)
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+_LEDGER_KEYS = ("substation_energy_kwh", "regen_offered_kwh", "regen_reused_by_trains_kwh",
+                "regen_to_wess_kwh", "regen_burnt_kwh", "line_loss_kwh", "wess_charge_kwh",
+                "wess_discharge_kwh", "wess_loss_kwh")
+
+
+def _network(args) -> int:
+    out = prepare_out_dir(args.out)
+    s = network_mode(args.timetable, out, network=args.network, line=args.line, tariffs=args.tariff,
+                     costs_file=args.costs, candidates=args.candidates, step_s=args.step_s,
+                     weekend=args.weekend, budget_usd=args.budget_usd, units=args.units,
+                     interest_rate=args.interest_rate, life_years=args.life_years,
+                     cost_scale=args.cost_scale, reach_m=args.reach_m,
+                     discharge_reach_m=args.discharge_reach_m, time_limit_s=args.time_limit_s,
+                     resimulate=not args.no_resimulate)
+    print_network(s)
+    return 0
+
+
+def print_network(s: dict[str, Any]) -> None:
+    o = s["solver"]
+    ms = o["model_size"]
+    print(f"WESS network mode [{o['solver']}: {o['status']}, {ms['variables']:,} variables "
+          f"({ms['binary_variables']} binary), {ms['constraints']:,} constraints, "
+          f"solve {o['solve_time_s']:.1f} s]")
+    if not s["design"]:
+        print("no store pays for itself: the optimum is no WESS")
+    else:
+        print(f"{'site':<18} {'chainage m':>10} {'kWh':>8} {'kW':>8} {'cost USD/yr':>12} "
+              f"{'captured kWh/d':>15} {'delivered kWh/d':>16}")
+        for d in s["design"]:
+            cap = "/".join(f"{v:,.0f}" for v in d["captured_kwh_per_day"].values())
+            dlv = "/".join(f"{v:,.0f}" for v in d["delivered_kwh_per_day"].values())
+            print(f"{d['name']:<18} {d['chainage_m']:>10,.0f} {d['energy_kwh']:>8.1f} "
+                  f"{d['power_kw']:>8,.0f} {d['annual_cost_usd_per_year']:>12,.0f} {cap:>15} {dlv:>16}")
+    p, m = s["predicted"], s["simulated"]
+    rows = [("energy saved [MWh/yr]", p["energy_saved_kwh_per_year"] / 1e3,
+             None if m is None else m["energy_saved_kwh_per_year"] / 1e3),
+            ("energy savings [USD/yr]", p["energy_savings_usd_per_year"],
+             None if m is None else m["energy_savings_usd_per_year"]),
+            ("demand savings [USD/yr]", p["demand_savings_usd_per_year"],
+             None if m is None else m["demand_savings_usd_per_year"]),
+            ("WESS cost [USD/yr]", p["wess_cost_usd_per_year"], None if m is None else p["wess_cost_usd_per_year"]),
+            ("net benefit [USD/yr]", p["net_benefit_usd_per_year"],
+             None if m is None else m["net_benefit_usd_per_year"])]
+    print(f"{'':<26} {'predicted (MILP)':>17} {'simulated':>12} {'gap':>8}")
+    for name, a, b in rows:
+        gap = "" if b is None or abs(a) < 1e-9 else f"{(b - a) / abs(a) * 100:+.1f}%"
+        bs = "-" if b is None else f"{b:,.0f}"
+        print(f"{name:<26} {a:>17,.0f} {bs:>12} {gap:>8}")
+
+
+def _plot_network(path: Path, inp, res) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    days = inp.days
+    fig, axes = plt.subplots(2, len(days), figsize=(6.0 * len(days), 6.4), dpi=100, squeeze=False)
+    for j, d in enumerate(days):
+        hours = (d.t0_s + np.arange(d.n_steps + 1) * d.step_s) / 3600.0
+        ax = axes[0, j]
+        ax.fill_between(hours[:-1], d.burnt_kwh_per_step * 3600 / d.step_s / 1e3, step="post",
+                        color="0.8", label="burnt without WESS (line)")
+        for name, ch in res.charge_series[d.day_type].items():
+            ax.step(hours[:-1], ch * 3600 / d.step_s / 1e3, where="post", lw=0.8, label=f"captured {name}")
+        ax.set_title(f"{d.day_type}: regeneration burnt and captured")
+        ax.set_ylabel("power [MW, step mean]")
+        ax.legend(fontsize=7, loc="upper right")
+        ax = axes[1, j]
+        for name, soc in res.soc_series[d.day_type].items():
+            ax.step(hours, soc, where="post", lw=0.8, label=name)
+        ax.set_xlabel("time of day [h]")
+        ax.set_ylabel("state of charge [kWh]")
+        if res.soc_series[d.day_type]:
+            ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".png")
+    os.close(fd)
+    fig.savefig(tmp, format="png")
+    plt.close(fig)
+    os.replace(tmp, path)
