@@ -32,7 +32,7 @@ class RunConfig:
     line: str = str(DATA_DIR / "lines" / "babylon.yaml")
     vehicle: str = str(DATA_DIR / "vehicles" / "m7_10car.yaml")
     services: tuple[str, ...] = DAY_TYPES
-    supply: str = "ideal"
+    supply: str = "network"
     network: str | None = None
     wess: str | None = None
     tariff: str | None = None

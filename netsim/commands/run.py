@@ -9,7 +9,7 @@ import pandas as pd
 from netsim.calendar import DAY_TYPES
 from netsim.commands._common import prepare_out_dir, write_csv, write_json
 from netsim.paths import DATA_DIR
-from netsim.report import plot_train_graph
+from netsim.report import plot_network, plot_train_graph
 from netsim.runner import RunConfig, run_timetable
 
 
@@ -20,7 +20,8 @@ def register(sub) -> None:
     p.add_argument("--vehicle", default=str(DATA_DIR / "vehicles" / "m7_10car.yaml"),
                    help="vehicle of trips that name none")
     p.add_argument("--service", choices=(*DAY_TYPES, "all"), default="all")
-    p.add_argument("--supply", choices=("ideal", "network"), default="ideal")
+    p.add_argument("--supply", choices=("ideal", "network"), default="network",
+                   help="network: DC power flow every tick (default); ideal: every train gets its power")
     p.add_argument("--network", help="network YAML (with --supply network)")
     p.add_argument("--wess", help="WESS YAML added to the network")
     p.add_argument("--tariff", help="tariff YAML for energy cost")
@@ -65,6 +66,9 @@ def write_outputs(res, out) -> dict:
         series.to_parquet(tmp, index=False)
         tmp.replace(out / "train_series.parquet")
     plot_train_graph(res.days, res.line, out / "train_graph.png")
+    files = ["trips.csv", "trip_energy.csv", "train_series.parquet", "train_graph.png"]
+    if res.config.supply == "network":
+        files += plot_network(res.days, res.line, out)
     summary = {
         "timetable": str(res.config.timetable),
         "line": res.line.name,
@@ -72,7 +76,7 @@ def write_outputs(res, out) -> dict:
         "tick_s": res.config.tick_s,
         "service_days": {s: d.summary for s, d in res.days.items()},
         "annual": res.annual,
-        "files": ["trips.csv", "trip_energy.csv", "train_series.parquet", "train_graph.png"],
+        "files": files,
     }
     summary.update(res.summary)
     write_json(out / "summary.json", summary)
@@ -100,5 +104,15 @@ def print_table(res, out) -> None:
               + (f" (demand charges ${tar['demand_cost_usd']:,.0f})" if "demand_cost_usd" in tar else "")
               + f", CO2 {tar['co2_kg'] / 1000:,.0f} t ({tar['co2_lb']:,.0f} lb)")
     wall = sum(d.wall_s for d in res.days.values())
-    print(f"simulated in {wall:.1f} s; wrote {out}/summary.json, trips.csv, trip_energy.csv, "
-          "train_series.parquet, train_graph.png")
+    net_keys = [("substation_energy_kwh", "substations [kWh]"), ("line_loss_kwh", "line loss [kWh]"),
+                ("substation_loss_kwh", "subst. loss [kWh]"), ("regen_burnt_kwh", "regen burnt [kWh]"),
+                ("regen_reused_by_trains_kwh", "regen reused [kWh]"), ("regen_to_wess_kwh", "regen to WESS [kWh]")]
+    if res.config.supply == "network":
+        for k, label in net_keys:
+            vals = [d.summary.get(k) for d in res.days.values()] + [res.annual.get(k)]
+            print(f"{label:20s}" + "".join(f"{v:>14,.0f}" if v is not None else f"{'':>14s}" for v in vals))
+        for k, label in (("receptivity", "receptivity"), ("min_train_voltage_v", "min voltage [V]"),
+                         ("energy_balance_error", "balance error")):
+            vals = [d.summary.get(k) for d in res.days.values()]
+            print(f"{label:20s}" + "".join(f"{v:>14.3g}" if v is not None else f"{'':>14s}" for v in vals))
+    print(f"simulated in {wall:.1f} s; wrote {out}/summary.json and the files it lists")
