@@ -48,14 +48,26 @@ def format_validation_error(err: ValidationError, file: str | Path) -> InputErro
     return InputError(msg, file=file, where=_field_path(loc))
 
 
-def read_yaml(path: str | Path) -> Any:
+def read_text(path: str | Path, what: str = "text") -> str:
+    """A file's UTF-8 text (a byte-order mark is dropped). A missing file, a directory or
+    bytes that are not UTF-8 become one InputError naming the file (and the line)."""
     path = Path(path)
     if not path.exists():
         raise InputError("file not found", file=path)
+    if path.is_dir():
+        raise InputError(f"is a directory, expected a {what} file", file=path)
+    data = path.read_bytes()
     try:
-        text = path.read_text(encoding="utf-8")
+        return data.decode("utf-8-sig")
     except UnicodeDecodeError as e:
-        raise InputError(f"not UTF-8 text (byte {e.start})", file=path) from None
+        line = data[: e.start].count(b"\n") + 1
+        raise InputError(f"not UTF-8 text (byte {e.start} is 0x{data[e.start]:02x}); "
+                         "save the file as UTF-8", file=path, where=f"line {line}") from None
+
+
+def read_yaml(path: str | Path) -> Any:
+    path = Path(path)
+    text = read_text(path, "YAML")
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:

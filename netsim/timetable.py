@@ -37,6 +37,7 @@ from typing import Any, Iterable, Iterator, Mapping
 
 from netsim.calendar import DAY_TYPES, dates_of_year, service_day_type
 from netsim.errors import InputError
+from netsim.schema import read_text
 
 REQUIRED_COLUMNS = ("service_id", "trip_id", "direction", "stop_sequence", "station",
                     "arrival_time", "departure_time")
@@ -226,17 +227,11 @@ def _problem_error(problems: list[tuple[int, str]], file: str | None) -> InputEr
 
 
 def _read_text(path: Path) -> str:
-    if not path.exists():
-        raise InputError("file not found", file=path)
-    if path.is_dir():
-        raise InputError("is a directory, expected a timetable CSV file", file=path)
-    data = path.read_bytes()
     try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        line = data[: e.start].count(b"\n") + 1
-        raise _problem_error([(line, f"not UTF-8 text (byte {e.start} is 0x{data[e.start]:02x}); "
-                                     "save the file as UTF-8")], str(path)) from None
+        return read_text(path, "timetable CSV")
+    except InputError as e:        # keep the timetable's "N problems" report form
+        line = int(e.where.split()[1]) if e.where and e.where.startswith("line ") else 1
+        raise _problem_error([(line, e.detail)], str(path)) from None
 
 
 def load_timetable(path: str | Path, line: Any) -> Timetable:

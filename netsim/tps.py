@@ -231,6 +231,18 @@ class CoastCurve:
         return self.curve.v2_at(s)
 
 
+def _first_true(pred, tau: float, tol: float = 1e-7) -> tuple[float, float]:
+    """Bracket (lo, hi) of the first x in [0, tau] where pred turns true (pred(tau) is)."""
+    lo, hi = 0.0, tau
+    while hi - lo >= tol:
+        mid = 0.5 * (lo + hi)
+        if pred(mid):
+            hi = mid
+        else:
+            lo = mid
+    return lo, hi
+
+
 # ---------------------------------------------------------------------------------------
 # the segment runner
 
@@ -603,16 +615,7 @@ class SegmentRun:
             s1 = s0 + 0.5 * (v0 + v1) * x
             return v1 > math.sqrt(max(self.env_v2(s1), 0.0)) + 1e-9
         if over(tau):
-            lo, hi = 0.0, tau
-            for _ in range(40):
-                mid = 0.5 * (lo + hi)
-                if over(mid):
-                    hi = mid
-                else:
-                    lo = mid
-                if hi - lo < 1e-7:
-                    break
-            tau, v_end, snap = lo, None, None
+            tau, v_end, snap = _first_true(over, tau)[0], None, None
         # coast curve crossing (001 switching point)
         if self.coast_curve is not None and mode in (CRUISE, ACCELERATE, COAST1):
             def over_c(x: float) -> bool:
@@ -620,16 +623,7 @@ class SegmentRun:
                 s1 = s0 + 0.5 * (v0 + v1) * x
                 return v1 > 0.5 and v1 * v1 > self.coast_curve.v2_at(s1)
             if over_c(tau) and not over_c(0.0):
-                lo, hi = 0.0, tau
-                for _ in range(40):
-                    mid = 0.5 * (lo + hi)
-                    if over_c(mid):
-                        hi = mid
-                    else:
-                        lo = mid
-                    if hi - lo < 1e-7:
-                        break
-                tau, v_end, snap = hi, None, None
+                tau, v_end, snap = _first_true(over_c, tau)[1], None, None
         if tau <= 1e-12:
             return 0.0
         regime = mode

@@ -20,6 +20,7 @@ import numpy as np
 from netsim.commands._common import prepare_out_dir, write_json
 from netsim.errors import ConvergenceError, InputError
 from netsim.paths import resolve_data_file
+from netsim.schema import read_text
 
 TRAIN_COLUMNS = ("train_id", "track", "chainage_m", "power_w")
 NODE_COLUMNS = ("node", "kind", "track", "chainage_m", "voltage_v", "current_a", "power_w")
@@ -39,12 +40,7 @@ def register(sub) -> None:
 def read_trains(path: str | Path, *, tracks: int, line_start_m: float, line_end_m: float):
     """Read and validate TRAINS.csv; every problem names the file, row and column."""
     path = Path(path)
-    if not path.exists():
-        raise InputError("file not found", file=path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as e:
-        raise InputError(f"not UTF-8 text (byte {e.start})", file=path) from None
+    text = read_text(path, "trains CSV")
     rows = list(csv.reader(text.splitlines()))
     if not rows or not any(c.strip() for c in rows[0]):
         raise InputError("empty file: expected a header " + ", ".join(TRAIN_COLUMNS), file=path)

@@ -30,6 +30,7 @@ import numpy as np
 import pyomo.environ as pyo
 
 from netsim.errors import InputError
+from netsim.schema import read_text
 from optimise.tariffs import Tariff, co2_kg, co2_lb
 from optimise.wess.pipeline import PipelineRun, SolveOutcome, run_pipeline
 
@@ -59,12 +60,7 @@ def _read_csv(path: str | Path, columns: Sequence[str]) -> list[tuple[int, dict[
     Lines starting with ``#`` are comments (sources); blank lines are skipped.
     """
     p = Path(path)
-    if not p.exists():
-        raise InputError("file not found", file=p)
-    try:
-        lines = p.read_text(encoding="utf-8").splitlines()
-    except UnicodeDecodeError as e:
-        raise InputError(f"not UTF-8 text (byte {e.start})", file=p) from None
+    lines = read_text(p, "CSV").splitlines()
     numbered = [(n, line) for n, line in enumerate(lines, 1)
                 if line.strip() and not line.lstrip().startswith("#")]
     if not numbered:
