@@ -32,6 +32,7 @@ from netsim.errors import ConvergenceError, InputError
 from netsim.paths import DATA_DIR, resolve_data_file
 from netsim.units import J_PER_KWH
 
+PRECAP = True                 # the limiter acts on the voltage measured last tick (see cap_for)
 CURTAIL_TOL_W = 100.0         # re-step a train whose traction is cut by more than this [W]
 
 LEDGER_KEYS = ("substation_j", "substation_loss_j", "line_loss_j", "delivered_j",
@@ -89,7 +90,17 @@ class NetworkSupply:
         self.burn_w: list[float] = []
 
     def cap_for(self, train) -> float | None:
-        return None     # traction is capped only when the network says so (re-step)
+        """The train's current limiter acts on the line voltage it measured last tick:
+        below the current-limit voltage its traction is capped at rating x f(V) (the
+        network's own law); if the voltage falls further in this tick, the re-step cuts more."""
+        if not PRECAP:
+            return None
+        v = train.voltage_v
+        if not (v < self.net.v_cl):           # nan (not solved yet) or above the band
+            return None
+        f = max(0.0, (v - self.net.v_min) / (self.net.v_cl - self.net.v_min))
+        return max(0.0, (train.tp.max_power_w + train.tp.auxiliary_power_w) * f
+                   - train.tp.auxiliary_power_w)
 
     def solve_tick(self, sim, trains, t: float, dt: float) -> None:
         n = len(trains)
