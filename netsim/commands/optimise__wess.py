@@ -60,6 +60,10 @@ def _count(text: str) -> int:
     return n
 
 
+def _loss_credit(text: str) -> str | float:
+    return "auto" if text == "auto" else _nonneg(text)
+
+
 def register(sub) -> None:
     p = sub.add_parser("wess", help="choose WESS sites (MILP, Pyomo + HiGHS)",
                        description="Choose wayside energy storage sites that maximise the annual "
@@ -105,6 +109,9 @@ def register(sub) -> None:
                    help="charging reach along the line [m] (default 3000)")
     n.add_argument("--discharge-reach-m", type=_positive, default=1500.0, metavar="M",
                    help="discharge reach to a substation [m] (default 1500)")
+    n.add_argument("--loss-credit", type=_loss_credit, default="auto", metavar="auto|F",
+                   help="kWh of substation output spared per kWh a store delivers, minus 1 "
+                        "(auto: 2 x (line + substation losses) / substation energy of the day)")
     n.add_argument("--time-limit-s", type=_positive, default=None, metavar="S",
                    help="solver time limit [s]")
     n.add_argument("--no-resimulate", action="store_true",
@@ -257,13 +264,19 @@ def network_mode(timetable: str, out: Path, *, network: str | None = None, line:
                  budget_usd: float | None = None, units: int | None = None,
                  interest_rate: float | None = None, life_years: float | None = None,
                  cost_scale: float = 1.0, reach_m: float = 3000.0, discharge_reach_m: float = 1500.0,
-                 time_limit_s: float | None = None, resimulate: bool = True) -> dict[str, Any]:
-    """Simulate (no WESS) -> MILP -> design file -> re-simulate -> summary dict (also written)."""
+                 time_limit_s: float | None = None, resimulate: bool = True,
+                 loss_credit: str | float = "auto",
+                 baseline_run: Any = None) -> dict[str, Any]:
+    """Simulate (no WESS) -> MILP -> design file -> re-simulate -> summary dict (also written).
+
+    ``baseline_run``: a ``RunResult`` of the same days without WESS, to skip that simulation.
+    """
     import time
 
     import yaml
 
     import power
+    from netsim.errors import ConvergenceError, InputError
     from netsim.paths import resolve_data_file
     from netsim.runner import RunConfig, run_timetable
     from optimise.costs import load_wess_costs
@@ -286,23 +299,34 @@ def network_mode(timetable: str, out: Path, *, network: str | None = None, line:
         reach_m=reach_m, discharge_reach_m=discharge_reach_m)
     services = ("weekday", weekend)
     represents = {"weekday": ("weekday",), weekend: ("saturday", "sunday")}
-    base_cfg = dict(timetable=timetable, services=services, supply="network", network=str(net_path))
-    if line:
-        base_cfg["line"] = line
-    t0 = time.perf_counter()
-    base = run_timetable(RunConfig(**base_cfg))
-    sim_base_s = time.perf_counter() - t0
+    for t in tars:      # input errors before the (long) simulations
+        if t.demand_interval_s and t.demand_interval_s % step_s:
+            raise InputError(f"the step ({step_s:g} s) must divide the tariff's demand interval "
+                             f"({t.demand_interval_s} s)", where="--step-s", file=t.file)
     if candidates == "stations":
-        cands = nw.station_candidates(base.line.stations)
+        from netsim.line import load_line
+        line_obj = load_line(resolve_data_file(line or str(DATA_DIR / "lines" / "babylon.yaml"), "lines"))
+        cands = nw.station_candidates(line_obj.stations)
         cand_src = "stations of the line"
     else:
         cands = nw.load_candidates(candidates)
         cand_src = str(resolve_data_file(candidates, "wess"))
+    base_cfg = dict(timetable=timetable, services=services, supply="network", network=str(net_path))
+    if line:
+        base_cfg["line"] = line
+    t0 = time.perf_counter()
+    base = baseline_run if baseline_run is not None else run_timetable(RunConfig(**base_cfg))
+    sim_base_s = None if baseline_run is not None else time.perf_counter() - t0
     days = [nw.DaySeries.from_supply_series(d, base.days[d].supply_series, base.config.tick_s,
                                             represents[d]) for d in services if d in base.days]
+    if loss_credit == "auto":
+        alpha: float | dict[str, float] = {d.day_type: nw.loss_credit_from_ledger(base.days[d.day_type].summary)
+                                           for d in days}
+    else:
+        alpha = float(loss_credit)
     t0 = time.perf_counter()
     inp = nw.network_inputs(days, cands, tars, sizing, transfer, store=store, step_s=step_s,
-                            budget_usd_per_year=budget_usd, n_units=units)
+                            budget_usd_per_year=budget_usd, n_units=units, avoided_loss=alpha)
     prep_s = time.perf_counter() - t0
     run = nw.solve_network(inp, time_limit_s=time_limit_s)
     require_solution(run.outcome, "WESS network", nw.infeasibility_hint(inp))
@@ -321,8 +345,13 @@ def network_mode(timetable: str, out: Path, *, network: str | None = None, line:
     sim_wess_s = None
     if resimulate and design["wess"]:
         t0 = time.perf_counter()
-        sim = run_timetable(RunConfig(**base_cfg, wess=str(design_path)))
+        try:
+            sim = run_timetable(RunConfig(**base_cfg, wess=str(design_path)))
+        except ConvergenceError as e:   # reported, not hidden: the design stays in DIR
+            sim = None
+            simulated = {"error": f"the re-simulation with the design failed: {e}"}
         sim_wess_s = time.perf_counter() - t0
+    if resimulate and design["wess"] and sim is not None:
         sim_demand = [nw.step_demand(d, sim.days[d.day_type].supply_series["time_s"],
                                      sim.days[d.day_type].supply_series["substation_power_w"],
                                      sim.config.tick_s) for d in inp.days]
@@ -337,6 +366,7 @@ def network_mode(timetable: str, out: Path, *, network: str | None = None, line:
             "net_benefit_usd_per_year": baseline["total_cost_usd_per_year"] - with_wess["total_cost_usd_per_year"]
             - res.wess_cost_usd_per_year,
             "with_wess": with_wess,
+            "gap_analysis": _gap_analysis(res, base, sim),
             "ledger": {d: {k: sim.days[d].summary.get(k) for k in _LEDGER_KEYS} for d in sim.days},
         }
     pred = res.as_dict()
@@ -346,7 +376,7 @@ def network_mode(timetable: str, out: Path, *, network: str | None = None, line:
                    "costs_file": costs_file, "cost_scale": cost_scale,
                    "sizing_usd_per_year": dict(zip(("per_kwh", "per_kw", "per_site"),
                                                    sizing.annual_coefficients())),
-                   "candidates": cand_src, "step_s": step_s,
+                   "candidates": cand_src, "step_s": step_s, "loss_credit": loss_credit,
                    "represented_days": {d.day_type: {"stands_for": list(represents[d.day_type]),
                                                      "days_per_year": d.n_days} for d in inp.days},
                    "budget_usd_per_year": budget_usd, "forced_units": units,
@@ -368,7 +398,28 @@ def network_mode(timetable: str, out: Path, *, network: str | None = None, line:
     return summary
 
 
-_LEDGER_KEYS = ("substation_energy_kwh", "regen_offered_kwh", "regen_reused_by_trains_kwh",
+def _gap_analysis(res, base, sim) -> dict[str, Any]:
+    """Per day [kWh/day]: what the MILP booked beside what the simulation's ledger shows."""
+    out = {}
+    for d in sim.days:
+        b, w = base.days[d].summary, sim.days[d].summary
+        g = lambda s, k: float(s.get(k) or 0.0)  # noqa: E731
+        cap = sum(x.captured_kwh_per_day.get(d, 0.0) for x in res.sites)
+        dis = sum(x.discharged_kwh_per_day.get(d, 0.0) for x in res.sites)
+        out[d] = {
+            "captured_milp": cap, "charged_sim": g(w, "wess_charge_kwh"),
+            "discharged_milp": dis, "discharged_sim": g(w, "wess_discharge_kwh"),
+            "burnt_reduction_sim": g(b, "regen_burnt_kwh") - g(w, "regen_burnt_kwh"),
+            "loss_credit_milp": res.energy_saved_kwh_per_day.get(d, 0.0) - res.delivered_kwh_per_day.get(d, 0.0),
+            "line_and_substation_loss_reduction_sim": g(b, "line_loss_kwh") + g(b, "substation_loss_kwh")
+            - g(w, "line_loss_kwh") - g(w, "substation_loss_kwh"),
+            "substation_energy_reduction_milp": res.energy_saved_kwh_per_day.get(d, 0.0),
+            "substation_energy_reduction_sim": g(b, "substation_energy_kwh") - g(w, "substation_energy_kwh"),
+        }
+    return out
+
+
+_LEDGER_KEYS = ("substation_energy_kwh", "substation_loss_kwh", "delivered_to_trains_kwh", "regen_offered_kwh", "regen_reused_by_trains_kwh",
                 "regen_to_wess_kwh", "regen_burnt_kwh", "line_loss_kwh", "wess_charge_kwh",
                 "wess_discharge_kwh", "wess_loss_kwh")
 
@@ -381,6 +432,7 @@ def _network(args) -> int:
                      interest_rate=args.interest_rate, life_years=args.life_years,
                      cost_scale=args.cost_scale, reach_m=args.reach_m,
                      discharge_reach_m=args.discharge_reach_m, time_limit_s=args.time_limit_s,
+                     loss_credit=args.loss_credit,
                      resimulate=not args.no_resimulate)
     print_network(s)
     return 0
@@ -403,6 +455,9 @@ def print_network(s: dict[str, Any]) -> None:
             print(f"{d['name']:<18} {d['chainage_m']:>10,.0f} {d['energy_kwh']:>8.1f} "
                   f"{d['power_kw']:>8,.0f} {d['annual_cost_usd_per_year']:>12,.0f} {cap:>15} {dlv:>16}")
     p, m = s["predicted"], s["simulated"]
+    if m is not None and "error" in m:
+        print(m["error"])
+        m = None
     rows = [("energy saved [MWh/yr]", p["energy_saved_kwh_per_year"] / 1e3,
              None if m is None else m["energy_saved_kwh_per_year"] / 1e3),
             ("energy savings [USD/yr]", p["energy_savings_usd_per_year"],

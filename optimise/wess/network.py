@@ -24,7 +24,12 @@ Constraints (energies per step [kWh]; ``dt_h = step_s / 3600``):
   ``I^2 R`` of the current ``p / V_max`` over ``L``), energy-weighted per row; discharge
   ``q`` into a substation at distance ``L`` costs ``q / (1 - mu)`` at the store's terminals,
   ``mu = P_ref r L / V_nom^2`` with ``P_ref = transfer_power_kw``, up to ``discharge_reach_m``;
-- demand: ``sum_i q[k, s, i] <= D[k, s]`` (the substation's own output in that step);
+- demand: ``(1 + alpha) sum_i q[k, s, i] <= D[k, s]`` (the substation's own output in that
+  step); ``alpha`` is the loss credit: a kWh supplied next to the trains also spares the
+  conductor and source-resistance (I^2 R) losses of bringing it from the substations. To first
+  order the marginal I^2 R loss is twice the average, so the default in the CLI is
+  ``alpha = 2 (line loss + substation loss) / substation energy`` of the simulated day without
+  WESS (0.44-0.46 for Babylon); the API default is 0 (no credit);
 - power: ``sum (1 - lambda) c <= P_i * active_s / 3600`` where ``active_s`` counts the ticks
   of the step in which some burnt event lies within reach of site ``i`` (capture happens only
   then, so a store cannot absorb a 20 s burst at its 60 s-average power), and
@@ -38,10 +43,10 @@ Constraints (energies per step [kWh]; ``dt_h = step_s / 3600``):
 - budget on the ANNUAL WESS cost (as paper mode): ``sum_i cE E_i + cP P_i + cS y_i <= B``;
 - optional: exactly ``n_units`` sites.
 
-Objective (max, [USD/yr]): energy savings ``sum_d sum_k w[d, k] sum_r q[r]`` where
+Objective (max, [USD/yr]): energy savings ``sum_d sum_k w[d, k] (1 + alpha) sum_r q[r]`` where
 ``w[d, k]`` is the sum of the energy rate over every 2022 date that day ``d`` represents,
 at step ``k`` (a tick after 24:00 is priced on the next date); plus demand savings
-``sum_g rate_g n_months_g (D0_g - D_g)``; minus the annualised capital + maintenance
+``sum_g rate_g n_months_g (D0_g - D_g)`` (the net import falls by ``(1 + alpha) q``); minus the annualised capital + maintenance
 (:class:`optimise.costs.SizingCostModel`); minus a tiny 1e-6 USD/kWh on charge so that no
 unused regeneration is booked.
 
@@ -229,6 +234,7 @@ class DayData:
     dis_site: np.ndarray
     dis_loss: np.ndarray
     energy_weight: np.ndarray = field(default_factory=lambda: np.zeros(0))  # USD/yr per kWh per step
+    avoided_loss: float = 0.0        # alpha: substation output avoided per kWh delivered, minus 1
 
 
 def _step_index(t: np.ndarray, t0: float, step_s: float) -> np.ndarray:
@@ -403,11 +409,19 @@ class NetworkInputs:
 def network_inputs(days: Sequence[DaySeries], candidates: Sequence[Candidate], tariffs: Sequence[Tariff],
                    costs: SizingCostModel, transfer: TransferModel, *, store: StoreSpec = StoreSpec(),
                    step_s: float = 60.0, budget_usd_per_year: float | None = None,
-                   n_units: int | None = None, year: int = 2022) -> NetworkInputs:
-    """Aggregate the simulated days and price their steps (everything the MILP needs)."""
+                   n_units: int | None = None, year: int = 2022,
+                   avoided_loss: float | Mapping[str, float] = 0.0) -> NetworkInputs:
+    """Aggregate the simulated days and price their steps (everything the MILP needs).
+
+    ``avoided_loss`` (alpha, per day type or one number): each kWh a store delivers spares
+    ``1 + alpha`` kWh of substation output (see the module docstring)."""
     data = [aggregate_day(d, candidates, transfer, step_s, year) for d in days]
     for dd, d in zip(data, days):
         dd.energy_weight = energy_weights(tariffs, dd, d.represents, year)
+        a = avoided_loss if isinstance(avoided_loss, (int, float)) else avoided_loss.get(d.day_type, 0.0)
+        if not (0.0 <= a < 10.0):
+            raise InputError(f"the loss credit must be in [0, 10), got {a}", where="--loss-credit")
+        dd.avoided_loss = float(a)
     groups = demand_groups(tariffs, data, [d.represents for d in days], year)
     return NetworkInputs(tuple(candidates), data, store, costs, groups, budget_usd_per_year, n_units)
 
@@ -470,8 +484,9 @@ def define_dispatch(m: pyo.ConcreteModel, inp: NetworkInputs) -> None:
         by_ks: dict[tuple[int, int], list[int]] = {}
         for r, (k, s) in enumerate(zip(d.dis_step.tolist(), d.dis_sub.tolist())):
             by_ks.setdefault((k, s), []).append(r)
+        f = 1.0 + d.avoided_loss
         for (k, s), rs in by_ks.items():
-            m.demand_share.add(sum(m.q[j, r] for r in rs) <= float(d.demand_kwh[k, s]))
+            m.demand_share.add(f * sum(m.q[j, r] for r in rs) <= float(d.demand_kwh[k, s]))
 
 
 def _site_steps(d: DayData, i: int) -> tuple[list[int], dict[int, list[int]], dict[int, list[int]]]:
@@ -541,12 +556,14 @@ def define_demand_charges(m: pyo.ConcreteModel, inp: NetworkInputs) -> None:
     for g, grp in enumerate(inp.demand):
         for j, steps in grp.intervals:
             base = float(inp.days[j].demand_kwh[steps].sum())
-            m.peak_def.add(m.peak[g] * grp.interval_h >= base - _delivered(m, inp, j, steps))
+            f = 1.0 + inp.days[j].avoided_loss
+            m.peak_def.add(m.peak[g] * grp.interval_h >= base - f * _delivered(m, inp, j, steps))
 
 
 def define_objective(m: pyo.ConcreteModel, inp: NetworkInputs) -> None:
     """Max annual energy + demand savings - annualised WESS cost [USD/yr]."""
-    energy = sum(float(inp.days[j].energy_weight[inp.days[j].dis_step[r]]) * m.q[j, r] for j, r in m.DIS)
+    energy = sum(float(inp.days[j].energy_weight[inp.days[j].dis_step[r]] * (1.0 + inp.days[j].avoided_loss))
+                 * m.q[j, r] for j, r in m.DIS)
     demand = sum(g.rate_usd_per_kw * len(g.months) * (inp.baseline_peak_kw(g) - m.peak[k])
                  for k, g in enumerate(inp.demand))
     pen = inp.charge_penalty_usd_per_kwh * sum(inp.days[j].n_days * m.c[j, r] for j, r in m.CH)
@@ -591,6 +608,8 @@ class NetworkResult:
     energy_saved_kwh_per_day: dict[str, float]
     burnt_kwh_per_day: dict[str, float]
     energy_balance_max_error_kwh: float
+    delivered_kwh_per_day: dict[str, float]            # WESS energy into substation demand
+    avoided_loss: dict[str, float]                     # alpha per day
     soc_series: dict[str, dict[str, np.ndarray]]       # day -> site -> SoC [kWh] per step start
     charge_series: dict[str, dict[str, np.ndarray]]    # day -> site -> charge [kWh] per step
     demand_peaks: list[dict[str, Any]]
@@ -609,6 +628,8 @@ class NetworkResult:
                 "net_benefit_usd_per_year": self.net_benefit_usd_per_year,
                 "energy_saved_kwh_per_year": self.energy_saved_kwh_per_year,
                 "energy_saved_kwh_per_day": self.energy_saved_kwh_per_day,
+                "delivered_kwh_per_day": self.delivered_kwh_per_day,
+                "loss_credit_alpha": self.avoided_loss,
                 "co2_avoided_kg_per_year": co2_kg(self.energy_saved_kwh_per_year),
                 "burnt_regeneration_kwh_per_day": self.burnt_kwh_per_day,
                 "energy_balance_max_error_kwh": self.energy_balance_max_error_kwh,
@@ -660,8 +681,9 @@ def read_back(m: pyo.ConcreteModel, inp: NetworkInputs, outcome: SolveOutcome) -
             dis_t[d.day_type] = float(out.sum())
             dlv[d.day_type] = float(deliv.sum())
         sites.append(SiteResult(cand.name, cand.chainage_m, E, P, cE * E + cP * P + cS, cap, dis_t, dlv, soc0))
-    saved_day = {d.day_type: float(sum(qval[j, r] for r in range(d.dis_step.size)))
-                 for j, d in enumerate(inp.days)}
+    delivered_day = {d.day_type: float(sum(qval[j, r] for r in range(d.dis_step.size)))
+                     for j, d in enumerate(inp.days)}
+    saved_day = {d.day_type: (1.0 + d.avoided_loss) * delivered_day[d.day_type] for d in inp.days}
     saved_year = sum(saved_day[d.day_type] * d.n_days for d in inp.days)
     peaks = []
     for g, grp in enumerate(inp.demand):
@@ -674,7 +696,7 @@ def read_back(m: pyo.ConcreteModel, inp: NetworkInputs, outcome: SolveOutcome) -
         float(pyo.value(m.annual_cost)),
         float(pyo.value(m.energy_savings) + pyo.value(m.demand_savings) - pyo.value(m.annual_cost)),
         saved_year, saved_day, {d.day_type: float(d.burnt_kwh_per_step.sum()) for d in inp.days},
-        worst, soc_series, ch_series, peaks)
+        worst, delivered_day, {d.day_type: d.avoided_loss for d in inp.days}, soc_series, ch_series, peaks)
 
 
 @dataclass(frozen=True)
@@ -743,6 +765,16 @@ def step_demand(day: DayData, time_s: np.ndarray, substation_power_w: np.ndarray
         out[day.n_steps - 1] += out[day.n_steps:].sum(axis=0)
         out = out[:day.n_steps]
     return out
+
+
+def loss_credit_from_ledger(summary: Mapping[str, Any]) -> float:
+    """alpha = 2 (line loss + substation loss) / substation energy of a day without WESS: the
+    marginal I^2 R loss of supplying from the substations, to first order twice the average."""
+    e = float(summary.get("substation_energy_kwh") or 0.0)
+    if e <= 0:
+        return 0.0
+    return 2.0 * (float(summary.get("line_loss_kwh") or 0.0)
+                  + float(summary.get("substation_loss_kwh") or 0.0)) / e
 
 
 def design_wess_yaml(result: NetworkResult, store: StoreSpec, day_type: str | None = None) -> dict[str, Any]:

@@ -241,3 +241,28 @@ def test_candidates_file_and_errors(tmp_path):
     inp.candidates = (nw.Candidate("A", 0.0), nw.Candidate("A", 5.0))
     with pytest.raises(InputError, match="unique"):
         nw.validate(inp)
+
+
+def test_loss_credit_scales_the_substation_saving():
+    """alpha: a kWh delivered next to the trains spares 1 + alpha kWh of substation output."""
+    plain = nw.solve_network(two_station_inputs()).result
+    credit = nw.solve_network(two_station_inputs(avoided_loss=0.4)).result
+    assert credit.site_names == ["A"]
+    d0, d1 = plain.delivered_kwh_per_day["weekday"], credit.delivered_kwh_per_day["weekday"]
+    assert d1 == pytest.approx(d0, rel=1e-6)           # demand (1 MW x 5 min) is not binding
+    assert credit.energy_saved_kwh_per_day["weekday"] == pytest.approx(1.4 * d1, rel=1e-9)
+    assert credit.energy_savings_usd_per_year == pytest.approx(1.4 * plain.energy_savings_usd_per_year, rel=1e-4)
+    # from a ledger: 2 (line + substation losses) / substation energy
+    assert nw.loss_credit_from_ledger({"substation_energy_kwh": 100.0, "line_loss_kwh": 12.0,
+                                       "substation_loss_kwh": 10.0}) == pytest.approx(0.44)
+
+
+def test_loss_credit_never_takes_more_than_the_demand():
+    """Demand 2 MW for 60 s (33.3 kWh) < what the store holds: (1 + alpha) q <= D."""
+    day = synthetic_day([(0, 60, 0.0, 3.0e6)], [(120, 60, 0, 2.0e6)], subs=(0.0,))
+    free = SizingCostModel(0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+    inp = nw.network_inputs([day], (nw.Candidate("A", 0.0),), [CONED], free, TRANSFER, step_s=60.0,
+                            avoided_loss=0.5)
+    res = nw.solve_network(inp).result
+    assert res.energy_saved_kwh_per_day["weekday"] == pytest.approx(2.0e6 * 60 / 3.6e6, rel=1e-6)
+    assert res.delivered_kwh_per_day["weekday"] == pytest.approx(2.0e6 * 60 / 3.6e6 / 1.5, rel=1e-6)

@@ -318,10 +318,11 @@ def test_cli_tariff_without_energy_rates_exit_2(tmp_path, capsys):
     assert "no energy rate" in _one_line_error(capsys)
 
 
-def test_cli_network_mode_not_yet(tmp_path, capsys):
+def test_cli_network_mode_bad_candidates(tmp_path, capsys):
+    # network mode exists now (tests/optimise/test_wess_network.py); a bad input fails before simulating
     assert run(["optimise", "wess", "--timetable", "timetables/babylon_2022.csv",
-                "--out", str(tmp_path / "o")]) == 2
-    assert "not yet available" in _one_line_error(capsys)
+                "--candidates", str(tmp_path / "none.yaml"), "--out", str(tmp_path / "o")]) == 2
+    assert "none.yaml" in _one_line_error(capsys)
 
 
 def test_cli_paper_and_timetable_exclusive(capsys):
