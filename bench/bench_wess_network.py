@@ -26,7 +26,7 @@ from optimise.wess import network as nw  # noqa: E402
 TIMETABLE = "timetables/babylon_2022.csv"
 
 
-def milp(base, step_s, tariffs, cost_scale=1.0):
+def milp(base, step_s, tariffs, cost_scale=1.0, credit=True):
     days = [nw.DaySeries.from_supply_series("weekday", base.days["weekday"].supply_series),
             nw.DaySeries.from_supply_series("saturday", base.days["saturday"].supply_series,
                                             represents=("saturday", "sunday"))]
@@ -35,8 +35,10 @@ def milp(base, step_s, tariffs, cost_scale=1.0):
                 capital_usd_per_kw=s.capital_usd_per_kw * cost_scale)
     tr = nw.TransferModel(loop_ohm_per_m=(0.014 + 0.0075) / 1e3)
     t0 = time.perf_counter()
+    alpha = {d: nw.loss_credit_from_ledger(base.days[d].summary) for d in ("weekday", "saturday")} \
+        if credit else 0.0
     inp = nw.network_inputs(days, nw.station_candidates(base.line.stations),
-                            [load_tariff(t) for t in tariffs], s, tr, step_s=step_s)
+                            [load_tariff(t) for t in tariffs], s, tr, step_s=step_s, avoided_loss=alpha)
     prep = time.perf_counter() - t0
     run = nw.solve_network(inp)
     return inp, run, prep
@@ -59,13 +61,16 @@ def main() -> None:
     print(f"{'case':<34} {'vars':>7} {'cons':>7} {'bin':>4} {'inputs s':>8} {'build s':>8} {'solve s':>8} "
           f"{'status':>8} {'sites':>5} {'saved MWh/yr':>12} {'net USD/yr':>12}")
     rows = []
-    cases = [("Con Ed, default costs, 60 s", 60.0, ["coned_tou_allen2022"], 1.0),
-             ("Con Ed, costs x0.1, 60 s", 60.0, ["coned_tou_allen2022"], 0.1),
-             ("Con Ed, costs x0.1, 30 s", 30.0, ["coned_tou_allen2022"], 0.1),
-             ("Con Ed, costs x0.1, 300 s", 300.0, ["coned_tou_allen2022"], 0.1),
-             ("Con Ed + LIPA demand, x0.1, 60 s", 60.0, ["coned_tou_allen2022", "lipa_285_2022"], 0.1)]
-    for name, step, tars, cs in cases:
-        inp, run, prep = milp(base, step, tars, cs)
+    coned, both = ["coned_tou_allen2022"], ["coned_tou_allen2022", "lipa_285_2022"]
+    cases = [("Con Ed, default costs, 60 s", 60.0, coned, 1.0, True),
+             ("Con Ed, costs x0.1, 60 s", 60.0, coned, 0.1, True),
+             ("Con Ed, costs x0.1, 60 s, no credit", 60.0, coned, 0.1, False),
+             ("Con Ed, costs x0.1, 30 s", 30.0, coned, 0.1, True),
+             ("Con Ed, costs x0.1, 120 s", 120.0, coned, 0.1, True),
+             ("Con Ed, costs x0.1, 300 s", 300.0, coned, 0.1, True),
+             ("Con Ed + LIPA demand, x0.1, 60 s", 60.0, both, 0.1, True)]
+    for name, step, tars, cs, credit in cases:
+        inp, run, prep = milp(base, step, tars, cs, credit)
         o, r = run.outcome, run.result
         ms = o.size
         print(f"{name:<34} {ms.variables:>7,} {ms.constraints:>7,} {ms.binary_variables:>4} {prep:>8.2f} "
@@ -78,15 +83,20 @@ def main() -> None:
                      "net_benefit_usd_per_year": r.net_benefit_usd_per_year,
                      "total_savings_usd_per_year": r.energy_savings_usd_per_year + r.demand_savings_usd_per_year})
 
-    print("\nEnd to end (CLI path) with costs x0.1: MILP -> design_wess.yaml -> re-simulation")
-    s = network_mode(TIMETABLE, out, cost_scale=0.1, baseline_run=base)
-    print_network(s)
-    print(f"times: {json.dumps({k: (round(v, 2) if v else v) for k, v in s['times_s'].items()})}"
-          f" (simulation without WESS: {t_sim:.1f} s, above)")
+    e2e = {}
+    for tag, tars in (("coned", coned), ("coned_lipa", both)):
+        print(f"\nEnd to end (CLI path), {' + '.join(tars)}, costs x0.1: MILP -> design_wess.yaml -> re-simulation")
+        s = network_mode(TIMETABLE, out / tag, tariffs=tars, cost_scale=0.1, baseline_run=base)
+        print_network(s)
+        print(f"times: {json.dumps({k: (round(v, 2) if v else v) for k, v in s['times_s'].items()})}"
+              f" (simulation without WESS: {t_sim:.1f} s, above)")
+        if s["simulated"] and "gap_analysis" in s["simulated"]:
+            print("gap analysis [kWh/day]:")
+            for d, g in s["simulated"]["gap_analysis"].items():
+                print(f"  {d}: " + ", ".join(f"{k} {v:,.0f}" for k, v in g.items()))
+        e2e[tag] = {k: s[k] for k in ("sites", "design", "predicted", "simulated", "times_s", "solver")}
     (out / "bench.json").write_text(json.dumps({"simulation_without_wess_s": t_sim, "milp_cases": rows,
-                                                "end_to_end": {k: s[k] for k in ("sites", "predicted",
-                                                               "simulated", "times_s", "solver")}},
-                                               indent=2, default=str))
+                                                "end_to_end": e2e}, indent=2, default=str))
 
 
 if __name__ == "__main__":

@@ -35,7 +35,9 @@ Constraints (energies per step [kWh]; ``dt_h = step_s / 3600``):
   then, so a store cannot absorb a 20 s burst at its 60 s-average power), and
   ``sum q / (1 - mu) <= P_i * dt_h``;
 - SoC dynamics ``s[next] = s + eta_c * charge - discharge / eta_d``, cyclic over each day
-  (the last step feeds the first), window ``soc_min E_i <= s <= soc_max E_i``;
+  (the last step feeds the first), window ``soc_min E_i <= s <= soc_max E_i``, and
+  ``s + eta_c * charge <= soc_max E_i`` (a step's charge fits above its starting level, so a
+  store cannot cycle more than its capacity inside one step);
 - demand charges (tariffs that have them): a peak ``D_g`` [kW] per demand group ``g`` =
   (tariff period, set of months with the same day-type/clock structure), ``D_g >=`` the
   average net import of the whole line (all substations, one account: an assumption) over
@@ -516,6 +518,7 @@ def define_storage(m: pyo.ConcreteModel, inp: NetworkInputs) -> None:
     m.balance = pyo.ConstraintList()
     m.charge_power = pyo.ConstraintList()
     m.discharge_power = pyo.ConstraintList()
+    m.charge_room = pyo.ConstraintList()
     m._plan = plan
     for (j, i), (steps, ch, dis) in plan.items():
         d = inp.days[j]
@@ -528,6 +531,9 @@ def define_storage(m: pyo.ConcreteModel, inp: NetworkInputs) -> None:
                           - out / st.discharge_efficiency)
             if k in ch:
                 m.charge_power.add(charge <= m.P[i] * float(d.active_s[i, k]) / 3600.0)
+                # a step's charge must fit above its starting level: no cycling of more than
+                # the store's capacity inside one step (charge and discharge in the same step)
+                m.charge_room.add(m.s[j, i, n] + st.charge_efficiency * charge <= st.soc_max * m.E[i])
             if k in dis:
                 m.discharge_power.add(out <= m.P[i] * dt_h)
 

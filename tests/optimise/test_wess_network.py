@@ -266,3 +266,15 @@ def test_loss_credit_never_takes_more_than_the_demand():
     res = nw.solve_network(inp).result
     assert res.energy_saved_kwh_per_day["weekday"] == pytest.approx(2.0e6 * 60 / 3.6e6, rel=1e-6)
     assert res.delivered_kwh_per_day["weekday"] == pytest.approx(2.0e6 * 60 / 3.6e6 / 1.5, rel=1e-6)
+
+
+def test_no_cycling_beyond_capacity_inside_a_step():
+    """One 900 s step holds a 50 kWh burst and the demand after it: a 10 kWh store moves at most
+    what fits above its starting level (8 kWh of its 0.1-0.9 window), not the whole burst."""
+    day = synthetic_day([(0, 60, 0.0, 3.0e6)], [(120, 600, 0, 2.0e6)], subs=(0.0,))
+    free = SizingCostModel(0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+    cands = (nw.Candidate("A", 0.0, max_energy_kwh=10.0),)
+    inp = nw.network_inputs([day], cands, [CONED], free, TRANSFER, step_s=900.0)
+    a = nw.solve_network(inp).result.sites[0]
+    assert a.energy_kwh == pytest.approx(10.0)
+    assert 0.95 * a.captured_kwh_per_day["weekday"] == pytest.approx(0.8 * 10.0, rel=1e-6)
