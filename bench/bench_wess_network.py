@@ -1,7 +1,7 @@
 """Benchmark: WESS network mode on the Babylon timetable (issue #6 part 4).
 
 Run: /work/venv/bin/python bench/bench_wess_network.py [OUT_DIR]
-Target: 11 candidate sites (the stations) over a weekday and a weekend day in at most 60 s of
+Target: 11 candidate sites (at the default 30 s step) (the stations) over a weekday and a weekend day in at most 60 s of
 solver time. Reports the simulation times separately, the model size, the effect of the time
 step, and the re-simulated savings of the chosen design beside the MILP's prediction.
 """
@@ -62,10 +62,11 @@ def main() -> None:
           f"{'status':>8} {'sites':>5} {'saved MWh/yr':>12} {'net USD/yr':>12}")
     rows = []
     coned, both = ["coned_tou_allen2022"], ["coned_tou_allen2022", "lipa_285_2022"]
-    cases = [("Con Ed, default costs, 60 s", 60.0, coned, 1.0, True),
-             ("Con Ed, costs x0.1, 60 s", 60.0, coned, 0.1, True),
-             ("Con Ed, costs x0.1, 60 s, no credit", 60.0, coned, 0.1, False),
+    cases = [("Con Ed, default costs, 30 s", 30.0, coned, 1.0, True),
              ("Con Ed, costs x0.1, 30 s", 30.0, coned, 0.1, True),
+             ("Con Ed, costs x0.1, 30 s, no credit", 30.0, coned, 0.1, False),
+             ("Con Ed, costs x0.1, 15 s", 15.0, coned, 0.1, True),
+             ("Con Ed, costs x0.1, 60 s", 60.0, coned, 0.1, True),
              ("Con Ed, costs x0.1, 120 s", 120.0, coned, 0.1, True),
              ("Con Ed, costs x0.1, 300 s", 300.0, coned, 0.1, True),
              ("Con Ed + LIPA demand, x0.1, 60 s", 60.0, both, 0.1, True)]
@@ -84,9 +85,11 @@ def main() -> None:
                      "total_savings_usd_per_year": r.energy_savings_usd_per_year + r.demand_savings_usd_per_year})
 
     e2e = {}
-    for tag, tars in (("coned", coned), ("coned_lipa", both)):
-        print(f"\nEnd to end (CLI path), {' + '.join(tars)}, costs x0.1: MILP -> design_wess.yaml -> re-simulation")
-        s = network_mode(TIMETABLE, out / tag, tariffs=tars, cost_scale=0.1, baseline_run=base)
+    for tag, tars, step in (("coned_30s", coned, 30.0), ("coned_60s", coned, 60.0),
+                            ("coned_lipa_60s", both, 60.0)):
+        print(f"\nEnd to end (CLI path), {' + '.join(tars)}, costs x0.1, {step:g} s steps: "
+              "MILP -> design_wess.yaml -> re-simulation")
+        s = network_mode(TIMETABLE, out / tag, tariffs=tars, cost_scale=0.1, step_s=step, baseline_run=base)
         print_network(s)
         print(f"times: {json.dumps({k: (round(v, 2) if v else v) for k, v in s['times_s'].items()})}"
               f" (simulation without WESS: {t_sim:.1f} s, above)")

@@ -99,8 +99,8 @@ def register(sub) -> None:
     n.add_argument("--line", metavar="FILE", default=None, help="line YAML (default: babylon)")
     n.add_argument("--candidates", metavar="FILE|stations", default="stations",
                    help="candidate sites: a YAML file, or 'stations' (every station of the line)")
-    n.add_argument("--step-s", type=_positive, default=60.0, metavar="S",
-                   help="MILP time step [s]: the 1 s ticks are summed into steps (default 60)")
+    n.add_argument("--step-s", type=_positive, default=30.0, metavar="S",
+                   help="MILP time step [s]: the 1 s ticks are summed into steps (default 30)")
     n.add_argument("--weekend", choices=("saturday", "sunday"), default="saturday",
                    help="the weekend day simulated; it stands for both weekend day types")
     n.add_argument("--cost-scale", type=_nonneg, default=1.0, metavar="F",
@@ -260,7 +260,7 @@ def _print(best, rows, outcome) -> None:
 
 def network_mode(timetable: str, out: Path, *, network: str | None = None, line: str | None = None,
                  tariffs: list[str] | None = None, costs_file: str = DEFAULT_COSTS,
-                 candidates: str = "stations", step_s: float = 60.0, weekend: str = "saturday",
+                 candidates: str = "stations", step_s: float = 30.0, weekend: str = "saturday",
                  budget_usd: float | None = None, units: int | None = None,
                  interest_rate: float | None = None, life_years: float | None = None,
                  cost_scale: float = 1.0, reach_m: float = 3000.0, discharge_reach_m: float = 1500.0,
@@ -284,6 +284,7 @@ def network_mode(timetable: str, out: Path, *, network: str | None = None, line:
     from optimise.wess import network as nw
     from optimise.wess.pipeline import require_solution
 
+    out = prepare_out_dir(out)
     tars = [load_tariff(t) for t in (tariffs or [DEFAULT_TARIFF])]
     sizing = load_wess_costs(costs_file).sizing(interest_rate, life_years)
     sizing = replace(sizing, capital_usd_per_kwh=sizing.capital_usd_per_kwh * cost_scale,
