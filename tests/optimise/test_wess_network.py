@@ -278,3 +278,14 @@ def test_no_cycling_beyond_capacity_inside_a_step():
     a = nw.solve_network(inp).result.sites[0]
     assert a.energy_kwh == pytest.approx(10.0)
     assert 0.95 * a.captured_kwh_per_day["weekday"] == pytest.approx(0.8 * 10.0, rel=1e-6)
+
+
+def test_cli_rejects_a_step_that_does_not_divide_the_demand_interval(tmp_path, capsys):
+    """Checked before the (long) simulations: one line on stderr, exit 2, no summary."""
+    from netsim.cli import run
+    out = tmp_path / "o"
+    assert run(["optimise", "wess", "--timetable", "timetables/babylon_2022.csv",
+                "--tariff", "lipa_285_2022", "--step-s", "7", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "demand interval" in err[0]
+    assert not (out / "summary.json").exists()
