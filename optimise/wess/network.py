@@ -37,7 +37,9 @@ Constraints (energies per step [kWh]; ``dt_h = step_s / 3600``):
 - SoC dynamics ``s[next] = s + eta_c * charge - discharge / eta_d``, cyclic over each day
   (the last step feeds the first), window ``soc_min E_i <= s <= soc_max E_i``, and
   ``s + eta_c * charge <= soc_max E_i`` (a step's charge fits above its starting level, so a
-  store cannot cycle more than its capacity inside one step);
+  store cannot cycle more than its capacity inside one step). Implemented on the usable
+  energy ``s - soc_min E`` so that the floor is a bound and the ceiling is needed only at
+  steps with charge (see :func:`define_storage`): a third fewer rows, same optimum;
 - demand charges (tariffs that have them): a peak ``D_g`` [kW] per demand group ``g`` =
   (tariff period, set of months with the same day-type/clock structure), ``D_g >=`` the
   average net import of the whole line (all substations, one account: an assumption) over
@@ -503,8 +505,16 @@ def _site_steps(d: DayData, i: int) -> tuple[list[int], dict[int, list[int]], di
 
 
 def define_storage(m: pyo.ConcreteModel, inp: NetworkInputs) -> None:
-    """SoC at the start of each step where a site can act; cyclic dynamics; window; power."""
+    """SoC at the start of each step where a site can act; cyclic dynamics; window; power.
+
+    ``s`` is the usable energy above the window's floor, ``SoC - soc_min E`` [kWh], so the
+    floor is the variable's bound ``s >= 0``. The ceiling ``s <= (soc_max - soc_min) E`` is
+    needed only where energy enters: ``s + eta_c charge <= (soc_max - soc_min) E`` at every
+    step with a charge row bounds every later point too (without charge, s only falls), and one
+    ceiling per (day, site) covers a store that never charges.
+    """
     st = inp.store
+    width = st.soc_max - st.soc_min
     soc_idx, plan = [], {}
     for j, d in enumerate(inp.days):
         for i in range(len(inp.candidates)):
@@ -513,8 +523,7 @@ def define_storage(m: pyo.ConcreteModel, inp: NetworkInputs) -> None:
             soc_idx += [(j, i, n) for n in range(len(steps))]
     m.SOC = pyo.Set(initialize=soc_idx, dimen=3)
     m.s = pyo.Var(m.SOC, domain=pyo.NonNegativeReals)
-    m.soc_lo = pyo.Constraint(m.SOC, rule=lambda m, j, i, n: m.s[j, i, n] >= st.soc_min * m.E[i])
-    m.soc_hi = pyo.Constraint(m.SOC, rule=lambda m, j, i, n: m.s[j, i, n] <= st.soc_max * m.E[i])
+    m.soc_hi = pyo.ConstraintList()
     m.balance = pyo.ConstraintList()
     m.charge_power = pyo.ConstraintList()
     m.discharge_power = pyo.ConstraintList()
@@ -523,6 +532,8 @@ def define_storage(m: pyo.ConcreteModel, inp: NetworkInputs) -> None:
     for (j, i), (steps, ch, dis) in plan.items():
         d = inp.days[j]
         dt_h = d.step_s / 3600.0
+        if steps and not ch:
+            m.soc_hi.add(m.s[j, i, 0] <= width * m.E[i])
         for n, k in enumerate(steps):
             nxt = (n + 1) % len(steps)      # cyclic over the day
             charge = sum((1.0 - float(d.ch_loss[r])) * m.c[j, r] for r in ch.get(k, []))
@@ -533,7 +544,7 @@ def define_storage(m: pyo.ConcreteModel, inp: NetworkInputs) -> None:
                 m.charge_power.add(charge <= m.P[i] * float(d.active_s[i, k]) / 3600.0)
                 # a step's charge must fit above its starting level: no cycling of more than
                 # the store's capacity inside one step (charge and discharge in the same step)
-                m.charge_room.add(m.s[j, i, n] + st.charge_efficiency * charge <= st.soc_max * m.E[i])
+                m.charge_room.add(m.s[j, i, n] + st.charge_efficiency * charge <= width * m.E[i])
             if k in dis:
                 m.discharge_power.add(out <= m.P[i] * dt_h)
 
@@ -669,7 +680,8 @@ def read_back(m: pyo.ConcreteModel, inp: NetworkInputs, outcome: SolveOutcome) -
                 deliv[k] = sum(qval[j, r] for r in rs)
             soc = np.full(d.n_steps + 1, st.soc_min * E)
             if steps:
-                s_pts = np.array([float(pyo.value(m.s[j, i, n])) for n in range(len(steps))])
+                s_pts = st.soc_min * E + np.array([float(pyo.value(m.s[j, i, n]))
+                                                   for n in range(len(steps))])
                 # energy conservation on the read-back: s_next - s = eta_c charge - out / eta_d
                 nxt = np.roll(s_pts, -1)
                 err = np.abs(nxt - s_pts - (st.charge_efficiency * charge[steps]
