@@ -1,0 +1,638 @@
+"""Minimum-energy speed profile for a running time: dynamic programming over distance and speed.
+
+Problem (one station-to-station run, train ``tp`` on ``path``, running time ``T``, regeneration
+receptivity ``rec`` in [0, 1]): minimise the net electrical energy
+
+    E = sum  F_t ds / eta  -  rec * eta_r * F_e ds                      [J]
+
+(traction at the shoe, 000 Eq. 3 and 001 Eq. 4.19, minus the useful share of the regenerated
+energy; ``F_e`` is the electric part of the braking force with its force, power and minimum-speed
+limits, the rest is friction) subject to  m_eff v dv/ds = F_t - F_b - R(v) - F_g(s),  v(0) =
+v(L) = 0,  v <= min(limit(s), V_max),  the traction limit  F_t <= min(eta P/v, mu m g, F_max,
+F_curve(v)),  the comfort limits  a <= a_max,  -a <= b_max,  the adhesion limit on braking, and
+the running time  sum ds / v <= T.
+
+Method: the time constraint is moved into the objective with a Lagrange multiplier, E + lambda T,
+and lambda [J/s] is found by bisection so that the optimum just meets T (the dual of the
+constrained problem; T(lambda) is non-increasing). For a fixed lambda the problem is a shortest
+path over stages in distance (``step_m``) and a speed grid (``dv_m_per_s``): from speed level
+v_i at s_k to level v_j at s_{k+1} the train needs the constant force
+F = m_eff (v_j^2 - v_i^2) / (2 h) + R(v_m) + F_g (v_m the speed at mid-stage), which is
+feasible if it is within the traction / braking limits above; it takes t = 2 h / (v_i + v_j)
+(exact for constant acceleration). Coasting (F = 0) is added as a further decision that lands
+between grid levels (integrated with RK2 in v^2, the value function linearly interpolated), so
+long coasts are not forced onto the grid. Each stage is one vectorised numpy min over an M x M
+matrix; stages with the same length, mean grade, curvature and limit share their matrices.
+
+The DP optimum is turned into a :class:`netsim.tps.DrivingPlan` of position-triggered commands
+(``power`` to a speed and hold it; ``coast``), which the TPS kernel re-simulates; the last
+coasting point is then adjusted by bisection until the kernel's running time lies within
+[T - tol, T]. A final 1-D polish scales the plan's target speeds (golden section on the
+kernel's E + lambda (t - T), the last coasting point re-bisected for each). Reported energy
+and time are the kernel's.
+
+Reference for the structure checked in the tests: Albrecht, Howlett, Pudney, Vu & Zhou (2016),
+"The key principles of optimal train control", Transp. Res. B 94 (parts 1-2).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from netsim.driving import DEFAULT_DT_S, ProfileResult, flat_out_run, run_profile
+from netsim.line import Path
+from netsim.tps import DrivingPlan, PlanCommand, StallError
+from netsim.units import G_M_PER_S2, J_PER_KWH
+from netsim.vehicle import CURVATURE_N_PER_KG_DEG, TrainParams
+
+DEFAULT_STEP_M = 20.0         # stage length [m]
+DEFAULT_DV_M_PER_S = 0.25     # speed grid [m/s]
+DEFAULT_TIME_TOL_S = 0.1      # the kernel run ends within [T - tol, T] (issue: 0.5 s)
+_INF = np.inf
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """DP resolution: stage length [m] and speed step [m/s] (upper bounds: the grids are made
+    uniform over the path length and the top speed, so the actual steps are a little finer)."""
+
+    step_m: float = DEFAULT_STEP_M
+    dv_m_per_s: float = DEFAULT_DV_M_PER_S
+    # braking to a lower speed at no less than this fraction of the comfort deceleration, as
+    # the kernel does (0: any rate, which the kernel cannot follow; see docs/optimiser.md)
+    brake_min_fraction: float = 0.75
+
+    def describe(self) -> dict[str, float]:
+        return {"step_m": self.step_m, "dv_m_per_s": self.dv_m_per_s,
+                "brake_min_fraction": self.brake_min_fraction}
+
+
+# ------------------------------------------------------------------ vectorised train physics
+
+def resistance_vec(tp: TrainParams, v: np.ndarray, curvature_deg: float = 0.0) -> np.ndarray:
+    """Davis resistance A + B v + C v_r|v_r| plus curvature [N] (as :func:`netsim.tps.resistance_n`)."""
+    vr = v + tp.wind_along_m_per_s
+    r = tp.davis_a_n + tp.davis_b * v + tp.davis_c * vr * np.abs(vr)
+    if curvature_deg:
+        r = r + CURVATURE_N_PER_KG_DEG * tp.mass_kg * curvature_deg
+    return r
+
+
+def max_traction_vec(tp: TrainParams, v: np.ndarray) -> np.ndarray:
+    """min(eta P / v, mu(v) m g, F_max, F_curve(v)) [N] (000 Eq. 2-5; cos(theta) ~ 1)."""
+    with np.errstate(divide="ignore"):
+        f = np.where(v > 1e-6, tp.traction_efficiency * tp.max_power_w / np.maximum(v, 1e-12), _INF)
+    mu = np.maximum(tp.mu_min, tp.mu0 - tp.mu_slope * v)
+    f = np.minimum(f, mu * tp.mass_kg * G_M_PER_S2)
+    f = np.minimum(f, tp.max_tractive_force_n)
+    if tp.force_curve is not None:
+        f = np.minimum(f, np.interp(v, [p[0] for p in tp.force_curve], [p[1] for p in tp.force_curve]))
+    return f
+
+
+def max_braking_vec(tp: TrainParams, v: np.ndarray) -> np.ndarray:
+    mu = np.maximum(tp.mu_min, tp.mu0 - tp.mu_slope * v)
+    return mu * tp.mass_kg * G_M_PER_S2
+
+
+def electric_share_vec(tp: TrainParams, v: np.ndarray, f_brake: np.ndarray, regen: bool) -> np.ndarray:
+    """Electric part of a braking force [N] (as :func:`netsim.tps.electric_brake_share_n`)."""
+    if not regen or tp.regen_max_power_w <= 0:
+        return np.zeros_like(f_brake)
+    with np.errstate(divide="ignore"):
+        f_pow = np.where(v > 1e-6, tp.regen_max_power_w / (tp.regen_efficiency * np.maximum(v, 1e-12)), _INF)
+    fe = np.minimum(np.minimum(f_brake, tp.regen_max_force_n), f_pow)
+    return np.where((v >= tp.regen_min_speed_m_per_s) & (f_brake > 0), fe, 0.0)
+
+
+# ------------------------------------------------------------------ stages
+
+@dataclass
+class _StageType:
+    """Transition matrices of one kind of stage (length, mean grade, curvature, limit)."""
+
+    energy: np.ndarray        # (M, M) net electrical energy of i -> j [J]; inf if infeasible
+    time: np.ndarray          # (M, M) [s]
+    force: np.ndarray         # (M, M) wheel force needed (+ traction, - braking) [N]
+    # off-grid decisions (coast, full traction): per decision (next speed (M,) with nan if
+    # infeasible, time (M,) [s], energy (M,) [J])
+    offgrid: list[tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+def _stage_type(tp: TrainParams, v: np.ndarray, h: float, sin_grade: float, curv: float,
+                v_lim: float, rec: float, regen: bool,
+                brake_min_fraction: float) -> _StageType:
+    meff = tp.effective_mass_kg
+    vi = v[:, None]
+    vj = v[None, :]
+    a = (vj * vj - vi * vi) / (2.0 * h)
+    vm = np.sqrt(0.5 * (vi * vi + vj * vj))
+    fg = tp.mass_kg * G_M_PER_S2 * sin_grade
+    force = meff * a + resistance_vec(tp, vm, curv) + fg
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = 2.0 * h / (vi + vj)
+    ok = np.isfinite(t) & (vi <= v_lim + 1e-9) & (vj <= v_lim + 1e-9)
+    trac = force > 0
+    ok &= np.where(trac, (a <= tp.max_accel_m_per_s2 + 1e-9) & (force <= max_traction_vec(tp, vm) + 1e-6),
+                   (-a <= tp.max_decel_m_per_s2 + 1e-9) | (force >= 0))
+    if brake_min_fraction > 0:
+        # the kernel brakes at the comfort rate (stops, limit drops): braking to a lower speed
+        # is allowed only near that rate (or into a standstill), holding a speed at any force
+        slow = (~trac) & (vj < vi - 1e-9)
+        ok &= ~slow | (-a >= brake_min_fraction * tp.max_decel_m_per_s2) | (vj <= 1e-9)
+    fb = np.where(trac, 0.0, -force)
+    ok &= fb <= max_braking_vec(tp, vm) + 1e-6
+    fe = electric_share_vec(tp, vm, fb, regen)
+    energy = np.where(trac, force * h / tp.traction_efficiency,
+                      -rec * tp.regen_efficiency * fe * h)
+    energy = np.where(ok, energy, _INF)
+    t = np.where(ok, t, _INF)
+    # off-grid decisions, integrated with RK2 (midpoint) in v^2 over the stage:
+    # coasting (F = 0) and full traction (F = min(F_max(v), m_eff a_max + R + F_g))
+    offgrid = []
+    for mode in ("coast", "full"):
+        def accel2(vv):       # d(v^2)/ds = 2 a, and the tractive force used
+            r = resistance_vec(tp, vv, curv) + fg
+            if mode == "coast":
+                ft = np.zeros_like(vv)
+            else:
+                ft = np.maximum(np.minimum(max_traction_vec(tp, vv), meff * tp.max_accel_m_per_s2 + r), 0.0)
+            return 2.0 * (ft - r) / meff, ft
+        v2 = v * v
+        d0, f0 = accel2(v)
+        v2m = v2 + 0.5 * h * d0
+        vmid = np.sqrt(np.maximum(v2m, 0.0))
+        d1, f1 = accel2(vmid)
+        v2e = v2 + h * d1
+        ve = np.sqrt(np.maximum(v2e, 0.0))
+        good = (v2m > 0) & (v2e > 1e-6) & (v <= v_lim + 1e-9) & (ve <= v_lim + 1e-9)
+        if mode == "coast":
+            good &= v > 1e-9
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # Simpson in 1/v over the stage (v at start, mid, end); constant-acceleration
+            # form 2h/(v0+v1) from standstill
+            tt = np.where(v > 1e-9, h / 6.0 * (1.0 / np.maximum(v, 1e-12) + 4.0 / np.maximum(vmid, 1e-12)
+                                               + 1.0 / np.maximum(ve, 1e-12)), 2.0 * h / np.maximum(ve, 1e-12))
+        en = f1 * h / tp.traction_efficiency
+        offgrid.append((np.where(good, ve, np.nan), np.where(good, tt, _INF), np.where(good, en, _INF)))
+    return _StageType(energy, t, force, offgrid)
+
+
+@dataclass
+class DPProblem:
+    """The stages and speed grid of one run, with transition matrices (lambda-independent)."""
+
+    tp: TrainParams
+    path: Path
+    receptivity: float
+    resolution: Resolution
+    s: np.ndarray             # (N+1,) stage boundaries [m]
+    v: np.ndarray             # (M,) speed grid [m/s]
+    stage_kind: list[int]     # kind index of each stage
+    kinds: list[_StageType]
+    # off-grid interpolation per kind and decision: (lower index, weight)
+    _interp: list[list[tuple[np.ndarray, np.ndarray]]] = field(default_factory=list)
+    build_s: float = 0.0
+
+    @property
+    def n_stages(self) -> int:
+        return len(self.s) - 1
+
+
+def build_problem(tp: TrainParams, path: Path, receptivity: float,
+                  resolution: Resolution = Resolution()) -> DPProblem:
+    """Stages, grid and transition matrices."""
+    t0 = _time.perf_counter()
+    L = path.length_m
+    n = max(2, int(math.ceil(L / resolution.step_m - 1e-9)))
+    s = np.linspace(0.0, L, n + 1)
+    v_top = min(tp.max_speed_m_per_s, max(path.limit_m_per_s))
+    m = max(3, int(math.ceil(v_top / resolution.dv_m_per_s - 1e-9)) + 1)
+    v = np.linspace(0.0, v_top, m)
+    regen = receptivity > 0 and tp.regen_max_power_w > 0
+    keys: dict[tuple, int] = {}
+    kinds: list[_StageType] = []
+    stage_kind: list[int] = []
+    lim_s = np.asarray(path.limit_s)
+    lim_v = np.asarray(path.limit_m_per_s)
+    for k in range(n):
+        a, b = s[k], s[k + 1]
+        h = b - a
+        sin_g = (path.elevation_m(b) - path.elevation_m(a)) / h
+        xs = a + (np.arange(8) + 0.5) * h / 8
+        curv = float(np.mean([path.curvature_at(x) for x in xs]))
+        inside = (lim_s > a) & (lim_s < b)
+        vl = min([path.limit_at(a)] + list(lim_v[inside]))
+        vl = min(vl, v_top)
+        key = (round(h, 6), round(sin_g, 10), round(curv, 8), round(vl, 6))
+        idx = keys.get(key)
+        if idx is None:
+            idx = len(kinds)
+            keys[key] = idx
+            kinds.append(_stage_type(tp, v, h, sin_g, curv, vl, receptivity, regen,
+                                      resolution.brake_min_fraction))
+        stage_kind.append(idx)
+    prob = DPProblem(tp, path, receptivity, resolution, s, v, stage_kind, kinds)
+    dv = v[1] - v[0]
+    for kt in kinds:
+        per = []
+        for nv, _, _ in kt.offgrid:
+            cv = np.nan_to_num(nv, nan=0.0)
+            lo = np.clip(np.floor(cv / dv).astype(int), 0, m - 2)
+            per.append((lo, np.clip(cv / dv - lo, 0.0, 1.0)))
+        prob._interp.append(per)
+    prob.build_s = _time.perf_counter() - t0
+    return prob
+
+
+@dataclass
+class DPSolution:
+    lam: float                     # Lagrange multiplier [J/s]
+    energy_j: float                # DP-predicted net energy along the reconstructed path [J]
+    time_s: float                  # DP-predicted running time [s]
+    s: np.ndarray                  # stage boundaries [m]
+    v: np.ndarray                  # speed at each boundary [m/s]
+    regime: list[str]              # per stage: "power" | "hold" | "coast" | "brake"
+
+
+OFFGRID = ("coast", "full")     # policy codes -1, -2
+
+
+def _interp_J(J: np.ndarray, lo: np.ndarray, w: np.ndarray) -> np.ndarray:
+    ja, jb = J[lo], J[lo + 1]
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(ja) & np.isfinite(jb), (1 - w) * ja + w * jb,
+                        np.where((w < 1e-12) & np.isfinite(ja), ja,
+                                 np.where((w > 1 - 1e-12) & np.isfinite(jb), jb, _INF)))
+
+
+def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
+    """Backward DP for E + lam T; forward reconstruction. None if no feasible path."""
+    m = len(prob.v)
+    n = prob.n_stages
+    cost = [kt.energy + lam * kt.time for kt in prob.kinds]
+    ocost = [[en + lam * tt for _, tt, en in kt.offgrid] for kt in prob.kinds]
+    J = np.full(m, _INF)
+    J[0] = 0.0
+    policy = np.empty((n, m), dtype=np.int32)
+    rows = np.arange(m)
+    for k in range(n - 1, -1, -1):
+        ki = prob.stage_kind[k]
+        tot = cost[ki] + J[None, :]
+        j_best = np.argmin(tot, axis=1)
+        best = tot[rows, j_best]
+        pol = j_best.astype(np.int32)
+        for d, (lo, w) in enumerate(prob._interp[ki]):
+            cc = ocost[ki][d] + _interp_J(J, lo, w)
+            better = cc < best
+            best = np.where(better, cc, best)
+            pol = np.where(better, -1 - d, pol)
+        policy[k] = pol
+        J = best
+    if not np.isfinite(J[0]):
+        return None
+    # forward reconstruction (continuous speed on the off-grid decisions)
+    v_grid = prob.v
+    dv = v_grid[1] - v_grid[0]
+    vs = np.zeros(n + 1)
+    regime: list[str] = []
+    e_tot = t_tot = 0.0
+    i = 0
+    vcur = 0.0
+    for k in range(n):
+        kt = prob.kinds[prob.stage_kind[k]]
+        d = int(policy[k, i])
+        if d >= 0:
+            e_tot += kt.energy[i, d]
+            t_tot += kt.time[i, d]
+            f = kt.force[i, d]
+            if d == i:
+                regime.append("hold")
+            else:
+                regime.append("power" if f > 0 else "brake")
+            i = d
+            vcur = v_grid[i]
+        else:
+            nv, tt, en = kt.offgrid[-1 - d]
+            ok = np.isfinite(tt)
+            vcur_new = float(np.interp(vcur, v_grid[ok], nv[ok]))
+            t_tot += float(np.interp(vcur, v_grid[ok], tt[ok]))
+            e_tot += float(np.interp(vcur, v_grid[ok], en[ok]))
+            regime.append(OFFGRID[-1 - d] if OFFGRID[-1 - d] == "coast" else "power")
+            vcur = vcur_new
+            i = int(min(m - 1, max(0, round(vcur / dv))))
+        vs[k + 1] = vcur
+    return DPSolution(lam, e_tot, t_tot, prob.s, vs, regime)
+
+
+def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40,
+                   tol_s: float = 0.25) -> tuple[DPSolution, list[dict[str, float]]]:
+    """Bisection on lambda (geometric) for the DP optimum whose time is at most T and as
+    close to it as the grid allows. Returns the solution and the iteration history."""
+    hist: list[dict[str, float]] = []
+
+    def run(lam):
+        sol = solve_fixed_lambda(prob, lam)
+        if sol is None:
+            raise RuntimeError("the DP found no feasible profile (check limits and grid)")
+        hist.append({"lambda_j_per_s": lam, "dp_time_s": sol.time_s, "dp_energy_kwh": sol.energy_j / J_PER_KWH})
+        return sol
+    lo, hi = 1.0, 1e5
+    s_hi = run(hi)
+    while s_hi.time_s > running_time_s and hi < 1e10:
+        lo = hi
+        hi *= 10.0
+        s_hi = run(hi)
+    if s_hi.time_s > running_time_s:
+        return s_hi, hist          # the DP cannot meet T: fastest it knows
+    s_lo = run(lo)
+    if s_lo.time_s <= running_time_s:
+        return s_lo, hist          # T is generous: energy is minimised even at lambda = lo
+    best = s_hi
+    for _ in range(max_iter):
+        mid = math.sqrt(lo * hi)
+        sm = run(mid)
+        if sm.time_s <= running_time_s:
+            hi, best = mid, sm
+            if running_time_s - sm.time_s < tol_s:
+                break
+        else:
+            lo = mid
+        if hi / lo < 1.0 + 1e-4:
+            break
+    return best, hist
+
+
+# ------------------------------------------------------------------ DP optimum -> driving plan
+
+def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_stages: int = 3,
+                       label: str = "optimal (DP)") -> DrivingPlan:
+    """Switch points by position and target speeds from the DP trajectory.
+
+    Stages are classed as powering (accelerating or holding, including braking to hold a
+    speed downhill) or not (coasting, or braking to a lower speed). Runs shorter than
+    ``min_run_stages`` (grid chatter) join the run before them. A powering run becomes
+    ``power`` to its highest speed (the kernel drives at full effort and holds it); a
+    non-powering run becomes ``coast`` (the kernel brakes itself for limits and the stop).
+    """
+    n = len(sol.regime)
+    cls = []
+    for k, r in enumerate(sol.regime):
+        cls.append("P" if r in ("power", "hold") else "C")
+    # the trailing braking into the stop belongs to the kernel
+    runs: list[list[int]] = []          # [class, start_stage, end_stage_exclusive]
+    for k, c in enumerate(cls):
+        if runs and runs[-1][0] == c:
+            runs[-1][2] = k + 1
+        else:
+            runs.append([c, k, k + 1])
+    changed = True
+    while changed and len(runs) > 1:
+        changed = False
+        for idx in range(1, len(runs)):
+            r = runs[idx]
+            if r[2] - r[1] < min_run_stages and idx < len(runs) - 1:
+                runs[idx - 1][2] = r[2]
+                del runs[idx]
+                # merge equal neighbours
+                if idx < len(runs) and runs[idx][0] == runs[idx - 1][0]:
+                    runs[idx - 1][2] = runs[idx][2]
+                    del runs[idx]
+                changed = True
+                break
+    cmds: list[PlanCommand] = []
+    for c, a, b in runs:
+        start = float(sol.s[a])
+        if c == "P":
+            vt = float(np.max(sol.v[a:b + 1]))
+            cmds.append(PlanCommand(start, "power", min(vt, v_cap)))
+        else:
+            cmds.append(PlanCommand(start, "coast"))
+    if cmds and cmds[0].mode != "power":
+        cmds.insert(0, PlanCommand(0.0, "power", float(np.max(sol.v))))
+    return DrivingPlan(target_speed_m_per_s=v_cap, regen=regen, commands=tuple(cmds), label=label)
+
+
+def _scaled(plan: DrivingPlan, factor: float, last_coast_m: float | None, v_cap: float) -> DrivingPlan:
+    cmds = []
+    last_c = max((i for i, c in enumerate(plan.commands) if c.mode == "coast"), default=None)
+    for i, c in enumerate(plan.commands):
+        if c.mode == "power":
+            cmds.append(PlanCommand(c.start_m, "power", min(v_cap, c.speed_m_per_s * factor)))
+        elif i == last_c and last_coast_m is not None:
+            cmds.append(PlanCommand(last_coast_m, "coast"))
+        else:
+            cmds.append(c)
+    cmds.sort(key=lambda c: c.start_m)
+    return replace(plan, commands=tuple(cmds))
+
+
+@dataclass
+class _Eval:
+    plan: DrivingPlan
+    time_s: float
+    energy_j: float
+
+
+class _Kernel:
+    """Kernel evaluations of plans (net energy with receptivity), memoised."""
+
+    def __init__(self, tp, path, rec, dt_s):
+        self.tp, self.path, self.rec, self.dt_s = tp, path, rec, dt_s
+        self.calls = 0
+
+    def __call__(self, plan: DrivingPlan) -> _Eval:
+        self.calls += 1
+        try:
+            r = run_profile(self.tp, self.path, plan, self.dt_s, record=False)
+        except StallError:
+            return _Eval(plan, math.inf, math.inf)
+        t = r.run.totals
+        return _Eval(plan, t.time_s, t.traction_elec_j - self.rec * t.regen_elec_j)
+
+
+def _bisect_last_coast(kern: _Kernel, plan: DrivingPlan, factor: float, T: float, tol: float,
+                       v_cap: float) -> _Eval | None:
+    """Move the last coasting point so the kernel time is within [T - tol, T]; None if the
+    window cannot be reached by that point alone. Running time falls as the point moves on."""
+    cmds = plan.commands
+    last_c = max((i for i, c in enumerate(cmds) if c.mode == "coast"), default=None)
+    L = kern.path.length_m
+    if last_c is None:
+        e = kern(_scaled(plan, factor, None, v_cap))
+        return e if T - tol <= e.time_s <= T else None
+    lo = cmds[last_c - 1].start_m if last_c > 0 else 0.0
+    hi = L
+    e_hi = kern(_scaled(plan, factor, hi, v_cap))
+    if e_hi.time_s > T:
+        return None
+    if e_hi.time_s >= T - tol:
+        best = e_hi
+    else:
+        best = None
+    e_lo = kern(_scaled(plan, factor, lo + 1.0, v_cap))
+    if e_lo.time_s <= T:
+        return e_lo if e_lo.time_s >= T - tol else None
+    # regula falsi on t(x) - (T - tol/2), kept inside the bracket
+    target = T - 0.5 * tol
+    xa, ta, xb, tb = lo + 1.0, e_lo.time_s, hi, e_hi.time_s
+    for _ in range(40):
+        if math.isfinite(ta) and ta != tb:
+            x = xb + (target - tb) * (xa - xb) / (ta - tb)
+            if not (min(xa, xb) + 0.5 < x < max(xa, xb) - 0.5):
+                x = 0.5 * (xa + xb)
+        else:
+            x = 0.5 * (xa + xb)
+        e = kern(_scaled(plan, factor, x, v_cap))
+        if T - tol <= e.time_s <= T:
+            return e
+        if e.time_s > T:
+            xa, ta = x, e.time_s
+        else:
+            xb, tb = x, e.time_s
+        if abs(xb - xa) < 0.01:
+            break
+    return best
+
+
+def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, tol: float,
+                     polish: bool, v_cap: float) -> tuple[_Eval, dict[str, Any]]:
+    """Kernel-feasible plan meeting T: bisection on the last coasting point, and if needed on
+    a common scale of the target speeds; then optional golden-section polish of that scale on
+    E + lam (t - T)."""
+    info: dict[str, Any] = {}
+    e = _bisect_last_coast(kern, plan, 1.0, T, tol, v_cap)
+    f_star = 1.0
+    if e is None:
+        # too slow (or too fast) whatever the coasting point: scale the target speeds
+        base = kern(_scaled(plan, 1.0, kern.path.length_m, v_cap))
+        flo, fhi = (1.0, 1.6) if base.time_s > T else (0.6, 1.0)
+        for _ in range(40):
+            fm = 0.5 * (flo + fhi)
+            em = _bisect_last_coast(kern, plan, fm, T, tol, v_cap)
+            if em is not None:
+                e, f_star = em, fm
+                break
+            tm = kern(_scaled(plan, fm, kern.path.length_m, v_cap)).time_s
+            if tm > T:
+                flo = fm
+            else:
+                fhi = fm
+            if fhi - flo < 1e-4:
+                break
+        if e is None:
+            e = kern(_scaled(plan, fhi, kern.path.length_m, v_cap))
+            f_star = fhi
+        info["speed_scale_for_time"] = f_star
+    if polish and e is not None and math.isfinite(e.time_s):
+        def obj(f):
+            r = _bisect_last_coast(kern, plan, f, T, tol, v_cap)
+            if r is None:
+                return math.inf, None
+            return r.energy_j + lam * (r.time_s - T), r
+        a, b = f_star * 0.97, f_star * 1.03
+        g = (math.sqrt(5) - 1) / 2
+        c, d = b - g * (b - a), a + g * (b - a)
+        fc, rc = obj(c)
+        fd, rd = obj(d)
+        f0, r0 = e.energy_j + lam * (e.time_s - T), e
+        for _ in range(10):
+            if fc <= fd:
+                b, d, fd, rd = d, c, fc, rc
+                c = b - g * (b - a)
+                fc, rc = obj(c)
+            else:
+                a, c, fc, rc = c, d, fd, rd
+                d = a + g * (b - a)
+                fd, rd = obj(d)
+        for fv, rv in ((fc, rc), (fd, rd)):
+            if rv is not None and fv < f0 - 1e-6:
+                f0, r0 = fv, rv
+        info["polish_gain_kwh"] = (e.energy_j - r0.energy_j) / J_PER_KWH
+        e = r0
+    return e, info
+
+
+@dataclass
+class OptimisedProfile:
+    """Result of :func:`optimise_profile`: the kernel's run of the exported plan and the
+    optimiser's own figures."""
+
+    result: ProfileResult
+    plan: DrivingPlan
+    method: str
+    receptivity: float
+    running_time_target_s: float
+    net_energy_j: float                  # traction - receptivity x regenerated (kernel) [J]
+    info: dict[str, Any]
+
+    @property
+    def running_time_s(self) -> float:
+        return self.result.running_time_s
+
+    @property
+    def net_energy_kwh(self) -> float:
+        return self.net_energy_j / J_PER_KWH
+
+    def extra(self) -> dict[str, Any]:
+        """Fields added to summary.json."""
+        return {"method": self.method, "receptivity": self.receptivity,
+                "running_time_target_s": self.running_time_target_s,
+                "useful_regenerated_energy_kwh": self.receptivity * self.result.run.totals.regen_elec_j / J_PER_KWH,
+                "optimised_net_traction_energy_kwh": self.net_energy_kwh,
+                "optimiser": self.info}
+
+
+def net_energy_j(res: ProfileResult, receptivity: float) -> float:
+    t = res.run.totals
+    return t.traction_elec_j - receptivity * t.regen_elec_j
+
+
+def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity: float = 0.0, *,
+                resolution: Resolution = Resolution(), dt_s: float = DEFAULT_DT_S,
+                time_tol_s: float = DEFAULT_TIME_TOL_S, polish: bool = True) -> OptimisedProfile:
+    """Minimum net-energy profile that arrives within ``running_time_s`` (see module doc)."""
+    if not 0.0 <= receptivity <= 1.0:
+        raise ValueError("receptivity must be in [0, 1]")
+    t_start = _time.perf_counter()
+    regen = receptivity > 0 and tp.regen_max_power_w > 0
+    fast = flat_out_run(tp, path, regen=regen, dt_s=dt_s, record=True)
+    if running_time_s <= fast.running_time_s + 1e-9:
+        fast.note = (f"running time {running_time_s:.1f} s is shorter than the flat-out time "
+                     f"{fast.running_time_s:.1f} s: flat-out profile")
+        fast.plan = replace(fast.plan, label="flat-out (T too short)")
+        info = {"flat_out": True, "flat_out_time_s": fast.running_time_s,
+                "resolution": resolution.describe(), "solve_time_s": _time.perf_counter() - t_start}
+        return OptimisedProfile(fast, fast.plan, "dp", receptivity, running_time_s,
+                                net_energy_j(fast, receptivity), info)
+    prob = build_problem(tp, path, receptivity, resolution)
+    sol, hist = solve_for_time(prob, running_time_s)
+    v_cap = min(tp.max_speed_m_per_s, max(path.limit_m_per_s))
+    plan = plan_from_solution(sol, regen=regen, v_cap=v_cap)
+    kern = _Kernel(tp, path, receptivity, dt_s)
+    ev, fit_info = fit_plan_to_time(kern, plan, running_time_s, sol.lam, tol=time_tol_s,
+                                    polish=polish, v_cap=v_cap)
+    res = run_profile(tp, path, ev.plan, dt_s, record=True)
+    res.note = (f"DP optimum (lambda {sol.lam:.4g} J/s) exported as {len(ev.plan.commands)} commands "
+                f"and re-simulated: {res.running_time_s:.1f} s for {running_time_s:.1f} s allowed")
+    info = {
+        "flat_out": False, "flat_out_time_s": fast.running_time_s,
+        "resolution": {**resolution.describe(), "stages": prob.n_stages, "speed_levels": len(prob.v),
+                       "actual_step_m": float(prob.s[1] - prob.s[0]),
+                       "actual_dv_m_per_s": float(prob.v[1] - prob.v[0]),
+                       "stage_kinds": len(prob.kinds)},
+        "lambda_j_per_s": sol.lam, "lambda_iterations": len(hist), "lambda_history": hist,
+        "dp_energy_kwh": sol.energy_j / J_PER_KWH, "dp_time_s": sol.time_s,
+        "resimulated_energy_kwh": net_energy_j(res, receptivity) / J_PER_KWH,
+        "resimulated_time_s": res.running_time_s,
+        "dp_plan_commands": [c.__dict__ for c in plan.commands],
+        "kernel_runs": kern.calls, **fit_info,
+        "build_time_s": prob.build_s, "solve_time_s": _time.perf_counter() - t_start,
+    }
+    return OptimisedProfile(res, ev.plan, "dp", receptivity, running_time_s,
+                            net_energy_j(res, receptivity), info)
