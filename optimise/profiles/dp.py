@@ -51,7 +51,7 @@ from netsim.units import G_M_PER_S2, J_PER_KWH
 from netsim.vehicle import CURVATURE_N_PER_KG_DEG, TrainParams
 
 DEFAULT_STEP_M = 20.0         # stage length [m]
-DEFAULT_DV_M_PER_S = 0.25     # speed grid [m/s]
+DEFAULT_DV_M_PER_S = 0.1      # speed grid [m/s]
 DEFAULT_TIME_TOL_S = 0.1      # the kernel run ends within [T - tol, T] (issue: 0.5 s)
 _INF = np.inf
 
@@ -65,7 +65,7 @@ class Resolution:
     dv_m_per_s: float = DEFAULT_DV_M_PER_S
     # braking to a lower speed at no less than this fraction of the comfort deceleration, as
     # the kernel does (0: any rate, which the kernel cannot follow; see docs/optimiser.md)
-    brake_min_fraction: float = 0.75
+    brake_min_fraction: float = 0.9
 
     def describe(self) -> dict[str, float]:
         return {"step_m": self.step_m, "dv_m_per_s": self.dv_m_per_s,
@@ -116,20 +116,41 @@ def electric_share_vec(tp: TrainParams, v: np.ndarray, f_brake: np.ndarray, rege
 class _StageType:
     """Transition matrices of one kind of stage (length, mean grade, curvature, limit)."""
 
-    energy: np.ndarray        # (M, M) net electrical energy of i -> j [J]; inf if infeasible
-    time: np.ndarray          # (M, M) [s]
-    force: np.ndarray         # (M, M) wheel force needed (+ traction, - braking) [N]
+    energy: np.ndarray        # (P,) net electrical energy of each grid pair i -> j [J]; inf if infeasible
+    time: np.ndarray          # (P,) [s]
+    force: np.ndarray         # (P,) wheel force needed (+ traction, - braking) [N]
     # off-grid decisions (coast, full traction): per decision (next speed (M,) with nan if
     # infeasible, time (M,) [s], energy (M,) [J])
     offgrid: list[tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 
-def _stage_type(tp: TrainParams, v: np.ndarray, h: float, sin_grade: float, curv: float,
-                v_lim: float, rec: float, regen: bool,
+@dataclass
+class _Pairs:
+    """The grid transitions i -> j within the comfort limits over a stage of length h
+    (sorted by i; row i is ``i_idx[start[i]:start[i + 1]]``)."""
+
+    i_idx: np.ndarray
+    j_idx: np.ndarray
+    start: np.ndarray
+
+
+def _pairs(tp: TrainParams, v: np.ndarray, h: float) -> _Pairs:
+    v2 = v * v
+    lo = np.searchsorted(v2, v2 - 2.0 * h * tp.max_decel_m_per_s2 * (1 + 1e-9) - 1e-12, side="left")
+    hi = np.searchsorted(v2, v2 + 2.0 * h * tp.max_accel_m_per_s2 * (1 + 1e-9) + 1e-12, side="right")
+    counts = hi - lo
+    i_idx = np.repeat(np.arange(len(v)), counts)
+    start = np.concatenate([[0], np.cumsum(counts)])
+    j_idx = np.arange(start[-1]) - np.repeat(start[:-1], counts) + np.repeat(lo, counts)
+    return _Pairs(i_idx, j_idx, start)
+
+
+def _stage_type(tp: TrainParams, v: np.ndarray, pairs: _Pairs, h: float, sin_grade: float,
+                curv: float, v_lim: float, rec: float, regen: bool,
                 brake_min_fraction: float) -> _StageType:
     meff = tp.effective_mass_kg
-    vi = v[:, None]
-    vj = v[None, :]
+    vi = v[pairs.i_idx]
+    vj = v[pairs.j_idx]
     a = (vj * vj - vi * vi) / (2.0 * h)
     vm = np.sqrt(0.5 * (vi * vi + vj * vj))
     fg = tp.mass_kg * G_M_PER_S2 * sin_grade
@@ -195,6 +216,8 @@ class DPProblem:
     v: np.ndarray             # (M,) speed grid [m/s]
     stage_kind: list[int]     # kind index of each stage
     kinds: list[_StageType]
+    pairs: dict[float, _Pairs]
+    kind_h: list[float]
     # off-grid interpolation per kind and decision: (lower index, weight)
     _interp: list[list[tuple[np.ndarray, np.ndarray]]] = field(default_factory=list)
     build_s: float = 0.0
@@ -218,6 +241,8 @@ def build_problem(tp: TrainParams, path: Path, receptivity: float,
     keys: dict[tuple, int] = {}
     kinds: list[_StageType] = []
     stage_kind: list[int] = []
+    pair_cache: dict[float, _Pairs] = {}
+    kind_h: list[float] = []
     lim_s = np.asarray(path.limit_s)
     lim_v = np.asarray(path.limit_m_per_s)
     for k in range(n):
@@ -234,10 +259,13 @@ def build_problem(tp: TrainParams, path: Path, receptivity: float,
         if idx is None:
             idx = len(kinds)
             keys[key] = idx
-            kinds.append(_stage_type(tp, v, h, sin_g, curv, vl, receptivity, regen,
+            kind_h.append(h)
+            if h not in pair_cache:
+                pair_cache[h] = _pairs(tp, v, h)
+            kinds.append(_stage_type(tp, v, pair_cache[h], h, sin_g, curv, vl, receptivity, regen,
                                       resolution.brake_min_fraction))
         stage_kind.append(idx)
-    prob = DPProblem(tp, path, receptivity, resolution, s, v, stage_kind, kinds)
+    prob = DPProblem(tp, path, receptivity, resolution, s, v, stage_kind, kinds, pair_cache, kind_h)
     dv = v[1] - v[0]
     for kt in kinds:
         per = []
@@ -272,31 +300,29 @@ def _interp_J(J: np.ndarray, lo: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 
 def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
-    """Backward DP for E + lam T; forward reconstruction. None if no feasible path."""
+    """Backward DP for E + lam T over all stages (one vectorised min per stage over the grid
+    pairs and the off-grid decisions); forward reconstruction from standstill. None if no
+    feasible path."""
     m = len(prob.v)
     n = prob.n_stages
     cost = [kt.energy + lam * kt.time for kt in prob.kinds]
     ocost = [[en + lam * tt for _, tt, en in kt.offgrid] for kt in prob.kinds]
+    Js = np.empty((n + 1, m))
     J = np.full(m, _INF)
     J[0] = 0.0
-    policy = np.empty((n, m), dtype=np.int32)
-    rows = np.arange(m)
+    Js[n] = J
     for k in range(n - 1, -1, -1):
         ki = prob.stage_kind[k]
-        tot = cost[ki] + J[None, :]
-        j_best = np.argmin(tot, axis=1)
-        best = tot[rows, j_best]
-        pol = j_best.astype(np.int32)
+        pr = prob.pairs[prob.kind_h[ki]]
+        best = np.minimum.reduceat(cost[ki] + J[pr.j_idx], pr.start[:-1])
         for d, (lo, w) in enumerate(prob._interp[ki]):
-            cc = ocost[ki][d] + _interp_J(J, lo, w)
-            better = cc < best
-            best = np.where(better, cc, best)
-            pol = np.where(better, -1 - d, pol)
-        policy[k] = pol
+            best = np.minimum(best, ocost[ki][d] + _interp_J(J, lo, w))
         J = best
-    if not np.isfinite(J[0]):
+        Js[k] = J
+    if not np.isfinite(Js[0, 0]):
         return None
-    # forward reconstruction (continuous speed on the off-grid decisions)
+    # forward reconstruction (continuous speed on the off-grid decisions); the decision at
+    # each stage is re-derived for the visited state from the stored value functions
     v_grid = prob.v
     dv = v_grid[1] - v_grid[0]
     vs = np.zeros(n + 1)
@@ -305,25 +331,35 @@ def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
     i = 0
     vcur = 0.0
     for k in range(n):
-        kt = prob.kinds[prob.stage_kind[k]]
-        d = int(policy[k, i])
-        if d >= 0:
-            e_tot += kt.energy[i, d]
-            t_tot += kt.time[i, d]
-            f = kt.force[i, d]
-            if d == i:
+        ki = prob.stage_kind[k]
+        kt = prob.kinds[ki]
+        pr = prob.pairs[prob.kind_h[ki]]
+        Jn = Js[k + 1]
+        a, b = pr.start[i], pr.start[i + 1]
+        row = cost[ki][a:b] + Jn[pr.j_idx[a:b]]
+        r = int(np.argmin(row))
+        best, choice = row[r], a + r
+        for d, (lo, w) in enumerate(prob._interp[ki]):
+            c = ocost[ki][d][i] + _interp_J(Jn, lo[i:i + 1], w[i:i + 1])[0]
+            if c < best:
+                best, choice = c, -1 - d
+        if choice >= 0:
+            j = int(pr.j_idx[choice])
+            e_tot += kt.energy[choice]
+            t_tot += kt.time[choice]
+            if j == i:
                 regime.append("hold")
             else:
-                regime.append("power" if f > 0 else "brake")
-            i = d
+                regime.append("power" if kt.force[choice] > 0 else "brake")
+            i = j
             vcur = v_grid[i]
         else:
-            nv, tt, en = kt.offgrid[-1 - d]
+            nv, tt, en = kt.offgrid[-1 - choice]
             ok = np.isfinite(tt)
             vcur_new = float(np.interp(vcur, v_grid[ok], nv[ok]))
             t_tot += float(np.interp(vcur, v_grid[ok], tt[ok]))
             e_tot += float(np.interp(vcur, v_grid[ok], en[ok]))
-            regime.append(OFFGRID[-1 - d] if OFFGRID[-1 - d] == "coast" else "power")
+            regime.append("coast" if choice == -1 else "power")
             vcur = vcur_new
             i = int(min(m - 1, max(0, round(vcur / dv))))
         vs[k + 1] = vcur
@@ -459,49 +495,84 @@ class _Kernel:
 def _bisect_last_coast(kern: _Kernel, plan: DrivingPlan, factor: float, T: float, tol: float,
                        v_cap: float) -> _Eval | None:
     """Move the last coasting point so the kernel time is within [T - tol, T]; None if the
-    window cannot be reached by that point alone. Running time falls as the point moves on."""
+    window cannot be reached by that point alone. The running time falls as the point moves
+    on: bracket outwards from the DP's own point, then Illinois (regula falsi)."""
     cmds = plan.commands
     last_c = max((i for i, c in enumerate(cmds) if c.mode == "coast"), default=None)
     L = kern.path.length_m
     if last_c is None:
         e = kern(_scaled(plan, factor, None, v_cap))
         return e if T - tol <= e.time_s <= T else None
-    lo = cmds[last_c - 1].start_m if last_c > 0 else 0.0
+    lo = (cmds[last_c - 1].start_m if last_c > 0 else 0.0) + 1.0
     hi = L
-    e_hi = kern(_scaled(plan, factor, hi, v_cap))
-    if e_hi.time_s > T:
-        return None
-    if e_hi.time_s >= T - tol:
-        best = e_hi
-    else:
-        best = None
-    e_lo = kern(_scaled(plan, factor, lo + 1.0, v_cap))
-    if e_lo.time_s <= T:
-        return e_lo if e_lo.time_s >= T - tol else None
-    # regula falsi on t(x) - (T - tol/2), kept inside the bracket
+
+    def ev(x):
+        return kern(_scaled(plan, factor, x, v_cap))
+    x0 = min(max(cmds[last_c].start_m, lo), hi)
+    e0 = ev(x0)
+    if T - tol <= e0.time_s <= T:
+        return e0
+    step = 0.05 * L
+    if e0.time_s > T:             # too slow: coast later
+        xa, ea = x0, e0
+        while True:
+            xb = min(hi, xa + step)
+            eb = ev(xb)
+            if eb.time_s <= T or xb >= hi:
+                break
+            xa, ea, step = xb, eb, 2 * step
+        if eb.time_s > T:
+            return None
+    else:                         # too fast: coast earlier
+        xb, eb = x0, e0
+        while True:
+            xa = max(lo, xb - step)
+            ea = ev(xa)
+            if ea.time_s > T or xa <= lo:
+                break
+            xb, eb, step = xa, ea, 2 * step
+        if ea.time_s <= T:
+            return ea if ea.time_s >= T - tol else None
+    if T - tol <= eb.time_s <= T:
+        return eb
+    # t(xa) > T >= t(xb); target the middle of the window
     target = T - 0.5 * tol
-    xa, ta, xb, tb = lo + 1.0, e_lo.time_s, hi, e_hi.time_s
+    fa = (ea.time_s - target) if math.isfinite(ea.time_s) else None
+    fb = eb.time_s - target
+    side = 0
     for _ in range(40):
-        if math.isfinite(ta) and ta != tb:
-            x = xb + (target - tb) * (xa - xb) / (ta - tb)
-            if not (min(xa, xb) + 0.5 < x < max(xa, xb) - 0.5):
-                x = 0.5 * (xa + xb)
-        else:
+        if fa is None:
             x = 0.5 * (xa + xb)
-        e = kern(_scaled(plan, factor, x, v_cap))
+        else:
+            x = xb - fb * (xb - xa) / (fb - fa) if fb != fa else 0.5 * (xa + xb)
+            if not (min(xa, xb) < x < max(xa, xb)):
+                x = 0.5 * (xa + xb)
+        e = ev(x)
         if T - tol <= e.time_s <= T:
             return e
+        fx = e.time_s - target if math.isfinite(e.time_s) else None
         if e.time_s > T:
-            xa, ta = x, e.time_s
+            xa, fa = x, fx
+            if side == -1 and fb is not None:
+                fb *= 0.5
+            side = -1
         else:
-            xb, tb = x, e.time_s
+            xb, fb = x, fx
+            if side == 1 and fa is not None:
+                fa *= 0.5
+            side = 1
         if abs(xb - xa) < 0.01:
             break
-    return best
+    return None
+
+
+POLISH_RANGE = 0.12        # the polish scales the target speeds within 1 -+ this
+POLISH_ITERATIONS = 12     # golden-section steps (final bracket 0.24 x 0.618^12 = 0.07 %)
 
 
 def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, tol: float,
-                     polish: bool, v_cap: float) -> tuple[_Eval, dict[str, Any]]:
+                     polish: bool, v_cap: float, polish_range: float = POLISH_RANGE,
+                     polish_iterations: int = POLISH_ITERATIONS) -> tuple[_Eval, dict[str, Any]]:
     """Kernel-feasible plan meeting T: bisection on the last coasting point, and if needed on
     a common scale of the target speeds; then optional golden-section polish of that scale on
     E + lam (t - T)."""
@@ -535,25 +606,46 @@ def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, 
             if r is None:
                 return math.inf, None
             return r.energy_j + lam * (r.time_s - T), r
-        a, b = f_star * 0.97, f_star * 1.03
-        g = (math.sqrt(5) - 1) / 2
-        c, d = b - g * (b - a), a + g * (b - a)
-        fc, rc = obj(c)
-        fd, rd = obj(d)
+        memo: dict[float, tuple[float, _Eval | None]] = {}
+
+        def mobj(f):
+            key = round(f, 9)
+            if key not in memo:
+                memo[key] = obj(f)
+            return memo[key]
         f0, r0 = e.energy_j + lam * (e.time_s - T), e
-        for _ in range(10):
-            if fc <= fd:
-                b, d, fd, rd = d, c, fc, rc
-                c = b - g * (b - a)
-                fc, rc = obj(c)
+        centre = f_star
+        g = (math.sqrt(5) - 1) / 2
+        for _expand in range(3):
+            a, b = centre * (1.0 - polish_range), centre * (1.0 + polish_range)
+            c, d = b - g * (b - a), a + g * (b - a)
+            fc, rc = mobj(c)
+            fd, rd = mobj(d)
+            for _ in range(polish_iterations):
+                if fc <= fd:
+                    b, d, fd, rd = d, c, fc, rc
+                    c = b - g * (b - a)
+                    fc, rc = mobj(c)
+                else:
+                    a, c, fc, rc = c, d, fd, rd
+                    d = a + g * (b - a)
+                    fd, rd = mobj(d)
+            for fv, rv in ((fc, rc), (fd, rd)):
+                if rv is not None and fv < f0 - 1e-6:
+                    f0, r0 = fv, rv
+            fbest = c if fc <= fd else d
+            lo_edge, hi_edge = centre * (1.0 - polish_range), centre * (1.0 + polish_range)
+            if fbest - lo_edge < 0.1 * polish_range * centre:
+                centre = lo_edge               # the minimum may lie further down: move the bracket
+            elif hi_edge - fbest < 0.1 * polish_range * centre:
+                centre = hi_edge
             else:
-                a, c, fc, rc = c, d, fd, rd
-                d = a + g * (b - a)
-                fd, rd = obj(d)
-        for fv, rv in ((fc, rc), (fd, rd)):
-            if rv is not None and fv < f0 - 1e-6:
-                f0, r0 = fv, rv
+                break
+        info["polish_evaluations"] = len(memo)
         info["polish_gain_kwh"] = (e.energy_j - r0.energy_j) / J_PER_KWH
+        info["polish_speed_scale"] = next((c.speed_m_per_s / p.speed_m_per_s for c, p in
+                                           zip(r0.plan.commands, plan.commands) if c.mode == "power"
+                                           and p.speed_m_per_s > 0), 1.0)
         e = r0
     return e, info
 
