@@ -52,7 +52,7 @@ from netsim.vehicle import CURVATURE_N_PER_KG_DEG, TrainParams
 
 DEFAULT_STEP_M = 20.0         # stage length [m]
 DEFAULT_DV_M_PER_S = 0.1      # speed grid [m/s]
-DEFAULT_TIME_TOL_S = 0.1      # the kernel run ends within [T - tol, T] (issue: 0.5 s)
+DEFAULT_TIME_TOL_S = 0.05     # the kernel run ends within [T - tol, T] (issue: 0.5 s)
 _INF = np.inf
 
 
@@ -281,8 +281,8 @@ def build_problem(tp: TrainParams, path: Path, receptivity: float,
 @dataclass
 class DPSolution:
     lam: float                     # Lagrange multiplier [J/s]
-    energy_j: float                # DP-predicted net energy along the reconstructed path [J]
-    time_s: float                  # DP-predicted running time [s]
+    energy_j: float                # DP-predicted net energy: J_0 - lambda x time_s [J]
+    time_s: float                  # DP-predicted running time (reconstructed path) [s]
     s: np.ndarray                  # stage boundaries [m]
     v: np.ndarray                  # speed at each boundary [m/s]
     regime: list[str]              # per stage: "power" | "hold" | "coast" | "brake"
@@ -292,11 +292,23 @@ OFFGRID = ("coast", "full")     # policy codes -1, -2
 
 
 def _interp_J(J: np.ndarray, lo: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Value function between grid levels: cubic (Catmull-Rom) where the four neighbours are
+    finite, else linear where the two are, else the exact level (w = 0 or 1), else inf. The
+    cubic removes most of the upward bias linear interpolation gives a convex value function,
+    which would otherwise penalise long coasts and power-limited acceleration."""
+    m = len(J)
     ja, jb = J[lo], J[lo + 1]
+    jm = J[np.maximum(lo - 1, 0)]
+    jp = J[np.minimum(lo + 2, m - 1)]
     with np.errstate(invalid="ignore"):
-        return np.where(np.isfinite(ja) & np.isfinite(jb), (1 - w) * ja + w * jb,
-                        np.where((w < 1e-12) & np.isfinite(ja), ja,
-                                 np.where((w > 1 - 1e-12) & np.isfinite(jb), jb, _INF)))
+        lin = np.where(np.isfinite(ja) & np.isfinite(jb), (1 - w) * ja + w * jb,
+                       np.where((w < 1e-12) & np.isfinite(ja), ja,
+                                np.where((w > 1 - 1e-12) & np.isfinite(jb), jb, _INF)))
+        w2, w3 = w * w, w * w * w
+        cub = 0.5 * ((2 * ja) + (-jm + jb) * w + (2 * jm - 5 * ja + 4 * jb - jp) * w2
+                     + (-jm + 3 * ja - 3 * jb + jp) * w3)
+        ok4 = (lo >= 1) & (lo + 2 <= m - 1) & np.isfinite(jm) & np.isfinite(ja) & np.isfinite(jb) & np.isfinite(jp)
+    return np.where(ok4, cub, lin)
 
 
 def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
@@ -363,7 +375,7 @@ def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
             vcur = vcur_new
             i = int(min(m - 1, max(0, round(vcur / dv))))
         vs[k + 1] = vcur
-    return DPSolution(lam, e_tot, t_tot, prob.s, vs, regime)
+    return DPSolution(lam, float(Js[0, 0]) - lam * t_tot, t_tot, prob.s, vs, regime)
 
 
 def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40,
@@ -535,8 +547,8 @@ def _bisect_last_coast(kern: _Kernel, plan: DrivingPlan, factor: float, T: float
             return ea if ea.time_s >= T - tol else None
     if T - tol <= eb.time_s <= T:
         return eb
-    # t(xa) > T >= t(xb); target the middle of the window
-    target = T - 0.5 * tol
+    # t(xa) > T >= t(xb); aim near the top of the window (a faster run than needed costs energy)
+    target = T - 0.2 * tol
     fa = (ea.time_s - target) if math.isfinite(ea.time_s) else None
     fb = eb.time_s - target
     side = 0
@@ -567,6 +579,7 @@ def _bisect_last_coast(kern: _Kernel, plan: DrivingPlan, factor: float, T: float
 
 
 POLISH_RANGE = 0.12        # the polish scales the target speeds within 1 -+ this
+POLISH_TIME_TOL_S = 0.01   # time window of the polish candidates [s]
 POLISH_ITERATIONS = 12     # golden-section steps (final bracket 0.24 x 0.618^12 = 0.07 %)
 
 
@@ -601,8 +614,12 @@ def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, 
             f_star = fhi
         info["speed_scale_for_time"] = f_star
     if polish and e is not None and math.isfinite(e.time_s):
+        # candidates are fitted into a tight window, so their energies compare at (almost)
+        # the same running time; the residual is weighed with the DP's lambda
+        tol_p = min(tol, POLISH_TIME_TOL_S)
+
         def obj(f):
-            r = _bisect_last_coast(kern, plan, f, T, tol, v_cap)
+            r = _bisect_last_coast(kern, plan, f, T, tol_p, v_cap)
             if r is None:
                 return math.inf, None
             return r.energy_j + lam * (r.time_s - T), r
@@ -613,6 +630,9 @@ def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, 
             if key not in memo:
                 memo[key] = obj(f)
             return memo[key]
+        e_tight = _bisect_last_coast(kern, e.plan, 1.0, T, tol_p, v_cap) if e.plan.commands else None
+        if e_tight is not None:
+            e = e_tight
         f0, r0 = e.energy_j + lam * (e.time_s - T), e
         centre = f_star
         g = (math.sqrt(5) - 1) / 2
@@ -641,6 +661,12 @@ def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, 
                 centre = hi_edge
             else:
                 break
+        # the plateau where no target speed binds (power all the way to the coasting point)
+        vmax_cmd = max((c.speed_m_per_s for c in plan.commands if c.mode == "power"), default=0.0)
+        if vmax_cmd > 0:
+            fv, rv = mobj(v_cap / vmax_cmd)
+            if rv is not None and fv < f0 - 1e-6:
+                f0, r0 = fv, rv
         info["polish_evaluations"] = len(memo)
         info["polish_gain_kwh"] = (e.energy_j - r0.energy_j) / J_PER_KWH
         info["polish_speed_scale"] = next((c.speed_m_per_s / p.speed_m_per_s for c, p in

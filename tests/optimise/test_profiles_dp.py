@@ -1,0 +1,123 @@
+"""The DP speed-profile optimiser: known structure (Albrecht et al. 2016), running time,
+limits, flat-out fallback, convergence of the default resolution."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from netsim.driving import flat_out_run
+from netsim.line import Line, LineFile, load_line
+from netsim.paths import DATA_DIR
+from netsim.vehicle import load_vehicle, train_params
+from optimise.profiles import Resolution, optimise_dp
+from optimise.profiles.theory import (coast_brake_speed, coast_brake_speed_no_regen, davis_train,
+                                      flat_line, rho_of)
+
+
+def _phases(res):
+    a = res.arrays()
+    reg = list(a["regime"])
+    seq = [reg[0]] + [r for i, r in enumerate(reg[1:], 1) if r != reg[i - 1]]
+    return a, seq
+
+
+@pytest.fixture(scope="module")
+def flat():
+    return flat_line(12000.0).path("A", "B"), davis_train()
+
+
+@pytest.mark.parametrize("receptivity", [0.0, 1.0])
+def test_flat_track_structure_and_albrecht_coast_brake_speed(flat, receptivity):
+    """Level track, Davis resistance, T = 560 s over 12 km: max power, hold, coast, brake, and
+    U satisfies phi(V) + phi'(V)(U - V) = rho phi(U) within 2 %."""
+    path, tp = flat
+    o = optimise_dp(tp, path, 560.0, receptivity)
+    a, seq = _phases(o.result)
+    assert seq == ["accelerate", "cruise", "coast", "brake", "stopped"]
+    v, reg = a["speed_m_per_s"], a["regime"]
+    V = float(np.median(v[reg == "cruise"]))
+    U = float(v[int(np.argmax(reg == "brake"))])
+    rho = rho_of(tp, receptivity)
+    u_theory = coast_brake_speed(tp, V, rho)
+    assert abs(U / u_theory - 1.0) < 0.02, (V, U, u_theory)
+    # accelerating at full power: the tractive force is the power limit (or the comfort cap)
+    acc = reg == "accelerate"
+    ft = a["tractive_force_n"][acc]
+    limit = np.minimum(tp.traction_efficiency * tp.max_power_w / np.maximum(v[acc], 1e-6), tp.max_tractive_force_n)
+    comfort = tp.effective_mass_kg * tp.max_accel_m_per_s2 + tp.resistance_n(v[acc])
+    assert np.all(ft >= np.minimum(limit, comfort) * 0.999)
+    assert 559.5 <= o.running_time_s <= 560.0
+
+
+def test_albrecht_rho_zero_closed_form():
+    tp = davis_train()
+    for V in (15.0, 25.0, 35.0):
+        assert coast_brake_speed(tp, V, 0.0) == pytest.approx(coast_brake_speed_no_regen(tp, V), rel=1e-9)
+    # more regeneration value -> brake from a higher speed
+    assert coast_brake_speed(tp, 25.0, 0.5) > coast_brake_speed(tp, 25.0, 0.0)
+
+
+def test_running_time_met_on_real_segments():
+    veh = load_vehicle(DATA_DIR / "vehicles" / "m7_10car.yaml")
+    tp = train_params(veh, "peak")
+    line = load_line(DATA_DIR / "lines" / "jamaica_eny.yaml")
+    path = line.path("JAM", "ENY")
+    for T, rec in ((340.0, 0.0), (400.0, 1.0)):
+        o = optimise_dp(tp, path, T, rec, resolution=Resolution(40.0, 0.2))
+        assert T - 0.5 <= o.running_time_s <= T
+        assert o.result.run.s == pytest.approx(path.length_m, abs=0.05)
+        assert not o.info["flat_out"]
+        # the reported energy is the kernel's
+        t = o.result.run.totals
+        assert o.net_energy_j == pytest.approx(t.traction_elec_j - rec * t.regen_elec_j)
+
+
+def test_shorter_than_flat_out_returns_flat_out(flat):
+    path, tp = flat
+    fast = flat_out_run(tp, path, regen=True)
+    o = optimise_dp(tp, path, fast.running_time_s - 5.0, 1.0)
+    assert o.info["flat_out"] is True
+    assert "flat-out" in o.result.note
+    assert o.running_time_s == pytest.approx(fast.running_time_s)
+
+
+def test_speed_limits_and_gradients_honoured():
+    """A 60 km/h limit in the middle of a line with a 1 % rise and fall."""
+    spec = {"schema_version": 1, "name": "limit test", "stations": [
+        {"code": "A", "name": "A", "chainage_m": 0.0}, {"code": "B", "name": "B", "chainage_m": 4000.0}],
+        "gradients": [{"start_m": 0.0, "grade_permille": 10.0}, {"start_m": 2000.0, "grade_permille": -10.0}],
+        "speed_limits": [{"start_m": 0.0, "limit_kmh": 100.0}, {"start_m": 1500.0, "limit_kmh": 60.0},
+                         {"start_m": 2500.0, "limit_kmh": 100.0}]}
+    path = Line(LineFile.model_validate(spec)).path("A", "B")
+    tp = davis_train()
+    fast = flat_out_run(tp, path, regen=True)
+    o = optimise_dp(tp, path, fast.running_time_s + 30.0, 1.0, resolution=Resolution(40.0, 0.2))
+    a = o.result.arrays()
+    lim = np.array([path.limit_at(s) for s in a["position_m"]])
+    assert np.all(a["speed_m_per_s"] <= lim + 1e-6)
+    assert o.net_energy_j < (fast.run.totals.traction_elec_j - fast.run.totals.regen_elec_j)
+
+
+def test_default_resolution_converged_on_a_small_segment():
+    """Babylon RVC-BWN (3.2 km), M7 peak, T = 160 s, receptivity 1: default (20 m, 0.1 m/s)
+    within 0.5 % of a 4 x finer grid (5 m, 0.025 m/s)."""
+    tp = train_params(load_vehicle(DATA_DIR / "vehicles" / "m7_10car.yaml"), "peak")
+    path = load_line(DATA_DIR / "lines" / "babylon.yaml").path("RVC", "BWN")
+    e_def = optimise_dp(tp, path, 160.0, 1.0).net_energy_kwh
+    e_fine = optimise_dp(tp, path, 160.0, 1.0, resolution=Resolution(5.0, 0.025)).net_energy_kwh
+    assert abs(e_def / e_fine - 1.0) < 0.005, (e_def, e_fine)
+    assert e_def == pytest.approx(56.70, abs=0.3)      # the value we report in docs/validation.md
+
+
+def test_receptivity_lowers_energy_and_more_time_lowers_energy(flat):
+    path, tp = flat
+    res = Resolution(40.0, 0.2)
+    e0 = optimise_dp(tp, path, 480.0, 0.0, resolution=res).net_energy_j
+    e1 = optimise_dp(tp, path, 480.0, 1.0, resolution=res).net_energy_j
+    e1_long = optimise_dp(tp, path, 560.0, 1.0, resolution=res).net_energy_j
+    assert e1 < e0
+    assert e1_long < e1
+    assert math.isfinite(e1_long)
