@@ -112,12 +112,12 @@ def test_default_resolution_converged_on_a_small_segment():
     assert e_def == pytest.approx(56.70, abs=0.3)      # the value we report in docs/validation.md
 
 
-def test_receptivity_lowers_energy_and_more_time_lowers_energy(flat):
-    path, tp = flat
+def test_receptivity_lowers_energy_and_more_time_lowers_energy():
+    path, tp = flat_line(6000.0).path("A", "B"), davis_train()
     res = Resolution(40.0, 0.2)
-    e0 = optimise_dp(tp, path, 480.0, 0.0, resolution=res).net_energy_j
-    e1 = optimise_dp(tp, path, 480.0, 1.0, resolution=res).net_energy_j
-    e1_long = optimise_dp(tp, path, 560.0, 1.0, resolution=res).net_energy_j
+    e0 = optimise_dp(tp, path, 280.0, 0.0, resolution=res).net_energy_j
+    e1 = optimise_dp(tp, path, 280.0, 1.0, resolution=res).net_energy_j
+    e1_long = optimise_dp(tp, path, 320.0, 1.0, resolution=res).net_energy_j
     assert e1 < e0
     assert e1_long < e1
     assert math.isfinite(e1_long)

@@ -1,0 +1,56 @@
+"""Benchmark: energy-optimal speed profile of one Babylon segment (issue #3).
+
+Run: /work/venv/bin/python bench/bench_profiles.py
+Target: one segment optimised in at most 2 s at the default resolution (20 m x 0.1 m/s) on
+the 2-core machine; the GA baseline's time is reported beside it. Running time: flat-out
++ 10 % (a typical timetable margin), receptivity 1 and 0, M7 10-car peak.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from netsim.driving import flat_out_run  # noqa: E402
+from netsim.line import load_line  # noqa: E402
+from netsim.paths import DATA_DIR  # noqa: E402
+from netsim.vehicle import load_vehicle, train_params  # noqa: E402
+from optimise.profiles import optimise_dp, optimise_ga  # noqa: E402
+
+
+def timed(fn, n=3):
+    best, out = None, None
+    for _ in range(n):
+        t0 = time.perf_counter()
+        out = fn()
+        dt = time.perf_counter() - t0
+        best = dt if best is None else min(best, dt)
+    return best, out
+
+
+def main() -> None:
+    line = load_line(DATA_DIR / "lines" / "babylon.yaml")
+    tp = train_params(load_vehicle(DATA_DIR / "vehicles" / "m7_10car.yaml"), "peak")
+    segs = [("RVC", "BWN"), ("SAB", "VSM"), ("JAM", "SAB"), ("WGH", "SFD")]
+    print(f"{'segment':9} {'km':>5} {'T [s]':>6} {'rec':>4} | {'DP [s]':>6} {'E_dp kWh':>9} {'t_dp':>6} "
+          f"{'runs':>5} | {'GA [s]':>6} {'E_ga kWh':>9} {'t_ga':>6} | {'DP gain':>7}")
+    worst = 0.0
+    for a, b in segs:
+        path = line.path(a, b)
+        T = round(1.10 * flat_out_run(tp, path).running_time_s, 1)
+        for rec in (1.0, 0.0):
+            t_dp, dp = timed(lambda: optimise_dp(tp, path, T, rec))
+            t_ga, ga = timed(lambda: optimise_ga(tp, path, T, rec), n=1)
+            worst = max(worst, t_dp)
+            gain = 100 * (1 - dp.net_energy_kwh / ga.net_energy_kwh)
+            print(f"{a}-{b:5} {path.length_m / 1000:5.2f} {T:6.1f} {rec:4.1f} | {t_dp:6.2f} {dp.net_energy_kwh:9.2f} "
+                  f"{dp.running_time_s:6.1f} {dp.info['kernel_runs']:5d} | {t_ga:6.2f} {ga.net_energy_kwh:9.2f} "
+                  f"{ga.running_time_s:6.1f} | {gain:6.1f}%")
+    print(f"slowest DP segment: {worst:.2f} s (target <= 2 s)")
+
+
+if __name__ == "__main__":
+    main()
