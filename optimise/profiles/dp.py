@@ -580,12 +580,14 @@ def _bisect_last_coast(kern: _Kernel, plan: DrivingPlan, factor: float, T: float
 
 POLISH_RANGE = 0.12        # the polish scales the target speeds within 1 -+ this
 POLISH_TIME_TOL_S = 0.01   # time window of the polish candidates [s]
+REFINE_RUNS = 150          # kernel-run budget of the switch-point pattern search
 POLISH_ITERATIONS = 12     # golden-section steps (final bracket 0.24 x 0.618^12 = 0.07 %)
 
 
 def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, tol: float,
                      polish: bool, v_cap: float, polish_range: float = POLISH_RANGE,
-                     polish_iterations: int = POLISH_ITERATIONS) -> tuple[_Eval, dict[str, Any]]:
+                     polish_iterations: int = POLISH_ITERATIONS,
+                     refine_runs: int = REFINE_RUNS) -> tuple[_Eval, dict[str, Any]]:
     """Kernel-feasible plan meeting T: bisection on the last coasting point, and if needed on
     a common scale of the target speeds; then optional golden-section polish of that scale on
     E + lam (t - T)."""
@@ -673,7 +675,59 @@ def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, 
                                            zip(r0.plan.commands, plan.commands) if c.mode == "power"
                                            and p.speed_m_per_s > 0), 1.0)
         e = r0
+        if refine_runs > 0 and len(e.plan.commands) > 2:
+            e, rinfo = _refine(kern, e, T, lam, tol_p, v_cap, refine_runs)
+            info.update(rinfo)
     return e, info
+
+
+def _refine(kern: _Kernel, e: _Eval, T: float, lam: float, tol: float, v_cap: float,
+            max_runs: int) -> tuple[_Eval, dict[str, Any]]:
+    """Pattern search on the switch points and target speeds of a plan with several
+    powering phases (hilly routes), each candidate re-fitted to T by its last coasting point;
+    stops after ``max_runs`` kernel runs. Steps: 80 -> 10 m and 4 -> 0.5 %."""
+    start_calls = kern.calls
+    cmds = list(e.plan.commands)
+    last_c = max(i for i, c in enumerate(cmds) if c.mode == "coast")
+    params = []
+    for i, c in enumerate(cmds):
+        if c.mode == "power":
+            params.append((i, "speed"))
+        if i > 0 and i != last_c:
+            params.append((i, "start"))
+    best, f_best = e, e.energy_j + lam * (e.time_s - T)
+    dpos, dspd = 80.0, 0.04
+    accepted = 0
+    while dpos >= 10.0 - 1e-9 and kern.calls - start_calls < max_runs:
+        improved = False
+        for i, what in params:
+            for sign in (1.0, -1.0):
+                if kern.calls - start_calls >= max_runs:
+                    break
+                cs = list(best.plan.commands)
+                c = cs[i]
+                if what == "speed":
+                    nc = PlanCommand(c.start_m, c.mode, min(v_cap, c.speed_m_per_s * (1.0 + sign * dspd)))
+                else:
+                    x = c.start_m + sign * dpos
+                    lo_x = cs[i - 1].start_m + 1.0
+                    hi_x = cs[i + 1].start_m - 1.0 if i + 1 < len(cs) else kern.path.length_m
+                    if not lo_x < x < hi_x:
+                        continue
+                    nc = PlanCommand(x, c.mode, c.speed_m_per_s)
+                cs[i] = nc
+                cand = _bisect_last_coast(kern, replace(best.plan, commands=tuple(cs)), 1.0, T, tol, v_cap)
+                if cand is None:
+                    continue
+                f = cand.energy_j + lam * (cand.time_s - T)
+                if f < f_best - 1e-3:
+                    best, f_best, improved = cand, f, True
+                    accepted += 1
+                    break
+        if not improved:
+            dpos, dspd = dpos / 2.0, dspd / 2.0
+    return best, {"refine_gain_kwh": (e.energy_j - best.energy_j) / J_PER_KWH,
+                  "refine_runs": kern.calls - start_calls, "refine_moves": accepted}
 
 
 @dataclass
