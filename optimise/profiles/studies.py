@@ -29,7 +29,7 @@ from netsim.tps import DrivingPlan, StallError
 from netsim.units import J_PER_KWH, KMH_M_PER_S
 from netsim.vehicle import TrainParams, VehicleFile, load_vehicle, train_params
 
-from optimise.profiles import Resolution, optimise_dp
+from optimise.profiles import Resolution, optimise_dp, optimise_ga
 
 SCHEDULED_S = 400.0     # 001 Table 5.3: "400 (sched.)", the scheduled Jamaica - ENY running time
 
@@ -61,24 +61,31 @@ def _row(res, receptivity: float) -> dict:
 
 def table5_2(running_time_s: float = SCHEDULED_S, *, published_times: bool = True,
              resolution: Resolution = Resolution()) -> pd.DataFrame:
-    """001 Table 5.2: scenarios I-IV, peak and off-peak. II and IV for ``running_time_s``
-    (the scheduled 400 s) and, with ``published_times``, also for Table 5.2's own times."""
+    """001 Table 5.2: scenarios I-IV, peak and off-peak, for ``running_time_s`` (the scheduled
+    400 s): I / III flat-out (without / with regeneration); II as the kernel's scenario II (cruise
+    at the top speed, then coast as early as the time allows) and as the optimum without
+    regeneration (DP, receptivity 0); IV by the DP (receptivity 1) and by the seed's GA. With
+    ``published_times`` also II and IV (DP) for Table 5.2's own travel times."""
     rows = []
     for load in ("peak", "offpeak"):
         _, path, tp = _jam_eny(load)
-        cases = [("I", None), ("III", None), ("II", running_time_s), ("IV", running_time_s)]
+        cases = [("I", "kernel", None), ("III", "kernel", None), ("II", "kernel", running_time_s),
+                 ("II", "dp", running_time_s), ("IV", "dp", running_time_s), ("IV", "ga", running_time_s)]
         if published_times:
-            cases += [("II", TABLE_5_2[("II", load)][1]), ("IV", TABLE_5_2[("IV", load)][1])]
-        for sc, T in cases:
-            if sc == "IV":
-                o = optimise_dp(tp, path, T, 1.0, resolution=resolution)
-                res, rec = o.result, 1.0
+            cases += [("II", "dp", TABLE_5_2[("II", load)][1]), ("IV", "dp", TABLE_5_2[("IV", load)][1])]
+        for sc, how, T in cases:
+            rec = 1.0 if sc in ("III", "IV") else 0.0
+            if how == "dp":
+                res = optimise_dp(tp, path, T, rec, resolution=resolution).result
+            elif how == "ga":
+                res = optimise_ga(tp, path, T, rec).result
             else:
                 res = scenario_plan(sc, tp, path, running_time_s=T)
                 res = run_profile(tp, path, res.plan)        # recorded
-                rec = 1.0 if sc == "III" else 0.0
             pe, pt = TABLE_5_2[(sc, load)]
-            rows.append({"scenario": sc, "load": load, "running_time_target_s": T, **_row(res, rec),
+            method = {"kernel": "scenario_plan" if sc == "II" else "flat-out", "dp": "DP", "ga": "GA (001)"}[how]
+            rows.append({"scenario": sc, "method": method, "load": load, "running_time_target_s": T,
+                         **_row(res, rec), "traction_work_kwh": res.run.totals.traction_work_j / J_PER_KWH,
                          "published_energy_kwh": pe, "published_time_s": pt})
     return pd.DataFrame(rows)
 
@@ -110,7 +117,7 @@ def fig5_6(speeds_kmh=(70, 80, 90, 100, 105, 110, 115, 120), running_time_s: flo
     for vk in speeds_kmh:
         tp = dataclasses.replace(tp0, max_speed_m_per_s=vk * KMH_M_PER_S)
         o = optimise_dp(tp, path, running_time_s, 1.0, resolution=resolution)
-        rows.append({"max_speed_kmh": vk, **_row(o.result, 1.0), "flat_out": o.info.get("flat_out")})
+        rows.append({**_row(o.result, 1.0), "speed_cap_kmh": vk, "flat_out": o.info.get("flat_out")})
     return pd.DataFrame(rows)
 
 
@@ -256,7 +263,7 @@ def plot_study(name: str, df: pd.DataFrame, out: FsPath) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     a1, a2 = axes
     if name in ("table5_2",):
-        lab = [f"{r.scenario} {r.load}\nT={'' if pd.isna(r.running_time_target_s) else int(r.running_time_target_s)}"
+        lab = [f"{r.scenario} {r.method}\n{r.load}\nT={'' if pd.isna(r.running_time_target_s) else int(r.running_time_target_s)}"
                for r in df.itertuples()]
         x = np.arange(len(df))
         a1.bar(x - 0.2, df.net_energy_kwh, 0.4, label="netsim")
@@ -280,7 +287,7 @@ def plot_study(name: str, df: pd.DataFrame, out: FsPath) -> None:
         a1.set_ylabel("net energy [kWh]")
         a2.set_ylabel("actual running time [s]")
     elif name in ("fig5_6", "fig5_8", "fig5_9"):
-        xcol = {"fig5_6": "max_speed_kmh", "fig5_8": "cars", "fig5_9": "coast_end_speed_kmh"}[name]
+        xcol = {"fig5_6": "speed_cap_kmh", "fig5_8": "cars", "fig5_9": "coast_end_speed_kmh"}[name]
         ycol = "net_energy_per_car_kwh" if name == "fig5_8" else "net_energy_kwh"
         d = df.dropna(subset=[ycol]) if ycol in df else df
         a1.plot(d[xcol], d[ycol], "o-", label="netsim")

@@ -15,8 +15,10 @@ COARSE = Resolution(40.0, 0.2)
 
 def test_table5_2_scenarios():
     df = st.table5_2(published_times=False, resolution=COARSE)
-    assert len(df) == 8
-    peak = df[df.load == "peak"].set_index("scenario")
+    assert len(df) == 12
+    peak = df[(df.load == "peak") & (df.method != "scenario_plan") & (df.method != "GA (001)")].set_index("scenario")
+    ga = df[(df.load == "peak") & (df.method == "GA (001)")].iloc[0]
+    assert peak.loc["IV", "net_energy_kwh"] <= ga.net_energy_kwh
     # I and III: the same flat-out run, III with regeneration (our 294 s / 253 kWh / 54.5 kWh)
     assert peak.loc["I", "running_time_s"] == pytest.approx(peak.loc["III", "running_time_s"])
     assert peak.loc["I", "running_time_s"] == pytest.approx(294.0, abs=0.5)
