@@ -466,17 +466,23 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
     return DrivingPlan(target_speed_m_per_s=v_cap, regen=regen, commands=tuple(cmds), label=label)
 
 
-def _scaled(plan: DrivingPlan, factor: float, last_coast_m: float | None, v_cap: float) -> DrivingPlan:
+def _last_coast(plan: DrivingPlan) -> int | None:
+    return max((i for i, c in enumerate(plan.commands) if c.mode == "coast"), default=None)
+
+
+def _scaled(plan: DrivingPlan, factor: float, coast_m: float | None, v_cap: float,
+            knob: int | None = None) -> DrivingPlan:
+    """The plan with its target speeds x ``factor`` and coasting command ``knob`` (default:
+    the last) moved to ``coast_m``."""
     cmds = []
-    last_c = max((i for i, c in enumerate(plan.commands) if c.mode == "coast"), default=None)
+    k = _last_coast(plan) if knob is None else knob
     for i, c in enumerate(plan.commands):
         if c.mode == "power":
             cmds.append(PlanCommand(c.start_m, "power", min(v_cap, c.speed_m_per_s * factor)))
-        elif i == last_c and last_coast_m is not None:
-            cmds.append(PlanCommand(last_coast_m, "coast"))
+        elif i == k and coast_m is not None:
+            cmds.append(PlanCommand(coast_m, "coast"))
         else:
             cmds.append(c)
-    cmds.sort(key=lambda c: c.start_m)
     return replace(plan, commands=tuple(cmds))
 
 
@@ -493,84 +499,103 @@ class _Kernel:
     def __init__(self, tp, path, rec, dt_s):
         self.tp, self.path, self.rec, self.dt_s = tp, path, rec, dt_s
         self.calls = 0
+        self._memo: dict[DrivingPlan, _Eval] = {}
 
     def __call__(self, plan: DrivingPlan) -> _Eval:
+        hit = self._memo.get(plan)
+        if hit is not None:
+            return hit
         self.calls += 1
         try:
             r = run_profile(self.tp, self.path, plan, self.dt_s, record=False)
+            t = r.run.totals
+            e = _Eval(plan, t.time_s, t.traction_elec_j - self.rec * t.regen_elec_j)
         except StallError:
-            return _Eval(plan, math.inf, math.inf)
-        t = r.run.totals
-        return _Eval(plan, t.time_s, t.traction_elec_j - self.rec * t.regen_elec_j)
+            e = _Eval(plan, math.inf, math.inf)
+        self._memo[plan] = e
+        return e
 
 
 def _bisect_last_coast(kern: _Kernel, plan: DrivingPlan, factor: float, T: float, tol: float,
-                       v_cap: float) -> _Eval | None:
+                       v_cap: float, knob: int | None = None) -> _Eval | None:
     """Move the last coasting point so the kernel time is within [T - tol, T]; None if the
-    window cannot be reached by that point alone. The running time falls as the point moves
-    on: bracket outwards from the DP's own point, then Illinois (regula falsi)."""
+    window cannot be reached by that point alone.
+
+    The running time usually falls as the point moves on, but not always (a last command that
+    holds a speed down a falling grade is slower than coasting there), so no direction is
+    assumed: a sign change of t(x) - target is bracketed from the DP's own point, the ends and
+    a coarse scan, then closed by Illinois regula falsi (a stall counts as very slow)."""
     cmds = plan.commands
-    last_c = max((i for i, c in enumerate(cmds) if c.mode == "coast"), default=None)
+    last_c = _last_coast(plan) if knob is None else knob
     L = kern.path.length_m
     if last_c is None:
         e = kern(_scaled(plan, factor, None, v_cap))
         return e if T - tol <= e.time_s <= T else None
     lo = (cmds[last_c - 1].start_m if last_c > 0 else 0.0) + 1.0
-    hi = L
+    hi = cmds[last_c + 1].start_m - 1.0 if last_c + 1 < len(cmds) else L
+    target = T - 0.2 * tol            # near the top of the window: a faster run costs energy
+    seen: list[tuple[float, _Eval]] = []
 
     def ev(x):
-        return kern(_scaled(plan, factor, x, v_cap))
+        e = kern(_scaled(plan, factor, x, v_cap, last_c))
+        seen.append((x, e))
+        return e
+
+    def g(e):
+        return (e.time_s if math.isfinite(e.time_s) else 1e9) - target
     x0 = min(max(cmds[last_c].start_m, lo), hi)
     e0 = ev(x0)
     if T - tol <= e0.time_s <= T:
         return e0
-    step = 0.05 * L
-    if e0.time_s > T:             # too slow: coast later
-        xa, ea = x0, e0
-        while True:
-            xb = min(hi, xa + step)
-            eb = ev(xb)
-            if eb.time_s <= T or xb >= hi:
-                break
-            xa, ea, step = xb, eb, 2 * step
-        if eb.time_s > T:
-            return None
-    else:                         # too fast: coast earlier
-        xb, eb = x0, e0
-        while True:
-            xa = max(lo, xb - step)
-            ea = ev(xa)
-            if ea.time_s > T or xa <= lo:
-                break
-            xb, eb, step = xa, ea, 2 * step
-        if ea.time_s <= T:
-            return ea if ea.time_s >= T - tol else None
-    if T - tol <= eb.time_s <= T:
-        return eb
-    # t(xa) > T >= t(xb); aim near the top of the window (a faster run than needed costs energy)
-    target = T - 0.2 * tol
-    fa = (ea.time_s - target) if math.isfinite(ea.time_s) else None
-    fb = eb.time_s - target
+    # the usual case first: too slow -> coast later, too fast -> coast earlier
+    step, x, direction = 0.05 * L, x0, (1.0 if g(e0) > 0 else -1.0)
+    while lo < x < hi or x == x0:
+        x = min(hi, max(lo, x + direction * step))
+        e = ev(x)
+        if T - tol <= e.time_s <= T:
+            return e
+        if g(e) * g(e0) < 0 or x in (lo, hi):
+            break
+        step *= 2.0
+    bracket = None
+    for n_scan in (0, 6):
+        if n_scan:
+            for x in list(np.linspace(lo, hi, n_scan)):
+                e = ev(float(x))
+                if T - tol <= e.time_s <= T:
+                    return e
+        pts = sorted(seen, key=lambda p: p[0])
+        for (xa, ea), (xb, eb) in zip(pts, pts[1:]):
+            if g(ea) * g(eb) < 0:
+                # prefer the bracket nearest the DP's point
+                if bracket is None or abs(0.5 * (xa + xb) - x0) < abs(0.5 * (bracket[0] + bracket[2]) - x0):
+                    bracket = (xa, ea, xb, eb)
+        if bracket is not None:
+            break
+    if bracket is None:
+        return None
+    xa, ea, xb, eb = bracket
+    fa, fb = g(ea), g(eb)
     side = 0
     for _ in range(40):
-        if fa is None:
+        if abs(fa) >= 1e8 or abs(fb) >= 1e8 or fa == fb:
             x = 0.5 * (xa + xb)
         else:
-            x = xb - fb * (xb - xa) / (fb - fa) if fb != fa else 0.5 * (xa + xb)
+            x = xb - fb * (xb - xa) / (fb - fa)
             if not (min(xa, xb) < x < max(xa, xb)):
                 x = 0.5 * (xa + xb)
         e = ev(x)
         if T - tol <= e.time_s <= T:
             return e
-        fx = e.time_s - target if math.isfinite(e.time_s) else None
-        if e.time_s > T:
+        fx = g(e)
+        if fx * fa > 0:
             xa, fa = x, fx
-            if side == -1 and fb is not None:
+            if side == -1:
                 fb *= 0.5
             side = -1
         else:
             xb, fb = x, fx
-            if side == 1 and fa is not None:
+            if side == 1:
                 fa *= 0.5
             side = 1
         if abs(xb - xa) < 0.01:
@@ -580,19 +605,26 @@ def _bisect_last_coast(kern: _Kernel, plan: DrivingPlan, factor: float, T: float
 
 POLISH_RANGE = 0.12        # the polish scales the target speeds within 1 -+ this
 POLISH_TIME_TOL_S = 0.01   # time window of the polish candidates [s]
-REFINE_RUNS = 150          # kernel-run budget of the switch-point pattern search
 POLISH_ITERATIONS = 12     # golden-section steps (final bracket 0.24 x 0.618^12 = 0.07 %)
 
 
 def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, tol: float,
                      polish: bool, v_cap: float, polish_range: float = POLISH_RANGE,
-                     polish_iterations: int = POLISH_ITERATIONS,
-                     refine_runs: int = REFINE_RUNS) -> tuple[_Eval, dict[str, Any]]:
+                     polish_iterations: int = POLISH_ITERATIONS) -> tuple[_Eval, dict[str, Any]]:
     """Kernel-feasible plan meeting T: bisection on the last coasting point, and if needed on
     a common scale of the target speeds; then optional golden-section polish of that scale on
     E + lam (t - T)."""
     info: dict[str, Any] = {}
-    e = _bisect_last_coast(kern, plan, 1.0, T, tol, v_cap)
+    # the time knob: the last coasting point if it can reach T, else an earlier one
+    knob = _last_coast(plan)
+    e = None
+    coasts = [i for i, c in enumerate(plan.commands) if c.mode == "coast"]
+    for k in reversed(coasts):
+        e = _bisect_last_coast(kern, plan, 1.0, T, tol, v_cap, k)
+        if e is not None:
+            knob = k
+            break
+    info["time_knob_command"] = knob
     f_star = 1.0
     if e is None:
         # too slow (or too fast) whatever the coasting point: scale the target speeds
@@ -600,7 +632,7 @@ def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, 
         flo, fhi = (1.0, 1.6) if base.time_s > T else (0.6, 1.0)
         for _ in range(40):
             fm = 0.5 * (flo + fhi)
-            em = _bisect_last_coast(kern, plan, fm, T, tol, v_cap)
+            em = _bisect_last_coast(kern, plan, fm, T, tol, v_cap, knob)
             if em is not None:
                 e, f_star = em, fm
                 break
@@ -621,7 +653,7 @@ def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, 
         tol_p = min(tol, POLISH_TIME_TOL_S)
 
         def obj(f):
-            r = _bisect_last_coast(kern, plan, f, T, tol_p, v_cap)
+            r = _bisect_last_coast(kern, plan, f, T, tol_p, v_cap, knob)
             if r is None:
                 return math.inf, None
             return r.energy_j + lam * (r.time_s - T), r
@@ -632,7 +664,7 @@ def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, 
             if key not in memo:
                 memo[key] = obj(f)
             return memo[key]
-        e_tight = _bisect_last_coast(kern, e.plan, 1.0, T, tol_p, v_cap) if e.plan.commands else None
+        e_tight = _bisect_last_coast(kern, e.plan, 1.0, T, tol_p, v_cap, knob) if e.plan.commands else None
         if e_tight is not None:
             e = e_tight
         f0, r0 = e.energy_j + lam * (e.time_s - T), e
@@ -675,59 +707,8 @@ def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, 
                                            zip(r0.plan.commands, plan.commands) if c.mode == "power"
                                            and p.speed_m_per_s > 0), 1.0)
         e = r0
-        if refine_runs > 0 and len(e.plan.commands) > 2:
-            e, rinfo = _refine(kern, e, T, lam, tol_p, v_cap, refine_runs)
-            info.update(rinfo)
     return e, info
 
-
-def _refine(kern: _Kernel, e: _Eval, T: float, lam: float, tol: float, v_cap: float,
-            max_runs: int) -> tuple[_Eval, dict[str, Any]]:
-    """Pattern search on the switch points and target speeds of a plan with several
-    powering phases (hilly routes), each candidate re-fitted to T by its last coasting point;
-    stops after ``max_runs`` kernel runs. Steps: 80 -> 10 m and 4 -> 0.5 %."""
-    start_calls = kern.calls
-    cmds = list(e.plan.commands)
-    last_c = max(i for i, c in enumerate(cmds) if c.mode == "coast")
-    params = []
-    for i, c in enumerate(cmds):
-        if c.mode == "power":
-            params.append((i, "speed"))
-        if i > 0 and i != last_c:
-            params.append((i, "start"))
-    best, f_best = e, e.energy_j + lam * (e.time_s - T)
-    dpos, dspd = 80.0, 0.04
-    accepted = 0
-    while dpos >= 10.0 - 1e-9 and kern.calls - start_calls < max_runs:
-        improved = False
-        for i, what in params:
-            for sign in (1.0, -1.0):
-                if kern.calls - start_calls >= max_runs:
-                    break
-                cs = list(best.plan.commands)
-                c = cs[i]
-                if what == "speed":
-                    nc = PlanCommand(c.start_m, c.mode, min(v_cap, c.speed_m_per_s * (1.0 + sign * dspd)))
-                else:
-                    x = c.start_m + sign * dpos
-                    lo_x = cs[i - 1].start_m + 1.0
-                    hi_x = cs[i + 1].start_m - 1.0 if i + 1 < len(cs) else kern.path.length_m
-                    if not lo_x < x < hi_x:
-                        continue
-                    nc = PlanCommand(x, c.mode, c.speed_m_per_s)
-                cs[i] = nc
-                cand = _bisect_last_coast(kern, replace(best.plan, commands=tuple(cs)), 1.0, T, tol, v_cap)
-                if cand is None:
-                    continue
-                f = cand.energy_j + lam * (cand.time_s - T)
-                if f < f_best - 1e-3:
-                    best, f_best, improved = cand, f, True
-                    accepted += 1
-                    break
-        if not improved:
-            dpos, dspd = dpos / 2.0, dspd / 2.0
-    return best, {"refine_gain_kwh": (e.energy_j - best.energy_j) / J_PER_KWH,
-                  "refine_runs": kern.calls - start_calls, "refine_moves": accepted}
 
 
 @dataclass
