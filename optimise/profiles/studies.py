@@ -263,15 +263,17 @@ def plot_study(name: str, df: pd.DataFrame, out: FsPath) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     a1, a2 = axes
     if name in ("table5_2",):
-        lab = [f"{r.scenario} {r.method}\n{r.load}\nT={'' if pd.isna(r.running_time_target_s) else int(r.running_time_target_s)}"
+        lab = [f"{r.scenario} {r.method} {r.load}"
+               + ("" if pd.isna(r.running_time_target_s) else f" T={r.running_time_target_s:g}")
                for r in df.itertuples()]
+        fig.set_size_inches(14, 5.5)
         x = np.arange(len(df))
         a1.bar(x - 0.2, df.net_energy_kwh, 0.4, label="netsim")
         a1.bar(x + 0.2, df.published_energy_kwh, 0.4, label="001 Table 5.2")
         a2.bar(x - 0.2, df.running_time_s, 0.4, label="netsim")
         a2.bar(x + 0.2, df.published_time_s, 0.4, label="001 Table 5.2")
         for a in axes:
-            a.set_xticks(x, lab, fontsize=6)
+            a.set_xticks(x, lab, fontsize=7, rotation=90)
         a1.set_ylabel("net energy [kWh]")
         a2.set_ylabel("running time [s]")
     elif name == "table5_3":
