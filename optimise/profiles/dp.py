@@ -219,7 +219,7 @@ class DPProblem:
     pairs: dict[float, _Pairs]
     kind_h: list[float]
     # off-grid interpolation per kind and decision: (lower index, weight)
-    _interp: list[list[tuple[np.ndarray, np.ndarray]]] = field(default_factory=list)
+    _interp: list[list["_Interp"]] = field(default_factory=list)
     build_s: float = 0.0
 
     @property
@@ -268,12 +268,7 @@ def build_problem(tp: TrainParams, path: Path, receptivity: float,
     prob = DPProblem(tp, path, receptivity, resolution, s, v, stage_kind, kinds, pair_cache, kind_h)
     dv = v[1] - v[0]
     for kt in kinds:
-        per = []
-        for nv, _, _ in kt.offgrid:
-            cv = np.nan_to_num(nv, nan=0.0)
-            lo = np.clip(np.floor(cv / dv).astype(int), 0, m - 2)
-            per.append((lo, np.clip(cv / dv - lo, 0.0, 1.0)))
-        prob._interp.append(per)
+        prob._interp.append([_Interp(np.nan_to_num(nv, nan=0.0) / dv, m) for nv, _, _ in kt.offgrid])
     prob.build_s = _time.perf_counter() - t0
     return prob
 
@@ -291,24 +286,53 @@ class DPSolution:
 OFFGRID = ("coast", "full")     # policy codes -1, -2
 
 
-def _interp_J(J: np.ndarray, lo: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Value function between grid levels: cubic (Catmull-Rom) where the four neighbours are
-    finite, else linear where the two are, else the exact level (w = 0 or 1), else inf. The
-    cubic removes most of the upward bias linear interpolation gives a convex value function,
-    which would otherwise penalise long coasts and power-limited acceleration."""
-    m = len(J)
-    ja, jb = J[lo], J[lo + 1]
-    jm = J[np.maximum(lo - 1, 0)]
-    jp = J[np.minimum(lo + 2, m - 1)]
-    with np.errstate(invalid="ignore"):
-        lin = np.where(np.isfinite(ja) & np.isfinite(jb), (1 - w) * ja + w * jb,
-                       np.where((w < 1e-12) & np.isfinite(ja), ja,
-                                np.where((w > 1 - 1e-12) & np.isfinite(jb), jb, _INF)))
+class _Interp:
+    """Value function at fractional grid positions x (one per level): cubic (Catmull-Rom)
+    where the four neighbours are finite, else linear where the two are, else the exact level
+    (x on a level), else inf. The cubic removes most of the upward bias linear interpolation
+    gives a convex value function, which would otherwise penalise long coasts and the slow
+    power-limited acceleration at high speed. Indices and weights are precomputed."""
+
+    def __init__(self, x: np.ndarray, m: int) -> None:
+        lo = np.clip(np.floor(x).astype(int), 0, m - 2)
+        w = np.clip(x - lo, 0.0, 1.0)
+        self.lo, self.w = lo, w
+        self.idx = np.stack([np.maximum(lo - 1, 0), lo, lo + 1, np.minimum(lo + 2, m - 1)])
         w2, w3 = w * w, w * w * w
-        cub = 0.5 * ((2 * ja) + (-jm + jb) * w + (2 * jm - 5 * ja + 4 * jb - jp) * w2
-                     + (-jm + 3 * ja - 3 * jb + jp) * w3)
-        ok4 = (lo >= 1) & (lo + 2 <= m - 1) & np.isfinite(jm) & np.isfinite(ja) & np.isfinite(jb) & np.isfinite(jp)
-    return np.where(ok4, cub, lin)
+        self.wc = 0.5 * np.stack([-w + 2 * w2 - w3, 2 - 5 * w2 + 3 * w3, w + 4 * w2 - 3 * w3, -w2 + w3])
+        self.edge = (lo >= 1) & (lo + 2 <= m - 1)
+        self.at_lo = w < 1e-12
+        self.at_hi = w > 1 - 1e-12
+        # plain-Python copies for the scalar use in the forward pass
+        self._lo, self._w, self._edge = lo.tolist(), w.tolist(), self.edge.tolist()
+
+    def apply(self, J: np.ndarray) -> np.ndarray:
+        G = J[self.idx]
+        fin = np.isfinite(G)
+        with np.errstate(invalid="ignore"):
+            cub = (self.wc * G).sum(axis=0)
+            lin = (1.0 - self.w) * G[1] + self.w * G[2]
+        ok2 = fin[1] & fin[2]
+        out = np.where(ok2, lin, np.where(self.at_lo & fin[1], G[1], np.where(self.at_hi & fin[2], G[2], _INF)))
+        return np.where(ok2 & fin[0] & fin[3] & self.edge, cub, out)
+
+    def at(self, J: np.ndarray, i: int) -> float:
+        lo, w = self._lo[i], self._w[i]
+        ja, jb = J[lo], J[lo + 1]
+        fa, fb = math.isfinite(ja), math.isfinite(jb)
+        if fa and fb:
+            if self._edge[i]:
+                jm, jp = J[lo - 1], J[lo + 2]
+                if math.isfinite(jm) and math.isfinite(jp):
+                    w2, w3 = w * w, w * w * w
+                    return 0.5 * ((-w + 2 * w2 - w3) * jm + (2 - 5 * w2 + 3 * w3) * ja
+                                  + (w + 4 * w2 - 3 * w3) * jb + (-w2 + w3) * jp)
+            return (1.0 - w) * ja + w * jb
+        if w < 1e-12 and fa:
+            return ja
+        if w > 1 - 1e-12 and fb:
+            return jb
+        return math.inf
 
 
 def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
@@ -327,8 +351,8 @@ def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
         ki = prob.stage_kind[k]
         pr = prob.pairs[prob.kind_h[ki]]
         best = np.minimum.reduceat(cost[ki] + J[pr.j_idx], pr.start[:-1])
-        for d, (lo, w) in enumerate(prob._interp[ki]):
-            best = np.minimum(best, ocost[ki][d] + _interp_J(J, lo, w))
+        for d, ip in enumerate(prob._interp[ki]):
+            best = np.minimum(best, ocost[ki][d] + ip.apply(J))
         J = best
         Js[k] = J
     if not np.isfinite(Js[0, 0]):
@@ -351,8 +375,8 @@ def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
         row = cost[ki][a:b] + Jn[pr.j_idx[a:b]]
         r = int(np.argmin(row))
         best, choice = row[r], a + r
-        for d, (lo, w) in enumerate(prob._interp[ki]):
-            c = ocost[ki][d][i] + _interp_J(Jn, lo[i:i + 1], w[i:i + 1])[0]
+        for d, ip in enumerate(prob._interp[ki]):
+            c = ocost[ki][d][i] + ip.at(Jn, i)
             if c < best:
                 best, choice = c, -1 - d
         if choice >= 0:
@@ -401,17 +425,31 @@ def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40
     s_lo = run(lo)
     if s_lo.time_s <= running_time_s:
         return s_lo, hist          # T is generous: energy is minimised even at lambda = lo
+    # Illinois regula falsi on log(lambda) (T(lambda) is a non-increasing step function, so
+    # the bracket always holds; halving the stale end's residual keeps it from stalling)
     best = s_hi
+    x_lo, x_hi = math.log(lo), math.log(hi)
+    f_lo, f_hi = s_lo.time_s - running_time_s, s_hi.time_s - running_time_s
+    side = 0
     for _ in range(max_iter):
-        mid = math.sqrt(lo * hi)
-        sm = run(mid)
-        if sm.time_s <= running_time_s:
-            hi, best = mid, sm
-            if running_time_s - sm.time_s < tol_s:
+        x = x_hi - f_hi * (x_hi - x_lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (x_lo + x_hi)
+        if not (x_lo + 0.01 * (x_hi - x_lo) < x < x_hi - 0.01 * (x_hi - x_lo)):
+            x = 0.5 * (x_lo + x_hi)
+        sm = run(math.exp(x))
+        fm = sm.time_s - running_time_s
+        if fm <= 0:
+            x_hi, f_hi, best = x, fm, sm
+            if -fm < tol_s:
                 break
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
         else:
-            lo = mid
-        if hi / lo < 1.0 + 1e-4:
+            x_lo, f_lo = x, fm
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+        if x_hi - x_lo < 2e-3:      # lambda known to 0.2 %
             break
     return best, hist
 

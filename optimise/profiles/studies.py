@@ -60,14 +60,14 @@ def _row(res, receptivity: float) -> dict:
 
 
 def table5_2(running_time_s: float = SCHEDULED_S, *, published_times: bool = True,
-             resolution: Resolution = Resolution()) -> pd.DataFrame:
+             loads=("peak", "offpeak"), resolution: Resolution = Resolution()) -> pd.DataFrame:
     """001 Table 5.2: scenarios I-IV, peak and off-peak, for ``running_time_s`` (the scheduled
     400 s): I / III flat-out (without / with regeneration); II as the kernel's scenario II (cruise
     at the top speed, then coast as early as the time allows) and as the optimum without
     regeneration (DP, receptivity 0); IV by the DP (receptivity 1) and by the seed's GA. With
     ``published_times`` also II and IV (DP) for Table 5.2's own travel times."""
     rows = []
-    for load in ("peak", "offpeak"):
+    for load in loads:
         _, path, tp = _jam_eny(load)
         cases = [("I", "kernel", None), ("III", "kernel", None), ("II", "kernel", running_time_s),
                  ("II", "dp", running_time_s), ("IV", "dp", running_time_s), ("IV", "ga", running_time_s)]

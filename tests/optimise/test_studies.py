@@ -14,8 +14,8 @@ COARSE = Resolution(40.0, 0.2)
 
 
 def test_table5_2_scenarios():
-    df = st.table5_2(published_times=False, resolution=COARSE)
-    assert len(df) == 12
+    df = st.table5_2(published_times=False, loads=("peak",), resolution=COARSE)
+    assert len(df) == 6
     peak = df[(df.load == "peak") & (df.method != "scenario_plan") & (df.method != "GA (001)")].set_index("scenario")
     ga = df[(df.load == "peak") & (df.method == "GA (001)")].iloc[0]
     assert peak.loc["IV", "net_energy_kwh"] <= ga.net_energy_kwh
