@@ -52,6 +52,8 @@ from netsim.vehicle import CURVATURE_N_PER_KG_DEG, TrainParams
 
 DEFAULT_STEP_M = 20.0         # stage length [m]
 DEFAULT_DV_M_PER_S = 0.1      # speed grid [m/s]
+GAP_S = 1.0                   # T - DP time above which the slow-side DP solution is tried too [s]
+JUMP_TOL_S = 0.5              # accepted across a discontinuity of the kernel's time [s]
 DEFAULT_TIME_TOL_S = 0.05     # the kernel run ends within [T - tol, T] (issue: 0.5 s)
 _INF = np.inf
 
@@ -403,9 +405,11 @@ def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
 
 
 def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40,
-                   tol_s: float = 0.25) -> tuple[DPSolution, list[dict[str, float]]]:
-    """Bisection on lambda (geometric) for the DP optimum whose time is at most T and as
-    close to it as the grid allows. Returns the solution and the iteration history."""
+                   tol_s: float = 0.25) -> tuple[DPSolution, list[dict[str, float]], DPSolution | None]:
+    """Bisection on lambda for the DP optimum whose time is at most T and as close to it as
+    the grid allows. Returns that solution, the iteration history and the solution just on
+    the slow side of T (None if none): T(lambda) of a discrete problem jumps, and the optimum
+    for T may have the structure of either side."""
     hist: list[dict[str, float]] = []
 
     def run(lam):
@@ -416,15 +420,17 @@ def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40
         return sol
     lo, hi = 1.0, 1e5
     s_hi = run(hi)
+    s_lo = None
     while s_hi.time_s > running_time_s and hi < 1e10:
-        lo = hi
+        lo, s_lo = hi, s_hi
         hi *= 10.0
         s_hi = run(hi)
     if s_hi.time_s > running_time_s:
-        return s_hi, hist          # the DP cannot meet T: fastest it knows
-    s_lo = run(lo)
-    if s_lo.time_s <= running_time_s:
-        return s_lo, hist          # T is generous: energy is minimised even at lambda = lo
+        return s_hi, hist, None    # the DP cannot meet T: fastest it knows
+    if s_lo is None:
+        s_lo = run(lo)
+        if s_lo.time_s <= running_time_s:
+            return s_lo, hist, None    # T is generous: energy is minimised even at lambda = lo
     # Illinois regula falsi on log(lambda) (T(lambda) is a non-increasing step function, so
     # the bracket always holds; halving the stale end's residual keeps it from stalling)
     best = s_hi
@@ -445,13 +451,13 @@ def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40
                 f_lo *= 0.5
             side = 1
         else:
-            x_lo, f_lo = x, fm
+            x_lo, f_lo, s_lo = x, fm, sm
             if side == -1:
                 f_hi *= 0.5
             side = -1
         if x_hi - x_lo < 2e-3:      # lambda known to 0.2 %
             break
-    return best, hist
+    return best, hist, s_lo
 
 
 # ------------------------------------------------------------------ DP optimum -> driving plan
@@ -638,7 +644,11 @@ def _bisect_last_coast(kern: _Kernel, plan: DrivingPlan, factor: float, T: float
             side = 1
         if abs(xb - xa) < 0.01:
             break
-    return None
+    # the kernel's running time can jump by a fraction of a tick where the coast meets the
+    # braking curve at a step boundary: then take the on-time side of the jump if it is within
+    # the issue's 0.5 s
+    ok = [e for _, e in seen if T - JUMP_TOL_S <= e.time_s <= T]
+    return max(ok, key=lambda e: e.time_s) if ok else None
 
 
 POLISH_RANGE = 0.12        # the polish scales the target speeds within 1 -+ this
@@ -802,12 +812,30 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         return OptimisedProfile(fast, fast.plan, "dp", receptivity, running_time_s,
                                 net_energy_j(fast, receptivity), info)
     prob = build_problem(tp, path, receptivity, resolution)
-    sol, hist = solve_for_time(prob, running_time_s)
+    sol, hist, slow = solve_for_time(prob, running_time_s)
     v_cap = min(tp.max_speed_m_per_s, max(path.limit_m_per_s))
-    plan = plan_from_solution(sol, regen=regen, v_cap=v_cap)
     kern = _Kernel(tp, path, receptivity, dt_s)
-    ev, fit_info = fit_plan_to_time(kern, plan, running_time_s, sol.lam, tol=time_tol_s,
-                                    polish=polish, v_cap=v_cap)
+    # the DP optimum on the fast side of T and, when the lambda bisection left a gap of more
+    # than GAP_S, also the one on the slow side (its structure may be the better one for T);
+    # each is fitted to T in the kernel and the lower energy wins
+    cands = [sol]
+    if slow is not None and running_time_s - sol.time_s > GAP_S:
+        cands.append(slow)
+    tried = []
+    for cand in cands:
+        plan_c = plan_from_solution(cand, regen=regen, v_cap=v_cap)
+        ev_c, fit_c = fit_plan_to_time(kern, plan_c, running_time_s, cand.lam, tol=time_tol_s,
+                                       polish=False, v_cap=v_cap)
+        late = not (ev_c.time_s <= running_time_s + 1e-9)
+        tried.append((late, ev_c.energy_j, len(tried), cand, plan_c, ev_c, fit_c))
+    tried.sort(key=lambda x: x[:3])
+    _, _, _, sol, plan, ev, fit_info = tried[0]
+    if polish:              # only the better candidate is polished (kernel runs are memoised)
+        ev, fit_info = fit_plan_to_time(kern, plan, running_time_s, sol.lam, tol=time_tol_s,
+                                        polish=True, v_cap=v_cap)
+    fit_info["dp_candidates"] = [{"lambda_j_per_s": c.lam, "dp_time_s": c.time_s,
+                                  "kernel_energy_kwh": e.energy_j / J_PER_KWH, "kernel_time_s": e.time_s}
+                                 for *_, c, _, e, _ in sorted(tried, key=lambda x: x[2])]
     res = run_profile(tp, path, ev.plan, dt_s, record=True)
     res.note = (f"DP optimum (lambda {sol.lam:.4g} J/s) exported as {len(ev.plan.commands)} commands "
                 f"and re-simulated: {res.running_time_s:.1f} s for {running_time_s:.1f} s allowed")

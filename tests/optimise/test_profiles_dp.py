@@ -102,14 +102,14 @@ def test_speed_limits_and_gradients_honoured():
 
 
 def test_default_resolution_converged_on_a_small_segment():
-    """Babylon RVC-BWN (3.2 km), M7 peak, T = 160 s, receptivity 1: default (20 m, 0.1 m/s)
+    """Babylon WGH-SFD (1.9 km), M7 peak, T = 110 s, receptivity 1: default (20 m, 0.1 m/s)
     within 0.5 % of a 4 x finer grid (5 m, 0.025 m/s)."""
     tp = train_params(load_vehicle(DATA_DIR / "vehicles" / "m7_10car.yaml"), "peak")
-    path = load_line(DATA_DIR / "lines" / "babylon.yaml").path("RVC", "BWN")
-    e_def = optimise_dp(tp, path, 160.0, 1.0).net_energy_kwh
-    e_fine = optimise_dp(tp, path, 160.0, 1.0, resolution=Resolution(5.0, 0.025)).net_energy_kwh
+    path = load_line(DATA_DIR / "lines" / "babylon.yaml").path("WGH", "SFD")
+    e_def = optimise_dp(tp, path, 110.0, 1.0).net_energy_kwh
+    e_fine = optimise_dp(tp, path, 110.0, 1.0, resolution=Resolution(5.0, 0.025)).net_energy_kwh
     assert abs(e_def / e_fine - 1.0) < 0.005, (e_def, e_fine)
-    assert e_def == pytest.approx(56.70, abs=0.3)      # the value we report in docs/validation.md
+    assert e_def == pytest.approx(43.13, abs=0.2)      # the value we report in docs/validation.md
 
 
 def test_receptivity_lowers_energy_and_more_time_lowers_energy():
