@@ -6,7 +6,6 @@ Names: table5_2, table5_3, fig5_6, fig5_8, fig5_9 (Allen 2022), fig8, fig9, fig1
 
 from __future__ import annotations
 
-import json
 import math
 
 from netsim.commands._common import prepare_out_dir, write_csv

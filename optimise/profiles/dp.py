@@ -365,7 +365,7 @@ def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
     dv = v_grid[1] - v_grid[0]
     vs = np.zeros(n + 1)
     regime: list[str] = []
-    e_tot = t_tot = 0.0
+    t_tot = 0.0
     i = 0
     vcur = 0.0
     for k in range(n):
@@ -383,7 +383,6 @@ def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
                 best, choice = c, -1 - d
         if choice >= 0:
             j = int(pr.j_idx[choice])
-            e_tot += kt.energy[choice]
             t_tot += kt.time[choice]
             if j == i:
                 regime.append("hold")
@@ -392,11 +391,10 @@ def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
             i = j
             vcur = v_grid[i]
         else:
-            nv, tt, en = kt.offgrid[-1 - choice]
+            nv, tt, _ = kt.offgrid[-1 - choice]
             ok = np.isfinite(tt)
             vcur_new = float(np.interp(vcur, v_grid[ok], nv[ok]))
             t_tot += float(np.interp(vcur, v_grid[ok], tt[ok]))
-            e_tot += float(np.interp(vcur, v_grid[ok], en[ok]))
             regime.append("coast" if choice == -1 else "power")
             vcur = vcur_new
             i = int(min(m - 1, max(0, round(vcur / dv))))

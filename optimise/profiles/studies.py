@@ -15,7 +15,6 @@ auxiliaries, as the seeds' "energy consumed").
 from __future__ import annotations
 
 import dataclasses
-import math
 from pathlib import Path as FsPath
 from typing import Callable
 
@@ -23,11 +22,11 @@ import numpy as np
 import pandas as pd
 
 from netsim.driving import kim_chien_plan, run_profile, scenario_plan
-from netsim.line import Line, load_line
+from netsim.line import load_line
 from netsim.paths import DATA_DIR
 from netsim.tps import DrivingPlan, StallError
 from netsim.units import J_PER_KWH, KMH_M_PER_S
-from netsim.vehicle import TrainParams, VehicleFile, load_vehicle, train_params
+from netsim.vehicle import VehicleFile, load_vehicle, train_params
 
 from optimise.profiles import Resolution, optimise_dp, optimise_ga
 
