@@ -179,15 +179,18 @@ def _kc(alignment: str):
     return line, line.path("A", "B"), tp
 
 
-def fig8(golden_time_s: float = 170.0, *, resolution: Resolution = Resolution()) -> pd.DataFrame:
+def fig8(golden_time_s: float | None = 170.0, *, alignments=("level", "convex", "concave"),
+         resolution: Resolution = Resolution()) -> pd.DataFrame:
     """000 Fig. 8: energy and travel time for TC1-TC3 on level / convex / concave, plus the
-    golden run (the DP minimum energy, no regeneration) for ``golden_time_s``."""
+    golden run (the DP minimum energy, no regeneration) for ``golden_time_s`` (None: none)."""
     rows = []
-    for al in ("level", "convex", "concave"):
+    for al in alignments:
         _, path, tp = _kc(al)
         for c in ("TC1", "TC2", "TC3"):
             res = run_profile(tp, path, kim_chien_plan(c, al))
             rows.append({"alignment": al, "control": c, **_row(res, 0.0)})
+        if golden_time_s is None:
+            continue
         o = optimise_dp(tp, path, golden_time_s, 0.0, resolution=resolution)
         rows.append({"alignment": al, "control": f"golden (DP, T={golden_time_s:g} s)", **_row(o.result, 0.0)})
     return pd.DataFrame(rows)

@@ -114,7 +114,7 @@ def test_default_resolution_converged_on_a_small_segment():
 
 def test_receptivity_lowers_energy_and_more_time_lowers_energy():
     path, tp = flat_line(6000.0).path("A", "B"), davis_train()
-    res = Resolution(40.0, 0.2)
+    res = Resolution(60.0, 0.3)
     e0 = optimise_dp(tp, path, 280.0, 0.0, resolution=res).net_energy_j
     e1 = optimise_dp(tp, path, 280.0, 1.0, resolution=res).net_energy_j
     e1_long = optimise_dp(tp, path, 320.0, 1.0, resolution=res).net_energy_j

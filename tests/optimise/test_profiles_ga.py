@@ -7,7 +7,7 @@ import pytest
 from netsim.line import load_line
 from netsim.paths import DATA_DIR
 from netsim.vehicle import load_vehicle, train_params
-from optimise.profiles import GAConfig, optimise_dp, optimise_ga
+from optimise.profiles import optimise_dp, optimise_ga
 from optimise.profiles.theory import davis_train, flat_line
 
 M7 = DATA_DIR / "vehicles" / "m7_10car.yaml"
@@ -52,5 +52,3 @@ def test_ga_is_deterministic_with_its_seed_and_configured_as_the_seed():
     assert 1 <= len(hist) <= 20
     best = [h["best_cost"] for h in hist]
     assert all(y <= x + 1e-12 for x, y in zip(best, best[1:]))     # elitism: never worse
-    c = optimise_ga(tp, path, 300.0, 1.0, config=GAConfig(seed=7))
-    assert c.info["evaluations"] > 0

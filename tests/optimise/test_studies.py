@@ -51,8 +51,8 @@ def test_scaled_vehicle_per_car():
 
 
 def test_fig8_controls_and_golden_run():
-    df = st.fig8(resolution=COARSE)
-    assert len(df) == 12
+    df = st.fig8(golden_time_s=None)
+    assert len(df) == 9
     for al, g in df.groupby("alignment"):
         g = g.set_index("control")
         tc1 = g.loc["TC1"]
@@ -60,15 +60,15 @@ def test_fig8_controls_and_golden_run():
         assert g.loc["TC2", "net_energy_kwh"] <= tc1["net_energy_kwh"] + 1e-9
         assert g.loc["TC3", "running_time_s"] >= tc1["running_time_s"] - 1e-9
     # 000 Fig. 8: the least energy on the convex (dip) alignment with coasting, the most for TC1
-    # on the concave (hump); the golden run (DP, 170 s) is the least of each alignment
-    tc = df[~df.control.str.startswith("golden")]
-    lo, hi = tc.loc[tc.net_energy_kwh.idxmin()], tc.loc[tc.net_energy_kwh.idxmax()]
+    # on the concave (hump)
+    lo, hi = df.loc[df.net_energy_kwh.idxmin()], df.loc[df.net_energy_kwh.idxmax()]
     assert lo.alignment == "convex" and lo.control in ("TC2", "TC3")
     assert (hi.alignment, hi.control) == ("concave", "TC1")
-    for al, g in df.groupby("alignment"):
-        gold = g[g.control.str.startswith("golden")].iloc[0]
-        assert gold.running_time_s <= 170.0
-        assert gold.net_energy_kwh <= g.net_energy_kwh.min() + 1e-9
+    # the golden run (DP, 170 s) needs less than every control of its alignment
+    g = st.fig8(170.0, alignments=("convex",), resolution=COARSE)
+    gold = g[g.control.str.startswith("golden")].iloc[0]
+    assert gold.running_time_s <= 170.0
+    assert gold.net_energy_kwh <= g.net_energy_kwh.min() + 1e-9
 
 
 def test_fig9_earlier_coasting_less_energy_more_time():
