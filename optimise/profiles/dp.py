@@ -19,17 +19,20 @@ path over stages in distance (``step_m``) and a speed grid (``dv_m_per_s``): fro
 v_i at s_k to level v_j at s_{k+1} the train needs the constant force
 F = m_eff (v_j^2 - v_i^2) / (2 h) + R(v_m) + F_g (v_m the speed at mid-stage), which is
 feasible if it is within the traction / braking limits above; it takes t = 2 h / (v_i + v_j)
-(exact for constant acceleration). Coasting (F = 0) is added as a further decision that lands
-between grid levels (integrated with RK2 in v^2, the value function linearly interpolated), so
-long coasts are not forced onto the grid. Each stage is one vectorised numpy min over an M x M
-matrix; stages with the same length, mean grade, curvature and limit share their matrices.
+(exact for constant acceleration); only pairs within the comfort limits are generated. Coasting
+(F = 0) and full traction are added as decisions that land between grid levels (integrated with
+RK2 in v^2, the value function interpolated by a Catmull-Rom cubic), so long coasts and slow
+power-limited acceleration are not forced onto the grid. Each stage is one vectorised numpy
+``minimum.reduceat`` over its grid pairs; stages with the same length, mean grade, curvature
+and limit share their transition arrays.
 
 The DP optimum is turned into a :class:`netsim.tps.DrivingPlan` of position-triggered commands
-(``power`` to a speed and hold it; ``coast``), which the TPS kernel re-simulates; the last
-coasting point is then adjusted by bisection until the kernel's running time lies within
-[T - tol, T]. A final 1-D polish scales the plan's target speeds (golden section on the
-kernel's E + lambda (t - T), the last coasting point re-bisected for each). Reported energy
-and time are the kernel's.
+(``power`` to a speed and hold it; ``coast``), which the TPS kernel re-simulates; a coasting
+point is then moved (bracketing + Illinois) until the kernel's running time lies within
+[T - tol, T]. When the lambda bisection leaves a gap, the DP solution on the slow side of T is
+fitted too and the better kept. A final 1-D polish scales the plan's target speeds (golden
+section on the kernel's E + lambda (t - T), the coasting point re-fitted for each). Reported
+energy and time are the kernel's. See docs/optimiser.md.
 
 Reference for the structure checked in the tests: Albrecht, Howlett, Pudney, Vu & Zhou (2016),
 "The key principles of optimal train control", Transp. Res. B 94 (parts 1-2).
