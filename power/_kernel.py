@@ -17,6 +17,8 @@ from numba import njit
 
 V_FLOOR = 1.0
 SAFE_AFTER = 8   # active-set updates before the one-at-a-time mode
+ISLAND_GIVE_UP = 40      # see power.solver.ISLAND_GIVE_UP
+MERIT_KCL_OHM = 1.0      # see power.solver.MERIT_KCL_OHM
 CLAMP_DROOP_OHM = 1e-6   # see power.solver.CLAMP_DROOP_OHM
 
 
@@ -166,7 +168,7 @@ def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di
 def solve_kernel(track, xpos, preq_in, prate_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, slot_sign,
                  slot_inv_len, tracks, r_per_m, y_cond, sub_bus, g, e, reversible, wess_bus,
                  wess_vd, wess_vc, pc, pd, vmax, vcl, vmin, tol_v, tol_p, max_iter, max_outer,
-                 zb_all, v0b_all, line_start, line_end):
+                 zb_all, v0b_all, line_start, line_end, island_lo, island_hi):
     """Returns (status, v, i, st, vbus, isub, conducting, iterations, elem, resid).
 
     status 0 = converged; 1 = Newton not converged; 2 = singular Jacobian;
@@ -285,44 +287,77 @@ def solve_kernel(track, xpos, preq_in, prate_in, ntr, bus_x, slot_ia, slot_ib, s
                 else:
                     st[k] = 2
         if island and not was_island:
-            # entering an island (every rectifier blocked): start from its physical branch,
-            # braking trains held at their maximum voltage (otherwise Newton may find the
-            # low-voltage solution where line losses eat the surplus)
-            vref = vmax
+            # entering an island (every rectifier blocked): start from its physical branch
+            # (see power.network): the WESS that can charge clamped at their thresholds if
+            # they can take the surplus, else the braking trains at V_max and the WESS at
+            # their charge limits
+            surplus = 0.0
+            for k in range(ntr):
+                surplus -= preq_in[k]
+            room = 0.0
+            vlow = np.inf
+            for q in range(nw):
+                if pc[q] > 0.0:
+                    room += pc[q]
+                    if wess_vc[q] < vlow:
+                        vlow = wess_vc[q]
+            by_wess = room > 0.0 and surplus <= room
+            vref = vlow if by_wess else vmax
             for k in range(ntr):
                 if kind[k] == 1:
-                    x[k] = 0.5 * plo[k] / vmax    # a current inside the clamp's band
-                    st[k] = 1
+                    if by_wess:
+                        x[k] = vref
+                        st[k] = 0
+                    else:
+                        x[k] = 0.5 * plo[k] / vmax    # a current inside the clamp's band
+                        st[k] = 1
+            for q in range(nw):
+                if pc[q] > 0.0:
+                    k = ntr + q
+                    if by_wess:
+                        x[k] = 0.5 * pc[q] / wess_vc[q]
+                        st[k] = 3
+                    else:
+                        x[k] = vmax
+                        st[k] = 4
         was_island = island
-        status, its, vref, worst, resid = _newton(
-            z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, r, tol_v,
-            tol_p, max_iter, island, vref, iscale)
-        if status != 0:
-            return (status, v, i, st, vbus, isub, conducting, total + its, worst, resid)
+        # an island may have no solution (a deficit only the blocked rectifiers can
+        # supply): after ISLAND_GIVE_UP iterations the rectifier test is made on the
+        # unconverged iterate, and the pass is finished only if it changes nothing
+        give_up = ISLAND_GIVE_UP if island and outer + 1 < max_outer else -1
+        while True:
+            status, its, vref, worst, resid = _newton(
+                z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, r, tol_v,
+                tol_p, max_iter, island, vref, iscale, give_up, island_lo, island_hi)
+            if status != 0 and status != 3:
+                return (status, v, i, st, vbus, isub, conducting, total + its, worst, resid)
+            total += its
+            # rectifier diodes: busbar voltages from the currents
+            c = np.zeros(mb)
+            for k in range(n):
+                c[ia[k]] += wa[k] * i[k]
+                c[ib[k]] += wb[k] * i[k]
+            for a in range(mb):
+                acc = vref if island else v0b[a]
+                for b in range(mb):
+                    acc -= zb[a, b] * c[b]
+                vbus[a] = acc
+            change = False
+            for k in range(ns):
+                vs = vbus[sub_bus[k]]
+                if conducting[k] and (not reversible[k]) and vs > e[k] + tol_v:
+                    change = True
+                elif (not conducting[k]) and vs < e[k] - tol_v:
+                    change = True
+            if status == 0 or change:
+                break
+            give_up = -1
         if island:
             for a in range(mb):
                 v0b[a] = vref
             for a in range(n):
                 v0[a] = vref
-        total += its
-        # rectifier diodes: busbar voltages from the converged currents
-        c = np.zeros(mb)
-        for k in range(n):
-            c[ia[k]] += wa[k] * i[k]
-            c[ib[k]] += wb[k] * i[k]
-        for a in range(mb):
-            acc = v0b[a]
-            for b in range(mb):
-                acc -= zb[a, b] * c[b]
-            vbus[a] = acc
         vref = vbus[0]
-        change = False
-        for k in range(ns):
-            vs = vbus[sub_bus[k]]
-            if conducting[k] and (not reversible[k]) and vs > e[k] + tol_v:
-                change = True
-            elif (not conducting[k]) and vs < e[k] - tol_v:
-                change = True
         if not change:
             for k in range(ns):
                 isub[k] = geff[k] * (e[k] - vbus[sub_bus[k]])
@@ -378,9 +413,11 @@ def _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di
 
 @njit(cache=True)
 def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, r, tol_v,
-            tol_p, max_iter, island, vref, iscale):
+            tol_p, max_iter, island, vref, iscale, give_up, island_lo, island_hi):
     """Newton with active sets on (1); in an island the extra unknown is V_ref and the
-    extra equation is the island's KCL, sum(I) = 0.  Returns (status, its, vref, k, res)."""
+    extra equation is the island's KCL, sum(I) = 0.  Returns (status, its, vref, k, res);
+    status 3: given up after ``give_up`` (>= 0) iterations (see power.solver.newton, also
+    for the island restart band ``island_lo``, ``island_hi``)."""
     n = x.shape[0]
     m = n + 1 if island else n
     jac = np.empty((m, m))
@@ -394,6 +431,7 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
                       island, vref, iscale)
     its = 0
     n_changes = 0
+    restarted = False
     while True:
         changed = False
         # fast mode: update every element's state at every iterate; after SAFE_AFTER
@@ -458,6 +496,8 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
                               di, r, island, vref, iscale)
         if (not changed) and rn <= tol_v:
             return 0, its, vref, -1, 0.0
+        if give_up >= 0 and its >= give_up:
+            return 3, its, vref, -1, 0.0
         if its >= max_iter:
             worst = 0
             for k in range(n):
@@ -482,6 +522,13 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
         dx, info = _lu_solve(jac, rhs)
         if info != 0:
             return 2, its, vref, min(info - 1, n - 1), np.nan
+        # line search on max|R|, an island's KCL weighted by MERIT_KCL_OHM
+        m0 = 0.0
+        for k in range(n):
+            if abs(r[k]) > m0:
+                m0 = abs(r[k])
+        if island and abs(s) * MERIT_KCL_OHM > m0:
+            m0 = abs(s) * MERIT_KCL_OHM
         step = 1.0
         rnt = 0.0
         st_ = 0.0
@@ -497,7 +544,13 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
                 vreft = vref - step * dx[n]
             rnt, st_ = _residual(xt, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, vt,
                                  it_, dit, rt, island, vreft, iscale)
-            if rnt < rn or rnt <= tol_v:
+            mt = 0.0
+            for k in range(n):
+                if abs(rt[k]) > mt:
+                    mt = abs(rt[k])
+            if island and abs(st_) * MERIT_KCL_OHM > mt:
+                mt = abs(st_) * MERIT_KCL_OHM
+            if mt < m0 or rnt <= tol_v:
                 break
             step *= 0.5
         for k in range(n):
@@ -509,6 +562,18 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
         vref = vreft
         rn = rnt
         s = st_
+        if island and vref > island_hi:
+            # a deficit island runs off to infinite voltage: restart low (power.solver)
+            for k in range(n):
+                if not (st[k] == 1 or st[k] == 3):
+                    x[k] = island_lo
+            vref = island_lo
+            rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i,
+                              di, r, island, vref, iscale)
+            if restarted and give_up >= 0:
+                return 3, its, vref, -1, 0.0
+            restarted = True
+            n_changes = 0
 
 
 @njit(cache=True)

@@ -15,7 +15,8 @@ import numpy as np
 from netsim.errors import ConvergenceError
 from power.config import NetworkConfig
 from power.results import Snapshot
-from power.solver import BusSystem, element_tables, initial_states, newton
+from power.solver import (ISLAND_GIVE_UP, BusSystem, _NoSolution, element_tables,
+                          initial_states, newton)
 
 try:  # the compiled kernel (same algorithm); numpy is the fallback and the reference
     if os.environ.get("NETSIM_NO_NUMBA"):
@@ -121,6 +122,10 @@ class Network:
         self._w_wess = np.zeros((nw, mb))
         if nw:
             self._w_wess[np.arange(nw), self.wess_bus] = 1.0
+        # island restart band of the Newton iteration [V] (see power.solver.newton):
+        # just below the lowest no-load voltage, 10 % above the highest source voltage
+        self.island_band = (float(self.sub_e.min()) - 1.0,
+                            1.1 * max([self.v_max, *self.sub_e, *self.wess_v_discharge]))
         self._noload = None
         self._noload = self._solve_noload()
 
@@ -257,7 +262,8 @@ class Network:
             self.bus.y_cond, self.sub_bus, self.bus.g, self.sub_e, self.sub_reversible,
             self.wess_bus, self.wess_v_discharge, self.wess_v_charge, pc, pd, self.v_max,
             self.v_cl, self.v_min, self.tol_v, self.tol_p, self.max_iter, self.max_outer,
-            self._zb_all, self._v0b_all, self.line_start_m, self.line_end_m)
+            self._zb_all, self._v0b_all, self.line_start_m, self.line_end_m,
+            self.island_band[0], self.island_band[1])
         if status == 5:
             raise ValueError(self._bad_input(track, x, p))
         if status != 0:
@@ -323,30 +329,58 @@ class Network:
                 x_un = v0.copy()
             if island and not was_island:
                 # entering an island (every rectifier blocked): start from its physical
-                # branch, braking trains held at their maximum voltage (otherwise Newton may
-                # find the low-voltage solution where line losses eat the surplus)
-                vref = self.v_max
-                brake = np.flatnonzero(regen)
+                # branch (otherwise Newton may find the low-voltage solution where line
+                # losses eat the surplus, or run off to infinite voltage, where sum(p/V)
+                # vanishes too).  The surplus raises the voltage until the lowest clamp
+                # with room holds it: the WESS that can charge, at their charge thresholds,
+                # if they can take the surplus (offered regeneration less traction; line
+                # losses neglected), else the braking trains at V_max, the WESS at their
+                # charge limits.
                 x_un = x_un.copy()
-                x_un[brake] = 0.5 * p[brake] / self.v_max   # a current inside the band
                 st = st.copy()
-                st[brake] = brake * 5 + 1
+                brake = np.flatnonzero(regen)
+                wch = np.flatnonzero(pc > 0.0)
+                if wch.size and -p.sum() <= pc.sum():
+                    vref = float(self.wess_v_charge[wch].min())
+                    x_un[brake] = vref
+                    st[brake] = brake * 5
+                    x_un[n + wch] = 0.5 * pc[wch] / self.wess_v_charge[wch]
+                    st[n + wch] = (n + wch) * 5 + 3
+                else:
+                    vref = self.v_max
+                    x_un[brake] = 0.5 * p[brake] / self.v_max   # a current inside the band
+                    st[brake] = brake * 5 + 1
+                    x_un[n + wch] = self.v_max
+                    st[n + wch] = (n + wch) * 5 + 4
             was_island = island
-            try:
-                x_un, st, v, i, its, vref = newton(z, v0, x_un, st, el, tol_v=self.tol_v,
-                                                   max_iter=self.max_iter, it0=total_it,
-                                                   island=island, vref=vref, iscale=iscale)
-            except ConvergenceError as e:
-                raise self._diagnosed(e, track, x, p) from None
-            total_it += its
+            # an island may have no solution (a deficit that only the blocked rectifiers
+            # can supply): after ISLAND_GIVE_UP iterations the rectifier test is made on
+            # the unconverged iterate, and the pass is finished only if it changes nothing
+            give_up = ISLAND_GIVE_UP if island and outer + 1 < self.max_outer else None
+            while True:
+                try:
+                    x_un, st, v, i, its, vref = newton(
+                        z, v0, x_un, st, el, tol_v=self.tol_v, max_iter=self.max_iter,
+                        it0=total_it, island=island, vref=vref, iscale=iscale,
+                        give_up=give_up, island_band=self.island_band)
+                    settled = True
+                except _NoSolution as ns:
+                    x_un, st, v, i, its, vref = ns.state
+                    settled = False
+                except ConvergenceError as e:
+                    raise self._diagnosed(e, track, x, p) from None
+                total_it += its
+                vbus = (v0b + vref if island else v0b) - a.T @ i
+                vsub = vbus[self.sub_bus]
+                block = conducting & ~self.sub_reversible & (vsub > self.sub_e + self.tol_v)
+                unblock = ~conducting & (vsub < self.sub_e - self.tol_v)
+                if settled or block.any() or unblock.any():
+                    break
+                give_up = None
             if island:
                 v0b = v0b + vref
                 v0 = v0 + vref
-            vbus = v0b - a.T @ i
             vref = float(vbus[0])
-            vsub = vbus[self.sub_bus]
-            block = conducting & ~self.sub_reversible & (vsub > self.sub_e + self.tol_v)
-            unblock = ~conducting & (vsub < self.sub_e - self.tol_v)
             if not (block.any() or unblock.any()):
                 break
             seen.add(conducting.tobytes())

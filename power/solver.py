@@ -54,12 +54,27 @@ from netsim.errors import ConvergenceError
 
 INF = np.inf
 V_FLOOR = 1.0          # [V] voltages are kept above this inside the iteration (p/V)
+ISLAND_GIVE_UP = 40    # Newton iterations of an island pass before its rectifiers are
+                       # tested on the unconverged iterate (the island may need them)
 SAFE_AFTER = 8         # active-set updates before the one-at-a-time mode
+# Weight [Ohm] of an island's KCL residual sum(I) [A] in the line search's merit.  The
+# convergence test weights it by 1000 Ohm (|sum I| <= 1e-11 A), but in the merit such a
+# weight makes the quadratic error of one Newton step in sum(p/V) dominate and forces
+# steps of ~1e-3 (a stalled iteration); 1 Ohm is the order of the network's resistances.
+MERIT_KCL_OHM = 1.0
 # A clamped element holds V = V_clamp + r_d I (a 1 uOhm droop: 5 mV at 5 kA, always on the
 # safe side: a braking train injects, I < 0, so it stays below its limit).  It makes the
 # split between elements clamped at one electrical node (two braking trains passing a
 # substation on both tracks) determinate instead of singular.
 CLAMP_DROOP_OHM = 1e-6
+
+
+class _NoSolution(Exception):
+    """A Newton pass given up (``state``: its iterate ``(x, st, v, i, its, vref)``)."""
+
+    def __init__(self, *state):
+        super().__init__("Newton pass given up")
+        self.state = state
 
 
 def _diag(err: ConvergenceError, element: int, iteration: int, residual_v: float):
@@ -144,11 +159,23 @@ def evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, v0, z
     return v, i, di, r, clamped
 
 
-def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, iscale=1.0):
+def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, iscale=1.0,
+           give_up=None, island_band=(0.0, INF)):
     """Solve (1) with the element laws; returns ``(x, st, v, i, iterations, vref)``.
 
     In an island (no rectifier conducting) ``v0`` is ``vref`` everywhere, ``vref`` is an
-    extra unknown and ``iscale * sum(I) = 0`` the extra equation.
+    extra unknown and ``iscale * sum(I) = 0`` the extra equation.  With ``give_up``,
+    :class:`_NoSolution` (holding the present iterate) is raised after that many
+    iterations without convergence.
+
+    ``island_band = (v_low, v_high)`` [V]: in an island whose elements draw more than it
+    has (a deficit: its solution needs a rectifier or a discharging WESS), Newton on
+    ``sum(p/V) = 0`` doubles the voltage at every step (``sum(p/V)`` vanishes at infinity
+    too).  When ``V_ref`` passes ``v_high`` (above every source voltage: no solution is
+    there) the free voltages restart once at ``v_low`` (just below the lowest no-load
+    voltage): where a real deficit collapses the voltage, so that a WESS at its charge
+    limit falls back to its threshold and the rectifier test sees buses below E.  A second
+    time, with ``give_up``, :class:`_NoSolution` is raised with that low iterate.
 
     ``el`` holds the per-element arrays (see :func:`element_tables`).  Raises
     :class:`ConvergenceError` with a diagnosis if not converged in ``max_iter``.
@@ -171,10 +198,17 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
             rn = max(rn, abs(s) * iscale)
         return v, i, di, r, clamped, rn, s
 
+    def merit(r, s):
+        # line-search merit: max|R| [V], an island's KCL weighted by MERIT_KCL_OHM (not by
+        # the much larger iscale of the convergence test, see MERIT_KCL_OHM)
+        m = float(np.abs(r).max())
+        return max(m, abs(s) * MERIT_KCL_OHM) if island else m
+
     v, i, di, r, clamped, rn, ssum = ev(x, vref)
     it = 0
     history = []
     n_changes = 0
+    restarted = False
     while True:
         changed = False
         # fast mode: update every element's state at every iterate; after SAFE_AFTER
@@ -215,6 +249,8 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
                 changed = True
         if not changed and rn <= tol_v:
             return x, st, v, i, it, vref
+        if give_up is not None and it >= give_up:
+            raise _NoSolution(x, st, v, i, it, vref)
         if it >= max_iter:
             k = int(np.abs(r).argmax())
             raise _diag(ConvergenceError(
@@ -245,16 +281,25 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
                 f"{int(st[k]) % 5}): two clamped elements at the same point, or an element with "
                 "no path to a source"), k, it0 + it, float("nan"))
         # backtracking line search on the max-norm of the residual
+        m0 = merit(r, ssum)
         step = 1.0
         for _ in range(30):
             xt = x - step * dx[:n]
             xt = np.where(clamped, xt, np.maximum(xt, V_FLOOR))
             vreft = vref - step * dx[n] if island else vref
             vt, it_, dit, rt, clt, rnt, st_ = ev(xt, vreft)
-            if rnt < rn or rnt <= tol_v:
+            if merit(rt, st_) < m0 or rnt <= tol_v:
                 break
             step *= 0.5
         x, v, i, di, r, clamped, rn, ssum, vref = xt, vt, it_, dit, rt, clt, rnt, st_, vreft
+        if island and vref > island_band[1]:
+            x = np.where(clamped, x, island_band[0])
+            vref = island_band[0]
+            v, i, di, r, clamped, rn, ssum = ev(x, vref)
+            if restarted and give_up is not None:
+                raise _NoSolution(x, st, v, i, it, vref)
+            restarted = True
+            n_changes = 0
         if changed:
             history.append(f"it {it0 + it}: states {st.tolist()}")
 
