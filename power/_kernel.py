@@ -243,6 +243,8 @@ def solve_kernel(track, xpos, preq_in, prate_in, ntr, bus_x, slot_ia, slot_ib, s
     nseen = 0
     single = False
     was_island = False
+    entries = 0
+    by_wess = False
     last = -1
     lastv = 0.0
     z = np.empty((n, n))
@@ -288,43 +290,24 @@ def solve_kernel(track, xpos, preq_in, prate_in, ntr, bus_x, slot_ia, slot_ib, s
                     st[k] = 2
         if island and not was_island:
             # entering an island (every rectifier blocked): start from its physical branch
-            # (see power.network): the WESS that can charge clamped at their thresholds if
-            # they can take the surplus, else the braking trains at V_max and the WESS at
-            # their charge limits
+            # (see power.network.Network._island_start); each further entry tries the
+            # other start
             surplus = 0.0
             for k in range(ntr):
                 surplus -= preq_in[k]
             room = 0.0
-            vlow = np.inf
             for q in range(nw):
                 if pc[q] > 0.0:
                     room += pc[q]
-                    if wess_vc[q] < vlow:
-                        vlow = wess_vc[q]
-            by_wess = room > 0.0 and surplus <= room
-            vref = vlow if by_wess else vmax
-            for k in range(ntr):
-                if kind[k] == 1:
-                    if by_wess:
-                        x[k] = vref
-                        st[k] = 0
-                    else:
-                        x[k] = 0.5 * plo[k] / vmax    # a current inside the clamp's band
-                        st[k] = 1
-            for q in range(nw):
-                if pc[q] > 0.0:
-                    k = ntr + q
-                    if by_wess:
-                        x[k] = 0.5 * pc[q] / wess_vc[q]
-                        st[k] = 3
-                    else:
-                        x[k] = vmax
-                        st[k] = 4
+            by_wess = (room > 0.0 and surplus <= room) != (entries % 2 == 1)
+            entries += 1
+            vref = _island_start(x, st, kind, plo, pc, wess_vc, ntr, vmax, by_wess)
         was_island = island
         # an island may have no solution (a deficit only the blocked rectifiers can
         # supply): after ISLAND_GIVE_UP iterations the rectifier test is made on the
         # unconverged iterate, and the pass is finished only if it changes nothing
         give_up = ISLAND_GIVE_UP if island and outer + 1 < max_outer else -1
+        alt = island
         while True:
             status, its, vref, worst, resid = _newton(
                 z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, r, tol_v,
@@ -351,7 +334,12 @@ def solve_kernel(track, xpos, preq_in, prate_in, ntr, bus_x, slot_ia, slot_ib, s
                     change = True
             if status == 0 or change:
                 break
-            give_up = -1
+            if alt:
+                alt = False
+                by_wess = not by_wess
+                vref = _island_start(x, st, kind, plo, pc, wess_vc, ntr, vmax, by_wess)
+            else:
+                give_up = -1
         if island:
             for a in range(mb):
                 v0b[a] = vref
@@ -393,6 +381,38 @@ def solve_kernel(track, xpos, preq_in, prate_in, ntr, bus_x, slot_ia, slot_ib, s
         last = first
         lastv = vbus[sub_bus[first]]
     return (4, v, i, st, vbus, isub, conducting, total, last, lastv)
+
+
+@njit(cache=True)
+def _island_start(x, st, kind, plo, pc, wess_vc, ntr, vmax, by_wess):
+    """Set the island start in ``x``, ``st``; returns V_ref (see
+    power.network.Network._island_start)."""
+    nw = pc.shape[0]
+    vlow = np.inf
+    for q in range(nw):
+        if pc[q] > 0.0 and wess_vc[q] < vlow:
+            vlow = wess_vc[q]
+    if vlow == np.inf:
+        by_wess = False
+    vref = vlow if by_wess else vmax
+    for k in range(ntr):
+        if kind[k] == 1:
+            if by_wess:
+                x[k] = vref
+                st[k] = 0
+            else:
+                x[k] = 0.5 * plo[k] / vmax    # a current inside the clamp's band
+                st[k] = 1
+    for q in range(nw):
+        if pc[q] > 0.0:
+            k = ntr + q
+            if by_wess:
+                x[k] = 0.5 * pc[q] / wess_vc[q]
+                st[k] = 3
+            else:
+                x[k] = vmax
+                st[k] = 4
+    return vref
 
 
 @njit(cache=True)
@@ -565,8 +585,15 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
         if island and vref > island_hi:
             # a deficit island runs off to infinite voltage: restart low (power.solver)
             for k in range(n):
-                if not (st[k] == 1 or st[k] == 3):
-                    x[k] = island_lo
+                x[k] = island_lo
+                if kind[k] == 0:
+                    st[k] = 2
+                elif island_lo < va[k]:
+                    st[k] = 0
+                elif island_lo > vb[k]:
+                    st[k] = 4
+                else:
+                    st[k] = 2
             vref = island_lo
             rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i,
                               di, r, island, vref, iscale)

@@ -312,6 +312,8 @@ class Network:
         seen = set()
         single = False
         was_island = False
+        entries = 0
+        by_wess = False
         x_un = None
         st = None
         total_it = 0
@@ -327,36 +329,21 @@ class Network:
             if st is None:
                 st = initial_states(v0, va, vb, trac)
                 x_un = v0.copy()
+            wch = np.flatnonzero(pc > 0.0)
+            first_wess = wch.size > 0 and -p.sum() <= pc.sum()
             if island and not was_island:
                 # entering an island (every rectifier blocked): start from its physical
-                # branch (otherwise Newton may find the low-voltage solution where line
-                # losses eat the surplus, or run off to infinite voltage, where sum(p/V)
-                # vanishes too).  The surplus raises the voltage until the lowest clamp
-                # with room holds it: the WESS that can charge, at their charge thresholds,
-                # if they can take the surplus (offered regeneration less traction; line
-                # losses neglected), else the braking trains at V_max, the WESS at their
-                # charge limits.
-                x_un = x_un.copy()
-                st = st.copy()
-                brake = np.flatnonzero(regen)
-                wch = np.flatnonzero(pc > 0.0)
-                if wch.size and -p.sum() <= pc.sum():
-                    vref = float(self.wess_v_charge[wch].min())
-                    x_un[brake] = vref
-                    st[brake] = brake * 5
-                    x_un[n + wch] = 0.5 * pc[wch] / self.wess_v_charge[wch]
-                    st[n + wch] = (n + wch) * 5 + 3
-                else:
-                    vref = self.v_max
-                    x_un[brake] = 0.5 * p[brake] / self.v_max   # a current inside the band
-                    st[brake] = brake * 5 + 1
-                    x_un[n + wch] = self.v_max
-                    st[n + wch] = (n + wch) * 5 + 4
+                # branch (see _island_start); each further entry tries the other start
+                by_wess = first_wess != (entries % 2 == 1)
+                x_un, st, vref = self._island_start(x_un, st, regen, p, pc, by_wess)
+                entries += 1
             was_island = island
             # an island may have no solution (a deficit that only the blocked rectifiers
             # can supply): after ISLAND_GIVE_UP iterations the rectifier test is made on
-            # the unconverged iterate, and the pass is finished only if it changes nothing
+            # the unconverged iterate; if it changes nothing, the island is restarted
+            # once from its other start, and then the pass is finished
             give_up = ISLAND_GIVE_UP if island and outer + 1 < self.max_outer else None
+            alt = island
             while True:
                 try:
                     x_un, st, v, i, its, vref = newton(
@@ -376,7 +363,12 @@ class Network:
                 unblock = ~conducting & (vsub < self.sub_e - self.tol_v)
                 if settled or block.any() or unblock.any():
                     break
-                give_up = None
+                if alt:
+                    alt = False
+                    by_wess = not by_wess
+                    x_un, st, vref = self._island_start(x_un, st, regen, p, pc, by_wess)
+                else:
+                    give_up = None
             if island:
                 v0b = v0b + vref
                 v0 = v0 + vref
@@ -405,6 +397,37 @@ class Network:
         isub = geff * (self.sub_e - vsub)
         return Snapshot(self, track, x, p, v_lin, i, st % 5, vbus, isub, conducting, soc, dt_s,
                         total_it)
+
+    def _island_start(self, x_un, st, regen, p, pc, by_wess):
+        """Start of the Newton iteration in an island: ``(x, states, V_ref)``.
+
+        Otherwise Newton may find the low-voltage solution where line losses eat the
+        surplus, or run off to infinite voltage, where sum(p/V) vanishes too.  The surplus
+        raises the voltage until the lowest clamp with room holds it: ``by_wess``, the WESS
+        that can charge, clamped at their charge thresholds (first choice when they can
+        take the surplus: offered regeneration less traction, line losses neglected), the
+        braking trains free; else the braking trains clamped at V_max and those WESS at
+        their charge limits.  Near the borderline, where the line losses decide, the first
+        choice may be the wrong one; the caller then tries the other.
+        """
+        n = p.shape[0]
+        x_un = x_un.copy()
+        st = st.copy()
+        brake = np.flatnonzero(regen)
+        wch = np.flatnonzero(pc > 0.0)
+        if by_wess and wch.size:
+            vref = float(self.wess_v_charge[wch].min())
+            x_un[brake] = vref
+            st[brake] = brake * 5
+            x_un[n + wch] = 0.5 * pc[wch] / self.wess_v_charge[wch]
+            st[n + wch] = (n + wch) * 5 + 3
+        else:
+            vref = self.v_max
+            x_un[brake] = 0.5 * p[brake] / self.v_max   # a current inside the band
+            st[brake] = brake * 5 + 1
+            x_un[n + wch] = self.v_max
+            st[n + wch] = (n + wch) * 5 + 4
+        return x_un, st, vref
 
     def _diagnosed(self, e: ConvergenceError, track, x, p) -> ConvergenceError:
         """The error with the element named: ``element`` (index: trains, then WESS),

@@ -172,9 +172,11 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
     has (a deficit: its solution needs a rectifier or a discharging WESS), Newton on
     ``sum(p/V) = 0`` doubles the voltage at every step (``sum(p/V)`` vanishes at infinity
     too).  When ``V_ref`` passes ``v_high`` (above every source voltage: no solution is
-    there) the free voltages restart once at ``v_low`` (just below the lowest no-load
-    voltage): where a real deficit collapses the voltage, so that a WESS at its charge
-    limit falls back to its threshold and the rectifier test sees buses below E.  A second
+    there) the iteration restarts once with every element free at ``v_low`` (just below
+    the lowest no-load voltage, in the state that voltage implies): where a real deficit
+    collapses the voltage, so that braking trains let go of their clamp, a WESS at its
+    charge limit falls back to its threshold, and the rectifier test sees buses below E.
+    A second
     time, with ``give_up``, :class:`_NoSolution` is raised with that low iterate.
 
     ``el`` holds the per-element arrays (see :func:`element_tables`).  Raises
@@ -293,8 +295,13 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
             step *= 0.5
         x, v, i, di, r, clamped, rn, ssum, vref = xt, vt, it_, dit, rt, clt, rnt, st_, vreft
         if island and vref > island_band[1]:
-            x = np.where(clamped, x, island_band[0])
-            vref = island_band[0]
+            # restart every element free at v_low, in the state that voltage implies
+            vlo = island_band[0]
+            k5 = np.arange(n) * 5
+            st = np.where(trac, k5 + 2, k5 + np.where(vlo < hi_tab[k5], 0,
+                                                      np.where(vlo > lo_tab[k5 + 4], 4, 2)))
+            x = np.full(n, vlo)
+            vref = vlo
             v, i, di, r, clamped, rn, ssum = ev(x, vref)
             if restarted and give_up is not None:
                 raise _NoSolution(x, st, v, i, it, vref)
