@@ -582,8 +582,9 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
         vref = vreft
         rn = rnt
         s = st_
-        if island and vref > island_hi:
-            # a deficit island runs off to infinite voltage: restart low (power.solver)
+        if island and vref > island_hi and s > 0.0:
+            # a deficit island (sum I > 0) runs off to infinite voltage: restart low
+            # (see power.solver.newton)
             for k in range(n):
                 x[k] = island_lo
                 if kind[k] == 0:

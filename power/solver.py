@@ -172,7 +172,8 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
     has (a deficit: its solution needs a rectifier or a discharging WESS), Newton on
     ``sum(p/V) = 0`` doubles the voltage at every step (``sum(p/V)`` vanishes at infinity
     too).  When ``V_ref`` passes ``v_high`` (above every source voltage: no solution is
-    there) the iteration restarts once with every element free at ``v_low`` (just below
+    there) with a deficit (``sum(I) > 0``; a surplus is caught by the clamps as the
+    voltage rises) the iteration restarts once with every element free at ``v_low`` (just below
     the lowest no-load voltage, in the state that voltage implies): where a real deficit
     collapses the voltage, so that braking trains let go of their clamp, a WESS at its
     charge limit falls back to its threshold, and the rectifier test sees buses below E.
@@ -294,7 +295,7 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
                 break
             step *= 0.5
         x, v, i, di, r, clamped, rn, ssum, vref = xt, vt, it_, dit, rt, clt, rnt, st_, vreft
-        if island and vref > island_band[1]:
+        if island and vref > island_band[1] and ssum > 0.0:
             # restart every element free at v_low, in the state that voltage implies
             vlo = island_band[0]
             k5 = np.arange(n) * 5
