@@ -19,6 +19,7 @@ V_FLOOR = 1.0
 SAFE_AFTER = 8   # active-set updates before the one-at-a-time mode
 ISLAND_GIVE_UP = 40      # see power.solver.ISLAND_GIVE_UP
 MERIT_KCL_OHM = 1.0      # see power.solver.MERIT_KCL_OHM
+RELEASE_TOL_V = 1.0      # see power.solver.RELEASE_TOL_V
 CLAMP_DROOP_OHM = 1e-6   # see power.solver.CLAMP_DROOP_OHM
 
 
@@ -506,7 +507,7 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
                     x[k] = i[k]
                     st[k] = ns_
                     changed = True
-        if best >= 0 and not (safe and changed):
+        if best >= 0 and not (safe and changed) and (rn <= RELEASE_TOL_V or not island):
             x[best] = v[best]
             st[best] = best_ns
             changed = True

@@ -56,6 +56,12 @@ INF = np.inf
 V_FLOOR = 1.0          # [V] voltages are kept above this inside the iteration (p/V)
 ISLAND_GIVE_UP = 40    # Newton iterations of an island pass before its rectifiers are
                        # tested on the unconverged iterate (the island may need them)
+# In an island a clamp is released only at iterates with max|R| <= RELEASE_TOL_V [V]:
+# there a WESS released to its charge limit on the first, unconverged iterate (its
+# current overshooting) can only come back if the voltage falls below its threshold,
+# which braking trains clamped at 900 V prevent (a surplus equal to the WESS limit to
+# within the line losses cycled for ever).  Clamps are still added at every iterate.
+RELEASE_TOL_V = 1.0
 SAFE_AFTER = 8         # active-set updates before the one-at-a-time mode
 # Weight [Ohm] of an island's KCL residual sum(I) [A] in the line search's merit.  The
 # convergence test weights it by 1000 Ohm (|sum I| <= 1e-11 A), but in the merit such a
@@ -229,7 +235,8 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
             if rel.any():
                 ex = np.where(rel, np.where(up, q - hi_tab[st], lo_tab[st] - q), -np.inf)
                 rel[:] = False
-                rel[int(ex.argmax())] = True
+                if rn <= RELEASE_TOL_V or not island:     # (see RELEASE_TOL_V)
+                    rel[int(ex.argmax())] = True
                 keep = ~clamped | rel
                 up &= keep
                 down &= keep
