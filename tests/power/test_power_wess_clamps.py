@@ -83,6 +83,24 @@ def test_braking_train_5_m_from_a_power_limited_wess_converges(backend):
     assert 0.80e6 < res.burnt_w[0] < 0.82e6
 
 
+def test_surplus_equal_to_the_wess_limit_within_the_line_losses(backend):
+    """Braking 5.06 MW 1 m from the WESS, motoring 2.60 MW 426 m away: the surplus less
+    the line losses (75 kW) is 2.383 MW, just under the 2.4 MW limit, so the WESS holds
+    its threshold and nothing is burnt.  (Released to its limit on an unconverged
+    iterate, the WESS could not come back and the active set cycled.)"""
+    net = _net(backend, 15300.0)
+    soc, dt = 0.1001, 0.5
+    res = net.solve(np.array([0, 1]), np.array([14873.427616299345, 15299.011509993268]),
+                    np.array([2602248.326283896, -5060076.810522857]), np.array([soc]), dt)
+    _check(net, res, soc, dt)
+    assert not res.substation_conducting.any()
+    assert res.regen_burnt_w == pytest.approx(0.0, abs=1e-6)
+    assert res.wess_voltage_v[0] == pytest.approx(V_CH + DROOP * res.current_a[-1], abs=1e-9)
+    assert res.wess_power_w[0] == pytest.approx(5060076.810522857 - 2602248.326283896
+                                                - res.line_loss_w, rel=1e-9)
+    assert 2.37e6 < res.wess_power_w[0] < 2.4e6
+
+
 @pytest.mark.parametrize("site", [16576.2, 15300.0])   # beside a substation / mid-section
 def test_one_train_at_any_distance_from_a_wess(backend, site):
     """A braking or an accelerating train 0-500 m either side of a WESS, both tracks,
@@ -152,3 +170,24 @@ def test_backends_agree_beside_a_wess():
         ra, rb = a.solve(tr, x, p, soc, 1.0), b.solve(tr, x, p, soc, 1.0)
         np.testing.assert_allclose(ra.train_voltage_v, rb.train_voltage_v, atol=1e-8)
         np.testing.assert_allclose(ra.wess_power_w, rb.wess_power_w, atol=1e-3)
+
+
+def test_braking_train_far_from_three_wess_charges_the_nearest(backend):
+    """One braking train near St. Albans with the three example WESS 6-19 km away: the
+    nearest (Valley Stream) holds 860 V and takes what 40 V across 5.7 km of rail can
+    carry (~0.56 MW); the train holds 900 V and burns the rest.  (A restart of the
+    island at low voltage, meant for a deficit, once threw this surplus case away.)"""
+    from power import load_network_with_wess
+    cfg = load_network_with_wess("data/networks/babylon.yaml",
+                                 "data/networks/babylon_wess_example.yaml")
+    net = build_network(cfg, backend=backend)
+    res = net.solve(np.array([1]), np.array([5694.7176232]), np.array([-2713171.70272871]),
+                    None, 1.0)
+    check_invariants(res).assert_ok(RTOL)
+    assert res.max_train_voltage_v <= V_MAX + 1e-7
+    assert res.regen_clamped[0]
+    assert res.wess_voltage_v[0] == pytest.approx(V_CH + DROOP * res.current_a[1], abs=1e-9)
+    assert 0.5e6 < res.wess_power_w[0] < 0.6e6
+    assert res.wess_power_w[1:].sum() < 1e3             # beyond it, (almost) no current
+    assert res.regen_burnt_w + res.wess_power_w.sum() + res.line_loss_w == pytest.approx(
+        2713171.70272871, rel=1e-9)
