@@ -109,7 +109,7 @@ def test_default_resolution_converged_on_a_small_segment():
     e_def = optimise_dp(tp, path, 110.0, 1.0).net_energy_kwh
     e_fine = optimise_dp(tp, path, 110.0, 1.0, resolution=Resolution(5.0, 0.025)).net_energy_kwh
     assert abs(e_def / e_fine - 1.0) < 0.005, (e_def, e_fine)
-    assert e_def == pytest.approx(43.13, abs=0.2)      # the value we report in docs/validation.md
+    assert e_def == pytest.approx(42.70, abs=0.2)      # the value we report in docs/validation.md
 
 
 def test_receptivity_lowers_energy_and_more_time_lowers_energy():

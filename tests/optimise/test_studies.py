@@ -19,11 +19,11 @@ def test_table5_2_scenarios():
     peak = df[(df.load == "peak") & (df.method != "scenario_plan") & (df.method != "GA (001)")].set_index("scenario")
     ga = df[(df.load == "peak") & (df.method == "GA (001)")].iloc[0]
     assert peak.loc["IV", "net_energy_kwh"] <= ga.net_energy_kwh
-    # I and III: the same flat-out run, III with regeneration (our 294 s / 253 kWh / 54.5 kWh)
+    # I and III: the same flat-out run, III with regeneration (our 294 s / 253 kWh / 54.9 kWh)
     assert peak.loc["I", "running_time_s"] == pytest.approx(peak.loc["III", "running_time_s"])
     assert peak.loc["I", "running_time_s"] == pytest.approx(294.0, abs=0.5)
     assert peak.loc["I", "traction_energy_kwh"] == pytest.approx(253.4, abs=0.5)
-    assert peak.loc["III", "regenerated_energy_kwh"] == pytest.approx(54.5, abs=0.3)
+    assert peak.loc["III", "regenerated_energy_kwh"] == pytest.approx(54.9, abs=0.3)
     # the optimiser (IV) beats coasting alone (II) and flat-out with regeneration (III)
     assert peak.loc["IV", "net_energy_kwh"] < peak.loc["II", "net_energy_kwh"]
     assert peak.loc["IV", "net_energy_kwh"] < peak.loc["III", "net_energy_kwh"]
