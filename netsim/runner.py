@@ -40,6 +40,9 @@ class RunConfig:
     year: int = 2022
     progress: bool = False
     record_series: bool = True
+    plans: str = "optimal"                    # optimal (DP, cached) | coasting (kernel only)
+    plan_receptivity: float | None = None     # None: 1 with the ideal supply, 0.2 with the network
+    plan_cache_dir: str | None = None         # None: ~/.cache/netsim/plans
     planner: Any = None
 
 
@@ -81,6 +84,28 @@ def make_supply(cfg: RunConfig, line: Line):
         from netsim.coupling import NetworkSupply
         return NetworkSupply.from_files(cfg.network, cfg.wess, line)
     raise InputError(f"unknown supply '{cfg.supply}' (expected ideal or network)", where="--supply")
+
+
+# Receptivity the optimal plans assume with the network: the share of regeneration the
+# Babylon network without storage took on the simulated 2022 weekday (0.20; 0.13 at weekends).
+NETWORK_PLAN_RECEPTIVITY = 0.2
+BUNDLED_PLANS = DATA_DIR / "plans"
+
+
+def make_planner(cfg: RunConfig, line: Line):
+    from netsim.simulation import CoastingPlanner, OptimalPlanner
+    if cfg.plans == "coasting":
+        return CoastingPlanner(cfg.tick_s)
+    if cfg.plans != "optimal":
+        raise InputError(f"unknown plans '{cfg.plans}' (expected optimal or coasting)", where="--plans")
+    rec = cfg.plan_receptivity
+    if rec is None:
+        rec = 1.0 if cfg.supply == "ideal" else NETWORK_PLAN_RECEPTIVITY
+    if not 0.0 <= rec <= 1.0:
+        raise InputError("must be between 0 and 1", where="--plan-receptivity")
+    cache = Path(cfg.plan_cache_dir) if cfg.plan_cache_dir else Path.home() / ".cache" / "netsim" / "plans"
+    return OptimalPlanner(cfg.tick_s, line.name, rec, cache_dir=cache, read_dirs=(BUNDLED_PLANS,),
+                          progress=cfg.progress)
 
 
 def check_day_balance(day: DayResult, tick_s: float) -> float:
@@ -138,7 +163,7 @@ def run_timetable(cfg: RunConfig) -> RunResult:
         book.get(trip.vehicle, trip.load)
     supply = make_supply(cfg, line)
     days: dict[str, DayResult] = {}
-    planner = cfg.planner
+    planner = cfg.planner or make_planner(cfg, line)
     for service in cfg.services:
         trips = list(tt.by_service(service))
         if not trips:

@@ -26,6 +26,13 @@ def register(sub) -> None:
     p.add_argument("--wess", help="WESS YAML added to the network")
     p.add_argument("--tariff", help="tariff YAML for energy cost")
     p.add_argument("--dt-s", type=float, default=1.0, help="tick [s] (default 1)")
+    p.add_argument("--plans", choices=("optimal", "coasting"), default="optimal",
+                   help="optimal: energy-optimal DP plans for the scheduled times (cached); "
+                        "coasting: the kernel's own coasting to the scheduled time")
+    p.add_argument("--plan-receptivity", type=float,
+                   help="share of regeneration the optimal plans count as useful "
+                        "(default 1 with the ideal supply, 0.2 with the network)")
+    p.add_argument("--plan-cache", help="directory for computed plans (default ~/.cache/netsim/plans)")
     p.add_argument("--no-series", action="store_true", help="do not write the per-tick time series")
     p.add_argument("--out", default="out/run", help="output directory (default out/run)")
     p.set_defaults(func=_run)
@@ -35,7 +42,9 @@ def _run(args) -> int:
     cfg = RunConfig(timetable=args.timetable, line=args.line, vehicle=args.vehicle,
                     services=DAY_TYPES if args.service == "all" else (args.service,),
                     supply=args.supply, network=args.network, wess=args.wess, tariff=args.tariff,
-                    tick_s=args.dt_s, progress=True, record_series=not args.no_series)
+                    tick_s=args.dt_s, progress=True, record_series=not args.no_series,
+                    plans=args.plans, plan_receptivity=args.plan_receptivity,
+                    plan_cache_dir=args.plan_cache)
     print(f"netsim run {args.timetable}: {', '.join(cfg.services)}, {cfg.supply} supply, "
           f"tick {cfg.tick_s:g} s", file=sys.stderr)
     res = run_timetable(cfg)

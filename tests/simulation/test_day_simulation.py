@@ -150,3 +150,26 @@ def test_run_cli_bad_timetable_exits_2(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "XYZ" in err and "Traceback" not in err
     assert not (tmp_path / "o" / "summary.json").exists()
+
+
+def test_optimal_plans_are_cached_and_no_worse_than_coasting(line, m7, tmp_path):
+    from netsim.simulation import OptimalPlanner
+    tt = load_timetable("timetables/two_train_follow.csv", line)
+    trips = [t for t in tt.trips if t.trip_id == "FOLLOW-1"]     # 510 s for a 468 s run
+    planner = OptimalPlanner(1.0, line.name, 1.0, cache_dir=tmp_path / "plans")
+    sim = DaySimulation(line, trips, lambda t: train_params(m7, t.load or "peak"), SimOptions(),
+                        planner=planner, service_id="weekday")
+    opt = sim.run()
+    assert {r["plan"] for r in opt.stop_rows if r["plan"]} == {"optimal"}
+    assert planner.computed == 1 and len(list((tmp_path / "plans").glob("*.json"))) == 1
+    _, coast = simulate(line, m7, trips)
+    net = lambda r: r.summary["traction_energy_kwh"] - r.summary["regenerated_energy_kwh"]  # noqa: E731
+    assert net(opt) <= net(coast) * 1.001
+    for r in opt.stop_rows:
+        if r["arrival_delay_s"] is not None:
+            assert r["arrival_delay_s"] <= 1.0                  # on time at the 1 s tick
+    # a second planner finds the plans on disk and computes nothing
+    again = OptimalPlanner(1.0, line.name, 1.0, cache_dir=tmp_path / "plans")
+    DaySimulation(line, trips, lambda t: train_params(m7, t.load or "peak"), SimOptions(),
+                  planner=again, service_id="weekday").run()
+    assert again.computed == 0
