@@ -475,30 +475,40 @@ def print_network(s: dict[str, Any]) -> None:
         print(f"{name:<26} {a:>17,.0f} {bs:>12} {gap:>8}")
 
 
-def _plot_network(path: Path, inp, res) -> None:
+def _plot_network(path: Path, inp, res, window_h: tuple[float, float] = (7.0, 9.0)) -> None:
+    """Top: per candidate and day, the burnt regeneration it could reach (alone) and what the
+    chosen store captures [kWh/day]. Bottom: the chosen stores' SoC over a morning window."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     days = inp.days
-    fig, axes = plt.subplots(2, len(days), figsize=(6.0 * len(days), 6.4), dpi=100, squeeze=False)
+    names = [c.name for c in inp.candidates]
+    fig, axes = plt.subplots(2, len(days), figsize=(6.4 * len(days), 7.0), dpi=100, squeeze=False)
     for j, d in enumerate(days):
-        hours = (d.t0_s + np.arange(d.n_steps + 1) * d.step_s) / 3600.0
         ax = axes[0, j]
-        ax.fill_between(hours[:-1], d.burnt_kwh_per_step * 3600 / d.step_s / 1e3, step="post",
-                        color="0.8", label="burnt without WESS (line)")
-        for name, ch in res.charge_series[d.day_type].items():
-            ax.step(hours[:-1], ch * 3600 / d.step_s / 1e3, where="post", lw=0.8, label=f"captured {name}")
-        ax.set_title(f"{d.day_type}: regeneration burnt and captured")
-        ax.set_ylabel("power [MW, step mean]")
-        ax.legend(fontsize=7, loc="upper right")
+        reach = np.bincount(d.ch_site, weights=d.ch_cap_kwh, minlength=len(names))
+        got = {s.name: s.captured_kwh_per_day.get(d.day_type, 0.0) for s in res.sites}
+        x = np.arange(len(names))
+        ax.bar(x - 0.2, reach, 0.4, color="0.75", label="burnt within reach (each site alone)")
+        ax.bar(x + 0.2, [got.get(n, 0.0) for n in names], 0.4, color="tab:green",
+               label="captured by the chosen store")
+        ax.set_xticks(x)
+        ax.set_xticklabels(names, rotation=45, ha="right", fontsize=8)
+        ax.set_ylabel("regeneration [kWh/day]")
+        ax.set_title(f"{d.day_type}: {d.burnt_kwh_per_step.sum():,.0f} kWh burnt without WESS")
+        ax.legend(fontsize=8)
         ax = axes[1, j]
+        hours = (d.t0_s + np.arange(d.n_steps + 1) * d.step_s) / 3600.0
+        sel = (hours >= window_h[0]) & (hours <= window_h[1])
         for name, soc in res.soc_series[d.day_type].items():
-            ax.step(hours, soc, where="post", lw=0.8, label=name)
+            ax.step(hours[sel], soc[sel], where="post", lw=0.9, label=name)
         ax.set_xlabel("time of day [h]")
         ax.set_ylabel("state of charge [kWh]")
+        ax.set_title(f"SoC of the chosen stores, {window_h[0]:g}-{window_h[1]:g} h "
+                     f"({d.step_s:g} s steps)")
         if res.soc_series[d.day_type]:
-            ax.legend(fontsize=7, loc="upper right")
+            ax.legend(fontsize=7, loc="upper right", ncol=2)
     fig.tight_layout()
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".png")
     os.close(fd)
