@@ -74,7 +74,7 @@ import numpy as np
 import pyomo.environ as pyo
 from pydantic import Field
 
-from netsim.calendar import DAY_TYPES, dates_of_year, service_day_type
+from netsim.calendar import dates_of_year, service_day_type
 from netsim.errors import InputError
 from netsim.paths import resolve_data_file
 from netsim.schema import Strict, load_model
