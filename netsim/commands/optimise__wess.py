@@ -210,9 +210,7 @@ def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
 
 
 def _plot(path: Path, rows: list[dict[str, Any]], best_n: int | None) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from netsim.report import plt, save_figure
 
     ok = [r for r in rows if r["net_benefit_usd_per_year"] is not None]
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=110)
@@ -230,11 +228,7 @@ def _plot(path: Path, rows: list[dict[str, Any]], best_n: int | None) -> None:
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".png")
-    os.close(fd)
-    fig.savefig(tmp, format="png")
-    plt.close(fig)
-    os.replace(tmp, path)
+    save_figure(fig, path)
 
 
 def _print(best, rows, outcome) -> None:
@@ -478,9 +472,7 @@ def print_network(s: dict[str, Any]) -> None:
 def _plot_network(path: Path, inp, res, window_h: tuple[float, float] = (7.0, 9.0)) -> None:
     """Top: per candidate and day, the burnt regeneration it could reach (alone) and what the
     chosen store captures [kWh/day]. Bottom: the chosen stores' SoC over a morning window."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from netsim.report import plt, save_figure
 
     days = inp.days
     names = [c.name for c in inp.candidates]
@@ -510,8 +502,4 @@ def _plot_network(path: Path, inp, res, window_h: tuple[float, float] = (7.0, 9.
         if res.soc_series[d.day_type]:
             ax.legend(fontsize=7, loc="upper right", ncol=2)
     fig.tight_layout()
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".png")
-    os.close(fd)
-    fig.savefig(tmp, format="png")
-    plt.close(fig)
-    os.replace(tmp, path)
+    save_figure(fig, path)
