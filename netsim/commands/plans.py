@@ -1,0 +1,38 @@
+"""``netsim plans TIMETABLE``: compute the optimal plans a timetable needs, ahead of runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from netsim.paths import DATA_DIR
+
+
+def register(sub) -> None:
+    p = sub.add_parser("plans", help="compute and cache the optimal driving plans of a timetable")
+    p.add_argument("timetable")
+    p.add_argument("--line", default=str(DATA_DIR / "lines" / "babylon.yaml"))
+    p.add_argument("--vehicle", default=str(DATA_DIR / "vehicles" / "m7_10car.yaml"))
+    p.add_argument("--receptivity", type=float, action="append",
+                   help="receptivity the plans assume (repeatable; default: 0.2 and 1, the "
+                        "defaults of netsim run with the network and the ideal supply)")
+    p.add_argument("--out", default=str(Path.home() / ".cache" / "netsim" / "plans"),
+                   help="cache directory (default ~/.cache/netsim/plans; data/plans is the bundled one)")
+    p.set_defaults(func=_run)
+
+
+def _run(args) -> int:
+    from netsim.errors import InputError
+    from netsim.line import load_line
+    from netsim.paths import resolve_data_file
+    from netsim.plancache import build
+    from netsim.runner import NETWORK_PLAN_RECEPTIVITY, VehicleBook
+    from netsim.timetable import load_timetable
+    recs = args.receptivity or [NETWORK_PLAN_RECEPTIVITY, 1.0]
+    for r in recs:
+        if not 0.0 <= r <= 1.0:
+            raise InputError("must be between 0 and 1", where="--receptivity")
+    line = load_line(resolve_data_file(args.line, "lines"))
+    tt = load_timetable(args.timetable, line)
+    n = build(tt, line, VehicleBook(args.vehicle), recs, Path(args.out))
+    print(f"{n} plans computed into {args.out}")
+    return 0
