@@ -453,6 +453,7 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
     its = 0
     n_changes = 0
     restarted = False
+    stepped = False
     while True:
         changed = False
         # fast mode: update every element's state at every iterate; after SAFE_AFTER
@@ -584,8 +585,27 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
         rn = rnt
         s = st_
         if island and vref > island_hi and s > 0.0:
-            # a deficit island (sum I > 0) runs off to infinite voltage: restart low
+            # a deficit island (sum I > 0) runs off to infinite voltage: first step the
+            # WESS at their charge limit back onto their thresholds, then restart low
             # (see power.solver.newton)
+            if not stepped:
+                vhold = np.inf
+                for k in range(n):
+                    if kind[k] == 1 and st[k] == 4 and vb[k] < vhold:
+                        vhold = vb[k]
+                if vhold < np.inf:
+                    stepped = True
+                    for k in range(n):
+                        if kind[k] == 1 and st[k] == 4:
+                            st[k] = 3
+                            x[k] = i[k]
+                        elif not (st[k] == 1 or st[k] == 3):
+                            x[k] = vhold
+                    vref = vhold
+                    rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0,
+                                      z, v, i, di, r, island, vref, iscale)
+                    n_changes = 0
+                    continue
             for k in range(n):
                 x[k] = island_lo
                 if kind[k] == 0:

@@ -218,6 +218,7 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
     history = []
     n_changes = 0
     restarted = False
+    stepped = False
     while True:
         changed = False
         # fast mode: update every element's state at every iterate; after SAFE_AFTER
@@ -303,9 +304,25 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
             step *= 0.5
         x, v, i, di, r, clamped, rn, ssum, vref = xt, vt, it_, dit, rt, clt, rnt, st_, vreft
         if island and vref > island_band[1] and ssum > 0.0:
+            k5 = np.arange(n) * 5
+            at_limit = ~trac & (st - k5 == 4)
+            if not stepped and at_limit.any():
+                # first, step the WESS at their charge limit back onto their thresholds
+                # (clamped, from their present currents), free elements at the lowest
+                # of those thresholds: a small deficit (line losses just above the
+                # surplus left after a WESS limit) is taken up by a WESS charging a
+                # little less, which the all-free restart below (the WESS idle at
+                # v_low) would never find
+                stepped = True
+                vhold = float(lo_tab[st[at_limit]].min())      # lowest such threshold
+                st = np.where(at_limit, st - 1, st)
+                x = np.where(at_limit, i, np.where(clamped_tab[st], x, vhold))
+                vref = vhold
+                v, i, di, r, clamped, rn, ssum = ev(x, vref)
+                n_changes = 0
+                continue
             # restart every element free at v_low, in the state that voltage implies
             vlo = island_band[0]
-            k5 = np.arange(n) * 5
             st = np.where(trac, k5 + 2, k5 + np.where(vlo < hi_tab[k5], 0,
                                                       np.where(vlo > lo_tab[k5 + 4], 4, 2)))
             x = np.full(n, vlo)
