@@ -20,6 +20,7 @@ SAFE_AFTER = 8   # active-set updates before the one-at-a-time mode
 ISLAND_GIVE_UP = 40      # see power.solver.ISLAND_GIVE_UP
 MERIT_KCL_OHM = 1.0      # see power.solver.MERIT_KCL_OHM
 RELEASE_TOL_V = 1.0      # see power.solver.RELEASE_TOL_V
+STEP_DOWN_AFTER = 16     # see power.solver.STEP_DOWN_AFTER
 CLAMP_DROOP_OHM = 1e-6   # see power.solver.CLAMP_DROOP_OHM
 
 
@@ -465,6 +466,7 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
         best = -1
         best_ex = 0.0
         best_ns = 0
+        best_down = False
         for k in range(n):
             if kind[k] == 0 or (safe and (changed or rn > tol_v)):
                 continue
@@ -500,7 +502,13 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
                     ex = q - phi[k]
             if ns_ != sk:
                 if sk == 1 or sk == 3:
-                    if ex > best_ex:
+                    # over-suppliers (released down) before over-absorbers (up), see
+                    # RELEASE ORDER in power.solver
+                    down = ns_ < sk and not island
+                    if down and not best_down:
+                        best_ex = 0.0
+                    if (down or not best_down) and ex > best_ex:
+                        best_down = down
                         best_ex = ex
                         best = k
                         best_ns = ns_
@@ -584,28 +592,30 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
         vref = vreft
         rn = rnt
         s = st_
-        if island and vref > island_hi and s > 0.0:
-            # a deficit island (sum I > 0) runs off to infinite voltage: first step the
-            # WESS at their charge limit back onto their thresholds, then restart low
-            # (see power.solver.newton)
-            if not stepped:
-                vhold = np.inf
+        runaway = island and vref > island_hi and s > 0.0
+        if island and (not stepped) and (runaway or n_changes >= STEP_DOWN_AFTER):
+            # a deficit island (sum I > 0) running off to infinite voltage, or an island
+            # active set still cycling: once per pass, step the WESS at their charge limit
+            # back onto their thresholds (see power.solver.STEP_DOWN_AFTER)
+            vhold = np.inf
+            for k in range(n):
+                if kind[k] == 1 and st[k] == 4 and vb[k] < vhold:
+                    vhold = vb[k]
+            if vhold < np.inf:
+                stepped = True
                 for k in range(n):
-                    if kind[k] == 1 and st[k] == 4 and vb[k] < vhold:
-                        vhold = vb[k]
-                if vhold < np.inf:
-                    stepped = True
-                    for k in range(n):
-                        if kind[k] == 1 and st[k] == 4:
-                            st[k] = 3
-                            x[k] = i[k]
-                        elif not (st[k] == 1 or st[k] == 3):
-                            x[k] = vhold
-                    vref = vhold
-                    rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0,
-                                      z, v, i, di, r, island, vref, iscale)
-                    n_changes = 0
-                    continue
+                    if kind[k] == 1 and st[k] == 4:
+                        st[k] = 3
+                        x[k] = i[k]
+                    elif not (st[k] == 1 or st[k] == 3):
+                        x[k] = vhold
+                vref = vhold
+                rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0,
+                                  z, v, i, di, r, island, vref, iscale)
+                n_changes = 0
+                continue
+        if runaway:
+            # then restart low (see power.solver.newton)
             for k in range(n):
                 x[k] = island_lo
                 if kind[k] == 0:

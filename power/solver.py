@@ -62,6 +62,24 @@ ISLAND_GIVE_UP = 40    # Newton iterations of an island pass before its rectifie
 # which braking trains clamped at 900 V prevent (a surplus equal to the WESS limit to
 # within the line losses cycled for ever).  Clamps are still added at every iterate.
 RELEASE_TOL_V = 1.0
+# Release order (RELEASE ORDER): of the clamps to release, those supplying more than they can (a braking train asked to
+# inject more than it offers, a WESS at its charge threshold discharging, one at its
+# discharge threshold beyond its limit: released to a fixed source or to idle) go before
+# those absorbing more than they can (a WESS at its charge threshold beyond its limit:
+# released to a fixed load, which the network may be unable to feed).  Two clamps that
+# fight (a braking train at 900 V metres from a WESS holding 860 V) are an over-supplier
+# and an over-absorber; releasing the absorber first to its limit left a constant-power
+# load with no solution (the Newton iterate collapsed) or a WESS that could not come back.
+# An island whose iterate runs off with a small deficit, or whose active set still cycles
+# after STEP_DOWN_AFTER updates, first steps the WESS at their charge limit back onto their
+# thresholds (once per pass).  The surplus left after a WESS limit can be about the line
+# losses; then the island level floats high with every other element idle (above other
+# WESS thresholds, which clamped would have to discharge) or runs off, and the solution,
+# a WESS charging a little below its limit, is reached only if that WESS comes back to its
+# threshold, which its voltage (held high by the floating level) never allows.  The
+# all-free restart at v_low (below) leaves the WESS idle and cycled with the WESS-clamped
+# island start (weekday 22585 s with three.yaml).
+STEP_DOWN_AFTER = 16
 SAFE_AFTER = 8         # active-set updates before the one-at-a-time mode
 # Weight [Ohm] of an island's KCL residual sum(I) [A] in the line search's merit.  The
 # convergence test weights it by 1000 Ohm (|sum I| <= 1e-11 A), but in the merit such a
@@ -235,6 +253,9 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
             rel = clamped & (up | down)
             if rel.any():
                 ex = np.where(rel, np.where(up, q - hi_tab[st], lo_tab[st] - q), -np.inf)
+                if not island and (rel & down).any():
+                    # over-suppliers first (see RELEASE ORDER above)
+                    ex = np.where(down, ex, -np.inf)
                 rel[:] = False
                 if rn <= RELEASE_TOL_V or not island:     # (see RELEASE_TOL_V)
                     rel[int(ex.argmax())] = True
@@ -303,16 +324,14 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
                 break
             step *= 0.5
         x, v, i, di, r, clamped, rn, ssum, vref = xt, vt, it_, dit, rt, clt, rnt, st_, vreft
-        if island and vref > island_band[1] and ssum > 0.0:
+        runaway = island and vref > island_band[1] and ssum > 0.0
+        if island and not stepped and (runaway or n_changes >= STEP_DOWN_AFTER):
             k5 = np.arange(n) * 5
             at_limit = ~trac & (st - k5 == 4)
-            if not stepped and at_limit.any():
-                # first, step the WESS at their charge limit back onto their thresholds
-                # (clamped, from their present currents), free elements at the lowest
-                # of those thresholds: a small deficit (line losses just above the
-                # surplus left after a WESS limit) is taken up by a WESS charging a
-                # little less, which the all-free restart below (the WESS idle at
-                # v_low) would never find
+            if at_limit.any():
+                # once per pass, step the WESS at their charge limit back onto their
+                # thresholds (clamped, from their present currents), free elements at
+                # the lowest of those thresholds (see STEP_DOWN_AFTER)
                 stepped = True
                 vhold = float(lo_tab[st[at_limit]].min())      # lowest such threshold
                 st = np.where(at_limit, st - 1, st)
@@ -321,6 +340,8 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
                 v, i, di, r, clamped, rn, ssum = ev(x, vref)
                 n_changes = 0
                 continue
+        if runaway:
+            k5 = np.arange(n) * 5
             # restart every element free at v_low, in the state that voltage implies
             vlo = island_band[0]
             st = np.where(trac, k5 + 2, k5 + np.where(vlo < hi_tab[k5], 0,
