@@ -20,7 +20,7 @@ SAFE_AFTER = 8   # active-set updates before the one-at-a-time mode
 ISLAND_GIVE_UP = 40      # see power.solver.ISLAND_GIVE_UP
 MERIT_KCL_OHM = 1.0      # see power.solver.MERIT_KCL_OHM
 RELEASE_TOL_V = 1.0      # see power.solver.RELEASE_TOL_V
-STEP_DOWN_AFTER = 16     # see power.solver.STEP_DOWN_AFTER
+STEP_DOWN_AFTER = 10     # see power.solver.STEP_DOWN_AFTER
 CLAMP_DROOP_OHM = 1e-6   # see power.solver.CLAMP_DROOP_OHM
 
 

@@ -79,7 +79,7 @@ RELEASE_TOL_V = 1.0
 # threshold, which its voltage (held high by the floating level) never allows.  The
 # all-free restart at v_low (below) leaves the WESS idle and cycled with the WESS-clamped
 # island start (weekday 22585 s with three.yaml).
-STEP_DOWN_AFTER = 16
+STEP_DOWN_AFTER = 10
 SAFE_AFTER = 8         # active-set updates before the one-at-a-time mode
 # Weight [Ohm] of an island's KCL residual sum(I) [A] in the line search's merit.  The
 # convergence test weights it by 1000 Ohm (|sum I| <= 1e-11 A), but in the merit such a
