@@ -17,6 +17,13 @@ from netsim import __version__
 from netsim.errors import InputError
 
 
+GROUP_HELP = {
+    "line": "generate line files (Kim & Chien's parabolic alignments)",
+    "optimise": "energy-optimal speed profiles; WESS siting and sizing",
+    "timetable": "convert timetables (GTFS to netsim's format)",
+}
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # argparse exits 2 too; keep it one line
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -38,7 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
             continue
         group = name.split("__", 1)[0]
         if group not in groups:
-            gp = sub.add_parser(group, help=f"{group} sub-commands")
+            gp = sub.add_parser(group, help=GROUP_HELP.get(group, f"{group} sub-commands"))
             groups[group] = gp.add_subparsers(dest=f"{group}_command", metavar="SUBCOMMAND",
                                               parser_class=_Parser)
         mod.register(groups[group])
