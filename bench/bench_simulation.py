@@ -15,7 +15,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from netsim.line import load_line  # noqa: E402
 from netsim.runner import RunConfig, VehicleBook, make_planner, make_supply  # noqa: E402
-from netsim.simulation import CoastingPlanner, DaySimulation, SimOptions  # noqa: E402
+from netsim.simulation import DaySimulation, SimOptions  # noqa: E402
 from netsim.timetable import load_timetable  # noqa: E402
 
 

@@ -23,7 +23,6 @@ delivered; the larger relative error is ``energy_balance_error``.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -83,7 +82,6 @@ class NetworkSupply:
         self.wess_names = [w.name for w in self.cfg.wess]
         self._nsub = nsub
         self._last = None
-        self._dt = None
         self.burn_t: list[float] = []
         self.burn_x: list[float] = []
         self.burn_track: list[int] = []
@@ -122,7 +120,7 @@ class NetworkSupply:
             tr.voltage_v = float(v[k])
 
     def restep_needed(self, trains) -> list:
-        trains_, snap, t, dt, p = self._last
+        _, snap, t, dt, p = self._last
         terms = snap.ledger_array()
         if terms[4] <= CURTAIL_TOL_W:          # total traction curtailed this tick [W]
             return []

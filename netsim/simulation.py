@@ -23,7 +23,7 @@ import sys
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
-from typing import Any, Callable, Iterable, Protocol
+from typing import Any, Callable, Protocol
 
 import numpy as np
 import simpy
@@ -201,7 +201,6 @@ class TrainOnLine:
         blocks = [b for b in sim.blocks[self.track] if b.end_m > lo + 1e-6 and b.start_m < hi - 1e-6]
         self.route = blocks if self.direction > 0 else blocks[::-1]
         self.granted: list[tuple[Block, Any]] = []     # held blocks, in route order
-        self.n_granted_total = 0
         self.run: SegmentRun | None = None
         self.seg = -1
         self.seg_origin_m = self.chain[0]
@@ -210,8 +209,6 @@ class TrainOnLine:
         self.power_cap_w: float | None = None
         self.voltage_v = float("nan")
         self.tick_power_w = 0.0          # tick-average electrical power (+ draw, - regen)
-        self.tick_regen_w = 0.0
-        self.tick_trac_w = 0.0
         self.energy = {"traction_j": 0.0, "regen_j": 0.0, "aux_j": 0.0, "distance_m": 0.0}
         self.first_step_pending = False
         self.done = False
@@ -406,7 +403,7 @@ class DaySimulation:
         tr.done = True
         tr.release_all()
         self.on_line.remove(tr)
-        self._finish(tr)
+        self._finished.append(tr)
 
     def _block_process(self, tr: TrainOnLine):
         for blk in tr.route:
@@ -418,7 +415,6 @@ class DaySimulation:
                 blk.res.release(req)
                 return
             tr.granted.append((blk, req))
-            tr.n_granted_total += 1
             self.trace(tr.trip.trip_id, "block_granted", f"{blk.track}:{blk.index}")
             tr.update_ma()
 
@@ -487,15 +483,13 @@ class DaySimulation:
         run = tr.run
         aux = tr.tp.auxiliary_power_w
         if t < tr.on_line_since - 1e-9:          # joined the line during this interval
-            tr.tick_power_w = tr.tick_trac_w = tr.tick_regen_w = 0.0
+            tr.tick_power_w = 0.0
             return None
         if run is None or run.arrived or tr.arrived_event is None or tr.arrived_event.triggered \
                 or tr.ready_at > t + 1e-9:
             # dwelling (or waiting to depart): auxiliaries only
             tr.energy["aux_j"] += aux * dt
             tr.tick_power_w = aux
-            tr.tick_trac_w = 0.0
-            tr.tick_regen_w = 0.0
             return None
         snap = (run.snapshot(), dict(tr.energy), tr.first_step_pending)
         tt = run.totals
@@ -516,15 +510,10 @@ class DaySimulation:
         tr.energy["regen_j"] += d_rg
         tr.energy["aux_j"] += aux * dt
         tr.energy["distance_m"] += run.s - s0
-        tr.tick_trac_w = d_tr / dt
-        tr.tick_regen_w = d_rg / dt
         tr.tick_power_w = (d_tr - d_rg) / dt + aux
         return snap
 
     # ------------------------------------------------------------------ results
-    def _finish(self, tr: TrainOnLine) -> None:
-        self._finished.append(tr)
-
     def run(self) -> DayResult:
         wall0 = _time.perf_counter()
         env = self.env

@@ -75,7 +75,6 @@ def check_invariants(res, *, v_tol: float = 1e-6) -> InvariantReport:
                 continue
             # chain: busbar a (u = 0) -> nodes -> busbar b (u = L) or open end
             u_prev, v_prev = 0.0, float(vbus[ia])
-            i_from_bus = None
             i_into = []          # current flowing into each node from the a side
             for (uk, vk, _) in nodes:
                 rr = r * (uk - u_prev)

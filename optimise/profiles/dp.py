@@ -473,7 +473,6 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
     ``power`` to its highest speed (the kernel drives at full effort and holds it); a
     non-powering run becomes ``coast`` (the kernel brakes itself for limits and the stop).
     """
-    n = len(sol.regime)
     cls = []
     for k, r in enumerate(sol.regime):
         cls.append("P" if r in ("power", "hold") else "C")

@@ -5,7 +5,7 @@ the electric braking work times the regeneration efficiency."""
 
 import pytest
 
-from netsim.driving import kim_chien_plan, run_profile, scenario_plan
+from netsim.driving import run_profile, scenario_plan
 from netsim.line import load_line
 from netsim.tps import DrivingPlan, SegmentRun
 from netsim.units import G_M_PER_S2, J_PER_KWH

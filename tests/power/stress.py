@@ -104,7 +104,7 @@ def borderline_snapshot(rng, net, wess):
 def check(net, res, soc, dt):
     """Kirchhoff, the train limits and every WESS law of a solved snapshot."""
     check_invariants(res).assert_ok(RTOL)
-    v, i = res.train_voltage_v, res.train_current_a
+    v = res.train_voltage_v
     assert (v <= net.v_max + 1e-7).all(), "train above max voltage"
     assert (res.burnt_w >= -1e-6).all() and (res.curtailed_w >= -1e-6).all()
     pc, pd = net.wess_available(np.asarray(soc, float), dt)

@@ -1,11 +1,9 @@
 """The simulation coupled with the DC network: regeneration shared between trains, burnt,
 or stored; every ledger closes; an impossible demand ends as curtailed traction."""
 
-import numpy as np
 import pytest
 import yaml
 
-from netsim.line import load_line
 from netsim.runner import RunConfig, run_timetable
 
 WESS_RVC = {"schema_version": 1, "replace": True, "wess": [{
