@@ -42,6 +42,7 @@ LEDGER_KEYS = ("substation_j", "substation_loss_j", "line_loss_j", "delivered_j"
 
 class NetworkSupply:
     name = "network"
+    can_restep = True         # a tick whose traction the network cuts is run again
 
     def __init__(self, net, cfg, source: str = "") -> None:
         self.net = net

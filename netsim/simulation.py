@@ -275,6 +275,7 @@ class IdealSupply:
     """Every train gets the power it asks for, and all regeneration is received."""
 
     name = "ideal"
+    can_restep = False        # never asks a train to re-run its tick
 
     def begin_day(self, sim: "DaySimulation") -> None:
         pass
@@ -491,7 +492,8 @@ class DaySimulation:
             tr.energy["aux_j"] += aux * dt
             tr.tick_power_w = aux
             return None
-        snap = (run.snapshot(), dict(tr.energy), tr.first_step_pending)
+        snap = ((run.snapshot(), dict(tr.energy), tr.first_step_pending)
+                if self.supply.can_restep else None)
         tt = run.totals
         e_tr0, e_rg0, s0 = tt.traction_elec_j, tt.regen_elec_j, run.s
         try:
