@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from netsim.calendar import service_day_type
+from netsim.calendar import day_type_counts, service_day_type
 from netsim.errors import InputError
 from netsim.units import J_PER_KWH
 
@@ -47,10 +47,8 @@ def price_run(days: dict, tariff, tick_s: float, year: int = 2022) -> dict[str, 
     if missing:
         raise InputError(f"pricing a year needs every service day type; missing {', '.join(missing)}",
                          where="--service")
-    profiles = {}
-    for name, day in days.items():
-        t, p = system_draw(day, tick_s)
-        profiles[name] = (t, p * tick_s / J_PER_KWH)
+    draws = {name: system_draw(day, tick_s) for name, day in days.items()}
+    profiles = {name: (t, p * tick_s / J_PER_KWH) for name, (t, p) in draws.items()}
     out: dict[str, Any] = {"tariff": tariff.name}
     annual_kwh = None
     if tariff.has_energy_rates:
@@ -59,7 +57,7 @@ def price_run(days: dict, tariff, tick_s: float, year: int = 2022) -> dict[str, 
         out["energy_cost_usd"] = bill.total_cost_usd
         annual_kwh = bill.total_energy_kwh
     if tariff.has_demand_charges:
-        t, p = system_draw(days["weekday"], tick_s)
+        t, p = draws["weekday"]
         charges = []
         for month in range(1, 13):
             d = dt.date(year, month, 1)
@@ -73,7 +71,6 @@ def price_run(days: dict, tariff, tick_s: float, year: int = 2022) -> dict[str, 
         out["demand_charges"] = table.to_dict(orient="records")
         out["demand_cost_usd"] = float(table["charge_usd"].sum()) if len(table) else 0.0
     if annual_kwh is None:
-        from netsim.calendar import day_type_counts
         counts = day_type_counts(year)
         annual_kwh = float(sum(np.sum(profiles[k][1]) * counts[k] for k in profiles))
     out["annual_energy_kwh"] = annual_kwh
