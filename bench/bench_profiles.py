@@ -16,7 +16,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from netsim.driving import flat_out_run  # noqa: E402
 from netsim.line import load_line  # noqa: E402
-from netsim.paths import DATA_DIR  # noqa: E402
+from netsim.foundation.paths import DATA_DIR  # noqa: E402
 from netsim.vehicle import load_vehicle, train_params  # noqa: E402
 from optimise.profiles import optimise_dp, optimise_ga  # noqa: E402
 

@@ -17,7 +17,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from netsim.commands.optimise__wess import network_mode, print_network  # noqa: E402
-from netsim.paths import DATA_DIR  # noqa: E402
+from netsim.foundation.paths import DATA_DIR  # noqa: E402
 from netsim.runner import RunConfig, run_timetable  # noqa: E402
 from optimise.costs import load_wess_costs  # noqa: E402
 from optimise.tariffs import load_tariff  # noqa: E402

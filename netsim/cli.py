@@ -3,7 +3,7 @@
 Each sub-command lives in its own module of :mod:`netsim.commands` and provides
 ``register(subparsers)``, which adds its parser and sets ``func`` (args -> exit code).
 A module ``group__name.py`` registers ``netsim group name`` (``optimise__wess.py``).
-Bad input (:class:`~netsim.errors.InputError`) prints one line to stderr and exits 2.
+Bad input (:class:`~netsim.foundation.errors.InputError`) prints one line to stderr and exits 2.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import pkgutil
 import sys
 
 from netsim import __version__
-from netsim.errors import InputError
+from netsim.foundation.errors import InputError
 
 
 GROUP_HELP = {

@@ -27,9 +27,9 @@ from typing import Any
 
 import numpy as np
 
-from netsim.errors import ConvergenceError, InputError
-from netsim.paths import DATA_DIR, resolve_data_file
-from netsim.units import J_PER_KWH
+from netsim.foundation.errors import ConvergenceError, InputError
+from netsim.foundation.paths import DEFAULT_NETWORK, resolve_data_file
+from netsim.foundation.units import J_PER_KWH
 
 PRECAP = True                 # the limiter acts on the voltage measured last tick (see cap_for)
 CURTAIL_TOL_W = 100.0         # re-step a train whose traction is cut by more than this [W]
@@ -53,7 +53,7 @@ class NetworkSupply:
     @classmethod
     def from_files(cls, network: str | None, wess: str | None, line) -> "NetworkSupply":
         import power
-        path = resolve_data_file(network, "networks") if network else DATA_DIR / "networks" / "babylon.yaml"
+        path = resolve_data_file(network or DEFAULT_NETWORK, "networks")
         cfg = power.load_network(path)
         if wess:
             cfg = power.with_wess(cfg, power.load_wess(resolve_data_file(wess, "wess")))

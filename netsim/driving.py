@@ -19,10 +19,10 @@ from typing import Any
 
 import numpy as np
 
-from netsim.errors import InputError
+from netsim.foundation.errors import InputError
 from netsim.line import Path
 from netsim.tps import (REGIMES, DrivingPlan, PathCurves, SegmentRun, StallError)
-from netsim.units import G_M_PER_S2, J_PER_KWH, KMH_M_PER_S
+from netsim.foundation.units import G_M_PER_S2, J_PER_KWH, KMH_M_PER_S
 from netsim.vehicle import TrainParams
 
 DEFAULT_DT_S = 0.5           # the seeds' tick (000 Table 2)

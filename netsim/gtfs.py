@@ -33,8 +33,8 @@ from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Any
 
-from netsim.calendar import DAY_TYPES
-from netsim.errors import InputError
+from netsim.foundation.calendar import DAY_TYPES
+from netsim.foundation.errors import InputError
 from netsim.timetable import Stop, Timetable, Trip, parse_time
 
 REQUIRED: dict[str, tuple[str, ...]] = {

@@ -17,9 +17,9 @@ from typing import Annotated, Literal
 
 from pydantic import Field, PositiveFloat, PositiveInt, model_validator
 
-from netsim.errors import InputError
-from netsim.schema import Strict, load_model
-from netsim.units import KMH_M_PER_S
+from netsim.foundation.errors import InputError
+from netsim.foundation.schema import Strict, load_model
+from netsim.foundation.units import KMH_M_PER_S
 from netsim.vehicle import DEG_CURVE_TIMES_RADIUS_M
 
 

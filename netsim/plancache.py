@@ -13,7 +13,8 @@ from pathlib import Path
 from typing import Iterator
 
 from netsim.line import Line
-from netsim.simulation import CoastingPlanner, OptimalPlanner
+from netsim.planning import CoastingPlanner
+from optimise.profiles.plans import OptimalPlanner
 
 
 def needed_plans(tt, line: Line, book, tick_s: float = 1.0,

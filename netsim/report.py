@@ -11,16 +11,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from netsim.foundation.io import save_figure  # noqa: E402,F401
+
 REGIME_COLOURS = {"accelerate": "tab:red", "coast1": "tab:cyan", "cruise": "tab:green",
                   "coast": "tab:blue", "brake": "tab:purple", "stopped": "grey"}
-
-
-def save_figure(fig, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(".tmp-" + path.name)
-    fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
-    plt.close(fig)
-    tmp.replace(path)
 
 
 def plot_profile(arrays: dict[str, np.ndarray], title: str, path: Path) -> None:

@@ -15,12 +15,12 @@ from typing import Any
 
 import numpy as np
 
-from netsim.calendar import DAY_TYPES, day_type_counts
-from netsim.errors import EnergyBalanceError, InputError
+from netsim.foundation.calendar import DAY_TYPES, day_type_counts
+from netsim.foundation.errors import EnergyBalanceError, InputError
 from netsim.line import Line, load_line
-from netsim.paths import DATA_DIR, resolve_data_file
+from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_VEHICLE, bundled_dir, resolve_data_file
 from netsim.simulation import DayResult, DaySimulation, IdealSupply, SimOptions
-from netsim.units import J_PER_KWH
+from netsim.foundation.units import J_PER_KWH
 from netsim.vehicle import TrainParams, load_vehicle, train_params
 
 BALANCE_TOLERANCE = 1e-3      # a ledger that does not close to 0.1 % is an error
@@ -29,8 +29,8 @@ BALANCE_TOLERANCE = 1e-3      # a ledger that does not close to 0.1 % is an erro
 @dataclass
 class RunConfig:
     timetable: str
-    line: str = str(DATA_DIR / "lines" / "babylon.yaml")
-    vehicle: str = str(DATA_DIR / "vehicles" / "m7_10car.yaml")
+    line: str = DEFAULT_LINE
+    vehicle: str = DEFAULT_VEHICLE
     services: tuple[str, ...] = DAY_TYPES
     supply: str = "network"
     network: str | None = None
@@ -89,11 +89,12 @@ def make_supply(cfg: RunConfig, line: Line):
 # Receptivity the optimal plans assume with the network: the share of regeneration the
 # Babylon network without storage took on the simulated 2022 weekday (0.20; 0.13 at weekends).
 NETWORK_PLAN_RECEPTIVITY = 0.2
-BUNDLED_PLANS = DATA_DIR / "plans"
+BUNDLED_PLANS = bundled_dir("plans")
 
 
 def make_planner(cfg: RunConfig, line: Line):
-    from netsim.simulation import CoastingPlanner, OptimalPlanner
+    from netsim.planning import CoastingPlanner
+    from optimise.profiles.plans import OptimalPlanner
     if cfg.plans == "coasting":
         return CoastingPlanner(cfg.tick_s)
     if cfg.plans != "optimal":
@@ -180,7 +181,7 @@ def run_timetable(cfg: RunConfig) -> RunResult:
         raise InputError(f"no trips for the service days {', '.join(cfg.services)}", file=cfg.timetable)
     annual = annualise(days, cfg.year)
     if cfg.tariff:
-        from netsim.pricing import price_run
+        from optimise.pricing import price_run
         from optimise.tariffs import load_tariff
         annual["tariff"] = price_run(days, load_tariff(resolve_data_file(cfg.tariff, "tariffs")),
                                      cfg.tick_s, cfg.year)

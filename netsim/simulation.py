@@ -22,17 +22,16 @@ import math
 import sys
 import time as _time
 from dataclasses import dataclass, field
-from pathlib import Path as FsPath
-from typing import Any, Callable, Protocol
+from typing import Any, Callable
 
 import numpy as np
 import simpy
 
-from netsim.driving import coast_for_running_time, first_reach_position, run_profile
-from netsim.errors import InputError
+from netsim.foundation.errors import InputError
 from netsim.line import Line, Path
-from netsim.tps import DrivingPlan, PathCurves, SegmentRun, StallError
-from netsim.units import J_PER_KWH
+from netsim.planning import CoastingPlanner, Planner
+from netsim.tps import SegmentRun, StallError
+from netsim.foundation.units import J_PER_KWH
 from netsim.vehicle import TrainParams
 
 CLOCK_PRIORITY = 2          # after NORMAL (1) and URGENT (0) events of the same instant
@@ -45,105 +44,6 @@ def fmt_hms(t: float | None) -> str:
         return ""
     t = int(round(t))
     return f"{t // 3600:02d}:{t % 3600 // 60:02d}:{t % 60:02d}"
-
-
-# --------------------------------------------------------------------------- plans
-
-class Planner(Protocol):
-    def plan(self, tp: TrainParams, path: Path, available_s: float) -> tuple[DrivingPlan, str]: ...
-
-
-class CoastingPlanner:
-    """Plans by the kernel itself: the most coasting (with regeneration) that meets the
-    running time available, flat-out when that is not more than the flat-out time.
-
-    Cached by (train, path, available time rounded to ``resolution_s``)."""
-
-    def __init__(self, dt_s: float, resolution_s: float = 1.0) -> None:
-        self.dt_s = dt_s
-        self.resolution_s = resolution_s
-        self._flat: dict[tuple, tuple[float, float]] = {}
-        self._cache: dict[tuple, tuple[DrivingPlan, str]] = {}
-        self.curves: dict[tuple, PathCurves] = {}
-
-    def curves_for(self, tp: TrainParams, path: Path, v_cap: float) -> PathCurves:
-        key = (id(tp), path.origin, path.destination, v_cap)
-        c = self.curves.get(key)
-        if c is None:
-            c = PathCurves(tp, path, v_cap=v_cap)
-            self.curves[key] = c
-        return c
-
-    def flat_out(self, tp: TrainParams, path: Path) -> tuple[float, float]:
-        key = (id(tp), path.origin, path.destination)
-        if key not in self._flat:
-            r = run_profile(tp, path, DrivingPlan(regen=True), self.dt_s,
-                            curves=self.curves_for(tp, path, tp.max_speed_m_per_s))
-            v_top = r.summary()["max_speed_m_per_s"]
-            self._flat[key] = (r.running_time_s, first_reach_position(r, v_top - 1e-3) or 0.0)
-        return self._flat[key]
-
-    def plan(self, tp: TrainParams, path: Path, available_s: float) -> tuple[DrivingPlan, str]:
-        t_flat, _ = self.flat_out(tp, path)
-        if available_s <= t_flat + 0.5:
-            return DrivingPlan(regen=True, label="flat-out"), "flat-out"
-        t_key = round(available_s / self.resolution_s) * self.resolution_s
-        key = (id(tp), path.origin, path.destination, t_key)
-        hit = self._cache.get(key)
-        if hit is None:
-            res = coast_for_running_time(tp, path, t_key - 0.5 * self.resolution_s, regen=True,
-                                         dt_s=self.dt_s, tolerance_m=1.0, lower_speed=True,
-                                         curves=self.curves_for(tp, path, tp.max_speed_m_per_s))
-            hit = (res.plan, "coasting")
-            self._cache[key] = hit
-        return hit
-
-
-class OptimalPlanner(CoastingPlanner):
-    """Energy-optimal plans (the DP of :mod:`optimise.profiles`) for the running time the
-    timetable gives a segment; flat-out when late. Plans are cached by (segment, train,
-    running time, receptivity) in memory and on disk: ``cache_dir`` is written, and the
-    ``read_dirs`` (e.g. the bundled ``data/plans/``) are looked up first.
-
-    The plan is asked for the available time less ``margin_s`` so that the run, stepped at
-    the simulation's tick, arrives on time."""
-
-    def __init__(self, dt_s: float, line_name: str, receptivity: float, *,
-                 cache_dir=None, read_dirs=(), progress: bool = False, margin_s: float = 0.5) -> None:
-        super().__init__(dt_s)
-        from optimise.profiles.plans import PlanCache
-
-        class _Layered(PlanCache):
-            def _load(inner, key):                          # noqa: N805
-                hit = PlanCache._load(inner, key)
-                for d in read_dirs:
-                    if hit is not None:
-                        break
-                    hit = PlanCache(d)._load(key) if FsPath(d).is_dir() else None
-                return hit
-
-        self.cache = _Layered(cache_dir)
-        self.line_name = line_name
-        self.receptivity = receptivity
-        self.progress = progress
-        self.margin_s = margin_s
-        self.computed = 0
-
-    def plan(self, tp: TrainParams, path: Path, available_s: float) -> tuple[DrivingPlan, str]:
-        t_flat, _ = self.flat_out(tp, path)
-        t_key = round(available_s) - self.margin_s
-        if t_key <= t_flat + 0.5:
-            return DrivingPlan(regen=True, label="flat-out"), "flat-out"
-        misses = self.cache.misses
-        t0 = _time.perf_counter()
-        entry = self.cache.get(self.line_name, path, tp, t_key, self.receptivity)
-        if self.cache.misses > misses:
-            self.computed += 1
-            if self.progress:
-                print(f"  planned {path.origin}-{path.destination} ({tp.load}, {t_key:.0f} s, "
-                      f"receptivity {self.receptivity:g}) in {_time.perf_counter() - t0:.1f} s",
-                      file=sys.stderr)
-        return entry.plan, ("flat-out" if entry.flat_out else "optimal")
 
 
 # --------------------------------------------------------------------------- signalling

@@ -6,7 +6,7 @@ The format (documented for users in ``timetables/README.md``) has one row per (t
 and the optional ``vehicle`` and ``load``.
 
 - ``service_id`` is the service day type: ``weekday``, ``saturday`` or ``sunday``
-  (:mod:`netsim.calendar` maps each 2022 date to one; holidays run Sunday service).
+  (:mod:`netsim.foundation.calendar` maps each 2022 date to one; holidays run Sunday service).
 - ``direction``: ``eastbound`` (increasing chainage, Jamaica -> Seaford) or ``westbound``.
 - ``stop_sequence``: 1, 2, 3, ... along the trip, no gaps or repeats.
 - ``station``: a station code of the line file; a station passed without stopping is omitted.
@@ -17,7 +17,7 @@ and the optional ``vehicle`` and ``load``.
 
 :func:`load_timetable` checks every row against a :class:`~netsim.line.Line` and reports all
 problems at once, each with its CSV line number (the header is line 1), in one
-:class:`~netsim.errors.InputError`. :func:`write_timetable` writes a :class:`Timetable` so that
+:class:`~netsim.foundation.errors.InputError`. :func:`write_timetable` writes a :class:`Timetable` so that
 load -> write -> load round-trips, and a second write is byte-identical to the first.
 
 The data model is frozen dataclasses with times in seconds after midnight of the service day [s].
@@ -35,9 +35,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Mapping
 
-from netsim.calendar import DAY_TYPES, dates_of_year, service_day_type
-from netsim.errors import InputError
-from netsim.schema import read_text
+from netsim.foundation.calendar import DAY_TYPES, dates_of_year, service_day_type
+from netsim.foundation.errors import InputError
+from netsim.foundation.schema import read_text
 
 REQUIRED_COLUMNS = ("service_id", "trip_id", "direction", "stop_sequence", "station",
                     "arrival_time", "departure_time")
@@ -501,7 +501,7 @@ def annual_trips_by_period(tt: Timetable, tariff: Any, *, year: int = 2022,
     """Trips a year per tariff period, each counted at its departure from its first stop.
 
     Every date of ``year`` runs the trips of its service day type
-    (:func:`netsim.calendar.service_day_type`); the period comes from the tariff's
+    (:func:`netsim.foundation.calendar.service_day_type`); the period comes from the tariff's
     ``period_codes((dates, seconds))`` (the vectorised form of ``period_of(datetime)``; times
     beyond 24:00:00 fall on the next date).
     """

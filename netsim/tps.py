@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from netsim.line import Path
-from netsim.units import G_M_PER_S2
+from netsim.foundation.units import G_M_PER_S2
 from netsim.vehicle import CURVATURE_N_PER_KG_DEG, TrainParams
 
 GRID_M = 1.0            # resolution of braking curves [m]

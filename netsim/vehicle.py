@@ -25,9 +25,9 @@ from typing import Annotated, Literal, Union
 
 from pydantic import Field, PositiveFloat, PositiveInt, model_validator
 
-from netsim.errors import InputError
-from netsim.schema import Strict, load_model
-from netsim.units import LBF_N, MPH_M_PER_S, SHORT_TON_KG
+from netsim.foundation.errors import InputError
+from netsim.foundation.schema import Strict, load_model
+from netsim.foundation.units import LBF_N, MPH_M_PER_S, SHORT_TON_KG
 
 NonNegFloat = Annotated[float, Field(ge=0)]
 Fraction = Annotated[float, Field(gt=0, le=1)]

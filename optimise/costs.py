@@ -25,8 +25,8 @@ from typing import Literal
 
 from pydantic import Field
 
-from netsim.paths import resolve_data_file
-from netsim.schema import Strict, load_model
+from netsim.foundation.paths import resolve_data_file
+from netsim.foundation.schema import Strict, load_model
 
 Rounding = Literal["none", "floor_usd"]
 
@@ -158,7 +158,7 @@ class WessCosts:
                life_years: float | None = None) -> SizingCostModel:
         s = self.spec.sizing
         if s is None:
-            from netsim.errors import InputError
+            from netsim.foundation.errors import InputError
             raise InputError("no `sizing:` section (per-kWh / per-kW costs)", file=self.file)
         return SizingCostModel(
             s.capital_usd_per_kwh, s.capital_usd_per_kw, s.capital_usd_per_site,

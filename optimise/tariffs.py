@@ -3,7 +3,7 @@
 A tariff file (YAML, ``schema_version: 1``, unknown keys rejected) lists named periods; each
 period has optional energy rate [USD/kWh] and demand rate [USD/kW] and a list of windows
 (months, service day types, clock times ``[start, end)``); times matched by no window belong
-to ``default_period``. Day types come from :mod:`netsim.calendar`: "weekday" means
+to ``default_period``. Day types come from :mod:`netsim.foundation.calendar`: "weekday" means
 ``service_day_type(date) == "weekday"`` (Monday-Friday except the Sunday-service holidays).
 
 Everything is vectorised through a lookup table ``[month, day type, minute of day] -> period``
@@ -32,10 +32,10 @@ import numpy as np
 import pandas as pd
 from pydantic import Field, field_validator, model_validator
 
-from netsim.calendar import DAY_TYPES, major_holidays, service_day_type
-from netsim.errors import InputError
-from netsim.paths import resolve_data_file
-from netsim.schema import Strict, load_model
+from netsim.foundation.calendar import DAY_TYPES, major_holidays, service_day_type
+from netsim.foundation.errors import InputError
+from netsim.foundation.paths import resolve_data_file
+from netsim.foundation.schema import Strict, load_model
 
 #: CO2 emitted per kWh of grid electricity [lb/kWh] (US EIA 2021, as cited by `001_...` Sec. 5.3.2.1).
 CO2_LB_PER_KWH = 0.85

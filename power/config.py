@@ -1,7 +1,7 @@
 """Schema and loaders of the DC traction network files (``data/networks/*.yaml``).
 
 Every field carries its unit in its name; unknown keys and impossible values are
-rejected with the field path (see :mod:`netsim.schema`).
+rejected with the field path (see :mod:`netsim.foundation.schema`).
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from netsim.errors import InputError
-from netsim.schema import Strict, load_model
+from netsim.foundation.errors import InputError
+from netsim.foundation.schema import Strict, load_model
 
 SCHEMA_VERSION = 1
 

@@ -12,7 +12,7 @@ import os
 
 import numpy as np
 
-from netsim.errors import ConvergenceError
+from netsim.foundation.errors import ConvergenceError
 from power.config import NetworkConfig
 from power.results import Snapshot
 from power.solver import (ISLAND_GIVE_UP, BusSystem, _NoSolution, element_tables,
@@ -193,7 +193,7 @@ class Network:
                                       None: the request itself (the cap scales the request)
 
         Returns a :class:`~power.results.Snapshot`; raises
-        :class:`~netsim.errors.ConvergenceError` (with a diagnosis) if it cannot converge.
+        :class:`~netsim.foundation.errors.ConvergenceError` (with a diagnosis) if it cannot converge.
         """
         soc = self.wess_soc_initial if state is None else np.array(state, float)
         if soc.shape != (self.n_wess,):

@@ -50,7 +50,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg.lapack import dgesv
 
-from netsim.errors import ConvergenceError
+from netsim.foundation.errors import ConvergenceError
 
 INF = np.inf
 V_FLOOR = 1.0          # [V] voltages are kept above this inside the iteration (p/V)

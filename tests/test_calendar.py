@@ -1,6 +1,6 @@
 import datetime as dt
 
-from netsim.calendar import day_type_counts, service_day_type
+from netsim.foundation.calendar import day_type_counts, service_day_type
 
 
 def test_2022_day_types():

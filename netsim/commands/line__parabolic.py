@@ -7,9 +7,9 @@ from pathlib import Path
 import yaml
 
 from netsim.alignments import parabolic_line_spec
-from netsim.errors import InputError
+from netsim.foundation.errors import InputError
 from netsim.line import LineFile
-from netsim.schema import load_model
+from netsim.foundation.schema import load_model
 
 
 def register(sub) -> None:

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import math
 
-from netsim.commands._common import load_line_arg, load_train, prepare_out_dir
+from netsim.commands._common import load_line_arg, load_train
+from netsim.foundation.io import prepare_out_dir
 from netsim.commands.profile import add_profile_args, print_summary, write_outputs
-from netsim.errors import InputError
+from netsim.foundation.errors import InputError
 
 
 def register(sub) -> None:

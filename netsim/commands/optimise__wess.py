@@ -25,10 +25,10 @@ from typing import Any
 
 import numpy as np
 
-from netsim.commands._common import prepare_out_dir, write_json
-from netsim.paths import DATA_DIR
+from netsim.foundation.io import prepare_out_dir, write_json
+from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_NETWORK, bundled_file
 
-DEFAULT_TRAINS = DATA_DIR / "published" / "allen2022_table5_5_trains.csv"
+DEFAULT_TRAINS = bundled_file("published", "allen2022_table5_5_trains.csv")
 DEFAULT_TARIFF = "coned_tou_allen2022"
 DEFAULT_COSTS = "allen2022_costs"
 
@@ -124,7 +124,7 @@ def _run(args) -> int:
     if args.timetable is not None:
         return _network(args)
     if args.tariff and len(args.tariff) > 1:
-        from netsim.errors import InputError
+        from netsim.foundation.errors import InputError
         raise InputError("paper mode takes one tariff", where="--tariff")
     return _paper(args)
 
@@ -270,8 +270,8 @@ def network_mode(timetable: str, out: Path, *, network: str | None = None, line:
     import yaml
 
     import power
-    from netsim.errors import ConvergenceError, InputError
-    from netsim.paths import resolve_data_file
+    from netsim.foundation.errors import ConvergenceError, InputError
+    from netsim.foundation.paths import resolve_data_file
     from netsim.runner import RunConfig, run_timetable
     from optimise.costs import load_wess_costs
     from optimise.tariffs import load_tariff
@@ -284,7 +284,7 @@ def network_mode(timetable: str, out: Path, *, network: str | None = None, line:
     sizing = replace(sizing, capital_usd_per_kwh=sizing.capital_usd_per_kwh * cost_scale,
                      capital_usd_per_kw=sizing.capital_usd_per_kw * cost_scale,
                      capital_usd_per_site=sizing.capital_usd_per_site * cost_scale)
-    net_path = resolve_data_file(network, "networks") if network else DATA_DIR / "networks" / "babylon.yaml"
+    net_path = resolve_data_file(network or DEFAULT_NETWORK, "networks")
     net_cfg = power.load_network(net_path)
     store = nw.StoreSpec()
     transfer = nw.TransferModel(
@@ -300,7 +300,7 @@ def network_mode(timetable: str, out: Path, *, network: str | None = None, line:
                              f"({t.demand_interval_s} s)", where="--step-s", file=t.file)
     if candidates == "stations":
         from netsim.line import load_line
-        line_obj = load_line(resolve_data_file(line or str(DATA_DIR / "lines" / "babylon.yaml"), "lines"))
+        line_obj = load_line(resolve_data_file(line or DEFAULT_LINE, "lines"))
         cands = nw.station_candidates(line_obj.stations)
         cand_src = "stations of the line"
     else:

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from netsim.paths import DATA_DIR
+from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_VEHICLE
 
 
 def register(sub) -> None:
     p = sub.add_parser("plans", help="compute and cache the optimal driving plans of a timetable")
     p.add_argument("timetable")
-    p.add_argument("--line", default=str(DATA_DIR / "lines" / "babylon.yaml"))
-    p.add_argument("--vehicle", default=str(DATA_DIR / "vehicles" / "m7_10car.yaml"))
+    p.add_argument("--line", default=DEFAULT_LINE)
+    p.add_argument("--vehicle", default=DEFAULT_VEHICLE)
     p.add_argument("--receptivity", type=float, action="append",
                    help="receptivity the plans assume (repeatable; default: 0.2 and 1, the "
                         "defaults of netsim run with the network and the ideal supply)")
@@ -21,9 +21,9 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from netsim.errors import InputError
+    from netsim.foundation.errors import InputError
     from netsim.line import load_line
-    from netsim.paths import resolve_data_file
+    from netsim.foundation.paths import resolve_data_file
     from netsim.plancache import build
     from netsim.runner import NETWORK_PLAN_RECEPTIVITY, VehicleBook
     from netsim.timetable import load_timetable

@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from netsim.commands._common import prepare_out_dir, write_json
-from netsim.errors import ConvergenceError, InputError
-from netsim.paths import resolve_data_file
-from netsim.schema import read_text
+from netsim.foundation.io import prepare_out_dir, write_json
+from netsim.foundation.errors import ConvergenceError, InputError
+from netsim.foundation.paths import resolve_data_file
+from netsim.foundation.schema import read_text
 
 TRAIN_COLUMNS = ("train_id", "track", "chainage_m", "power_w")
 NODE_COLUMNS = ("node", "kind", "track", "chainage_m", "voltage_v", "current_a", "power_w")

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import pandas as pd
 
-from netsim.commands._common import (load_line_arg, load_train, prepare_out_dir, write_csv,
-                                     write_json)
+from netsim.commands._common import load_line_arg, load_train
+from netsim.foundation.io import prepare_out_dir, write_csv, write_json
 from netsim.driving import (CONTROLS, DEFAULT_DT_S, SCENARIOS, coast_for_running_time,
                             kim_chien_plan, run_profile, scenario_plan)
-from netsim.errors import InputError
+from netsim.foundation.errors import InputError
 from netsim.report import plot_profile, table
 from netsim.tps import DrivingPlan, StallError
-from netsim.units import KMH_M_PER_S
+from netsim.foundation.units import KMH_M_PER_S
 
 CSV_COLUMNS = ["time_s", "position_m", "speed_m_per_s", "acceleration_m_per_s2", "regime",
                "tractive_force_n", "braking_force_n", "electric_braking_force_n", "resistance_n",

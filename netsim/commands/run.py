@@ -6,9 +6,9 @@ import sys
 
 import pandas as pd
 
-from netsim.calendar import DAY_TYPES
-from netsim.commands._common import prepare_out_dir, write_csv, write_json
-from netsim.paths import DATA_DIR
+from netsim.foundation.calendar import DAY_TYPES
+from netsim.foundation.io import prepare_out_dir, write_csv, write_json
+from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_VEHICLE
 from netsim.report import plot_network, plot_train_graph
 from netsim.runner import RunConfig, run_timetable
 
@@ -16,8 +16,8 @@ from netsim.runner import RunConfig, run_timetable
 def register(sub) -> None:
     p = sub.add_parser("run", help="simulate a timetable (many trains, signals, supply)")
     p.add_argument("timetable", help="timetable CSV (see timetables/README.md)")
-    p.add_argument("--line", default=str(DATA_DIR / "lines" / "babylon.yaml"))
-    p.add_argument("--vehicle", default=str(DATA_DIR / "vehicles" / "m7_10car.yaml"),
+    p.add_argument("--line", default=DEFAULT_LINE)
+    p.add_argument("--vehicle", default=DEFAULT_VEHICLE,
                    help="vehicle of trips that name none")
     p.add_argument("--service", choices=(*DAY_TYPES, "all"), default="all")
     p.add_argument("--supply", choices=("ideal", "network"), default="network",

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from netsim.commands._common import prepare_out_dir, write_csv
+from netsim.foundation.io import prepare_out_dir, write_csv
 
 NAMES = ("table5_2", "table5_3", "fig5_6", "fig5_8", "fig5_9", "fig8", "fig9", "fig10")
 
@@ -25,8 +25,8 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from netsim.errors import InputError
-    from optimise.profiles.studies import STUDIES, plot_study
+    from netsim.foundation.errors import InputError
+    from netsim.studies import STUDIES, plot_study
     kw = {}
     if args.running_time_s is not None:
         if not (args.running_time_s > 0 and math.isfinite(args.running_time_s)):

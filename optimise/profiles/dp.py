@@ -50,7 +50,7 @@ import numpy as np
 from netsim.driving import DEFAULT_DT_S, ProfileResult, flat_out_run, run_profile
 from netsim.line import Path
 from netsim.tps import DrivingPlan, PlanCommand, StallError
-from netsim.units import G_M_PER_S2, J_PER_KWH
+from netsim.foundation.units import G_M_PER_S2, J_PER_KWH
 from netsim.vehicle import CURVATURE_N_PER_KG_DEG, TrainParams
 
 DEFAULT_STEP_M = 20.0         # stage length [m]

@@ -32,7 +32,7 @@ import numpy as np
 from netsim.driving import DEFAULT_DT_S, run_profile
 from netsim.line import Path
 from netsim.tps import DrivingPlan, StallError
-from netsim.units import J_PER_KWH
+from netsim.foundation.units import J_PER_KWH
 from netsim.vehicle import TrainParams
 
 from optimise.profiles.dp import OptimisedProfile, net_energy_j

@@ -21,12 +21,15 @@ import json
 import math
 import os
 import tempfile
+import sys
 import threading
+import time as _time
 from dataclasses import dataclass
 from pathlib import Path as FsPath
 from typing import Any
 
 from netsim.line import Path
+from netsim.planning import CoastingPlanner
 from netsim.tps import DrivingPlan, PlanCommand
 from netsim.vehicle import TrainParams
 
@@ -191,3 +194,49 @@ def get_plan(line, path: Path, train_params: TrainParams, running_time_s: float,
 
 __all__ = ["plan_to_dict", "plan_from_dict", "train_hash", "path_hash", "PlanKey", "plan_key",
            "CachedPlan", "PlanCache", "get_plan", "default_cache"]
+
+
+class OptimalPlanner(CoastingPlanner):
+    """Energy-optimal plans (the DP of :mod:`optimise.profiles`) for the running time the
+    timetable gives a segment; flat-out when late. Plans are cached by (segment, train,
+    running time, receptivity) in memory and on disk: ``cache_dir`` is written, and the
+    ``read_dirs`` (e.g. the bundled ``data/plans/``) are looked up first.
+
+    The plan is asked for the available time less ``margin_s`` so that the run, stepped at
+    the simulation's tick, arrives on time."""
+
+    def __init__(self, dt_s: float, line_name: str, receptivity: float, *,
+                 cache_dir=None, read_dirs=(), progress: bool = False, margin_s: float = 0.5) -> None:
+        super().__init__(dt_s)
+
+        class _Layered(PlanCache):
+            def _load(inner, key):                          # noqa: N805
+                hit = PlanCache._load(inner, key)
+                for d in read_dirs:
+                    if hit is not None:
+                        break
+                    hit = PlanCache(d)._load(key) if FsPath(d).is_dir() else None
+                return hit
+
+        self.cache = _Layered(cache_dir)
+        self.line_name = line_name
+        self.receptivity = receptivity
+        self.progress = progress
+        self.margin_s = margin_s
+        self.computed = 0
+
+    def plan(self, tp: TrainParams, path: Path, available_s: float) -> tuple[DrivingPlan, str]:
+        t_flat, _ = self.flat_out(tp, path)
+        t_key = round(available_s) - self.margin_s
+        if t_key <= t_flat + 0.5:
+            return DrivingPlan(regen=True, label="flat-out"), "flat-out"
+        misses = self.cache.misses
+        t0 = _time.perf_counter()
+        entry = self.cache.get(self.line_name, path, tp, t_key, self.receptivity)
+        if self.cache.misses > misses:
+            self.computed += 1
+            if self.progress:
+                print(f"  planned {path.origin}-{path.destination} ({tp.load}, {t_key:.0f} s, "
+                      f"receptivity {self.receptivity:g}) in {_time.perf_counter() - t0:.1f} s",
+                      file=sys.stderr)
+        return entry.plan, ("flat-out" if entry.flat_out else "optimal")

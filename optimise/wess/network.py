@@ -74,10 +74,10 @@ import numpy as np
 import pyomo.environ as pyo
 from pydantic import Field
 
-from netsim.calendar import dates_of_year, service_day_type
-from netsim.errors import InputError
-from netsim.paths import resolve_data_file
-from netsim.schema import Strict, load_model
+from netsim.foundation.calendar import dates_of_year, service_day_type
+from netsim.foundation.errors import InputError
+from netsim.foundation.paths import resolve_data_file
+from netsim.foundation.schema import Strict, load_model
 from optimise.costs import SizingCostModel
 from optimise.tariffs import Tariff, co2_kg
 from optimise.wess.pipeline import PipelineRun, SolveOutcome, run_pipeline

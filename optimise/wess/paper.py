@@ -29,8 +29,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import pyomo.environ as pyo
 
-from netsim.errors import InputError
-from netsim.schema import read_text
+from netsim.foundation.errors import InputError
+from netsim.foundation.schema import read_text
 from optimise.tariffs import Tariff, co2_kg, co2_lb
 from optimise.wess.pipeline import PipelineRun, SolveOutcome, run_pipeline
 

@@ -7,7 +7,7 @@ optimal/feasible, and returns a :class:`SolveOutcome` whose ``status`` is one of
 ``optimal``, ``feasible`` (stopped at a limit with an incumbent), ``infeasible``,
 ``unbounded``, ``infeasible_or_unbounded``, ``no_solution`` (limit reached without one),
 ``error``. :func:`require_solution` turns a non-solution into :class:`ModelStatusError`
-(an :class:`~netsim.errors.InputError`: the CLI prints one line and exits 2, since a model
+(an :class:`~netsim.foundation.errors.InputError`: the CLI prints one line and exits 2, since a model
 without a solution is a consequence of its inputs, e.g. a budget below any forced design).
 """
 
@@ -20,7 +20,7 @@ from typing import Any, Callable, Generic, Iterable, TypeVar
 import pyomo.environ as pyo
 from pyomo.opt import TerminationCondition as TC
 
-from netsim.errors import InputError
+from netsim.foundation.errors import InputError
 
 I = TypeVar("I")  # validated inputs
 R = TypeVar("R")  # read-back result

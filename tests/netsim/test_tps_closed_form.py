@@ -13,7 +13,7 @@ import pytest
 
 from netsim.driving import run_profile
 from netsim.tps import DrivingPlan
-from netsim.units import G_M_PER_S2
+from netsim.foundation.units import G_M_PER_S2
 
 
 

@@ -8,7 +8,7 @@ import pytest
 from netsim.driving import run_profile, scenario_plan
 from netsim.line import load_line
 from netsim.tps import DrivingPlan, SegmentRun
-from netsim.units import G_M_PER_S2, J_PER_KWH
+from netsim.foundation.units import G_M_PER_S2, J_PER_KWH
 
 
 @pytest.mark.parametrize("line_name,a,b,plan", [

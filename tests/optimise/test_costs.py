@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from netsim.errors import InputError
+from netsim.foundation.errors import InputError
 from optimise.costs import (annualise, capital_recovery_factor, compound_interest_usd,
                             load_wess_costs)
 

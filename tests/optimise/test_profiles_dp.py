@@ -10,7 +10,7 @@ import pytest
 
 from netsim.driving import flat_out_run
 from netsim.line import Line, LineFile, load_line
-from netsim.paths import DATA_DIR
+from netsim.foundation.paths import DATA_DIR
 from netsim.vehicle import load_vehicle, train_params
 from optimise.profiles import Resolution, optimise_dp
 from optimise.profiles.theory import (coast_brake_speed, coast_brake_speed_no_regen, davis_train,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from netsim.line import load_line
-from netsim.paths import DATA_DIR
+from netsim.foundation.paths import DATA_DIR
 from netsim.vehicle import load_vehicle, train_params
 from optimise.profiles import optimise_dp, optimise_ga
 from optimise.profiles.theory import davis_train, flat_line

@@ -9,7 +9,7 @@ import pytest
 
 from netsim.driving import run_profile
 from netsim.line import load_line
-from netsim.paths import DATA_DIR
+from netsim.foundation.paths import DATA_DIR
 from netsim.tps import DrivingPlan, PlanCommand
 from netsim.vehicle import load_vehicle, train_params
 from optimise.profiles.plans import (PlanCache, get_plan, plan_from_dict, plan_key, plan_to_dict,

@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from netsim.calendar import dates_of_year, service_day_type
-from netsim.errors import InputError
+from netsim.foundation.calendar import dates_of_year, service_day_type
+from netsim.foundation.errors import InputError
 from optimise.tariffs import (CO2_LB_PER_KWH, KG_PER_LB, _as_calendar, co2_kg, co2_lb,
                               load_tariff)
 

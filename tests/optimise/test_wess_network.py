@@ -10,7 +10,7 @@ import numpy as np
 import pyomo.environ as pyo
 import pytest
 
-from netsim.errors import InputError
+from netsim.foundation.errors import InputError
 from optimise.costs import SizingCostModel
 from optimise.tariffs import load_tariff
 from optimise.wess import network as nw
@@ -208,7 +208,7 @@ def test_annual_weights_follow_the_calendar():
     """A weekday at 10:00: 4 summer months of weekdays at 0.35 and the rest at 0.17 (2022)."""
     day = synthetic_day([], [(0, 60, 0, 1e6)])
     inp = nw.network_inputs([day], (nw.Candidate("A", 0.0),), [CONED], CHEAP, TRANSFER, step_s=60.0)
-    from netsim.calendar import dates_of_year, service_day_type
+    from netsim.foundation.calendar import dates_of_year, service_day_type
     wd = [d for d in dates_of_year(2022) if service_day_type(d) == "weekday"]
     summer = sum(1 for d in wd if 6 <= d.month <= 9)
     assert inp.days[0].n_days == len(wd) == 256

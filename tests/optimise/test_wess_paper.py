@@ -10,7 +10,7 @@ import pyomo.environ as pyo
 import pytest
 
 from netsim.cli import run
-from netsim.errors import InputError
+from netsim.foundation.errors import InputError
 from optimise.costs import load_wess_costs
 from optimise.tariffs import load_tariff
 from optimise.wess import paper as pm

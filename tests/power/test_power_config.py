@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from netsim.errors import InputError
+from netsim.foundation.errors import InputError
 from power import build_network, load_network, load_network_with_wess, load_wess, with_wess
 
 BABYLON = Path("data/networks/babylon.yaml")

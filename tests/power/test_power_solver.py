@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from netsim.errors import ConvergenceError
+from netsim.foundation.errors import ConvergenceError
 from power import WessConfig, build_network, check_invariants, load_network, with_wess
 from power import load_wess as power_wess
 from power.results import ledger_terms

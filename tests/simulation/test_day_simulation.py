@@ -4,7 +4,8 @@ import pytest
 
 from netsim.driving import run_profile
 from netsim.line import load_line
-from netsim.simulation import CoastingPlanner, DaySimulation, SimOptions
+from netsim.planning import CoastingPlanner
+from netsim.simulation import DaySimulation, SimOptions
 from netsim.timetable import load_timetable, parse_timetable
 from netsim.vehicle import load_vehicle, train_params
 
@@ -153,7 +154,7 @@ def test_run_cli_bad_timetable_exits_2(tmp_path, capsys):
 
 
 def test_optimal_plans_are_cached_and_no_worse_than_coasting(line, m7, tmp_path):
-    from netsim.simulation import OptimalPlanner
+    from optimise.profiles.plans import OptimalPlanner
     tt = load_timetable("timetables/two_train_follow.csv", line)
     trips = [t for t in tt.trips if t.trip_id == "FOLLOW-1"]     # 510 s for a 468 s run
     planner = OptimalPlanner(1.0, line.name, 1.0, cache_dir=tmp_path / "plans")

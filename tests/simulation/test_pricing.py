@@ -5,7 +5,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from netsim.pricing import price_run
+from optimise.pricing import price_run
 from optimise.tariffs import load_tariff
 
 
@@ -38,6 +38,6 @@ def test_demand_charges_lipa():
 
 
 def test_pricing_needs_every_day_type():
-    from netsim.errors import InputError
+    from netsim.foundation.errors import InputError
     with pytest.raises(InputError):
         price_run({"weekday": _day()}, load_tariff("data/tariffs/coned_tou_allen2022.yaml"), 1.0)

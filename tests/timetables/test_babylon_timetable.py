@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from netsim.calendar import day_type_counts
+from netsim.foundation.calendar import day_type_counts
 from netsim.driving import flat_out_run
 from netsim.line import load_line
 from netsim.timetable import annual_trips_by_period, load_timetable, trips_per_hour

@@ -4,7 +4,7 @@ import re
 
 import pytest
 
-from netsim.errors import InputError
+from netsim.foundation.errors import InputError
 from netsim.line import load_line
 from netsim.timetable import (MAX_LISTED_PROBLEMS, Stop, Timetable, Trip, format_time, load_timetable,
                               parse_time, timetable_csv, write_timetable)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import pytest
 
 from netsim.cli import run
-from netsim.paths import DATA_DIR
+from netsim.foundation.paths import DATA_DIR
 from netsim.vehicle import load_vehicle, train_params
 from optimise.profiles import Resolution
-from optimise.profiles import studies as st
+from netsim import studies as st
 
 COARSE = Resolution(40.0, 0.2)
 

@@ -23,9 +23,9 @@ import pandas as pd
 
 from netsim.driving import kim_chien_plan, run_profile, scenario_plan
 from netsim.line import load_line
-from netsim.paths import DATA_DIR
+from netsim.foundation.paths import resolve_data_file
 from netsim.tps import DrivingPlan, StallError
-from netsim.units import J_PER_KWH, KMH_M_PER_S
+from netsim.foundation.units import J_PER_KWH, KMH_M_PER_S
 from netsim.vehicle import VehicleFile, load_vehicle, train_params
 
 from optimise.profiles import Resolution, optimise_dp, optimise_ga
@@ -44,8 +44,8 @@ TABLE_5_3 = {280: (144.1, 214.4, 70.3, 294.8, 294.8), 340: (92.8, 106.1, 15.8, 3
 
 
 def _jam_eny(load: str = "peak", vehicle: VehicleFile | None = None):
-    line = load_line(DATA_DIR / "lines" / "jamaica_eny.yaml")
-    veh = vehicle or load_vehicle(DATA_DIR / "vehicles" / "m7_10car.yaml")
+    line = load_line(resolve_data_file("jamaica_eny", "lines"))
+    veh = vehicle or load_vehicle(resolve_data_file("m7_10car", "vehicles"))
     return line, line.path("JAM", "ENY"), train_params(veh, load)
 
 
@@ -142,7 +142,7 @@ def scaled_vehicle(veh: VehicleFile, cars: int, passengers_per_car: float = 150.
 def fig5_8(cars=(2, 4, 6, 8, 10, 12), running_time_s: float = SCHEDULED_S, *,
            resolution: Resolution = Resolution()) -> pd.DataFrame:
     """001 Fig. 5.8: minimum energy per car vs cars per train (peak, scenario IV)."""
-    veh = load_vehicle(DATA_DIR / "vehicles" / "m7_10car.yaml")
+    veh = load_vehicle(resolve_data_file("m7_10car", "vehicles"))
     rows = []
     for n in cars:
         _, path, tp = _jam_eny("peak", scaled_vehicle(veh, n))
@@ -174,8 +174,8 @@ def fig5_9(coast_end_kmh=tuple(range(40, 121, 10)), max_speed_kmh: float = 120.0
 
 
 def _kc(alignment: str):
-    line = load_line(DATA_DIR / "lines" / f"kim_chien_{alignment}.yaml")
-    tp = train_params(load_vehicle(DATA_DIR / "vehicles" / "kim_chien_6car.yaml"))
+    line = load_line(resolve_data_file(f"kim_chien_{alignment}", "lines"))
+    tp = train_params(load_vehicle(resolve_data_file("kim_chien_6car", "vehicles")))
     return line, line.path("A", "B"), tp
 
 

@@ -1,6 +1,6 @@
 """Loading YAML data files through pydantic schemas that forbid unknown keys.
 
-Every validation problem becomes one :class:`~netsim.errors.InputError` naming the
+Every validation problem becomes one :class:`~netsim.foundation.errors.InputError` naming the
 file and the field path (``stations[3].chainage_m``) and what was expected.
 """
 
@@ -12,7 +12,7 @@ from typing import Any, TypeVar
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-from netsim.errors import InputError
+from netsim.foundation.errors import InputError
 
 M = TypeVar("M", bound=BaseModel)
 

@@ -3,7 +3,7 @@
 The energy priced is what the supply delivers each tick: with the ideal supply the trains'
 net draw (traction + auxiliaries - regeneration, a fully receptive supply; a tick with a net
 return is credited at that tick's rate), with the network supply the substations' energy.
-Every date of the year runs its service day type (``netsim.calendar``), and each tick is
+Every date of the year runs its service day type (``netsim.foundation.calendar``), and each tick is
 priced by its tariff period (:meth:`optimise.tariffs.Tariff.annual_energy_by_period`).
 
 Demand charges (tariffs that have them, e.g. LIPA Rate 285): every demand window of the
@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from netsim.calendar import day_type_counts, service_day_type
-from netsim.errors import InputError
-from netsim.units import J_PER_KWH
+from netsim.foundation.calendar import day_type_counts, service_day_type
+from netsim.foundation.errors import InputError
+from netsim.foundation.units import J_PER_KWH
 
 
 def system_draw(day, tick_s: float) -> tuple[np.ndarray, np.ndarray]:
