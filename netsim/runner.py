@@ -186,3 +186,46 @@ def run_timetable(cfg: RunConfig) -> RunResult:
         annual["tariff"] = price_run(days, load_tariff(resolve_data_file(cfg.tariff, "tariffs")),
                                      cfg.tick_s, cfg.year)
     return RunResult(cfg, line, days, annual)
+
+
+def write_run_outputs(res: RunResult, out: Path) -> dict:
+    """The run's result files in ``out`` (each written atomically); returns the summary."""
+    import pandas as pd
+
+    from netsim.foundation.io import write_csv, write_json
+    from netsim.report import plot_network, plot_train_graph
+    rows = [r for d in res.days.values() for r in d.stop_rows]
+    write_csv(out / "trips.csv", pd.DataFrame(rows))
+    write_csv(out / "trip_energy.csv",
+              pd.DataFrame([dict(service_id=s, **r) for s, d in res.days.items() for r in d.trip_rows]))
+    frames = []
+    for s, d in res.days.items():
+        if len(d.series.get("time_s", [])):
+            f = pd.DataFrame(d.series)
+            f.insert(0, "service_id", s)
+            f.insert(1, "trip_id", pd.Categorical.from_codes(f.pop("train"), d.trip_ids))
+            frames.append(f)
+    if frames:
+        series = pd.concat(frames, ignore_index=True)
+        series["service_id"] = series["service_id"].astype("category")
+        for c in ("chainage_m", "speed_m_per_s", "power_w", "voltage_v"):
+            series[c] = series[c].astype("float32")
+        tmp = out / ".tmp-train_series.parquet"
+        series.to_parquet(tmp, index=False)
+        tmp.replace(out / "train_series.parquet")
+    plot_train_graph(res.days, res.line, out / "train_graph.png")
+    files = ["trips.csv", "trip_energy.csv", "train_series.parquet", "train_graph.png"]
+    if res.config.supply == "network":
+        files += plot_network(res.days, res.line, out)
+    summary = {
+        "timetable": str(res.config.timetable),
+        "line": res.line.name,
+        "supply": res.config.supply,
+        "tick_s": res.config.tick_s,
+        "service_days": {s: d.summary for s, d in res.days.items()},
+        "annual": res.annual,
+        "files": files,
+    }
+    summary.update(res.summary)
+    write_json(out / "summary.json", summary)
+    return summary

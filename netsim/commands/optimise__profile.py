@@ -7,12 +7,9 @@ iterations, DP-predicted vs re-simulated energy; GA: best per generation).
 
 from __future__ import annotations
 
-import math
-
-from netsim.commands._common import load_line_arg, load_train
+from netsim.commands.profile import add_profile_args, print_summary
 from netsim.foundation.io import prepare_out_dir
-from netsim.commands.profile import add_profile_args, print_summary, write_outputs
-from netsim.foundation.errors import InputError
+from netsim.single_train import OptimiseRequest, optimise_single_profile, write_profile_outputs
 
 
 def register(sub) -> None:
@@ -32,38 +29,15 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from optimise.profiles import GAConfig, Resolution, optimise_profile
-    T = args.running_time_s
-    if not (T > 0 and math.isfinite(T)):
-        raise InputError("must be a positive number of seconds", where="--running-time-s")
-    rec = args.regen_receptivity
-    if not 0.0 <= rec <= 1.0:
-        raise InputError("must be between 0 and 1", where="--regen-receptivity")
-    if not args.dt_s > 0:
-        raise InputError("must be positive", where="--dt-s")
-    for name in ("step_m", "dv_m_per_s"):
-        v = getattr(args, name)
-        if v is not None and not (v > 0 and math.isfinite(v)):
-            raise InputError("must be positive", where="--" + name.replace("_", "-"))
-    res_kw = {}
-    if args.step_m:
-        res_kw["step_m"] = args.step_m
-    if args.dv_m_per_s:
-        res_kw["dv_m_per_s"] = args.dv_m_per_s
-    line = load_line_arg(args.line)
-    _, tp = load_train(args.vehicle, args.load)
-    path = line.path(args.origin or line.codes[0], args.destination or line.codes[-1])
-    try:
-        opt = optimise_profile(tp, path, T, rec, method=args.method, resolution=Resolution(**res_kw),
-                               ga_config=GAConfig(seed=args.seed), dt_s=args.dt_s)
-    except RuntimeError as e:
-        raise InputError(str(e), where="optimiser") from None
+    req = OptimiseRequest(line=args.line, vehicle=args.vehicle, running_time_s=args.running_time_s,
+                          origin=args.origin, destination=args.destination, load=args.load,
+                          regen_receptivity=args.regen_receptivity, method=args.method,
+                          step_m=args.step_m, dv_m_per_s=args.dv_m_per_s, seed=args.seed,
+                          dt_s=args.dt_s)
+    opt, extra = optimise_single_profile(req)
     out = prepare_out_dir(args.out)
-    extra = opt.extra()
-    extra["resolution"] = opt.info.get("resolution") if args.method == "dp" else {
-        "ga_bits_per_variable": opt.info["config"]["bits"], "dt_s": args.dt_s}
-    summary = write_outputs(opt.result, out, extra)
+    summary = write_profile_outputs(opt.result, out, extra)
     print_summary(summary, out)
-    print(f"  method {opt.method}: net energy (traction - {rec:g} x regenerated) "
-          f"{opt.net_energy_kwh:.2f} kWh in {opt.running_time_s:.1f} s (allowed {T:.1f} s)")
+    print(f"  method {opt.method}: net energy (traction - {req.regen_receptivity:g} x regenerated) "
+          f"{opt.net_energy_kwh:.2f} kWh in {opt.running_time_s:.1f} s (allowed {req.running_time_s:.1f} s)")
     return 0

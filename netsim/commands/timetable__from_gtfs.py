@@ -5,8 +5,9 @@ from __future__ import annotations
 from collections import Counter
 from pathlib import Path
 
-from netsim.commands._common import load_line_arg
+from netsim.foundation.paths import DEFAULT_LINE, resolve_data_file
 from netsim.gtfs import convert_route
+from netsim.line import load_line
 from netsim.timetable import parse_timetable, timetable_csv, write_timetable
 
 
@@ -15,7 +16,7 @@ def register(sub) -> None:
     p.add_argument("feed", metavar="FEED", help="GTFS feed: a directory or a .zip")
     p.add_argument("--route", required=True,
                    help="route_id, or route_short_name / route_long_name (case-insensitive)")
-    p.add_argument("--line", default="babylon", help="line file or bundled name (default: babylon)")
+    p.add_argument("--line", default=DEFAULT_LINE, help=f"line file or bundled name (default: {DEFAULT_LINE})")
     p.add_argument("--out", required=True, help="timetable CSV to write")
     p.add_argument("--vehicle", default=None, help="vehicle name to put in the vehicle column")
     p.add_argument("--load", default=None, help="load level to put in the load column (e.g. peak)")
@@ -23,7 +24,7 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    line = load_line_arg(args.line)
+    line = load_line(resolve_data_file(args.line, "lines"))
     conv = convert_route(args.feed, args.route, line, vehicle=args.vehicle, load=args.load)
     tt = conv.timetable
     parse_timetable(timetable_csv(tt), line, source="(converted)")   # what we write must load

@@ -3,7 +3,7 @@ import json
 import pandas as pd
 
 from netsim.cli import run
-from netsim.commands.profile import CSV_COLUMNS
+from netsim.single_train import CSV_COLUMNS
 
 
 def test_profile_writes_csv_json_png(tmp_path, capsys):

@@ -1,0 +1,181 @@
+"""One train between two stations (orchestration for ``netsim profile`` and
+``netsim optimise profile``): load the line and vehicle, build the plan the options ask for, run
+the kernel (or the optimiser), and write ``profile.csv``, ``summary.json`` and ``profile.png``.
+
+Library use::
+
+    from netsim.single_train import ProfileRequest, run_single_profile, write_profile_outputs
+    res = run_single_profile(ProfileRequest(line="babylon", vehicle="m7_10car",
+                                            origin="JAM", destination="LYN", scenario="I"))
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from netsim.driving import (DEFAULT_DT_S, coast_for_running_time, kim_chien_plan, run_profile,
+                            scenario_plan)
+from netsim.foundation.errors import InputError
+from netsim.foundation.io import write_csv, write_json
+from netsim.foundation.paths import resolve_data_file
+from netsim.foundation.units import KMH_M_PER_S
+from netsim.line import load_line
+from netsim.report import plot_profile
+from netsim.tps import DrivingPlan, StallError
+from netsim.vehicle import load_vehicle, train_params
+
+CSV_COLUMNS = ["time_s", "position_m", "speed_m_per_s", "acceleration_m_per_s2", "regime",
+               "tractive_force_n", "braking_force_n", "electric_braking_force_n", "resistance_n",
+               "grade_permille", "power_w", "energy_kwh"]
+
+
+@dataclass
+class ProfileRequest:
+    """What ``netsim profile`` asks for (speeds in km/h and distances in m, as on the command line)."""
+    line: str
+    vehicle: str
+    origin: str | None = None              # default: the line's first station
+    destination: str | None = None         # default: the line's last station
+    load: str = "peak"
+    dt_s: float = DEFAULT_DT_S
+    scenario: str | None = None            # Allen (2022) I, II, III
+    control: str | None = None             # Kim & Chien (2010) TC1-TC3
+    alignment: str | None = None           # level, convex, concave (default: from the line)
+    running_time_s: float | None = None
+    coast_start_m: float | None = None
+    coast_end_speed_kmh: float | None = None
+    coast1_speed_kmh: float | None = None
+    max_speed_kmh: float | None = None
+    regen: bool = True
+
+
+def load_train(vehicle: str, load: str):
+    """(VehicleFile, TrainParams) from a vehicle file name or path."""
+    vpath = resolve_data_file(vehicle, "vehicles")
+    veh = load_vehicle(vpath)
+    return veh, train_params(veh, load, file=vpath)
+
+
+def load_path(line_name: str, origin: str | None, destination: str | None):
+    """(Line, Path) between two station codes (default: the whole line)."""
+    line = load_line(resolve_data_file(line_name, "lines"))
+    return line, line.path(origin or line.codes[0], destination or line.codes[-1])
+
+
+def _alignment_of(path) -> str:
+    mid = path.elevation_m(path.length_m / 2) - 0.5 * (path.elevation_m(0) + path.elevation_m(path.length_m))
+    if mid < -0.5:
+        return "convex"
+    if mid > 0.5:
+        return "concave"
+    return "level"
+
+
+def _check(req: ProfileRequest) -> None:
+    for name in ("dt_s", "running_time_s", "max_speed_kmh", "coast_end_speed_kmh", "coast1_speed_kmh"):
+        value = getattr(req, name)
+        if value is not None and not value > 0:
+            raise InputError("must be positive", where="--" + name.replace("_", "-"))
+    if req.coast_start_m is not None and req.coast_start_m < 0:
+        raise InputError("must not be negative", where="--coast-start-m")
+    if req.scenario and req.control:
+        raise InputError("give --scenario or --control, not both", where="--control")
+
+
+def run_single_profile(req: ProfileRequest):
+    """Run the plan ``req`` describes; returns the kernel's ProfileResult."""
+    _check(req)
+    _, path = load_path(req.line, req.origin, req.destination)
+    _, tp = load_train(req.vehicle, req.load)
+    vmax = req.max_speed_kmh * KMH_M_PER_S if req.max_speed_kmh else float("inf")
+    try:
+        if req.scenario:
+            return scenario_plan(req.scenario, tp, path, running_time_s=req.running_time_s,
+                                 max_speed_m_per_s=vmax, dt_s=req.dt_s)
+        if req.control:
+            plan = kim_chien_plan(req.control, req.alignment or _alignment_of(path),
+                                  v_m=vmax if req.max_speed_kmh else 105 * KMH_M_PER_S,
+                                  v_c1=req.coast1_speed_kmh * KMH_M_PER_S if req.coast1_speed_kmh else None,
+                                  coast2_start_m=req.coast_start_m if req.coast_start_m is not None else 1828.0,
+                                  regen=req.regen and tp.regen_max_power_w > 0)
+            return run_profile(tp, path, plan, req.dt_s)
+        if req.running_time_s is not None and req.coast_start_m is None and req.coast_end_speed_kmh is None:
+            return coast_for_running_time(tp, path, req.running_time_s, max_speed_m_per_s=vmax,
+                                          regen=req.regen, dt_s=req.dt_s)
+        coasting = req.coast_start_m is not None or bool(req.coast_end_speed_kmh)
+        plan = DrivingPlan(vmax, coast_start_m=req.coast_start_m,
+                           coast_end_speed_m_per_s=(req.coast_end_speed_kmh * KMH_M_PER_S
+                                                    if req.coast_end_speed_kmh else None),
+                           regen=req.regen, label="coasting" if coasting else "flat-out")
+        return run_profile(tp, path, plan, req.dt_s)
+    except StallError as e:
+        raise InputError(str(e), where="plan") from None
+
+
+@dataclass
+class OptimiseRequest:
+    """What ``netsim optimise profile`` asks for."""
+    line: str
+    vehicle: str
+    running_time_s: float
+    origin: str | None = None
+    destination: str | None = None
+    load: str = "peak"
+    regen_receptivity: float = 0.0
+    method: str = "dp"
+    step_m: float | None = None
+    dv_m_per_s: float | None = None
+    seed: int = 2022
+    dt_s: float = DEFAULT_DT_S
+
+
+def optimise_single_profile(req: OptimiseRequest):
+    """The minimum-energy profile (DP or the seed's GA); returns (OptimisedProfile, extra summary)."""
+    from optimise.profiles import GAConfig, Resolution, optimise_profile
+    T = req.running_time_s
+    if not (T > 0 and math.isfinite(T)):
+        raise InputError("must be a positive number of seconds", where="--running-time-s")
+    if not 0.0 <= req.regen_receptivity <= 1.0:
+        raise InputError("must be between 0 and 1", where="--regen-receptivity")
+    if not req.dt_s > 0:
+        raise InputError("must be positive", where="--dt-s")
+    res_kw = {}
+    for name in ("step_m", "dv_m_per_s"):
+        v = getattr(req, name)
+        if v is not None and not (v > 0 and math.isfinite(v)):
+            raise InputError("must be positive", where="--" + name.replace("_", "-"))
+        if v:
+            res_kw[name] = v
+    _, path = load_path(req.line, req.origin, req.destination)
+    _, tp = load_train(req.vehicle, req.load)
+    try:
+        opt = optimise_profile(tp, path, T, req.regen_receptivity, method=req.method,
+                               resolution=Resolution(**res_kw), ga_config=GAConfig(seed=req.seed),
+                               dt_s=req.dt_s)
+    except RuntimeError as e:
+        raise InputError(str(e), where="optimiser") from None
+    extra = opt.extra()
+    extra["resolution"] = opt.info.get("resolution") if req.method == "dp" else {
+        "ga_bits_per_variable": opt.info["config"]["bits"], "dt_s": req.dt_s}
+    return opt, extra
+
+
+def write_profile_outputs(res, out_dir: Path, extra: dict | None = None) -> dict[str, Any]:
+    """``profile.csv``, ``profile.png`` and ``summary.json`` of one run; returns the summary."""
+    arrays = res.arrays()
+    frame = pd.DataFrame({c: arrays[c] for c in CSV_COLUMNS})
+    summary = res.summary()
+    if extra:
+        summary.update(extra)
+    write_csv(out_dir / "profile.csv", frame)
+    title = (f"{res.path.origin} - {res.path.destination}, {res.train.name} ({res.train.load}), "
+             f"{res.plan.label or 'plan'}: {summary['running_time_s']:.1f} s, "
+             f"{summary['net_energy_kwh']:.1f} kWh")
+    plot_profile(arrays, title, out_dir / "profile.png")
+    write_json(out_dir / "summary.json", summary)
+    return summary
