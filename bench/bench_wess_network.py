@@ -16,9 +16,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from netsim.commands.optimise__wess import network_mode, print_network  # noqa: E402
+from netsim.commands.optimise__wess import print_network  # noqa: E402
 from netsim.foundation.paths import DATA_DIR  # noqa: E402
 from netsim.runner import RunConfig, run_timetable  # noqa: E402
+from netsim.workflows.wess import NetworkConfig, network_study  # noqa: E402
 from optimise.costs import load_wess_costs  # noqa: E402
 from optimise.tariffs import load_tariff  # noqa: E402
 from optimise.wess import network as nw  # noqa: E402
@@ -89,7 +90,8 @@ def main() -> None:
                             ("coned_lipa_60s", both, 60.0)):
         print(f"\nEnd to end (CLI path), {' + '.join(tars)}, costs x0.1, {step:g} s steps: "
               "MILP -> design_wess.yaml -> re-simulation")
-        s = network_mode(TIMETABLE, out / tag, tariffs=tars, cost_scale=0.1, step_s=step, baseline_run=base)
+        cfg = NetworkConfig(TIMETABLE, tariffs=tars, cost_scale=0.1, step_s=step)
+        s = network_study(cfg, out / tag, baseline_run=base).summary
         print_network(s)
         print(f"times: {json.dumps({k: (round(v, 2) if v else v) for k, v in s['times_s'].items()})}"
               f" (simulation without WESS: {t_sim:.1f} s, above)")

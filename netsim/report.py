@@ -160,3 +160,62 @@ def plot_network(days: dict, line, out_dir: Path) -> list[str]:
         save_figure(fig, out_dir / "wess_soc.png")
         written.append("wess_soc.png")
     return written
+
+
+# ----------------------------------------------------------------------------- WESS
+
+def plot_wess_net_benefit(path: Path, rows: list[dict[str, Any]], best_n: int | None) -> None:
+    """Paper mode (Fig. 5.11): the best annual net benefit for each number of units [kUSD/yr],
+    with the optimum starred (``best_n``; None when the number of units was forced)."""
+    ok = [r for r in rows if r["net_benefit_usd_per_year"] is not None]
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=110)
+    ax.plot([r["n_units"] for r in ok], [r["net_benefit_usd_per_year"] / 1e3 for r in ok],
+            "o-", color="tab:blue", label="best net benefit for N units")
+    if best_n:
+        pk = next((r for r in ok if r["n_units"] == best_n), None)
+        if pk:
+            ax.plot([best_n], [pk["net_benefit_usd_per_year"] / 1e3], "*", ms=14, color="tab:red",
+                    label=f"optimum: {best_n} units")
+    ax.axhline(0, color="0.6", lw=0.8)
+    ax.set_xlabel("number of WESS units")
+    ax.set_ylabel("annual net benefit [k USD/yr]")
+    ax.set_xticks([r["n_units"] for r in rows])
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def plot_wess_dispatch(path: Path, inp, res, window_h: tuple[float, float] = (7.0, 9.0)) -> None:
+    """Network mode. Top: per candidate and day, the burnt regeneration it could reach (alone)
+    and what the chosen store captures [kWh/day]. Bottom: the chosen stores' SoC [kWh] over a
+    morning window. ``inp``/``res``: ``optimise.wess.network`` NetworkInputs / NetworkResult."""
+    days = inp.days
+    names = [c.name for c in inp.candidates]
+    fig, axes = plt.subplots(2, len(days), figsize=(6.4 * len(days), 7.0), dpi=100, squeeze=False)
+    for j, d in enumerate(days):
+        ax = axes[0, j]
+        reach = np.bincount(d.ch_site, weights=d.ch_cap_kwh, minlength=len(names))
+        got = {s.name: s.captured_kwh_per_day.get(d.day_type, 0.0) for s in res.sites}
+        x = np.arange(len(names))
+        ax.bar(x - 0.2, reach, 0.4, color="0.75", label="burnt within reach (each site alone)")
+        ax.bar(x + 0.2, [got.get(n, 0.0) for n in names], 0.4, color="tab:green",
+               label="captured by the chosen store")
+        ax.set_xticks(x)
+        ax.set_xticklabels(names, rotation=45, ha="right", fontsize=8)
+        ax.set_ylabel("regeneration [kWh/day]")
+        ax.set_title(f"{d.day_type}: {d.burnt_kwh_per_step.sum():,.0f} kWh burnt without WESS")
+        ax.legend(fontsize=8)
+        ax = axes[1, j]
+        hours = (d.t0_s + np.arange(d.n_steps + 1) * d.step_s) / 3600.0
+        sel = (hours >= window_h[0]) & (hours <= window_h[1])
+        for name, soc in res.soc_series[d.day_type].items():
+            ax.step(hours[sel], soc[sel], where="post", lw=0.9, label=name)
+        ax.set_xlabel("time of day [h]")
+        ax.set_ylabel("state of charge [kWh]")
+        ax.set_title(f"SoC of the chosen stores, {window_h[0]:g}-{window_h[1]:g} h "
+                     f"({d.step_s:g} s steps)")
+        if res.soc_series[d.day_type]:
+            ax.legend(fontsize=7, loc="upper right", ncol=2)
+    fig.tight_layout()
+    save_figure(fig, path)
