@@ -167,6 +167,7 @@ def require_solution(outcome: SolveOutcome, what: str, hint: str = "",
 class PipelineRun(Generic[R]):
     outcome: SolveOutcome
     result: R | None       # None when the outcome has no solution
+    build_s: float = 0.0   # time to build the model (the define_* steps) [s]
 
 
 def run_pipeline(inputs: I, *, validate: Callable[[I], None],
@@ -176,7 +177,9 @@ def run_pipeline(inputs: I, *, validate: Callable[[I], None],
                  name: str = "wess") -> PipelineRun[R]:
     """validate -> build -> solve -> check termination -> read back (only with a solution)."""
     validate(inputs)
+    t0 = time.perf_counter()
     m = build(inputs, steps, name=name)
+    build_s = time.perf_counter() - t0
     outcome = solve(m, solver=solver, time_limit_s=time_limit_s)
     result = read_back(m, inputs, outcome) if outcome.has_solution else None
-    return PipelineRun(outcome, result)
+    return PipelineRun(outcome, result, build_s)
