@@ -248,13 +248,9 @@ def load_timetable(path: str | Path, line: Any) -> Timetable:
     return parse_timetable(text, line, source=str(path))
 
 
-def parse_timetable(text: str, line: Any, source: str | None = None) -> Timetable:
-    """Parse and check timetable CSV text (see :func:`load_timetable`)."""
-    if not text.strip():
-        raise _problem_error([(1, "empty file: expected a header line with the columns "
-                                  + ", ".join(REQUIRED_COLUMNS))], source)
+def _parse_header(reader, source: str | None) -> tuple[list[str], dict[str, int]]:
+    """The header row: every required column, no unknown or repeated one (problems on line 1)."""
     problems: list[tuple[int, str]] = []
-    reader = csv.reader(io.StringIO(text, newline=""))
     header = [h.strip() for h in next(reader)]
     missing = [c for c in REQUIRED_COLUMNS if c not in header]
     unknown = [c for c in header if c not in COLUMNS]
@@ -268,12 +264,78 @@ def parse_timetable(text: str, line: Any, source: str | None = None) -> Timetabl
         problems.append((1, f"repeated column{'s' if len(dups) > 1 else ''}: {', '.join(dups)}"))
     if problems:
         raise _problem_error(problems, source)
-    col = {c: header.index(c) for c in header}
-    codes = set(line.codes)
-    chain = {s.code: s.chainage_m for s in line.stations}
+    return header, {c: header.index(c) for c in header}
 
+
+def _parse_stop_sequence(text: str, ln: int, problems: list[tuple[int, str]]) -> int | None:
+    try:
+        seq = int(text)
+        if seq < 1:
+            raise ValueError
+    except ValueError:
+        problems.append((ln, f"bad stop_sequence {text!r}: expected a whole number 1, 2, 3, ..."))
+        return None
+    return seq
+
+
+def _parse_row_times(get: dict[str, str], ln: int, tid: str, st: str,
+                     problems: list[tuple[int, str]]) -> tuple[float | None, float | None, bool]:
+    """(arrival [s], departure [s], times readable and consistent) of one row."""
+    times: dict[str, float | None] = {}
+    t_ok = True
+    for key in ("arrival_time", "departure_time"):
+        raw = get[key]
+        if not raw:
+            times[key] = None
+            continue
+        try:
+            times[key] = parse_time(raw)
+        except ValueError as e:
+            problems.append((ln, f"{key}: {e}"))
+            times[key] = None
+            t_ok = False
+    if times["arrival_time"] is None and times["departure_time"] is None and t_ok:
+        problems.append((ln, "no arrival_time and no departure_time"))
+        t_ok = False
+    arr, dep = times["arrival_time"], times["departure_time"]
+    if arr is not None and dep is not None and dep < arr:
+        problems.append((ln, f"trip {tid}: departure {format_time(dep)} before arrival "
+                             f"{format_time(arr)} at {st}"))
+        t_ok = False
+    return arr, dep, t_ok
+
+
+def _parse_row(get: dict[str, str], ln: int, line: Any, codes: set[str],
+               problems: list[tuple[int, str]]) -> _Row:
+    """One data row, each field checked on its own (problems collected, not raised)."""
+    sid, tid, dirn = get["service_id"], get["trip_id"], get["direction"]
+    if sid not in SERVICE_IDS:
+        problems.append((ln, f"unknown service_id {sid!r} (expected {', '.join(SERVICE_IDS)})"))
+    if not tid:
+        problems.append((ln, "empty trip_id"))
+    if dirn not in DIRECTIONS:
+        problems.append((ln, f"unknown direction {dirn!r} (expected {' or '.join(DIRECTIONS)})"))
+    seq = _parse_stop_sequence(get["stop_sequence"], ln, problems)
+    st = get["station"]
+    st_ok = st in codes
+    if not st_ok:
+        problems.append((ln, f"unknown station {st!r} (the line has {', '.join(line.codes)})"))
+    arr, dep, t_ok = _parse_row_times(get, ln, tid, st, problems)
+    opt = {}
+    for key in OPTIONAL_COLUMNS:
+        v = get.get(key, "") or None
+        if v is not None and not _TOKEN_RE.match(v):
+            problems.append((ln, f"bad {key} {v!r}: expected a name of letters, digits, _ . -"))
+        opt[key] = v
+    return _Row(ln, sid, tid, dirn, seq, st, st_ok, arr, dep, t_ok, opt["vehicle"], opt["load"])
+
+
+def _parse_rows(reader, header: list[str], col: dict[str, int], line: Any,
+                problems: list[tuple[int, str]]) -> tuple[list[_Row], set[str]]:
+    """All data rows, and the trips with an unreadable row (no trip-level checks for them)."""
+    codes = set(line.codes)
     rows: list[_Row] = []
-    broken: set[str] = set()           # trips with an unreadable row: no trip-level checks
+    broken: set[str] = set()
     for rec in reader:
         ln = reader.line_num
         if not rec or all(not f.strip() for f in rec):
@@ -283,162 +345,155 @@ def parse_timetable(text: str, line: Any, source: str | None = None) -> Timetabl
             if len(rec) > col["trip_id"]:
                 broken.add(rec[col["trip_id"]].strip())   # skip follow-on trip checks
             continue
-        get = {c: rec[i].strip() for c, i in col.items()}
-        sid, tid, dirn = get["service_id"], get["trip_id"], get["direction"]
-        if sid not in SERVICE_IDS:
-            problems.append((ln, f"unknown service_id {sid!r} (expected {', '.join(SERVICE_IDS)})"))
-        if not tid:
-            problems.append((ln, "empty trip_id"))
-        if dirn not in DIRECTIONS:
-            problems.append((ln, f"unknown direction {dirn!r} (expected {' or '.join(DIRECTIONS)})"))
-        seq: int | None = None
-        try:
-            seq = int(get["stop_sequence"])
-            if seq < 1:
-                raise ValueError
-        except ValueError:
-            problems.append((ln, f"bad stop_sequence {get['stop_sequence']!r}: expected a whole "
-                                 "number 1, 2, 3, ..."))
-            seq = None
-        st = get["station"]
-        st_ok = st in codes
-        if not st_ok:
-            problems.append((ln, f"unknown station {st!r} (the line has {', '.join(line.codes)})"))
-        times: dict[str, float | None] = {}
-        t_ok = True
-        for key in ("arrival_time", "departure_time"):
-            raw = get[key]
-            if not raw:
-                times[key] = None
-                continue
-            try:
-                times[key] = parse_time(raw)
-            except ValueError as e:
-                problems.append((ln, f"{key}: {e}"))
-                times[key] = None
-                t_ok = False
-        if times["arrival_time"] is None and times["departure_time"] is None and t_ok:
-            problems.append((ln, "no arrival_time and no departure_time"))
-            t_ok = False
-        arr, dep = times["arrival_time"], times["departure_time"]
-        if arr is not None and dep is not None and dep < arr:
-            problems.append((ln, f"trip {tid}: departure {format_time(dep)} before arrival "
-                                 f"{format_time(arr)} at {st}"))
-            t_ok = False
-        opt = {}
-        for key in OPTIONAL_COLUMNS:
-            v = get.get(key, "") or None
-            if v is not None and not _TOKEN_RE.match(v):
-                problems.append((ln, f"bad {key} {v!r}: expected a name of letters, digits, _ . -"))
-            opt[key] = v
-        rows.append(_Row(ln, sid, tid, dirn, seq, st, st_ok, times["arrival_time"],
-                         times["departure_time"], t_ok, opt["vehicle"], opt["load"]))
+        rows.append(_parse_row({c: rec[i].strip() for c, i in col.items()}, ln, line, codes, problems))
+    return rows, broken
 
+
+def _trip_rows_agree(tid: str, rs: list[_Row], problems: list[tuple[int, str]]) -> bool:
+    """The rows of one trip id share its service, direction, vehicle and load."""
+    first = rs[0]
+    ok = True
+    for r in rs[1:]:
+        if r.service_id != first.service_id:
+            problems.append((r.line, f"trip {tid}: trip_id already used by a trip of service "
+                                     f"{first.service_id!r} (line {first.line}); trip ids must be "
+                                     f"unique across services, this row says {r.service_id!r}"))
+            ok = False
+        for attr in ("direction", "vehicle", "load"):
+            a, b = getattr(first, attr), getattr(r, attr)
+            if a != b:
+                problems.append((r.line, f"trip {tid}: {attr} {b or '(empty)'!r} differs from "
+                                         f"{a or '(empty)'!r} on line {first.line}"))
+                ok = False
+    return ok
+
+
+def _check_sequence(tid: str, rows: list[_Row], problems: list[tuple[int, str]]) -> bool:
+    """stop_sequence of the (sorted) rows: no duplicate, no gap (1, 2, 3, ...)."""
+    ok = True
+    seen: dict[int, int] = {}
+    for r in rows:
+        if r.seq in seen:
+            problems.append((r.line, f"trip {tid}: duplicate stop_sequence {r.seq} "
+                                     f"(also on line {seen[r.seq]})"))
+            ok = False
+            continue
+        seen[r.seq] = r.line
+    expected = 1
+    for r in rows:
+        if r.seq == expected - 1:      # duplicate, reported above
+            continue
+        if r.seq != expected:
+            gap = (f"{expected}" if r.seq == expected + 1 else f"{expected}-{r.seq - 1}")
+            problems.append((r.line, f"trip {tid}: stop_sequence {r.seq} leaves a gap "
+                                     f"({gap} missing); expected 1, 2, 3, ..."))
+            ok = False
+        expected = r.seq + 1
+    return ok
+
+
+def _check_direction(tid: str, rows: list[_Row], chain: dict[str, float],
+                     problems: list[tuple[int, str]]) -> bool:
+    """Station order along the direction of travel (chainage rises eastbound)."""
+    first = rows[0]
+    sign = DIRECTION_SIGN.get(first.direction)
+    if sign is None or not all(r.station_ok for r in rows) or len(rows) < 2:
+        return True
+    steps = [chain[b.station] - chain[a.station] for a, b in zip(rows, rows[1:])]
+    if all(d * sign < 0 for d in steps):
+        problems.append((rows[1].line,
+                         f"trip {tid} runs against its direction: {first.direction} means "
+                         f"{'increasing' if sign > 0 else 'decreasing'} chainage, but "
+                         f"{rows[0].station} -> {rows[-1].station} goes the other way"))
+        return False
+    ok = True
+    for (a, b), d in zip(zip(rows, rows[1:]), steps):
+        if d * sign <= 0:
+            what = "calls at the same station twice" if d == 0 else "jumps back"
+            problems.append((b.line, f"trip {tid} {what}: {a.station} (line {a.line}) -> "
+                                     f"{b.station} is not {first.direction}"))
+            ok = False
+    return ok
+
+
+def _check_times(tid: str, rows: list[_Row], problems: list[tuple[int, str]]) -> bool:
+    """Times at each stop (only the ends may leave one empty), then forward along the trip."""
+    ok = True
+    n = len(rows)
+    for i, r in enumerate(rows):
+        if not r.times_ok:
+            ok = False
+            continue
+        is_first, is_last = i == 0, i == n - 1
+        if r.departure is None and not is_last:
+            problems.append((r.line, f"trip {tid}: departure_time missing at {r.station} "
+                                     "(only the last stop may leave it empty)"))
+            ok = False
+        if r.arrival is None and not is_first:
+            problems.append((r.line, f"trip {tid}: arrival_time missing at {r.station} "
+                                     "(only the first stop may leave it empty)"))
+            ok = False
+        if r.arrival is not None and r.departure is not None:
+            if is_last and r.departure != r.arrival:
+                problems.append((r.line, f"trip {tid}: at the last stop {r.station} departure_time "
+                                         "must be empty or equal to arrival_time"))
+                ok = False
+    for a, b in zip(rows, rows[1:]):
+        if not (a.times_ok and b.times_ok):
+            continue
+        t_out = a.departure if a.departure is not None else a.arrival
+        t_in = b.arrival if b.arrival is not None else b.departure
+        if t_out is not None and t_in is not None and t_in <= t_out:
+            problems.append((b.line, f"trip {tid}: times go backwards: arrival {format_time(t_in)} "
+                                     f"at {b.station} is not after departure {format_time(t_out)} "
+                                     f"from {a.station} (line {a.line})"))
+            ok = False
+    return ok
+
+
+def _build_trip(tid: str, rs: list[_Row], broken: set[str], chain: dict[str, float],
+                problems: list[tuple[int, str]]) -> Trip | None:
+    """Cross-row checks of one trip (in the order that keeps each report meaningful); the
+    trip, or None if any check failed."""
+    if not _trip_rows_agree(tid, rs, problems) or tid in broken:
+        return None                        # rows of different trips mixed: no further checks
+    first = rs[0]
+    if len(rs) < 2:
+        problems.append((first.line, f"trip {tid}: a trip needs at least 2 stops, it has {len(rs)}"))
+        return None
+    if any(r.seq is None for r in rs):
+        return None
+    rows = sorted(rs, key=lambda r: (r.seq, r.line))
+    if not _check_sequence(tid, rows, problems):
+        return None                        # sequence problems: order checks would mislead
+    ok = _check_direction(tid, rows, chain, problems)
+    ok = _check_times(tid, rows, problems) and ok
+    if not ok:
+        return None
+    return Trip(tid, first.service_id, first.direction,
+                tuple(Stop(r.station, r.arrival, r.departure, r.seq) for r in rows),
+                first.vehicle, first.load)
+
+
+def parse_timetable(text: str, line: Any, source: str | None = None) -> Timetable:
+    """Parse and check timetable CSV text (see :func:`load_timetable`): the header, each row on
+    its own, then the rows of each trip together; all problems are reported at once."""
+    if not text.strip():
+        raise _problem_error([(1, "empty file: expected a header line with the columns "
+                                  + ", ".join(REQUIRED_COLUMNS))], source)
+    reader = csv.reader(io.StringIO(text, newline=""))
+    header, col = _parse_header(reader, source)
+    problems: list[tuple[int, str]] = []
+    rows, broken = _parse_rows(reader, header, col, line, problems)
     if not rows and not problems:
         problems.append((1, "no trips: the file has a header but no rows"))
-
-    # group rows into trips, in order of first appearance
-    groups: dict[str, list[_Row]] = {}
+    groups: dict[str, list[_Row]] = {}     # rows by trip, in order of first appearance
     for r in rows:
         if r.trip_id:
             groups.setdefault(r.trip_id, []).append(r)
-
-    trips: list[Trip] = []
-    for tid, rs in groups.items():
-        first = rs[0]
-        ok = True
-        for r in rs[1:]:
-            if r.service_id != first.service_id:
-                problems.append((r.line, f"trip {tid}: trip_id already used by a trip of service "
-                                         f"{first.service_id!r} (line {first.line}); trip ids must be "
-                                         f"unique across services, this row says {r.service_id!r}"))
-                ok = False
-            for attr in ("direction", "vehicle", "load"):
-                a, b = getattr(first, attr), getattr(r, attr)
-                if a != b:
-                    problems.append((r.line, f"trip {tid}: {attr} {b or '(empty)'!r} differs from "
-                                             f"{a or '(empty)'!r} on line {first.line}"))
-                    ok = False
-        if not ok or tid in broken:
-            continue                           # rows of different trips mixed: no further checks
-        if len(rs) < 2:
-            problems.append((first.line, f"trip {tid}: a trip needs at least 2 stops, it has {len(rs)}"))
-            continue
-        if any(r.seq is None for r in rs):
-            continue
-        else:
-            trips_rows = sorted(rs, key=lambda r: (r.seq, r.line))
-            seen: dict[int, int] = {}
-            for i, r in enumerate(trips_rows):
-                if r.seq in seen:
-                    problems.append((r.line, f"trip {tid}: duplicate stop_sequence {r.seq} "
-                                             f"(also on line {seen[r.seq]})"))
-                    ok = False
-                    continue
-                seen[r.seq] = r.line
-            expected = 1
-            for r in trips_rows:
-                if r.seq == expected - 1:      # duplicate, reported above
-                    continue
-                if r.seq != expected:
-                    gap = (f"{expected}" if r.seq == expected + 1 else f"{expected}-{r.seq - 1}")
-                    problems.append((r.line, f"trip {tid}: stop_sequence {r.seq} leaves a gap "
-                                             f"({gap} missing); expected 1, 2, 3, ..."))
-                    ok = False
-                expected = r.seq + 1
-        if not ok:
-            continue                           # sequence problems: order checks would mislead
-        sign = DIRECTION_SIGN.get(first.direction)
-        n = len(trips_rows)
-        # station order along the direction of travel
-        if sign is not None and all(r.station_ok for r in trips_rows) and n >= 2:
-            steps = [chain[b.station] - chain[a.station] for a, b in zip(trips_rows, trips_rows[1:])]
-            if all(d * sign < 0 for d in steps):
-                problems.append((trips_rows[1].line,
-                                 f"trip {tid} runs against its direction: {first.direction} means "
-                                 f"{'increasing' if sign > 0 else 'decreasing'} chainage, but "
-                                 f"{trips_rows[0].station} -> {trips_rows[-1].station} goes the other way"))
-                ok = False
-            else:
-                for (a, b), d in zip(zip(trips_rows, trips_rows[1:]), steps):
-                    if d * sign <= 0:
-                        what = "calls at the same station twice" if d == 0 else "jumps back"
-                        problems.append((b.line, f"trip {tid} {what}: {a.station} (line {a.line}) -> "
-                                                 f"{b.station} is not {first.direction}"))
-                        ok = False
-        # times along the trip
-        for i, r in enumerate(trips_rows):
-            if not r.times_ok:
-                ok = False
-                continue
-            is_first, is_last = i == 0, i == n - 1
-            if r.departure is None and not is_last:
-                problems.append((r.line, f"trip {tid}: departure_time missing at {r.station} "
-                                         "(only the last stop may leave it empty)"))
-                ok = False
-            if r.arrival is None and not is_first:
-                problems.append((r.line, f"trip {tid}: arrival_time missing at {r.station} "
-                                         "(only the first stop may leave it empty)"))
-                ok = False
-            if r.arrival is not None and r.departure is not None:
-                if is_last and r.departure != r.arrival:
-                    problems.append((r.line, f"trip {tid}: at the last stop {r.station} departure_time "
-                                             "must be empty or equal to arrival_time"))
-                    ok = False
-        for a, b in zip(trips_rows, trips_rows[1:]):
-            if not (a.times_ok and b.times_ok):
-                continue
-            t_out = a.departure if a.departure is not None else a.arrival
-            t_in = b.arrival if b.arrival is not None else b.departure
-            if t_out is not None and t_in is not None and t_in <= t_out:
-                problems.append((b.line, f"trip {tid}: times go backwards: arrival {format_time(t_in)} "
-                                         f"at {b.station} is not after departure {format_time(t_out)} "
-                                         f"from {a.station} (line {a.line})"))
-                ok = False
-        if ok:
-            trips.append(Trip(tid, first.service_id, first.direction,
-                              tuple(Stop(r.station, r.arrival, r.departure, r.seq) for r in trips_rows),
-                              first.vehicle, first.load))
+    chain = {s.code: s.chainage_m for s in line.stations}
+    trips = [t for tid, rs in groups.items()
+             if (t := _build_trip(tid, rs, broken, chain, problems)) is not None]
     if problems:
         raise _problem_error(problems, source)
     return Timetable(tuple(trips), source)
