@@ -289,3 +289,14 @@ def test_cli_rejects_a_step_that_does_not_divide_the_demand_interval(tmp_path, c
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "demand interval" in err[0]
     assert not (out / "summary.json").exists()
+
+
+def test_network_package_does_not_import_the_simulation():
+    """The orchestration layer passes the simulated series in; optimise never imports them."""
+    import subprocess
+    import sys
+    code = ("import sys, optimise.wess.network, optimise.wess.paper; "
+            "print(sorted(m for m in sys.modules if m in "
+            "('netsim.simulation', 'netsim.coupling', 'netsim.runner', 'netsim.workflows.wess')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
