@@ -16,7 +16,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from netsim.driving import flat_out_run  # noqa: E402
 from netsim.line import load_line  # noqa: E402
-from netsim.foundation.paths import DATA_DIR  # noqa: E402
+from netsim.foundation.paths import bundled_file  # noqa: E402
 from netsim.vehicle import load_vehicle, train_params  # noqa: E402
 from optimise.profiles import optimise_dp, optimise_ga  # noqa: E402
 
@@ -32,8 +32,8 @@ def timed(fn, n=3):
 
 
 def main() -> None:
-    line = load_line(DATA_DIR / "lines" / "babylon.yaml")
-    tp = train_params(load_vehicle(DATA_DIR / "vehicles" / "m7_10car.yaml"), "peak")
+    line = load_line(bundled_file("lines", "babylon.yaml"))
+    tp = train_params(load_vehicle(bundled_file("vehicles", "m7_10car.yaml")), "peak")
     segs = [("RVC", "BWN"), ("SAB", "VSM"), ("JAM", "SAB"), ("WGH", "SFD")]
     print(f"{'segment':9} {'km':>5} {'T [s]':>6} {'rec':>4} | {'DP [s]':>6} {'E_dp kWh':>9} {'t_dp':>6} "
           f"{'runs':>5} | {'GA [s]':>6} {'E_ga kWh':>9} {'t_ga':>6} | {'DP gain':>7}")

@@ -17,7 +17,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from netsim.commands.optimise__wess import network_mode, print_network  # noqa: E402
-from netsim.foundation.paths import DATA_DIR  # noqa: E402
+from netsim.foundation.paths import bundled_file  # noqa: E402
 from netsim.runner import RunConfig, run_timetable  # noqa: E402
 from optimise.costs import load_wess_costs  # noqa: E402
 from optimise.tariffs import load_tariff  # noqa: E402
@@ -49,7 +49,7 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     base = run_timetable(RunConfig(timetable=TIMETABLE, services=("weekday", "saturday"),
-                                   supply="network", network=str(DATA_DIR / "networks" / "babylon.yaml")))
+                                   supply="network", network=str(bundled_file("networks", "babylon.yaml"))))
     t_sim = time.perf_counter() - t0
     print(f"coupled simulation without WESS, weekday + Saturday: {t_sim:6.1f} s")
     for d, day in base.days.items():

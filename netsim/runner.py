@@ -18,7 +18,7 @@ import numpy as np
 from netsim.foundation.calendar import DAY_TYPES, day_type_counts
 from netsim.foundation.errors import EnergyBalanceError, InputError
 from netsim.line import Line, load_line
-from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_VEHICLE, bundled_dir, resolve_data_file
+from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_VEHICLE, bundled_dir, resolve_data_file, user_cache_dir
 from netsim.simulation import DayResult, DaySimulation, IdealSupply, SimOptions
 from netsim.foundation.units import J_PER_KWH
 from netsim.vehicle import TrainParams, load_vehicle, train_params
@@ -104,7 +104,7 @@ def make_planner(cfg: RunConfig, line: Line):
         rec = 1.0 if cfg.supply == "ideal" else NETWORK_PLAN_RECEPTIVITY
     if not 0.0 <= rec <= 1.0:
         raise InputError("must be between 0 and 1", where="--plan-receptivity")
-    cache = Path(cfg.plan_cache_dir) if cfg.plan_cache_dir else Path.home() / ".cache" / "netsim" / "plans"
+    cache = Path(cfg.plan_cache_dir) if cfg.plan_cache_dir else user_cache_dir("plans")
     return OptimalPlanner(cfg.tick_s, line.name, rec, cache_dir=cache, read_dirs=(BUNDLED_PLANS,),
                           progress=cfg.progress)
 

@@ -37,6 +37,7 @@ from typing import Any, Iterable, Iterator, Mapping
 
 from netsim.foundation.calendar import DAY_TYPES, dates_of_year, service_day_type
 from netsim.foundation.errors import InputError
+from netsim.foundation.paths import resolve_timetable
 from netsim.foundation.schema import read_text
 
 REQUIRED_COLUMNS = ("service_id", "trip_id", "direction", "stop_sequence", "station",
@@ -243,7 +244,7 @@ def load_timetable(path: str | Path, line: Any) -> Timetable:
     if isinstance(line, (str, Path)):
         from netsim.line import load_line
         line = load_line(line)
-    path = Path(path)
+    path = resolve_timetable(path)
     text = _read_text(path)
     return parse_timetable(text, line, source=str(path))
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_VEHICLE
+from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_VEHICLE, user_cache_dir
 
 
 def register(sub) -> None:
@@ -15,8 +15,9 @@ def register(sub) -> None:
     p.add_argument("--receptivity", type=float, action="append",
                    help="receptivity the plans assume (repeatable; default: 0.2 and 1, the "
                         "defaults of netsim run with the network and the ideal supply)")
-    p.add_argument("--out", default=str(Path.home() / ".cache" / "netsim" / "plans"),
-                   help="cache directory (default ~/.cache/netsim/plans; data/plans is the bundled one)")
+    p.add_argument("--out", default=str(user_cache_dir("plans")),
+                   help="cache directory (default $XDG_CACHE_HOME or ~/.cache, then netsim/plans; "
+                        "data/plans is the bundled one)")
     p.set_defaults(func=_run)
 
 

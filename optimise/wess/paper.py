@@ -30,6 +30,7 @@ import numpy as np
 import pyomo.environ as pyo
 
 from netsim.foundation.errors import InputError
+from netsim.foundation.paths import resolve_data_file
 from netsim.foundation.schema import read_text
 from optimise.tariffs import Tariff, co2_kg, co2_lb
 from optimise.wess.pipeline import PipelineRun, SolveOutcome, run_pipeline
@@ -105,8 +106,9 @@ def _number(value: str, *, file: Path, line: int, column: str, integer: bool = F
 
 
 def load_segment_table(path: str | Path) -> tuple[Segment, ...]:
-    """Read a Table 5.8-style CSV (see :data:`SEGMENT_COLUMNS`), checked row by row."""
-    p = Path(path)
+    """Read a Table 5.8-style CSV (see :data:`SEGMENT_COLUMNS`), checked row by row
+    (a bare name such as ``allen2022_table5_8`` is looked up in ``data/published/``)."""
+    p = resolve_data_file(path, "published")
     segs: list[Segment] = []
     seen: dict[int, int] = {}
     for line, row in _read_csv(p, SEGMENT_COLUMNS):
@@ -126,8 +128,9 @@ def load_segment_table(path: str | Path) -> tuple[Segment, ...]:
 
 
 def load_trains_per_period(path: str | Path) -> dict[str, float]:
-    """Read a Table 5.5-style CSV: ``tariff_period,trains_per_year``."""
-    p = Path(path)
+    """Read a Table 5.5-style CSV: ``tariff_period,trains_per_year`` (a bare name is looked up
+    in ``data/published/``)."""
+    p = resolve_data_file(path, "published")
     out: dict[str, float] = {}
     for line, row in _read_csv(p, TRAIN_COLUMNS):
         name = row["tariff_period"]

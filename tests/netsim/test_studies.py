@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from netsim.cli import run
-from netsim.foundation.paths import DATA_DIR
+from netsim.foundation.paths import bundled_file
 from netsim.vehicle import load_vehicle, train_params
 from optimise.profiles import Resolution
 from netsim import studies as st
@@ -40,7 +40,7 @@ def test_table5_3_energy_falls_with_time_and_wess_helps():
 
 
 def test_scaled_vehicle_per_car():
-    veh = load_vehicle(DATA_DIR / "vehicles" / "m7_10car.yaml")
+    veh = load_vehicle(bundled_file("vehicles", "m7_10car.yaml"))
     v5 = st.scaled_vehicle(veh, 5)
     tp5, tp10 = train_params(v5, "peak"), train_params(st.scaled_vehicle(veh, 10), "peak")
     assert tp5.max_power_w == pytest.approx(tp10.max_power_w / 2)

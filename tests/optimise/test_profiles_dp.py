@@ -10,7 +10,7 @@ import pytest
 
 from netsim.driving import flat_out_run
 from netsim.line import Line, LineFile, load_line
-from netsim.foundation.paths import DATA_DIR
+from netsim.foundation.paths import bundled_file
 from netsim.vehicle import load_vehicle, train_params
 from optimise.profiles import Resolution, optimise_dp
 from optimise.profiles.theory import (coast_brake_speed, coast_brake_speed_no_regen, davis_train,
@@ -61,9 +61,9 @@ def test_albrecht_rho_zero_closed_form():
 
 
 def test_running_time_met_on_real_segments():
-    veh = load_vehicle(DATA_DIR / "vehicles" / "m7_10car.yaml")
+    veh = load_vehicle(bundled_file("vehicles", "m7_10car.yaml"))
     tp = train_params(veh, "peak")
-    line = load_line(DATA_DIR / "lines" / "jamaica_eny.yaml")
+    line = load_line(bundled_file("lines", "jamaica_eny.yaml"))
     path = line.path("JAM", "ENY")
     for T, rec in ((340.0, 0.0), (400.0, 1.0)):
         o = optimise_dp(tp, path, T, rec, resolution=Resolution(40.0, 0.2))
@@ -104,8 +104,8 @@ def test_speed_limits_and_gradients_honoured():
 def test_default_resolution_converged_on_a_small_segment():
     """Babylon WGH-SFD (1.9 km), M7 peak, T = 110 s, receptivity 1: default (20 m, 0.1 m/s)
     within 0.5 % of a 4 x finer grid (5 m, 0.025 m/s)."""
-    tp = train_params(load_vehicle(DATA_DIR / "vehicles" / "m7_10car.yaml"), "peak")
-    path = load_line(DATA_DIR / "lines" / "babylon.yaml").path("WGH", "SFD")
+    tp = train_params(load_vehicle(bundled_file("vehicles", "m7_10car.yaml")), "peak")
+    path = load_line(bundled_file("lines", "babylon.yaml")).path("WGH", "SFD")
     e_def = optimise_dp(tp, path, 110.0, 1.0).net_energy_kwh
     e_fine = optimise_dp(tp, path, 110.0, 1.0, resolution=Resolution(5.0, 0.025)).net_energy_kwh
     assert abs(e_def / e_fine - 1.0) < 0.005, (e_def, e_fine)

@@ -5,22 +5,22 @@ from __future__ import annotations
 import pytest
 
 from netsim.line import load_line
-from netsim.foundation.paths import DATA_DIR
+from netsim.foundation.paths import bundled_file
 from netsim.vehicle import load_vehicle, train_params
 from optimise.profiles import optimise_dp, optimise_ga
 from optimise.profiles.theory import davis_train, flat_line
 
-M7 = DATA_DIR / "vehicles" / "m7_10car.yaml"
-KC = DATA_DIR / "vehicles" / "kim_chien_6car.yaml"
+M7 = bundled_file("vehicles", "m7_10car.yaml")
+KC = bundled_file("vehicles", "kim_chien_6car.yaml")
 
 
 def _case(name):
     if name == "jam_eny":
-        return train_params(load_vehicle(M7), "peak"), load_line(DATA_DIR / "lines" / "jamaica_eny.yaml").path("JAM", "ENY")
+        return train_params(load_vehicle(M7), "peak"), load_line(bundled_file("lines", "jamaica_eny.yaml")).path("JAM", "ENY")
     if name == "babylon_sab_vsm":
-        return train_params(load_vehicle(M7), "offpeak"), load_line(DATA_DIR / "lines" / "babylon.yaml").path("SAB", "VSM")
+        return train_params(load_vehicle(M7), "offpeak"), load_line(bundled_file("lines", "babylon.yaml")).path("SAB", "VSM")
     if name == "kim_chien_convex":
-        return train_params(load_vehicle(KC)), load_line(DATA_DIR / "lines" / "kim_chien_convex.yaml").path("A", "B")
+        return train_params(load_vehicle(KC)), load_line(bundled_file("lines", "kim_chien_convex.yaml")).path("A", "B")
     return davis_train(), flat_line(6000.0).path("A", "B")
 
 

@@ -9,7 +9,7 @@ import pytest
 
 from netsim.driving import run_profile
 from netsim.line import load_line
-from netsim.foundation.paths import DATA_DIR
+from netsim.foundation.paths import bundled_file
 from netsim.tps import DrivingPlan, PlanCommand
 from netsim.vehicle import load_vehicle, train_params
 from optimise.profiles.plans import (PlanCache, get_plan, plan_from_dict, plan_key, plan_to_dict,
@@ -18,8 +18,8 @@ from optimise.profiles.plans import (PlanCache, get_plan, plan_from_dict, plan_k
 
 @pytest.fixture(scope="module")
 def seg():
-    line = load_line(DATA_DIR / "lines" / "babylon.yaml")
-    tp = train_params(load_vehicle(DATA_DIR / "vehicles" / "m7_10car.yaml"), "peak")
+    line = load_line(bundled_file("lines", "babylon.yaml"))
+    tp = train_params(load_vehicle(bundled_file("vehicles", "m7_10car.yaml")), "peak")
     return line, line.path("RVC", "BWN"), tp
 
 
