@@ -1,7 +1,7 @@
 """Benchmark: one power-flow snapshot of the Babylon network (issue 5 target: <= 100 us
 with 20 trains, mixed traction and regeneration).
 
-    /work/venv/bin/python bench/bench_powerflow.py [--wess] [--snapshots 200] [--repeat 50]
+    python bench/bench_powerflow.py [--wess] [--snapshots 200] [--repeat 50]
 
 Prints the median time per snapshot over many different random snapshots, the Newton
 iterations they needed, a breakdown (argument checks, compiled kernel, result object,

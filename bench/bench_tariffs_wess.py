@@ -1,6 +1,6 @@
 """Benchmark: tariff pricing of simulated ticks and the paper-mode WESS MILP.
 
-Run: /work/venv/bin/python bench/bench_tariffs_wess.py
+Run: python bench/bench_tariffs_wess.py
 Targets (issue #6): pricing must not matter next to the simulation, i.e. a day of 1 s ticks
 (86,400) priced in well under 0.1 s; the paper MILP and its 10-row sweep in about a second.
 """

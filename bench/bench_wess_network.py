@@ -1,6 +1,6 @@
 """Benchmark: WESS network mode on the Babylon timetable (issue #6 part 4).
 
-Run: /work/venv/bin/python bench/bench_wess_network.py [OUT_DIR]
+Run: python bench/bench_wess_network.py [OUT_DIR]
 Target: 11 candidate sites (at the default 30 s step) (the stations) over a weekday and a weekend day in at most 60 s of
 solver time. Reports the simulation times separately, the model size, the effect of the time
 step, and the re-simulated savings of the chosen design beside the MILP's prediction.

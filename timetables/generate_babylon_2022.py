@@ -6,7 +6,7 @@ fails (exit 1) unless the committed file is reproduced exactly.
     python timetables/generate_babylon_2022.py            # (re)write the CSV
     python timetables/generate_babylon_2022.py --check    # verify the committed CSV
 
-Facts used (``/work/shared/data-notes.md``; the choices are explained in ``timetables/README.md``):
+Facts used (sources in ``docs/data-sources.md``; the choices are explained in ``timetables/README.md``):
 
 - 125 trains per weekday, both directions (MTA, 8 Feb 2023, for the pre-27 Feb 2023 timetable).
 - Peak-direction trains at Jamaica 5-8 per hour (AM westbound, PM eastbound), 2-3 per hour

@@ -1,6 +1,6 @@
 # LIRR Babylon Branch, Jamaica - Seaford, at milepost chainages.
 # Stations by LIRR code (MTA LIRR GTFS stops.txt); chainage_m = (milepost - 9.0) x 1609.344, mileposts from Long Island City
-#   (Wikipedia "Babylon Branch" route map; data-notes.md).
+#   (Wikipedia "Babylon Branch" route map; sources: docs/data-sources.md).
 # Gradients: Allen (2022) Table 5.4 average gradient per segment (the only grade source found).
 #   ASSUMPTION: the table gives magnitudes; we take them as rising eastbound (increasing chainage),
 #   so westbound trains see them falling. The branch is on viaduct/embankment; no track chart found.

@@ -1,6 +1,6 @@
 # LIRR Babylon Branch as modelled by Allen (2022): Table 5.4 segment lengths.
 # Stations by LIRR code (MTA LIRR GTFS stops.txt); segment lengths of Table 5.4 read as METRES
-#   (labelled ft, but they sum to 29,853 and the line is 30.1 km; seeds README).
+#   (labelled ft, but they sum to 29,853 and the line is 30.1 km; docs/data-sources.md).
 # Gradients: Allen (2022) Table 5.4 average gradient per segment (the only grade source found).
 #   ASSUMPTION: the table gives magnitudes; we take them as rising eastbound (increasing chainage),
 #   so westbound trains see them falling. The branch is on viaduct/embankment; no track chart found.

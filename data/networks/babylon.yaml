@@ -1,7 +1,7 @@
 # DC traction supply of the LIRR Babylon line, Jamaica (chainage 0) - Seaford.
 #
 # Chainage: chainage_m = (milepost - 9.0) * 1609.344, mileposts from the Wikipedia
-# "Babylon Branch" route map (see /work/shared/data-notes.md): Jamaica MP 9.0 = 0 m,
+# "Babylon Branch" route map (sources: docs/data-sources.md): Jamaica MP 9.0 = 0 m,
 # Seaford MP 27.7 = 30,095 m.  Stations (m): JAM 0, SAB 4,506, VSM 11,426, LYN 14,001,
 # RVC 16,576, BWN 19,795, FPT 21,887, MRK 24,623, BMR 26,393, WGH 28,164, SFD 30,095.
 #
@@ -12,20 +12,20 @@
 #   ASSUMPTION: 13 substations between Jamaica and Seaford, on average one every 2.5 km
 #   (spacing 1.8-2.9 km: the three named sites fix the sites east of Lynbrook; the line
 #   west of Valley Stream, run non-stop, gets the widest spacing, 2.85 km).
-# * Named substations on or near this corridor (data notes): Meadowbrook (Freeport),
+# * Named substations on or near this corridor (docs/data-sources.md): Meadowbrook (Freeport),
 #   Bellmore, Ocean Avenue.  Meadowbrook and Bellmore are placed at the Freeport and
 #   Bellmore stations.  ASSUMPTION: Ocean Avenue is placed at Lynbrook (its site was not
 #   found; Lynbrook is the one gap of the grid where it plausibly fits).  All other names
 #   are the nearest locality, and their sites are assumptions.
-# * Diode rectifiers (not reversible): the US norm (data notes).
+# * Diode rectifiers (not reversible): the US norm (docs/data-sources.md).
 # * No-load voltage 820 V: ASSUMPTION inside the 790-835 V range typical of 750 V
-#   systems (data notes, literature values).
+#   systems (literature values, docs/data-sources.md).
 # * Equivalent source resistance 0.025 Ohm: ASSUMPTION inside the typical 20-35 mOhm.
 # * Third rail 0.014 Ohm/km: a 150 lb/yd steel rail of about 0.0094 m^2 at about
-#   0.13 uOhm m: 0.13e-6 / 0.0094 * 1000 = 0.0138 Ohm/km (data notes; ASSUMPTION on the
+#   0.13 uOhm m: 0.13e-6 / 0.0094 * 1000 = 0.0138 Ohm/km (docs/data-sources.md; ASSUMPTION on the
 #   rail section, which was not found for LIRR).
 # * Return 0.0075 Ohm/km: two running rails of 60 kg/m in parallel, R ~ 0.9/p Ohm/km per
-#   rail = 0.015 Ohm/km each (data notes; ASSUMPTION on the rail weight).  Each track's
+#   rail = 0.015 Ohm/km each (docs/data-sources.md; ASSUMPTION on the rail weight).  Each track's
 #   return is modelled with its own track (no cross-bonding between substations: a
 #   conservative simplification).
 # * Train voltage limits, EN 50163 for 750 V DC: Umax1 = 900 V (highest permanent) is
@@ -54,12 +54,12 @@ substations:                      # sites: ASSUMPTION unless noted; all diode, 8
   - {name: St. Albans,        chainage_m: 5700,  no_load_voltage_v: 820, source_resistance_ohm: 0.025, reversible: false}
   - {name: Rosedale,          chainage_m: 8550,  no_load_voltage_v: 820, source_resistance_ohm: 0.025, reversible: false}
   - {name: Valley Stream,     chainage_m: 11400, no_load_voltage_v: 820, source_resistance_ohm: 0.025, reversible: false}
-  - {name: Ocean Avenue,      chainage_m: 14001, no_load_voltage_v: 820, source_resistance_ohm: 0.025, reversible: false}  # named (data notes); placed at Lynbrook: ASSUMPTION
+  - {name: Ocean Avenue,      chainage_m: 14001, no_load_voltage_v: 820, source_resistance_ohm: 0.025, reversible: false}  # named (docs/data-sources.md); placed at Lynbrook: ASSUMPTION
   - {name: Rockville Centre,  chainage_m: 16576, no_load_voltage_v: 820, source_resistance_ohm: 0.025, reversible: false}
   - {name: Baldwin,           chainage_m: 19250, no_load_voltage_v: 820, source_resistance_ohm: 0.025, reversible: false}
-  - {name: Meadowbrook,       chainage_m: 21887, no_load_voltage_v: 820, source_resistance_ohm: 0.025, reversible: false}  # named (data notes): Freeport, MP 22.6
+  - {name: Meadowbrook,       chainage_m: 21887, no_load_voltage_v: 820, source_resistance_ohm: 0.025, reversible: false}  # named (docs/data-sources.md): Freeport, MP 22.6
   - {name: Merrick,           chainage_m: 24150, no_load_voltage_v: 820, source_resistance_ohm: 0.025, reversible: false}
-  - {name: Bellmore,          chainage_m: 26393, no_load_voltage_v: 820, source_resistance_ohm: 0.025, reversible: false}  # named (data notes): Bellmore, MP 25.4
+  - {name: Bellmore,          chainage_m: 26393, no_load_voltage_v: 820, source_resistance_ohm: 0.025, reversible: false}  # named (docs/data-sources.md): Bellmore, MP 25.4
   - {name: Wantagh,           chainage_m: 28250, no_load_voltage_v: 820, source_resistance_ohm: 0.025, reversible: false}
   - {name: Seaford,           chainage_m: 30095, no_load_voltage_v: 820, source_resistance_ohm: 0.025, reversible: false}
 wess: []

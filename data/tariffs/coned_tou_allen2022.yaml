@@ -1,6 +1,6 @@
 # Con Edison time-of-use energy rates as used by Allen (2022), case study 2.
-# Source: dissertation `001_...` Sec. 5.3.1 and Table 5.5 (periods and rates), via
-# /work/shared/data-notes.md "Tariffs".
+# Source: Allen (2022) dissertation, Sec. 5.3.1 and Table 5.5 (periods and rates); see
+# docs/data-sources.md.
 # Times are local prevailing (wall-clock) time; a window [start, end) includes its start
 # and excludes its end, so 22:00 exactly is off-peak.
 # "weekday" means netsim.calendar.service_day_type(date) == "weekday": Monday-Friday except

@@ -1,8 +1,8 @@
 # LIPA Rate 285 (large general service, primary voltage, time-of-use), effective 2022-05-01
-# to 2024-04-30. Source: OpenEI Utility Rate Database entry for LIPA Rate 285, via
-# /work/shared/data-notes.md "Tariffs". Only the time-of-use DEMAND charges are in the data
-# notes: the energy rates of Rate 285 are deliberately left out (not invented); pricing
-# energy with this tariff is an error, use it for demand charges.
+# to 2024-04-30. Source: OpenEI Utility Rate Database entry for LIPA Rate 285 (see
+# docs/data-sources.md). Only the time-of-use DEMAND charges were collected from it: the
+# energy rates of Rate 285 are deliberately left out (not invented); pricing energy with this
+# tariff is an error, use it for demand charges.
 #
 # Each demand period has a base rate and an adjustment (the "+$1.80" / "+$0.44" of the URDB
 # entry); the charge per kW is their sum.
@@ -12,7 +12,7 @@
 # separately and added. Demand intervals are aligned to the clock (:00, :15, :30, :45).
 # "weekday" means netsim.calendar.service_day_type(date) == "weekday" (Mon-Fri except the
 # six Sunday-service holidays). Assumption: weekends and those holidays are off-peak all day
-# ($0/kW), since the data notes give peak windows for weekdays only.
+# ($0/kW), since the source gives peak windows for weekdays only.
 schema_version: 1
 name: LIPA Rate 285 (primary, TOU demand charges, 2022)
 source: "OpenEI URDB, LIPA Rate 285, effective 2022-05-01 to 2024-04-30"

@@ -1,4 +1,4 @@
-# The 6-car passenger train of Kim & Chien (2010) (seed 000), Table 2 and the numerical example.
+# The 6-car passenger train of Kim & Chien (2010) (docs/data-sources.md), Table 2 and the numerical example.
 schema_version: 1
 name: Kim & Chien 6-car
 source: "Kim & Chien (2010) Table 2"
@@ -9,7 +9,7 @@ empty_mass_kg: 217728.0           # 6 x 36,288 kg (80,000 lb) per car, Table 2
 payload_kg:                       # Table 2 gives one car weight: taken as the loaded weight
   peak: 0.0
   offpeak: 0.0
-rotating_mass_factor: 1.04        # ASSUMPTION: rho of Eq. 9 is not given; 1.04 as in seed 001
+rotating_mass_factor: 1.04        # ASSUMPTION: rho of Eq. 9 is not given; 1.04 as in Allen (2022)
 max_speed_m_per_s: 29.1667        # V_M = 105 km/h (65 mi/h), Table 2
 comfort:
   max_acceleration_m_per_s2: 1.47 # 0.15 g, Eq. 12 and Table 2
@@ -27,6 +27,6 @@ adhesion:
 resistance:
   model: modified_davis
   # Table 2 prints "air drag coefficient 0.007"; the modified Davis K for conventional equipment is
-  # 0.07 (AREA; seed 001 Table 5.1), and 0.007 would make air drag negligible. We use 0.07.
+  # 0.07 (AREA; Allen (2022) Table 5.1), and 0.007 would make air drag negligible. We use 0.07.
   k_aero: 0.07
 auxiliary_power_w: 0.0

@@ -1,9 +1,9 @@
 # Bombardier M7 electric multiple unit, 10-car train (LIRR).
-# Sources: Allen (2022) dissertation (seed 001) Tables 5.1 and 5.6 and its Appendix listing;
+# Sources: Allen (2022) dissertation Tables 5.1 and 5.6 and its Appendix listing;
 # Wikipedia "M7 (railcar)" for car length. Values marked ASSUMPTION were not found in a source.
 schema_version: 1
 name: M7 10-car
-source: "Allen (2022) Tables 5.1/5.6; data-notes.md"
+source: "Allen (2022) Tables 5.1/5.6; docs/data-sources.md"
 cars: 10
 axles_per_car: 4
 car_length_m: 25.9                # 85 ft
@@ -35,7 +35,7 @@ adhesion:
   mu_slope_per_m_per_s: 0.0053977
   mu_min: 0.05
 resistance:
-  model: modified_davis           # 000 Eq. 6 (the seeds README: not the AAR form of 001 Eq. 4.2)
+  model: modified_davis           # Kim & Chien (2010) Eq. 6 (not the AAR form of Allen 2022 Eq. 4.2; docs/data-sources.md)
   k_aero: 0.07                    # air resistance coefficient (Table 5.1)
-# ASSUMPTION: HVAC and lighting about 30 kW per car (not found in a source; data-notes.md).
+# ASSUMPTION: HVAC and lighting about 30 kW per car (not found in a source; docs/data-sources.md).
 auxiliary_power_w: 300000.0

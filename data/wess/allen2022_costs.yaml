@@ -1,5 +1,5 @@
-# WESS costs. Source of `unit` and `finance`: Allen (2022) dissertation `001_...` Table 5.7
-# and Eq. 5.1 (via /work/shared/data-notes.md "Tariffs"):
+# WESS costs. Source of `unit` and `finance`: Allen (2022) dissertation Table 5.7
+# and Eq. 5.1 (see docs/data-sources.md):
 #   interest A_T = P((1+r)^q - 1) = $338,860; yearly capital (P + A_T)/q = $87,906;
 #   maintenance (not financed) $28,921/yr; annual cost $116,827 per unit-year.
 schema_version: 1
@@ -15,7 +15,7 @@ finance:
 rounding: floor_usd
 # Per-kWh / per-kW model for sizing (network mode). ALL VALUES ARE ASSUMPTIONS:
 # - capital_usd_per_kw: LIRR's 2.4 MW flywheel WESS pilot (West Hempstead) cost about $5.2 M
-#   (data notes; Railway Gazette): 5.2e6 / 2400 = 2,167 $/kW, the whole cost attributed to the
+#   (Railway Gazette; docs/data-sources.md): 5.2e6 / 2400 = 2,167 $/kW, the whole cost attributed to the
 #   power rating (flywheel stores hold only a few kWh per 500 kW unit).
 # - capital_usd_per_kwh: no public split of the pilot cost was found; 10,000 $/kWh is an
 #   assumed order of magnitude for a high-power store (flywheel / supercapacitor) in which

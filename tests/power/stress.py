@@ -169,7 +169,9 @@ if __name__ == "__main__":
     nd, per, seed = (a + [50, 40, 0][len(a):])[:3]
     f, its = run(nd, per, seed)
     if f:
+        import os
         import pickle
+        import tempfile
         pickle.dump([(([w.model_dump() for w in wess]), d, b, m) for wess, d, b, m in f],
-                    open("/tmp/stress_fails.pkl", "wb"))
+                    open(os.path.join(tempfile.gettempdir(), "stress_fails.pkl"), "wb"))
     print(f"{len(f)} failures of {nd * per} snapshots x 2 backends; {its} iterations")
