@@ -30,16 +30,18 @@ IGNORE = shutil.ignore_patterns(".git", ".venv", ".ci-venv", "build", "dist", "o
 
 
 def _source_packages() -> set[str]:
-    return {".".join(p.parent.relative_to(ROOT).parts)
+    code = {".".join(p.parent.relative_to(ROOT).parts)
             for top in TOP for p in (ROOT / top).rglob("__init__.py")}
+    data = {f"netsim._data.{d.name}" for d in (ROOT / "data").iterdir() if d.is_dir()}
+    return code | data | {"netsim._data", "netsim._timetables"}
 
 
 def test_pyproject_lists_every_code_package():
     tomllib = pytest.importorskip("tomllib")
     listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
     missing = _source_packages() - listed
-    assert not missing, f"add {sorted(missing)} to [tool.setuptools] packages in pyproject.toml"
-    assert {"netsim._data", "netsim._timetables"} <= listed
+    assert not missing, (f"add {sorted(missing)} to [tool.setuptools] packages in pyproject.toml "
+                         "(and a data folder's file patterns to package-data)")
 
 
 def test_user_cache_dir_follows_xdg(monkeypatch, tmp_path):
