@@ -4,7 +4,8 @@ Pure physics over two narrow protocols: :class:`~netsim.vehicle.TrainParams` (ro
 stock, SI) and :class:`~netsim.line.Path` (one direction between two stations). No SimPy,
 pandas or matplotlib here.
 
-Equations (Kim & Chien 2010, seed ``000_…``; SI throughout):
+Equations (Kim & Chien 2010, seed ``000_…``; SI throughout); the force laws themselves live
+in :mod:`netsim.physics` (one source, shared with the optimiser), this module integrates them:
 
 * tractive effort  F_t = min(eta P / v, mu(v) m g cos(theta), F_max, F_curve(v))  (Eq. 2-5),
   and the comfort limit  m_eff a <= m_eff a_max  (Eq. 12);
@@ -34,11 +35,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from netsim.line import Path
-from netsim.foundation.units import G_M_PER_S2
-from netsim.vehicle import CURVATURE_N_PER_KG_DEG, TrainParams
+from netsim.physics import (braking_deceleration_m_per_s2, comfort_traction_limit_n, electric_brake_force_n,
+                            grade_force_n, max_braking_force_n, max_tractive_force_n, running_resistance_n)
+from netsim.vehicle import TrainParams
 
 GRID_M = 1.0            # resolution of braking curves [m]
 _EPS_V = 1e-9
@@ -103,59 +103,18 @@ class DrivingPlan:
 
 
 # ---------------------------------------------------------------------------------------
-# forces (pure functions of the train, the path position and the speed)
-
-def grade_force_n(tp: TrainParams, grade: float) -> float:
-    """m g sin(theta) for a grade given as rise/run [-]."""
-    return tp.mass_kg * G_M_PER_S2 * grade / math.sqrt(1.0 + grade * grade)
-
+# forces on a path: the force laws are :mod:`netsim.physics`; these add where on the path
 
 def resistance_n(tp: TrainParams, path: Path, s: float, v: float) -> float:
-    """Running resistance (Davis polynomial + curvature) [N]; grade excluded."""
-    r = tp.resistance_n(v)
-    d = path.curvature_at(s)
-    if d:
-        r += CURVATURE_N_PER_KG_DEG * tp.mass_kg * d
-    return r
-
-
-def max_tractive_force_n(tp: TrainParams, v: float, grade: float,
-                         power_cap_w: float | None = None) -> float:
-    """min(eta P / v, mu(v) m g cos(theta), F_max, F_curve(v))  (000 Eq. 2-5) [N]."""
-    p = tp.max_power_w if power_cap_w is None else min(tp.max_power_w, max(0.0, power_cap_w))
-    f = tp.traction_efficiency * p / v if v > 1e-6 else math.inf
-    cos_t = 1.0 / math.sqrt(1.0 + grade * grade)
-    f = min(f, tp.adhesion_mu(v) * tp.mass_kg * G_M_PER_S2 * cos_t, tp.max_tractive_force_n)
-    if tp.force_curve is not None:
-        f = min(f, float(np.interp(v, [p[0] for p in tp.force_curve], [p[1] for p in tp.force_curve])))
-    return f
-
-
-def max_braking_force_n(tp: TrainParams, v: float, grade: float) -> float:
-    """Adhesion-limited braking force mu(v) W cos(theta)  (000 Eq. 5, 10) [N]."""
-    return tp.adhesion_mu(v) * tp.mass_kg * G_M_PER_S2 / math.sqrt(1.0 + grade * grade)
-
-
-def electric_brake_share_n(tp: TrainParams, v: float, f_brake: float, regen: bool,
-                           regen_cap_w: float | None = None) -> float:
-    """Part of a braking force taken by the regenerative brake [N] (rest is friction)."""
-    if not regen or tp.regen_max_power_w <= 0 or v < tp.regen_min_speed_m_per_s or f_brake <= 0:
-        return 0.0
-    p_el = tp.regen_max_power_w if regen_cap_w is None else min(tp.regen_max_power_w, regen_cap_w)
-    f_pow = p_el / (tp.regen_efficiency * v) if v > 1e-6 else math.inf
-    return min(f_brake, tp.regen_max_force_n, f_pow)
+    """Running resistance at path position s (Davis polynomial + curvature) [N]; grade excluded."""
+    return running_resistance_n(tp, v, path.curvature_at(s))
 
 
 def braking_deceleration(tp: TrainParams, path: Path, s: float, v: float) -> float:
-    """Deceleration the braking regime applies [m/s^2]: the comfort rate b_max (000 Eq. 11,
-    13) unless adhesion cannot give it, or unless resistance and grade alone exceed it."""
-    meff = tp.effective_mass_kg
+    """Deceleration the braking regime applies at path position s [m/s^2]
+    (:func:`netsim.physics.braking_deceleration_m_per_s2`)."""
     g = path.grade_at(s)
-    passive = resistance_n(tp, path, s, v) + grade_force_n(tp, g)
-    need = meff * tp.max_decel_m_per_s2 - passive
-    if need <= 0:
-        return passive / meff
-    return (min(need, max_braking_force_n(tp, v, g)) + passive) / meff
+    return braking_deceleration_m_per_s2(tp, v, g, resistance_n(tp, path, s, v) + grade_force_n(tp, g))
 
 
 @dataclass
@@ -368,7 +327,7 @@ class SegmentRun:
         fg = grade_force_n(tp, g)
         if mode == ACCELERATE:
             ft = max_tractive_force_n(tp, v, g, power_cap_w)
-            ft = min(ft, self.meff * tp.max_accel_m_per_s2 + r + fg)
+            ft = min(ft, comfort_traction_limit_n(tp, r, fg))
             if power_cap_w is not None and dt:
                 ft = min(ft, self._capped_force(v, r, fg, power_cap_w, dt))
             return max(ft, 0.0), 0.0, r, fg, g
@@ -391,7 +350,7 @@ class SegmentRun:
         tp = self.tp
         # the electric brake's power limit is applied at the step's mean speed, so the
         # regenerated power over the step is exactly the limit when it binds
-        fe = electric_brake_share_n(tp, 0.5 * (v0 + v1) if v0 >= tp.regen_min_speed_m_per_s else v0,
+        fe = electric_brake_force_n(tp, 0.5 * (v0 + v1) if v0 >= tp.regen_min_speed_m_per_s else v0,
                                     fb, self.plan.regen, regen_cap_w)
         tt = self.totals
         tt.time_s += dt

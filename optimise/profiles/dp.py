@@ -8,9 +8,10 @@ receptivity ``rec`` in [0, 1]): minimise the net electrical energy
 (traction at the shoe, 000 Eq. 3 and 001 Eq. 4.19, minus the useful share of the regenerated
 energy; ``F_e`` is the electric part of the braking force with its force, power and minimum-speed
 limits, the rest is friction) subject to  m_eff v dv/ds = F_t - F_b - R(v) - F_g(s),  v(0) =
-v(L) = 0,  v <= min(limit(s), V_max),  the traction limit  F_t <= min(eta P/v, mu m g, F_max,
-F_curve(v)),  the comfort limits  a <= a_max,  -a <= b_max,  the adhesion limit on braking, and
-the running time  sum ds / v <= T.
+v(L) = 0,  v <= min(limit(s), V_max),  the traction limit  F_t <= min(eta P/v, mu m g cos(theta),
+F_max, F_curve(v)),  the comfort limits  a <= a_max,  -a <= b_max,  the adhesion limit on braking
+mu m g cos(theta), and the running time  sum ds / v <= T. The force laws are the kernel's own,
+in their array form (:mod:`netsim.physics`), evaluated at a stage's mean grade and curvature.
 
 Method: the time constraint is moved into the objective with a Lagrange multiplier, E + lambda T,
 and lambda [J/s] is found by bisection so that the optimum just meets T (the dual of the
@@ -50,8 +51,10 @@ import numpy as np
 from netsim.driving import DEFAULT_DT_S, ProfileResult, flat_out_run, run_profile
 from netsim.line import Path
 from netsim.tps import DrivingPlan, PlanCommand, StallError
-from netsim.foundation.units import G_M_PER_S2, J_PER_KWH
-from netsim.vehicle import CURVATURE_N_PER_KG_DEG, TrainParams
+from netsim.foundation.units import J_PER_KWH
+from netsim.physics import (comfort_traction_limit_n, electric_brake_force_n_array, grade_force_n,
+                            max_braking_force_n_array, max_tractive_force_n_array, running_resistance_n_array)
+from netsim.vehicle import TrainParams
 
 DEFAULT_STEP_M = 20.0         # stage length [m]
 DEFAULT_DV_M_PER_S = 0.1      # speed grid [m/s]
@@ -75,44 +78,6 @@ class Resolution:
     def describe(self) -> dict[str, float]:
         return {"step_m": self.step_m, "dv_m_per_s": self.dv_m_per_s,
                 "brake_min_fraction": self.brake_min_fraction}
-
-
-# ------------------------------------------------------------------ vectorised train physics
-
-def resistance_vec(tp: TrainParams, v: np.ndarray, curvature_deg: float = 0.0) -> np.ndarray:
-    """Davis resistance A + B v + C v_r|v_r| plus curvature [N] (as :func:`netsim.tps.resistance_n`)."""
-    vr = v + tp.wind_along_m_per_s
-    r = tp.davis_a_n + tp.davis_b * v + tp.davis_c * vr * np.abs(vr)
-    if curvature_deg:
-        r = r + CURVATURE_N_PER_KG_DEG * tp.mass_kg * curvature_deg
-    return r
-
-
-def max_traction_vec(tp: TrainParams, v: np.ndarray) -> np.ndarray:
-    """min(eta P / v, mu(v) m g, F_max, F_curve(v)) [N] (000 Eq. 2-5; cos(theta) ~ 1)."""
-    with np.errstate(divide="ignore"):
-        f = np.where(v > 1e-6, tp.traction_efficiency * tp.max_power_w / np.maximum(v, 1e-12), _INF)
-    mu = np.maximum(tp.mu_min, tp.mu0 - tp.mu_slope * v)
-    f = np.minimum(f, mu * tp.mass_kg * G_M_PER_S2)
-    f = np.minimum(f, tp.max_tractive_force_n)
-    if tp.force_curve is not None:
-        f = np.minimum(f, np.interp(v, [p[0] for p in tp.force_curve], [p[1] for p in tp.force_curve]))
-    return f
-
-
-def max_braking_vec(tp: TrainParams, v: np.ndarray) -> np.ndarray:
-    mu = np.maximum(tp.mu_min, tp.mu0 - tp.mu_slope * v)
-    return mu * tp.mass_kg * G_M_PER_S2
-
-
-def electric_share_vec(tp: TrainParams, v: np.ndarray, f_brake: np.ndarray, regen: bool) -> np.ndarray:
-    """Electric part of a braking force [N] (as :func:`netsim.tps.electric_brake_share_n`)."""
-    if not regen or tp.regen_max_power_w <= 0:
-        return np.zeros_like(f_brake)
-    with np.errstate(divide="ignore"):
-        f_pow = np.where(v > 1e-6, tp.regen_max_power_w / (tp.regen_efficiency * np.maximum(v, 1e-12)), _INF)
-    fe = np.minimum(np.minimum(f_brake, tp.regen_max_force_n), f_pow)
-    return np.where((v >= tp.regen_min_speed_m_per_s) & (f_brake > 0), fe, 0.0)
 
 
 # ------------------------------------------------------------------ stages
@@ -158,13 +123,16 @@ def _stage_type(tp: TrainParams, v: np.ndarray, pairs: _Pairs, h: float, sin_gra
     vj = v[pairs.j_idx]
     a = (vj * vj - vi * vi) / (2.0 * h)
     vm = np.sqrt(0.5 * (vi * vi + vj * vj))
-    fg = tp.mass_kg * G_M_PER_S2 * sin_grade
-    force = meff * a + resistance_vec(tp, vm, curv) + fg
+    # the stage's mean grade as rise/run, for the force laws (grade force m g sin(theta),
+    # adhesion mu W cos(theta))
+    grade = sin_grade / math.sqrt(1.0 - sin_grade * sin_grade)
+    fg = grade_force_n(tp, grade)
+    force = meff * a + running_resistance_n_array(tp, vm, curv) + fg
     with np.errstate(divide="ignore", invalid="ignore"):
         t = 2.0 * h / (vi + vj)
     ok = np.isfinite(t) & (vi <= v_lim + 1e-9) & (vj <= v_lim + 1e-9)
     trac = force > 0
-    ok &= np.where(trac, (a <= tp.max_accel_m_per_s2 + 1e-9) & (force <= max_traction_vec(tp, vm) + 1e-6),
+    ok &= np.where(trac, (a <= tp.max_accel_m_per_s2 + 1e-9) & (force <= max_tractive_force_n_array(tp, vm, grade) + 1e-6),
                    (-a <= tp.max_decel_m_per_s2 + 1e-9) | (force >= 0))
     if brake_min_fraction > 0:
         # the kernel brakes at the comfort rate (stops, limit drops): braking to a lower speed
@@ -172,8 +140,8 @@ def _stage_type(tp: TrainParams, v: np.ndarray, pairs: _Pairs, h: float, sin_gra
         slow = (~trac) & (vj < vi - 1e-9)
         ok &= ~slow | (-a >= brake_min_fraction * tp.max_decel_m_per_s2) | (vj <= 1e-9)
     fb = np.where(trac, 0.0, -force)
-    ok &= fb <= max_braking_vec(tp, vm) + 1e-6
-    fe = electric_share_vec(tp, vm, fb, regen)
+    ok &= fb <= max_braking_force_n_array(tp, vm, grade) + 1e-6
+    fe = electric_brake_force_n_array(tp, vm, fb, regen)
     energy = np.where(trac, force * h / tp.traction_efficiency,
                       -rec * tp.regen_efficiency * fe * h)
     energy = np.where(ok, energy, _INF)
@@ -183,12 +151,13 @@ def _stage_type(tp: TrainParams, v: np.ndarray, pairs: _Pairs, h: float, sin_gra
     offgrid = []
     for mode in ("coast", "full"):
         def accel2(vv):       # d(v^2)/ds = 2 a, and the tractive force used
-            r = resistance_vec(tp, vv, curv) + fg
+            r = running_resistance_n_array(tp, vv, curv)
             if mode == "coast":
                 ft = np.zeros_like(vv)
             else:
-                ft = np.maximum(np.minimum(max_traction_vec(tp, vv), meff * tp.max_accel_m_per_s2 + r), 0.0)
-            return 2.0 * (ft - r) / meff, ft
+                ft = np.maximum(np.minimum(max_tractive_force_n_array(tp, vv, grade),
+                                           comfort_traction_limit_n(tp, r, fg)), 0.0)
+            return 2.0 * (ft - r - fg) / meff, ft
         v2 = v * v
         d0, f0 = accel2(v)
         v2m = v2 + 0.5 * h * d0
