@@ -14,7 +14,7 @@ mu m g cos(theta), and the running time  sum ds / v <= T. The force laws are the
 in their array form (:mod:`netsim.physics`), evaluated at a stage's mean grade and curvature.
 
 Method: the time constraint is moved into the objective with a Lagrange multiplier, E + lambda T,
-and lambda [J/s] is found by bisection so that the optimum just meets T (the dual of the
+and lambda [J/s] is found by a bracketing root search (Brent) so that the optimum just meets T (the dual of the
 constrained problem; T(lambda) is non-increasing). For a fixed lambda the problem is a shortest
 path over stages in distance (``step_m``) and a speed grid (``dv_m_per_s``): from speed level
 v_i at s_k to level v_j at s_{k+1} the train needs the constant force
@@ -29,8 +29,8 @@ and limit share their transition arrays.
 
 The DP optimum is turned into a :class:`netsim.tps.DrivingPlan` of position-triggered commands
 (``power`` to a speed and hold it; ``coast``), which the TPS kernel re-simulates; a coasting
-point is then moved (bracketing + Illinois) until the kernel's running time lies within
-[T - tol, T]. When the lambda bisection leaves a gap, the DP solution on the slow side of T is
+point is then moved (bracketing + Brent) until the kernel's running time lies within
+[T - tol, T]. When the lambda search leaves a gap, the DP solution on the slow side of T is
 fitted too and the better kept. A final 1-D polish scales the plan's target speeds (golden
 section on the kernel's E + lambda (t - T), the coasting point re-fitted for each). Reported
 energy and time are the kernel's. See docs/optimiser.md.
@@ -376,7 +376,7 @@ def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
 
 def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40,
                    tol_s: float = 0.25) -> tuple[DPSolution, list[dict[str, float]], DPSolution | None]:
-    """Bisection on lambda for the DP optimum whose time is at most T and as close to it as
+    """Root search on lambda for the DP optimum whose time is at most T and as close to it as
     the grid allows. Returns that solution, the iteration history and the solution just on
     the slow side of T (None if none): T(lambda) of a discrete problem jumps, and the optimum
     for T may have the structure of either side."""
@@ -401,33 +401,50 @@ def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40
         s_lo = run(lo)
         if s_lo.time_s <= running_time_s:
             return s_lo, hist, None    # T is generous: energy is minimised even at lambda = lo
-    # Illinois regula falsi on log(lambda) (T(lambda) is a non-increasing step function, so
-    # the bracket always holds; halving the stale end's residual keeps it from stalling)
-    best = s_hi
-    x_lo, x_hi = math.log(lo), math.log(hi)
-    f_lo, f_hi = s_lo.time_s - running_time_s, s_hi.time_s - running_time_s
-    side = 0
-    for _ in range(max_iter):
-        x = x_hi - f_hi * (x_hi - x_lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (x_lo + x_hi)
-        if not (x_lo + 0.01 * (x_hi - x_lo) < x < x_hi - 0.01 * (x_hi - x_lo)):
-            x = 0.5 * (x_lo + x_hi)
-        sm = run(math.exp(x))
+    # Brent's method (scipy.optimize.brentq) on log(lambda): T(lambda) is a non-increasing step
+    # function, so the bracket always holds and the root is a jump or a crossing; it stops
+    # early once a solution on the fast side is within tol_s of T, or when lambda is known to
+    # 0.2 %. Kept: the fast-side solution nearest T, and the slow-side one nearest T.
+    best, slow = s_hi, s_lo
+    memo = {math.log(lo): s_lo, math.log(hi): s_hi}
+
+    def g(x: float) -> float:
+        nonlocal best, slow
+        sm = memo.get(x)
+        if sm is None:
+            sm = memo[x] = run(math.exp(x))
         fm = sm.time_s - running_time_s
         if fm <= 0:
-            x_hi, f_hi, best = x, fm, sm
+            if sm.time_s >= best.time_s:
+                best = sm
             if -fm < tol_s:
-                break
-            if side == 1:
-                f_lo *= 0.5
-            side = 1
-        else:
-            x_lo, f_lo, s_lo = x, fm, sm
-            if side == -1:
-                f_hi *= 0.5
-            side = -1
-        if x_hi - x_lo < 2e-3:      # lambda known to 0.2 %
-            break
-    return best, hist, s_lo
+                raise _Found(sm)
+        elif sm.time_s <= slow.time_s:
+            slow = sm
+        return fm
+    _brentq_or_found(g, math.log(lo), math.log(hi), xtol=2e-3, maxiter=max_iter)
+    return best, hist, slow
+
+
+class _Found(Exception):
+    """Raised by a root-finder's function to stop the search: ``value`` is good enough."""
+
+    def __init__(self, value: Any) -> None:
+        super().__init__()
+        self.value = value
+
+
+def _brentq_or_found(f, a: float, b: float, *, xtol: float, maxiter: int) -> Any:
+    """``scipy.optimize.brentq`` on [a, b] (no error if it has not converged in ``maxiter``);
+    returns the value of a :class:`_Found` that ``f`` raised, else None. scipy.optimize is
+    imported here, not with the module: it takes 0.65 s and a simulation that only reads
+    cached plans never needs it."""
+    from scipy.optimize import brentq
+    try:
+        brentq(f, a, b, xtol=xtol, maxiter=maxiter, disp=False)
+    except _Found as hit:
+        return hit.value
+    return None
 
 
 # ------------------------------------------------------------------ DP optimum -> driving plan
@@ -537,7 +554,8 @@ def _bisect_last_coast(kern: _Kernel, plan: DrivingPlan, factor: float, T: float
     The running time usually falls as the point moves on, but not always (a last command that
     holds a speed down a falling grade is slower than coasting there), so no direction is
     assumed: a sign change of t(x) - target is bracketed from the DP's own point, the ends and
-    a coarse scan, then closed by Illinois regula falsi (a stall counts as very slow)."""
+    a coarse scan, then closed by Brent's method (scipy.optimize.brentq; a stall counts as very
+    slow)."""
     cmds = plan.commands
     last_c = _last_coast(plan) if knob is None else knob
     L = kern.path.length_m
@@ -588,31 +606,15 @@ def _bisect_last_coast(kern: _Kernel, plan: DrivingPlan, factor: float, T: float
     if bracket is None:
         return None
     xa, ea, xb, eb = bracket
-    fa, fb = g(ea), g(eb)
-    side = 0
-    for _ in range(40):
-        if abs(fa) >= 1e8 or abs(fb) >= 1e8 or fa == fb:
-            x = 0.5 * (xa + xb)
-        else:
-            x = xb - fb * (xb - xa) / (fb - fa)
-            if not (min(xa, xb) < x < max(xa, xb)):
-                x = 0.5 * (xa + xb)
+
+    def gx(x: float) -> float:
         e = ev(x)
         if T - tol <= e.time_s <= T:
-            return e
-        fx = g(e)
-        if fx * fa > 0:
-            xa, fa = x, fx
-            if side == -1:
-                fb *= 0.5
-            side = -1
-        else:
-            xb, fb = x, fx
-            if side == 1:
-                fa *= 0.5
-            side = 1
-        if abs(xb - xa) < 0.01:
-            break
+            raise _Found(e)
+        return g(e)
+    hit = _brentq_or_found(gx, xa, xb, xtol=0.01, maxiter=40)
+    if hit is not None:
+        return hit
     # the kernel's running time can jump by a fraction of a tick where the coast meets the
     # braking curve at a step boundary: then take the on-time side of the jump if it is within
     # the issue's 0.5 s
@@ -628,104 +630,134 @@ POLISH_ITERATIONS = 12     # golden-section steps (final bracket 0.24 x 0.618^12
 def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, tol: float,
                      polish: bool, v_cap: float, polish_range: float = POLISH_RANGE,
                      polish_iterations: int = POLISH_ITERATIONS) -> tuple[_Eval, dict[str, Any]]:
-    """Kernel-feasible plan meeting T: bisection on the last coasting point, and if needed on
-    a common scale of the target speeds; then optional golden-section polish of that scale on
-    E + lam (t - T)."""
+    """Kernel-feasible plan meeting T: a coasting point moved until the kernel's time is in
+    [T - tol, T] (:func:`_fit_coasting_point`), and if no coasting point can do it, a common
+    scale of the target speeds as well (:func:`_fit_speed_scale`); then, optionally, a
+    golden-section polish of that scale on E + lam (t - T) (:func:`_polish_speed_scale`)."""
     info: dict[str, Any] = {}
-    # the time knob: the last coasting point if it can reach T, else an earlier one
+    e, knob = _fit_coasting_point(kern, plan, T, tol, v_cap)
+    info["time_knob_command"] = knob
+    f_star = 1.0
+    if e is None:
+        e, f_star = _fit_speed_scale(kern, plan, T, tol, v_cap, knob)
+        info["speed_scale_for_time"] = f_star
+    if polish and e is not None and math.isfinite(e.time_s):
+        e, polish_info = _polish_speed_scale(kern, plan, e, f_star, T, lam, tol=tol, v_cap=v_cap, knob=knob,
+                                             polish_range=polish_range, polish_iterations=polish_iterations)
+        info.update(polish_info)
+    return e, info
+
+
+def _fit_coasting_point(kern: _Kernel, plan: DrivingPlan, T: float, tol: float,
+                        v_cap: float) -> tuple[_Eval | None, int | None]:
+    """The time knob: the last coasting command if moving it can reach T, else an earlier one
+    (latest first). Returns the fitted run (None if none can) and the knob's command index."""
     knob = _last_coast(plan)
-    e = None
     coasts = [i for i, c in enumerate(plan.commands) if c.mode == "coast"]
     for k in reversed(coasts):
         e = _bisect_last_coast(kern, plan, 1.0, T, tol, v_cap, k)
         if e is not None:
-            knob = k
-            break
-    info["time_knob_command"] = knob
-    f_star = 1.0
-    if e is None:
-        # too slow (or too fast) whatever the coasting point: scale the target speeds
-        base = kern(_scaled(plan, 1.0, kern.path.length_m, v_cap))
-        flo, fhi = (1.0, 1.6) if base.time_s > T else (0.6, 1.0)
-        for _ in range(40):
-            fm = 0.5 * (flo + fhi)
-            em = _bisect_last_coast(kern, plan, fm, T, tol, v_cap, knob)
+            return e, k
+    return None, knob
+
+
+def _fit_speed_scale(kern: _Kernel, plan: DrivingPlan, T: float, tol: float, v_cap: float,
+                     knob: int | None) -> tuple[_Eval, float]:
+    """Too slow (or too fast) whatever the coasting point: scale the target speeds by f.
+
+    Brent's method (scipy.optimize.brentq) on t(f) - T, t(f) the kernel's time of the scaled
+    plan without its last coast (the fastest it can be), from [1, 1.6] if the plan is too slow
+    or [0.6, 1] if too fast, to 1e-4 in f; at each scale tried inside the bracket the coasting
+    point is fitted first, and the first that fits ends the search. If none fits: the smallest
+    scale found on time (or the largest tried if none is). Returns the run and f."""
+    L = kern.path.length_m
+    times: dict[float, float] = {}
+
+    def t_full(f: float) -> float:
+        times[f] = kern(_scaled(plan, f, L, v_cap)).time_s
+        return times[f]
+    flo, fhi = (1.0, 1.6) if t_full(1.0) > T else (0.6, 1.0)
+
+    def h(f: float) -> float:
+        if flo < f < fhi:
+            em = _bisect_last_coast(kern, plan, f, T, tol, v_cap, knob)
             if em is not None:
-                e, f_star = em, fm
-                break
-            tm = kern(_scaled(plan, fm, kern.path.length_m, v_cap)).time_s
-            if tm > T:
-                flo = fm
-            else:
-                fhi = fm
-            if fhi - flo < 1e-4:
-                break
-        if e is None:
-            e = kern(_scaled(plan, fhi, kern.path.length_m, v_cap))
-            f_star = fhi
-        info["speed_scale_for_time"] = f_star
-    if polish and e is not None and math.isfinite(e.time_s):
-        # candidates are fitted into a tight window, so their energies compare at (almost)
-        # the same running time; the residual is weighed with the DP's lambda
-        tol_p = min(tol, POLISH_TIME_TOL_S)
+                raise _Found((em, f))
+        return t_full(f) - T
+    if (h(flo) > 0) != (h(fhi) > 0):
+        hit = _brentq_or_found(h, flo, fhi, xtol=1e-4, maxiter=40)
+        if hit is not None:
+            return hit
+    on_time = [f for f, t in times.items() if t <= T]
+    f_star = min(on_time) if on_time else max(times)
+    return kern(_scaled(plan, f_star, L, v_cap)), f_star
 
-        def obj(f):
+
+def _polish_speed_scale(kern: _Kernel, plan: DrivingPlan, e: _Eval, f_star: float, T: float, lam: float, *,
+                        tol: float, v_cap: float, knob: int | None, polish_range: float,
+                        polish_iterations: int) -> tuple[_Eval, dict[str, Any]]:
+    """Golden-section search of the target-speed scale on E + lam (t - T), each candidate's
+    coasting point fitted into a tight window (so energies compare at almost the same running
+    time; the residual is weighed with the DP's lambda). The bracket f_star (1 -+ polish_range)
+    moves up to twice when the minimum lies at its edge; the plateau where no target speed binds
+    is tried as well. Returns the best run and the polish's figures."""
+    tol_p = min(tol, POLISH_TIME_TOL_S)
+    memo: dict[float, tuple[float, _Eval | None]] = {}
+
+    def mobj(f: float) -> tuple[float, _Eval | None]:
+        key = round(f, 9)
+        if key not in memo:
             r = _bisect_last_coast(kern, plan, f, T, tol_p, v_cap, knob)
-            if r is None:
-                return math.inf, None
-            return r.energy_j + lam * (r.time_s - T), r
-        memo: dict[float, tuple[float, _Eval | None]] = {}
-
-        def mobj(f):
-            key = round(f, 9)
-            if key not in memo:
-                memo[key] = obj(f)
-            return memo[key]
-        e_tight = _bisect_last_coast(kern, e.plan, 1.0, T, tol_p, v_cap, knob) if e.plan.commands else None
-        if e_tight is not None:
-            e = e_tight
-        f0, r0 = e.energy_j + lam * (e.time_s - T), e
-        centre = f_star
-        g = (math.sqrt(5) - 1) / 2
-        for _expand in range(3):
-            a, b = centre * (1.0 - polish_range), centre * (1.0 + polish_range)
-            c, d = b - g * (b - a), a + g * (b - a)
-            fc, rc = mobj(c)
-            fd, rd = mobj(d)
-            for _ in range(polish_iterations):
-                if fc <= fd:
-                    b, d, fd, rd = d, c, fc, rc
-                    c = b - g * (b - a)
-                    fc, rc = mobj(c)
-                else:
-                    a, c, fc, rc = c, d, fd, rd
-                    d = a + g * (b - a)
-                    fd, rd = mobj(d)
-            for fv, rv in ((fc, rc), (fd, rd)):
-                if rv is not None and fv < f0 - 1e-6:
-                    f0, r0 = fv, rv
-            fbest = c if fc <= fd else d
-            lo_edge, hi_edge = centre * (1.0 - polish_range), centre * (1.0 + polish_range)
-            if fbest - lo_edge < 0.1 * polish_range * centre:
-                centre = lo_edge               # the minimum may lie further down: move the bracket
-            elif hi_edge - fbest < 0.1 * polish_range * centre:
-                centre = hi_edge
-            else:
-                break
-        # the plateau where no target speed binds (power all the way to the coasting point)
-        vmax_cmd = max((c.speed_m_per_s for c in plan.commands if c.mode == "power"), default=0.0)
-        if vmax_cmd > 0:
-            fv, rv = mobj(v_cap / vmax_cmd)
+            memo[key] = (math.inf, None) if r is None else (r.energy_j + lam * (r.time_s - T), r)
+        return memo[key]
+    e_tight = _bisect_last_coast(kern, e.plan, 1.0, T, tol_p, v_cap, knob) if e.plan.commands else None
+    if e_tight is not None:
+        e = e_tight
+    f0, r0 = e.energy_j + lam * (e.time_s - T), e
+    centre = f_star
+    for _expand in range(3):
+        lo_edge, hi_edge = centre * (1.0 - polish_range), centre * (1.0 + polish_range)
+        fbest, candidates = _golden_section(mobj, lo_edge, hi_edge, polish_iterations)
+        for fv, rv in candidates:
             if rv is not None and fv < f0 - 1e-6:
                 f0, r0 = fv, rv
-        info["polish_evaluations"] = len(memo)
-        info["polish_gain_kwh"] = (e.energy_j - r0.energy_j) / J_PER_KWH
-        info["polish_speed_scale"] = next((c.speed_m_per_s / p.speed_m_per_s for c, p in
-                                           zip(r0.plan.commands, plan.commands) if c.mode == "power"
-                                           and p.speed_m_per_s > 0), 1.0)
-        e = r0
-    return e, info
+        if fbest - lo_edge < 0.1 * polish_range * centre:
+            centre = lo_edge               # the minimum may lie further down: move the bracket
+        elif hi_edge - fbest < 0.1 * polish_range * centre:
+            centre = hi_edge
+        else:
+            break
+    # the plateau where no target speed binds (power all the way to the coasting point)
+    vmax_cmd = max((c.speed_m_per_s for c in plan.commands if c.mode == "power"), default=0.0)
+    if vmax_cmd > 0:
+        fv, rv = mobj(v_cap / vmax_cmd)
+        if rv is not None and fv < f0 - 1e-6:
+            f0, r0 = fv, rv
+    info = {"polish_evaluations": len(memo),
+            "polish_gain_kwh": (e.energy_j - r0.energy_j) / J_PER_KWH,
+            "polish_speed_scale": next((c.speed_m_per_s / p.speed_m_per_s for c, p in
+                                        zip(r0.plan.commands, plan.commands) if c.mode == "power"
+                                        and p.speed_m_per_s > 0), 1.0)}
+    return r0, info
 
+
+def _golden_section(fn, a: float, b: float, iterations: int):
+    """Golden-section search for a minimum of fn(x) -> (value, payload) on [a, b]: returns the
+    better of the two final interior points and both final (value, payload) pairs."""
+    g = (math.sqrt(5) - 1) / 2
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, rc = fn(c)
+    fd, rd = fn(d)
+    for _ in range(iterations):
+        if fc <= fd:
+            b, d, fd, rd = d, c, fc, rc
+            c = b - g * (b - a)
+            fc, rc = fn(c)
+        else:
+            a, c, fc, rc = c, d, fd, rd
+            d = a + g * (b - a)
+            fd, rd = fn(d)
+    return (c if fc <= fd else d), [(fc, rc), (fd, rd)]
 
 
 @dataclass
@@ -784,7 +816,7 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
     sol, hist, slow = solve_for_time(prob, running_time_s)
     v_cap = min(tp.max_speed_m_per_s, max(path.limit_m_per_s))
     kern = _Kernel(tp, path, receptivity, dt_s)
-    # the DP optimum on the fast side of T and, when the lambda bisection left a gap of more
+    # the DP optimum on the fast side of T and, when the lambda search left a gap of more
     # than GAP_S, also the one on the slow side (its structure may be the better one for T);
     # each is fitted to T in the kernel and the lower energy wins
     cands = [sol]
