@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -26,6 +26,8 @@ from netsim.foundation.units import G_M_PER_S2, J_PER_KWH, KMH_M_PER_S
 from netsim.vehicle import TrainParams
 
 DEFAULT_DT_S = 0.5           # the seeds' tick (000 Table 2)
+
+_STALL_S = 1e9               # the running time a stalled run counts as [s]
 
 CONTROLS = ("TC1", "TC2", "TC3")
 SCENARIOS = ("I", "II", "III")
@@ -172,7 +174,8 @@ def coast_for_running_time(tp: TrainParams, path: Path, running_time_s: float, *
                            curves: PathCurves | None = None,
                            lower_speed: bool = False) -> ProfileResult:
     """Scenario II of 001: cruise at the top speed, then coast as early as the running time
-    allows (bisection on the coasting point; running time falls as the point moves on).
+    allows (:func:`earliest_on_time` on the coasting point; running time falls as the point
+    moves on).
 
     If even coasting from the top speed arrives early, ``lower_speed`` lowers the speed the
     train accelerates to before coasting until it arrives on time (accelerate, coast, brake);
@@ -203,38 +206,50 @@ def coast_for_running_time(tp: TrainParams, path: Path, running_time_s: float, *
                             f"{longest.running_time_s:.1f} s, within the {running_time_s:.1f} s allowed")
             return longest
         return _coast_from_lower_speed(tp, path, running_time_s, v_top, regen, dt_s, longest)
-    best = fast
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        r = attempt(mid)
-        if r is None or r.running_time_s > running_time_s:
-            lo = mid
-        else:
-            hi, best = mid, r
-        if hi - lo < tolerance_m:
-            break
+    found = earliest_on_time(attempt, lo, hi, running_time_s, xtol=tolerance_m, known={lo: longest})
+    best = found[1] if found is not None else fast
     best.note = f"coasting from {best.plan.coast_start_m:.1f} m meets {running_time_s:.1f} s"
     return best
 
 
+def earliest_on_time(run: Callable[[float], ProfileResult | None], lo: float, hi: float,
+                     running_time_s: float, *, xtol: float, maxiter: int = 40,
+                     known: dict[float, ProfileResult | None] | None = None
+                     ) -> tuple[float, ProfileResult] | None:
+    """The smallest x in [lo, hi] whose run arrives within ``running_time_s`` [s], for a run
+    that gets slower as x falls (a coasting point or a speed; ``run`` returns None for a
+    stall, which counts as late). Returns (x, its run) to ``xtol``, or None if even ``hi``
+    is late.
+
+    Brent's method (``scipy.optimize.brentq``) on t(x) - T; the on-time run with the smallest
+    x it tried is returned, so the result never arrives late. scipy.optimize is imported here,
+    not with the module (it takes 0.65 s, and a plain simulation never needs it)."""
+    from scipy.optimize import brentq
+    runs: dict[float, ProfileResult | None] = dict(known or {})
+
+    def late_s(x: float) -> float:
+        if x not in runs:
+            runs[x] = run(x)
+        r = runs[x]
+        return (r.running_time_s if r is not None else _STALL_S) - running_time_s
+    if late_s(hi) > 0:
+        return None
+    if late_s(lo) > 0:
+        brentq(late_s, lo, hi, xtol=xtol, maxiter=maxiter, disp=False)
+    x = min(x for x, r in runs.items() if r is not None and r.running_time_s <= running_time_s)
+    return x, runs[x]
+
+
 def _coast_from_lower_speed(tp, path, running_time_s, v_top, regen, dt_s, fallback) -> ProfileResult:
-    """Accelerate to v, coast, brake: bisection on v so the run takes the time allowed."""
-    lo, hi = 1.0, v_top
-    best = fallback
-    for _ in range(30):
-        v = 0.5 * (lo + hi)
+    """Accelerate to v, coast, brake: the lowest v (to 0.02 m/s) that arrives on time."""
+    def attempt(v: float) -> ProfileResult | None:
         try:
-            r = run_profile(tp, path, DrivingPlan(v, cruise=False, regen=regen, label="coast from speed"),
-                            dt_s, record=False)
+            return run_profile(tp, path, DrivingPlan(v, cruise=False, regen=regen, label="coast from speed"),
+                               dt_s, record=False)
         except StallError:
-            lo = v
-            continue
-        if r.running_time_s > running_time_s:
-            lo = v
-        else:
-            hi, best = v, r
-        if hi - lo < 0.02:
-            break
+            return None
+    found = earliest_on_time(attempt, 1.0, v_top, running_time_s, xtol=0.02)
+    best = found[1] if found is not None else fallback
     best.note = (f"accelerate to {best.plan.target_speed_m_per_s * 3.6:.1f} km/h, coast and brake: "
                  f"{best.running_time_s:.1f} s of {running_time_s:.1f} s")
     return best
@@ -293,4 +308,4 @@ def kim_chien_plan(control: str, alignment: str, *, v_m: float = 105 * KMH_M_PER
 
 
 __all__ = ["ProfileResult", "run_profile", "flat_out_plan", "flat_out_run", "coast_for_running_time",
-           "scenario_plan", "kim_chien_plan", "DEFAULT_DT_S", "REGIMES"]
+           "scenario_plan", "kim_chien_plan", "earliest_on_time", "DEFAULT_DT_S", "REGIMES"]

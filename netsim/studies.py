@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from netsim.driving import kim_chien_plan, run_profile, scenario_plan
+from netsim.driving import earliest_on_time, kim_chien_plan, run_profile, scenario_plan
 from netsim.line import load_line
 from netsim.foundation.paths import resolve_data_file
 from netsim.tps import DrivingPlan, StallError
@@ -212,7 +212,7 @@ def fig9(positions_m=tuple(range(600, 3601, 200)), alignments=("level", "convex"
 
 def _earliest_coast(tp, path, al, T) -> tuple[float | None, object]:
     """Earliest 2nd-coasting position of TC2 that arrives within T (energy falls as the coast
-    starts earlier, time rises): bisection."""
+    starts earlier, time rises), to 0.5 m (:func:`netsim.driving.earliest_on_time`)."""
     def run(x):
         try:
             return run_profile(tp, path, kim_chien_plan("TC2", al, coast2_start_m=x), record=True)
@@ -221,17 +221,7 @@ def _earliest_coast(tp, path, al, T) -> tuple[float | None, object]:
     late = run(path.length_m)
     if late is None or late.running_time_s > T:
         return None, late
-    lo, hi, best = 0.0, path.length_m, late
-    for _ in range(30):
-        mid = 0.5 * (lo + hi)
-        r = run(mid)
-        if r is None or r.running_time_s > T:
-            lo = mid
-        else:
-            hi, best = mid, r
-        if hi - lo < 0.5:
-            break
-    return hi, best
+    return earliest_on_time(run, 0.0, path.length_m, T, xtol=0.5, known={path.length_m: late})
 
 
 def fig10(times_s=tuple(range(150, 186, 5)), alignments=("level", "convex"), *,

@@ -546,7 +546,7 @@ class _Kernel:
         return e
 
 
-def _bisect_last_coast(kern: _Kernel, plan: DrivingPlan, factor: float, T: float, tol: float,
+def _fit_coast_at_scale(kern: _Kernel, plan: DrivingPlan, factor: float, T: float, tol: float,
                        v_cap: float, knob: int | None = None) -> _Eval | None:
     """Move the last coasting point so the kernel time is within [T - tol, T]; None if the
     window cannot be reached by that point alone.
@@ -655,7 +655,7 @@ def _fit_coasting_point(kern: _Kernel, plan: DrivingPlan, T: float, tol: float,
     knob = _last_coast(plan)
     coasts = [i for i, c in enumerate(plan.commands) if c.mode == "coast"]
     for k in reversed(coasts):
-        e = _bisect_last_coast(kern, plan, 1.0, T, tol, v_cap, k)
+        e = _fit_coast_at_scale(kern, plan, 1.0, T, tol, v_cap, k)
         if e is not None:
             return e, k
     return None, knob
@@ -680,7 +680,7 @@ def _fit_speed_scale(kern: _Kernel, plan: DrivingPlan, T: float, tol: float, v_c
 
     def h(f: float) -> float:
         if flo < f < fhi:
-            em = _bisect_last_coast(kern, plan, f, T, tol, v_cap, knob)
+            em = _fit_coast_at_scale(kern, plan, f, T, tol, v_cap, knob)
             if em is not None:
                 raise _Found((em, f))
         return t_full(f) - T
@@ -707,10 +707,10 @@ def _polish_speed_scale(kern: _Kernel, plan: DrivingPlan, e: _Eval, f_star: floa
     def mobj(f: float) -> tuple[float, _Eval | None]:
         key = round(f, 9)
         if key not in memo:
-            r = _bisect_last_coast(kern, plan, f, T, tol_p, v_cap, knob)
+            r = _fit_coast_at_scale(kern, plan, f, T, tol_p, v_cap, knob)
             memo[key] = (math.inf, None) if r is None else (r.energy_j + lam * (r.time_s - T), r)
         return memo[key]
-    e_tight = _bisect_last_coast(kern, e.plan, 1.0, T, tol_p, v_cap, knob) if e.plan.commands else None
+    e_tight = _fit_coast_at_scale(kern, e.plan, 1.0, T, tol_p, v_cap, knob) if e.plan.commands else None
     if e_tight is not None:
         e = e_tight
     f0, r0 = e.energy_j + lam * (e.time_s - T), e
