@@ -1,6 +1,6 @@
 """Benchmark: energy-optimal speed profile of one Babylon segment (issue #3).
 
-Run: /work/venv/bin/python bench/bench_profiles.py
+Run from the repository root: python bench/bench_profiles.py
 Target: one segment optimised in at most 2 s at the default resolution (20 m x 0.1 m/s) on
 the 2-core machine; the GA baseline's time is reported beside it. Running time: flat-out
 + 10 % (a typical timetable margin), receptivity 1 and 0, M7 10-car peak.

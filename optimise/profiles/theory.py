@@ -18,11 +18,12 @@ from __future__ import annotations
 from scipy.optimize import brentq
 
 from netsim.line import Line, LineFile
+from netsim.physics import running_resistance_n
 from netsim.vehicle import TrainParams
 
 
 def _r(tp: TrainParams, v: float) -> float:
-    return tp.davis_a_n + tp.davis_b * v + tp.davis_c * v * v
+    return running_resistance_n(tp, v)        # A + B v + C v^2 for v >= 0 and no wind
 
 
 def _dr(tp: TrainParams, v: float) -> float:
