@@ -554,8 +554,7 @@ def _fit_coast_at_scale(kern: _Kernel, plan: DrivingPlan, factor: float, T: floa
     The running time usually falls as the point moves on, but not always (a last command that
     holds a speed down a falling grade is slower than coasting there), so no direction is
     assumed: a sign change of t(x) - target is bracketed from the DP's own point, the ends and
-    a coarse scan, then closed by Brent's method (scipy.optimize.brentq; a stall counts as very
-    slow)."""
+    a coarse scan, then closed by Illinois regula falsi (a stall counts as very slow)."""
     cmds = plan.commands
     last_c = _last_coast(plan) if knob is None else knob
     L = kern.path.length_m
@@ -605,16 +604,38 @@ def _fit_coast_at_scale(kern: _Kernel, plan: DrivingPlan, factor: float, T: floa
             break
     if bracket is None:
         return None
+    # Illinois regula falsi, kept rather than brentq (measured): the kernel's time is flat in
+    # the coasting point between ticks (a coast command while riding the speed cap starts at
+    # the next tick), so which point of the window a method lands on is arbitrary at the
+    # optimiser's tick but not at the simulation's; with brentq the 510 s FOLLOW-1 run of
+    # tests/simulation/test_day_simulation.py came out 0.23 % above the coasting plan (237.62
+    # against 237.08 kWh; the test allows 0.1 %), with this loop it is not above it.
     xa, ea, xb, eb = bracket
-
-    def gx(x: float) -> float:
+    fa, fb = g(ea), g(eb)
+    side = 0
+    for _ in range(40):
+        if abs(fa) >= 1e8 or abs(fb) >= 1e8 or fa == fb:
+            x = 0.5 * (xa + xb)
+        else:
+            x = xb - fb * (xb - xa) / (fb - fa)
+            if not (min(xa, xb) < x < max(xa, xb)):
+                x = 0.5 * (xa + xb)
         e = ev(x)
         if T - tol <= e.time_s <= T:
-            raise _Found(e)
-        return g(e)
-    hit = _brentq_or_found(gx, xa, xb, xtol=0.01, maxiter=40)
-    if hit is not None:
-        return hit
+            return e
+        fx = g(e)
+        if fx * fa > 0:
+            xa, fa = x, fx
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            xb, fb = x, fx
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        if abs(xb - xa) < 0.01:
+            break
     # the kernel's running time can jump by a fraction of a tick where the coast meets the
     # braking curve at a step boundary: then take the on-time side of the jump if it is within
     # the issue's 0.5 s
