@@ -3,7 +3,10 @@
 Each sub-command lives in its own module of :mod:`netsim.commands` and provides
 ``register(subparsers)``, which adds its parser and sets ``func`` (args -> exit code).
 A module ``group__name.py`` registers ``netsim group name`` (``optimise__wess.py``).
-Bad input (:class:`~netsim.foundation.errors.InputError`) prints one line to stderr and exits 2.
+Bad input (:class:`~netsim.foundation.errors.InputError`) prints one line to stderr and exits 2;
+a run that fails its own checks (:class:`~netsim.foundation.errors.RunCheckError`: a ledger that
+does not close, a solver that did not converge, a running time missed) prints one line and exits
+1. Either way no result is written (see :class:`netsim.foundation.io.OutputFolder`).
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ import pkgutil
 import sys
 
 from netsim import __version__
-from netsim.foundation.errors import InputError
+from netsim.foundation.errors import InputError, RunCheckError
 
 
 GROUP_HELP = {
@@ -52,6 +55,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _name(args) -> str:
+    sub = getattr(args, f"{args.command}_command", None)
+    return f"netsim {args.command}" + (f" {sub}" if sub else "")
+
+
 def run(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -61,8 +69,12 @@ def run(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except InputError as e:
-        print(f"netsim {args.command}: error: {e}", file=sys.stderr)
+        print(f"{_name(args)}: error: {e}", file=sys.stderr)
         return 2
+    except RunCheckError as e:
+        print(f"{_name(args)}: the run failed its own checks, no results written: {e}",
+              file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("netsim: interrupted; no results written as complete", file=sys.stderr)
         return 130

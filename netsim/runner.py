@@ -9,6 +9,7 @@ Library use::
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,8 +18,10 @@ import numpy as np
 
 from netsim.foundation.calendar import DAY_TYPES, day_type_counts
 from netsim.foundation.errors import EnergyBalanceError, InputError
+from netsim.foundation.io import OutputFolder
+from netsim.foundation.schema import check_tick_s
 from netsim.line import Line, load_line
-from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_VEHICLE, bundled_dir, resolve_data_file, user_cache_dir
+from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_NETWORK, DEFAULT_VEHICLE, bundled_dir, resolve_data_file, user_cache_dir
 from netsim.simulation import DayResult, DaySimulation, IdealSupply, SimOptions
 from netsim.foundation.units import J_PER_KWH
 from netsim.vehicle import TrainParams, load_vehicle, train_params
@@ -63,7 +66,7 @@ class VehicleBook:
         self._files: dict[str, Any] = {}
         self._params: dict[tuple[str, str], TrainParams] = {}
 
-    def get(self, vehicle: str | None, load: str | None) -> TrainParams:
+    def get(self, vehicle: str | None, load: str | None, *, where: str = "--load") -> TrainParams:
         name = vehicle or self.default
         load = load or "peak"
         key = (name, load)
@@ -72,9 +75,29 @@ class VehicleBook:
             path = resolve_data_file(name, "vehicles")
             if name not in self._files:
                 self._files[name] = load_vehicle(path)
-            tp = train_params(self._files[name], load, file=path)
+            tp = train_params(self._files[name], load, file=path, where=where)
             self._params[key] = tp
         return tp
+
+    def check_trips(self, trips, timetable: str | Path) -> None:
+        """Load the vehicle and load level of every trip; an error names the timetable, the trip
+        and the column (and the vehicle file for a problem inside it)."""
+        for trip in trips:
+            where = f"trip {trip.trip_id}"
+            if trip.vehicle is not None and not resolve_data_file(trip.vehicle, "vehicles").is_file():
+                raise InputError(f"unknown vehicle {trip.vehicle!r} (not a file, nor a bundled vehicle)",
+                                 file=timetable, where=f"{where}, column vehicle")
+            if trip.vehicle is None and not resolve_data_file(self.default, "vehicles").is_file():
+                raise InputError(f"unknown vehicle {self.default!r} (not a file, nor a bundled vehicle)",
+                                 where="--vehicle")
+            col = f"{where}, column load"
+            try:
+                self.get(trip.vehicle, trip.load, where=col if trip.load else "--load")
+            except InputError as e:
+                if e.where != col:
+                    raise
+                raise InputError(f"{e.detail} (vehicle file {e.file})", file=timetable,
+                                 where=col) from None
 
 
 def make_supply(cfg: RunConfig, line: Line):
@@ -147,21 +170,115 @@ def annualise(days: dict[str, DayResult], year: int) -> dict[str, Any]:
     return out
 
 
-def run_timetable(cfg: RunConfig) -> RunResult:
+def option_warnings(cfg: RunConfig) -> list[str]:
+    """Options that have no effect with the others given (said, not silently ignored)."""
+    out = []
+    if cfg.supply == "ideal":
+        for name, val in (("--network", cfg.network), ("--wess", cfg.wess)):
+            if val is not None:
+                out.append(f"{name} has no effect with --supply ideal (every train gets its power)")
+    if cfg.plans == "coasting":
+        for name, val in (("--plan-receptivity", cfg.plan_receptivity),
+                          ("--plan-cache", cfg.plan_cache_dir)):
+            if val is not None:
+                out.append(f"{name} has no effect with --plans coasting (no optimal plans are used)")
+    return out
+
+
+def check_folder_usable(path: str | Path, option: str) -> Path:
+    """A folder netsim will create files in (a cache): an existing non-folder, or a place where
+    no file can be created, is an InputError naming ``option``. Nothing is left behind."""
+    import tempfile
+    p = Path(path).expanduser()
+    if p.exists() and not p.is_dir():
+        raise InputError("exists and is not a folder", where=option, file=p)
+    anc = p
+    while not anc.exists() and anc != anc.parent:
+        anc = anc.parent
+    if not anc.is_dir():
+        raise InputError(f"cannot be created: {anc} is a file, not a folder", where=option, file=p)
+    try:
+        os.rmdir(tempfile.mkdtemp(dir=anc, prefix=".netsim-probe-"))
+    except OSError as e:
+        raise InputError(f"cannot create files in {anc} ({e.strerror or e})", where=option,
+                         file=p) from None
+    return p
+
+
+def check_network(cfg: RunConfig, line: Line, trips) -> None:
+    """The network (and WESS) files of a networked run, against the line and the timetable:
+    tracks for every direction run, the line's stations within the network."""
+    import power
+    path = resolve_data_file(cfg.network or DEFAULT_NETWORK, "networks")
+    wess = resolve_data_file(cfg.wess, "wess") if cfg.wess else None
+    net = power.load_network_with_wess(path, wess)
+    used = sorted({0 if t.direction_sign > 0 else 1 for t in trips})
+    if used and used[-1] >= net.tracks:
+        raise InputError(f"the network has {net.tracks} track{'s' if net.tracks != 1 else ''} but "
+                         f"the timetable runs westbound trips, which use track 1 (eastbound 0, "
+                         f"westbound 1): expected tracks: 2 or more", file=path, where="tracks")
+    lo = min(s.chainage_m for s in line.stations)
+    hi = max(s.chainage_m for s in line.stations)
+    if net.line_start_m > lo + 1e-6 or net.line_end_m < hi - 1e-6:
+        raise InputError(f"the network covers {net.line_start_m:g}-{net.line_end_m:g} m but the "
+                         f"line {line.name} runs {lo:g}-{hi:g} m", file=path,
+                         where="line_start_m/line_end_m")
+
+
+def check_run(cfg: RunConfig):
+    """Every argument and every file of a run, before any simulation: (line, timetable, vehicle
+    book). Problems are InputErrors naming the option, file, row or field."""
     from netsim.timetable import load_timetable
-    if not cfg.tick_s > 0:
-        raise InputError("must be positive", where="--dt-s")
-    if cfg.tariff:       # fail before simulating, not after
+    check_tick_s(cfg.tick_s, "--dt-s")
+    if cfg.supply not in ("ideal", "network"):
+        raise InputError(f"unknown supply '{cfg.supply}' (expected ideal or network)", where="--supply")
+    if cfg.plans not in ("optimal", "coasting"):
+        raise InputError(f"unknown plans '{cfg.plans}' (expected optimal or coasting)", where="--plans")
+    if cfg.plan_receptivity is not None and not 0.0 <= cfg.plan_receptivity <= 1.0:
+        raise InputError(f"expected a share between 0 and 1, got {cfg.plan_receptivity!r}",
+                         where="--plan-receptivity")
+    if not set(cfg.services) <= set(DAY_TYPES):
+        raise InputError(f"unknown service day {sorted(set(cfg.services) - set(DAY_TYPES))} "
+                         f"(expected {', '.join(DAY_TYPES)})", where="--service")
+    if cfg.tariff:
         from optimise.tariffs import load_tariff
         load_tariff(resolve_data_file(cfg.tariff, "tariffs"))
         if set(cfg.services) != set(DAY_TYPES):
             raise InputError("pricing a year needs every service day type (--service all)",
                              where="--tariff")
+        if not cfg.record_series:
+            raise InputError("pricing needs the per-tick series: drop --no-series or --tariff",
+                             where="--no-series")
     line = load_line(resolve_data_file(cfg.line, "lines"))
     tt = load_timetable(cfg.timetable, line)
+    if not any(t.service_id in cfg.services for t in tt.trips):
+        raise InputError(f"no trips for the service days {', '.join(cfg.services)}", file=cfg.timetable)
     book = VehicleBook(cfg.vehicle)
-    for trip in tt.trips:            # validate every vehicle and load before simulating
-        book.get(trip.vehicle, trip.load)
+    book.check_trips(tt.trips, cfg.timetable)
+    if cfg.supply == "network":
+        check_network(cfg, line, [t for t in tt.trips if t.service_id in cfg.services])
+    if cfg.plans == "optimal" and cfg.planner is None:
+        check_folder_usable(cfg.plan_cache_dir or user_cache_dir("plans"), "--plan-cache")
+    return line, tt, book
+
+
+def run_to_folder(cfg: RunConfig, out: str | Path, *, warn=None) -> tuple[RunResult, dict, Path]:
+    """``netsim run``: check ``out`` and every input, simulate, then write the results into
+    ``out`` in one step (:class:`~netsim.foundation.io.OutputFolder`). ``warn(message)`` is
+    called for each option that has no effect, before the simulation.
+    Returns (result, summary, the folder)."""
+    folder = OutputFolder.check(out, command="netsim run")
+    for m in option_warnings(cfg):
+        if warn is not None:
+            warn(m)
+    res = run_timetable(cfg)
+    with folder.writing() as tmp:
+        summary = write_run_outputs(res, tmp)
+    return res, summary, folder.path
+
+
+def run_timetable(cfg: RunConfig) -> RunResult:
+    line, tt, book = check_run(cfg)          # every input, before simulating
     supply = make_supply(cfg, line)
     days: dict[str, DayResult] = {}
     planner = cfg.planner or make_planner(cfg, line)
@@ -192,7 +309,7 @@ def write_run_outputs(res: RunResult, out: Path) -> dict:
     """The run's result files in ``out`` (each written atomically); returns the summary."""
     import pandas as pd
 
-    from netsim.foundation.io import write_csv, write_json
+    from netsim.foundation.io import write_csv, write_json, write_parquet
     from netsim.report import plot_network, plot_train_graph
     rows = [r for d in res.days.values() for r in d.stop_rows]
     write_csv(out / "trips.csv", pd.DataFrame(rows))
@@ -205,16 +322,16 @@ def write_run_outputs(res: RunResult, out: Path) -> dict:
             f.insert(0, "service_id", s)
             f.insert(1, "trip_id", pd.Categorical.from_codes(f.pop("train"), d.trip_ids))
             frames.append(f)
+    files = ["trips.csv", "trip_energy.csv"]
     if frames:
         series = pd.concat(frames, ignore_index=True)
         series["service_id"] = series["service_id"].astype("category")
         for c in ("chainage_m", "speed_m_per_s", "power_w", "voltage_v"):
             series[c] = series[c].astype("float32")
-        tmp = out / ".tmp-train_series.parquet"
-        series.to_parquet(tmp, index=False)
-        tmp.replace(out / "train_series.parquet")
+        write_parquet(out / "train_series.parquet", series)
+        files.append("train_series.parquet")
     plot_train_graph(res.days, res.line, out / "train_graph.png")
-    files = ["trips.csv", "trip_energy.csv", "train_series.parquet", "train_graph.png"]
+    files.append("train_graph.png")
     if res.config.supply == "network":
         files += plot_network(res.days, res.line, out)
     summary = {

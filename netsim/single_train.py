@@ -18,10 +18,11 @@ from typing import Any
 
 import pandas as pd
 
-from netsim.driving import (DEFAULT_DT_S, coast_for_running_time, kim_chien_plan, run_profile,
-                            scenario_plan)
-from netsim.foundation.errors import InputError
-from netsim.foundation.io import write_csv, write_json
+from netsim.driving import (DEFAULT_DT_S, coast_for_running_time, flat_out_run, kim_chien_plan,
+                            run_profile, scenario_plan)
+from netsim.foundation.errors import EnergyBalanceError, InputError, RunningTimeError
+from netsim.foundation.io import OutputFolder, write_csv, write_json
+from netsim.foundation.schema import check_tick_s
 from netsim.foundation.paths import resolve_data_file
 from netsim.foundation.units import KMH_M_PER_S
 from netsim.line import load_line
@@ -76,22 +77,104 @@ def _alignment_of(path) -> str:
     return "level"
 
 
+#: a mechanical ledger that does not close to 0.1 % is an error (as a run's, netsim.runner)
+BALANCE_TOLERANCE = 1e-3
+
+
+def running_time_tolerance_s(dt_s: float) -> float:
+    """How far a run may miss the running time asked for [s]: one tick, at least 0.5 s (the
+    plans are fitted on the kernel's own tick grid)."""
+    return max(dt_s, 0.5)
+
+
 def _check(req: ProfileRequest) -> None:
-    for name in ("dt_s", "running_time_s", "max_speed_kmh", "coast_end_speed_kmh", "coast1_speed_kmh"):
+    check_tick_s(req.dt_s, "--dt-s")
+    for name in ("running_time_s", "max_speed_kmh", "coast_end_speed_kmh", "coast1_speed_kmh"):
         value = getattr(req, name)
-        if value is not None and not value > 0:
-            raise InputError("must be positive", where="--" + name.replace("_", "-"))
-    if req.coast_start_m is not None and req.coast_start_m < 0:
-        raise InputError("must not be negative", where="--coast-start-m")
+        if value is not None and not (value > 0 and math.isfinite(value)):
+            raise InputError(f"expected a positive finite number, got {value!r}",
+                             where="--" + name.replace("_", "-"))
+    if req.coast_start_m is not None and not (req.coast_start_m >= 0 and math.isfinite(req.coast_start_m)):
+        raise InputError(f"expected a finite distance >= 0, got {req.coast_start_m!r}",
+                         where="--coast-start-m")
     if req.scenario and req.control:
         raise InputError("give --scenario or --control, not both", where="--control")
 
 
+def check_profile_result(res, running_time_s: float | None = None) -> None:
+    """The run's own checks: its mechanical ledger closes (EnergyBalanceError if not) and it
+    meets ``running_time_s`` within :func:`running_time_tolerance_s` (RunningTimeError)."""
+    s = res.summary()
+    err = s["mechanical"]["energy_balance_error"]
+    if not abs(err) <= BALANCE_TOLERANCE:
+        raise EnergyBalanceError(f"{s['line_path']}: the mechanical energy ledger does not close "
+                                 f"(relative error {err:.3g} > {BALANCE_TOLERANCE:g}); a smaller "
+                                 f"--dt-s than {s['dt_s']:g} s may help")
+    if running_time_s is not None:
+        tol = running_time_tolerance_s(s["dt_s"])
+        if s["running_time_s"] > running_time_s + tol:
+            raise RunningTimeError(f"{s['line_path']}: the running time {running_time_s:g} s cannot "
+                                   f"be met: the fastest run takes {s['running_time_s']:.1f} s "
+                                   f"(tolerance {tol:g} s)")
+
+
 def run_single_profile(req: ProfileRequest):
-    """Run the plan ``req`` describes; returns the kernel's ProfileResult."""
+    """Run the plan ``req`` describes and check it (:func:`check_profile_result`); returns the
+    kernel's ProfileResult."""
     _check(req)
     _, path = load_path(req.line, req.origin, req.destination)
     _, tp = load_train(req.vehicle, req.load)
+    res = _run_plan(req, path, tp)
+    aims_at_time = req.scenario == "II" or (not req.scenario and not req.control
+                                            and req.coast_start_m is None
+                                            and req.coast_end_speed_kmh is None)
+    check_profile_result(res, req.running_time_s if aims_at_time else None)
+    return res
+
+
+def profile_to_folder(req: ProfileRequest, out: str | Path):
+    """``netsim profile``: check ``out`` and the request, run, write the folder in one step.
+    Returns (ProfileResult, summary, folder)."""
+    folder = OutputFolder.check(out, command="netsim profile")
+    res = run_single_profile(req)
+    with folder.writing() as tmp:
+        summary = write_profile_outputs(res, tmp)
+    return res, summary, folder.path
+
+
+GA_SEED_RANGE = (0, 2**32 - 1)      # numpy's SeedSequence takes non-negative integers
+
+
+def optimise_to_folder(req: "OptimiseRequest", out: str | Path):
+    """``netsim optimise profile``: check ``out``, the tick and the GA seed, optimise
+    (:func:`optimise_single_profile`), check the re-simulated run's ledger, write the folder in
+    one step. Returns (OptimisedProfile, summary, folder)."""
+    folder = OutputFolder.check(out, command="netsim optimise profile")
+    check_tick_s(req.dt_s, "--dt-s")
+    lo, hi = GA_SEED_RANGE
+    if not lo <= req.seed <= hi:
+        raise InputError(f"expected a whole number from {lo} to {hi}, got {req.seed}", where="--seed")
+    T = req.running_time_s
+    if not (T > 0 and math.isfinite(T)):
+        raise InputError(f"expected a positive number of seconds, got {T!r}", where="--running-time-s")
+    if not 0.0 <= req.regen_receptivity <= 1.0:
+        raise InputError(f"expected a share between 0 and 1, got {req.regen_receptivity!r}",
+                         where="--regen-receptivity")
+    _, path = load_path(req.line, req.origin, req.destination)
+    _, tp = load_train(req.vehicle, req.load)
+    fastest = flat_out_run(tp, path, dt_s=req.dt_s).running_time_s
+    if T < fastest - running_time_tolerance_s(req.dt_s):
+        raise InputError(f"{T:g} s is shorter than the fastest (flat-out) run {path.origin}-"
+                         f"{path.destination}, {fastest:.1f} s: no profile can meet it",
+                         where="--running-time-s")
+    opt, extra = optimise_single_profile(req)
+    check_profile_result(opt.result, T)
+    with folder.writing() as tmp:
+        summary = write_profile_outputs(opt.result, tmp, extra)
+    return opt, summary, folder.path
+
+
+def _run_plan(req: ProfileRequest, path, tp):
     vmax = req.max_speed_kmh * KMH_M_PER_S if req.max_speed_kmh else float("inf")
     try:
         if req.scenario:

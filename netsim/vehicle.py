@@ -188,10 +188,13 @@ def load_vehicle(path: str | Path) -> VehicleFile:
     return load_model(path, VehicleFile)
 
 
-def train_params(veh: VehicleFile, load: str = "peak", *, file: str | Path | None = None) -> TrainParams:
+def train_params(veh: VehicleFile, load: str = "peak", *, file: str | Path | None = None,
+                 where: str = "--load") -> TrainParams:
+    """The kernel's parameters of ``veh`` at a load level; ``where`` names the place the load
+    level came from in an error (the option, or a timetable's row)."""
     if load not in veh.payload_kg:
         raise InputError(f"unknown load level '{load}'; the vehicle has {sorted(veh.payload_kg)}",
-                         file=file, where="--load")
+                         file=file, where=where)
     mass = veh.empty_mass_kg + veh.payload_kg[load]
     res = veh.resistance
     if isinstance(res, DavisResistance):

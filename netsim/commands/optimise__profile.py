@@ -8,8 +8,7 @@ iterations, DP-predicted vs re-simulated energy; GA: best per generation).
 from __future__ import annotations
 
 from netsim.commands.profile import add_profile_args, print_summary
-from netsim.foundation.io import prepare_out_dir
-from netsim.single_train import OptimiseRequest, optimise_single_profile, write_profile_outputs
+from netsim.single_train import OptimiseRequest, optimise_to_folder
 
 
 def register(sub) -> None:
@@ -34,9 +33,7 @@ def _run(args) -> int:
                           regen_receptivity=args.regen_receptivity, method=args.method,
                           step_m=args.step_m, dv_m_per_s=args.dv_m_per_s, seed=args.seed,
                           dt_s=args.dt_s)
-    opt, extra = optimise_single_profile(req)
-    out = prepare_out_dir(args.out)
-    summary = write_profile_outputs(opt.result, out, extra)
+    opt, summary, out = optimise_to_folder(req, args.out)
     print_summary(summary, out)
     print(f"  method {opt.method}: net energy (traction - {req.regen_receptivity:g} x regenerated) "
           f"{opt.net_energy_kwh:.2f} kWh in {opt.running_time_s:.1f} s (allowed {req.running_time_s:.1f} s)")

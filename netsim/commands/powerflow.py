@@ -9,20 +9,21 @@ auxiliaries included: + traction drawn, - regeneration offered).  Writes
 from __future__ import annotations
 
 import csv
+import io
 import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from netsim.foundation.io import prepare_out_dir, write_json
-from netsim.foundation.errors import ConvergenceError, InputError
+from netsim.foundation.io import OutputFolder, write_json, write_text
+from netsim.foundation.errors import EnergyBalanceError, InputError
 from netsim.foundation.paths import resolve_data_file
-from netsim.foundation.schema import read_text
+from netsim.foundation.schema import check_tick_s, read_text
 
 TRAIN_COLUMNS = ("train_id", "track", "chainage_m", "power_w")
+#: a snapshot whose Kirchhoff, power-balance or loss checks miss by more than this is an error
+SNAPSHOT_RTOL = 1e-6
 NODE_COLUMNS = ("node", "kind", "track", "chainage_m", "voltage_v", "current_a", "power_w")
 
 
@@ -31,9 +32,12 @@ def register(sub) -> None:
     p.add_argument("network", help="network YAML (path, or a name in data/networks/)")
     p.add_argument("--trains", required=True, help="CSV: train_id, track, chainage_m, power_w")
     p.add_argument("--wess", default=None, help="YAML of WESS that replace/add to the network's")
-    p.add_argument("--dt", type=float, default=1.0,
-                   help="tick [s] over which WESS energy limits apply (default 1)")
-    p.add_argument("--out", default="out/powerflow", help="output directory")
+    p.add_argument("--dt-s", "--dt", dest="dt_s", type=float, default=1.0,
+                   help="tick [s] over which WESS energy limits apply (default 1; --dt is an old "
+                        "spelling)")
+    p.add_argument("--out", default="out/powerflow",
+                   help="output folder (replaced in one step; refused if it holds files netsim "
+                        "did not write)")
     p.set_defaults(func=_run)
 
 
@@ -111,39 +115,42 @@ def read_trains(path: str | Path, *, tracks: int, line_start_m: float, line_end_
 
 
 def _write_nodes_csv(path: Path, records) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".csv")
-    with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=NODE_COLUMNS)
-        w.writeheader()
-        for r in records:
-            w.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in r.items()})
-    os.replace(tmp, path)
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=NODE_COLUMNS)
+    w.writeheader()
+    for r in records:
+        w.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in r.items()})
+    write_text(path, buf.getvalue())
 
 
 def _run(args) -> int:
     import power
 
+    folder = OutputFolder.check(args.out, command="netsim powerflow")
+    check_tick_s(args.dt_s, "--dt-s")
     net_path = resolve_data_file(args.network, "networks")
-    cfg = power.load_network_with_wess(net_path, args.wess)
-    if not args.dt > 0:
-        raise InputError(f"must be positive, got {args.dt}", where="--dt")
+    wess_path = resolve_data_file(args.wess, "wess") if args.wess else None
+    cfg = power.load_network_with_wess(net_path, wess_path)
     ids, track, x, p = read_trains(args.trains, tracks=cfg.tracks,
                                    line_start_m=cfg.line_start_m, line_end_m=cfg.line_end_m)
-    out = prepare_out_dir(args.out)
     net = power.build_network(cfg)
-    try:
-        res = net.solve(track, x, p, net.initial_state(), dt_s=args.dt)
-    except ConvergenceError as e:
-        print(f"netsim powerflow: no solution: {e}", file=sys.stderr)
-        return 1
+    # a ConvergenceError ends the command with exit code 1 (netsim.cli), nothing written
+    res = net.solve(track, x, p, net.initial_state(), dt_s=args.dt_s)
     inv = power.check_invariants(res)
+    if not inv.ok(SNAPSHOT_RTOL):
+        raise EnergyBalanceError(f"the solved snapshot fails its own checks (rtol {SNAPSHOT_RTOL:g}): "
+                                 f"KCL {inv.kcl_rel:.2e}, power balance {inv.balance_rel:.2e}, "
+                                 f"line loss {inv.line_loss_rel_error:.2e}"
+                                 + (f"; {'; '.join(inv.violations)}" if inv.violations else ""))
     summary = res.summary()
     summary["kcl_max_a"] = inv.kcl_max_a
     summary["balance_rel"] = inv.balance_rel
     summary["network_file"] = str(net_path)
     summary["trains_file"] = str(args.trains)
-    _write_nodes_csv(out / "nodes.csv", res.node_records(ids))
-    write_json(out / "summary.json", summary)
+    with folder.writing() as tmp:
+        _write_nodes_csv(tmp / "nodes.csv", res.node_records(ids))
+        write_json(tmp / "summary.json", summary)
+    out = folder.path
     _print_table(net, res, ids)
     print(f"wrote {out / 'nodes.csv'} and {out / 'summary.json'}")
     return 0

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 from netsim.driving import CONTROLS, DEFAULT_DT_S, SCENARIOS
-from netsim.foundation.io import prepare_out_dir
 from netsim.report import table
-from netsim.single_train import ProfileRequest, run_single_profile, write_profile_outputs
+from netsim.single_train import ProfileRequest, profile_to_folder
 
 
 def add_profile_args(p, *, out_required: bool = True) -> None:
@@ -14,8 +13,11 @@ def add_profile_args(p, *, out_required: bool = True) -> None:
     p.add_argument("--from", dest="origin", help="origin station code (default: first station)")
     p.add_argument("--to", dest="destination", help="destination station code (default: last station)")
     p.add_argument("--load", default="peak", help="load level of the vehicle file (peak, offpeak)")
-    p.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"tick [s] (default {DEFAULT_DT_S})")
-    p.add_argument("--out", required=out_required, help="output directory")
+    p.add_argument("--dt-s", "--dt", dest="dt_s", type=float, default=DEFAULT_DT_S,
+                   help=f"tick [s] (default {DEFAULT_DT_S}; --dt is an old spelling)")
+    p.add_argument("--out", required=out_required,
+                   help="output folder (replaced in one step at the end; refused if it holds "
+                        "files netsim did not write)")
 
 
 def register(sub) -> None:
@@ -58,7 +60,6 @@ def _run(args) -> int:
                          coast_end_speed_kmh=args.coast_end_speed_kmh,
                          coast1_speed_kmh=args.coast1_speed_kmh, max_speed_kmh=args.max_speed_kmh,
                          regen=not args.no_regen)
-    res = run_single_profile(req)
-    out = prepare_out_dir(args.out)
-    print_summary(write_profile_outputs(res, out), out)
+    _, summary, out = profile_to_folder(req, args.out)
+    print_summary(summary, out)
     return 0

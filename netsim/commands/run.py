@@ -5,9 +5,8 @@ from __future__ import annotations
 import sys
 
 from netsim.foundation.calendar import DAY_TYPES
-from netsim.foundation.io import prepare_out_dir
 from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_VEHICLE
-from netsim.runner import RunConfig, run_timetable, write_run_outputs
+from netsim.runner import RunConfig, run_to_folder
 
 
 def register(sub) -> None:
@@ -22,7 +21,8 @@ def register(sub) -> None:
     p.add_argument("--network", help="network YAML (with --supply network)")
     p.add_argument("--wess", help="WESS YAML added to the network")
     p.add_argument("--tariff", help="tariff YAML for energy cost")
-    p.add_argument("--dt-s", type=float, default=1.0, help="tick [s] (default 1)")
+    p.add_argument("--dt-s", "--dt", dest="dt_s", type=float, default=1.0,
+                   help="tick [s] (default 1; --dt is an old spelling)")
     p.add_argument("--plans", choices=("optimal", "coasting"), default="optimal",
                    help="optimal: energy-optimal DP plans for the scheduled times (cached); "
                         "coasting: the kernel's own coasting to the scheduled time")
@@ -31,7 +31,9 @@ def register(sub) -> None:
                         "(default 1 with the ideal supply, 0.2 with the network)")
     p.add_argument("--plan-cache", help="directory for computed plans (default ~/.cache/netsim/plans)")
     p.add_argument("--no-series", action="store_true", help="do not write the per-tick time series")
-    p.add_argument("--out", default="out/run", help="output directory (default out/run)")
+    p.add_argument("--out", default="out/run",
+                   help="output folder (default out/run); replaced in one step when the run ends, "
+                        "refused if it holds files netsim did not write")
     p.set_defaults(func=_run)
 
 
@@ -44,9 +46,8 @@ def _run(args) -> int:
                     plan_cache_dir=args.plan_cache)
     print(f"netsim run {args.timetable}: {', '.join(cfg.services)}, {cfg.supply} supply, "
           f"tick {cfg.tick_s:g} s", file=sys.stderr)
-    res = run_timetable(cfg)
-    out = prepare_out_dir(args.out)
-    write_run_outputs(res, out)
+    res, _, out = run_to_folder(cfg, args.out,
+                                warn=lambda m: print(f"netsim run: warning: {m}", file=sys.stderr))
     print_table(res, out)
     return 0
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from netsim.foundation.io import prepare_out_dir, write_csv
+from netsim.foundation.io import OutputFolder, write_csv
 
 NAMES = ("table5_2", "table5_3", "fig5_6", "fig5_8", "fig5_9", "fig8", "fig9", "fig10")
 
@@ -37,10 +37,12 @@ def _run(args) -> int:
             kw["golden_time_s"] = args.running_time_s
         else:
             raise InputError(f"{args.name} sweeps its own times", where="--running-time-s")
+    folder = OutputFolder.check(args.out, command=f"netsim study {args.name}")
     df = STUDIES[args.name](**kw)
-    out = prepare_out_dir(args.out)
-    write_csv(out / f"{args.name}.csv", df)
-    plot_study(args.name, df, out / f"{args.name}.png")
+    with folder.writing() as tmp:
+        write_csv(tmp / f"{args.name}.csv", df)
+        plot_study(args.name, df, tmp / f"{args.name}.png")
+    out = folder.path
     print(df.to_string(index=False, float_format=lambda x: f"{x:.2f}"))
     print(f"  wrote {out}/{args.name}.csv, {args.name}.png")
     return 0

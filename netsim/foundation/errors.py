@@ -1,4 +1,5 @@
-"""Errors that reach the user as one clear message and exit code 2."""
+"""Errors that reach the user as one clear message: bad input (exit code 2) and a run whose own
+checks failed (exit code 1); never a traceback."""
 
 from __future__ import annotations
 
@@ -20,9 +21,18 @@ class InputError(Exception):
         super().__init__(": ".join(parts + [message]))
 
 
-class EnergyBalanceError(RuntimeError):
+class RunCheckError(RuntimeError):
+    """A run that failed its own checks: the CLI prints the message, writes no result and exits
+    with code 1 (the input was acceptable, the result is not)."""
+
+
+class EnergyBalanceError(RunCheckError):
     """A ledger that does not close: the run is an error, not a result."""
 
 
-class ConvergenceError(RuntimeError):
+class ConvergenceError(RunCheckError):
     """A numerical solver that did not converge, with its diagnosis."""
+
+
+class RunningTimeError(RunCheckError):
+    """A running time asked for was missed by more than its tolerance."""

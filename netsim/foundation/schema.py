@@ -7,10 +7,10 @@ file and the field path (``stations[3].chainage_m``) and what was expected.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Annotated, Any, TypeVar
 
 import yaml
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from netsim.foundation.errors import InputError
 
@@ -18,9 +18,32 @@ M = TypeVar("M", bound=BaseModel)
 
 
 class Strict(BaseModel):
-    """Base of every schema: unknown keys are errors, models are immutable."""
+    """Base of every schema: unknown keys are errors, models are immutable, and every float
+    field of every schema must be a finite number (``.nan``, ``.inf`` and ``-.inf`` in a YAML
+    file are errors that name the field). A field that may be infinite says so by its type,
+    :data:`MaybeInfinite`."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+#: The explicit opt-out of :class:`Strict`'s finite-number rule, for a field where an infinite
+#: value means something (e.g. "no limit"); NaN is still accepted by pydantic here, so a
+#: validator of the field should reject it if it matters.
+MaybeInfinite = Annotated[float, Field(allow_inf_nan=True)]
+
+
+#: the simulation tick every command accepts [s]: below 1 ms the runs take hours for nothing, above
+#: 10 s a train covers a station spacing's worth of braking in a few ticks (the running times of
+#: the bundled line drift by ~1 % at 10 s) and the kernel's results stop meaning anything
+TICK_RANGE_S = (1e-3, 10.0)
+
+
+def check_tick_s(dt_s: float, option: str = "--dt-s") -> float:
+    """``dt_s`` [s] if it is a finite tick within :data:`TICK_RANGE_S`; else an InputError."""
+    lo, hi = TICK_RANGE_S
+    if not (isinstance(dt_s, (int, float)) and lo <= dt_s <= hi):
+        raise InputError(f"expected a tick between {lo:g} and {hi:g} s, got {dt_s!r}", where=option)
+    return float(dt_s)
 
 
 def _field_path(loc: tuple[Any, ...]) -> str:
@@ -42,6 +65,8 @@ def format_validation_error(err: ValidationError, file: str | Path) -> InputErro
         msg = "unknown key (not in the schema)"
     elif first["type"] == "missing":
         msg = "required field is missing"
+    elif first["type"] == "finite_number":
+        msg = f"expected a finite number, got {first.get('input')!r}"
     more = len(err.errors()) - 1
     if more:
         msg += f" (and {more} more problem{'s' if more > 1 else ''})"

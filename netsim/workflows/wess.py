@@ -16,8 +16,6 @@ A model without a solution raises :class:`optimise.wess.pipeline.ModelStatusErro
 from __future__ import annotations
 
 import csv
-import os
-import tempfile
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -26,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from netsim.foundation.errors import InputError
-from netsim.foundation.io import prepare_out_dir, write_json
+from netsim.foundation.io import OutputFolder, write_json, write_text
 from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_NETWORK, bundled_file, resolve_data_file
 
 DEFAULT_TRAINS = bundled_file("published", "allen2022_table5_5_trains.csv")
@@ -156,22 +154,22 @@ def solve_paper_study(setup: PaperSetup) -> PaperStudy:
 
 def write_units_csv(path: Path, rows: list[dict[str, Any]]) -> None:
     """``by_number_of_units.csv`` (atomically): sites joined by ``;``, floats to 3 decimals."""
+    import io
     cols = ["n_units", "status", "sites", *SWEEP_KEYS]
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".csv")
-    with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        for row in rows:
-            vals = []
-            for c in cols:
-                v = row[c]
-                if c == "sites":
-                    v = "" if v is None else ";".join(str(s) for s in v)
-                elif isinstance(v, float):
-                    v = f"{v:.3f}"
-                vals.append("" if v is None else v)
-            w.writerow(vals)
-    os.replace(tmp, path)
+    fh = io.StringIO(newline="")
+    w = csv.writer(fh)
+    w.writerow(cols)
+    for row in rows:
+        vals = []
+        for c in cols:
+            v = row[c]
+            if c == "sites":
+                v = "" if v is None else ";".join(str(s) for s in v)
+            elif isinstance(v, float):
+                v = f"{v:.3f}"
+            vals.append("" if v is None else v)
+        w.writerow(vals)
+    write_text(path, fh.getvalue())
 
 
 def write_paper_study(study: PaperStudy, out: Path) -> None:
@@ -186,11 +184,13 @@ def write_paper_study(study: PaperStudy, out: Path) -> None:
 
 
 def paper_study(cfg: PaperConfig, out: str | Path) -> PaperStudy:
-    """Load (input errors first), create ``out``, solve, write; the study is returned."""
+    """Check ``out`` and load the inputs (input errors first), solve, then write the folder in
+    one step (:class:`~netsim.foundation.io.OutputFolder`); the study is returned."""
+    folder = OutputFolder.check(out, command="netsim optimise wess --paper")
     setup = load_paper_setup(cfg)
-    out = prepare_out_dir(out)
     study = solve_paper_study(setup)
-    write_paper_study(study, out)
+    with folder.writing() as tmp:
+        write_paper_study(study, tmp)
     return study
 
 
@@ -306,7 +306,7 @@ def network_milp_inputs(cfg: NetworkConfig, setup: NetworkSetup, base):
 def write_design(path: Path, design: dict[str, Any]) -> None:
     """The chosen design as a WESS YAML file, with a header that says where it came from."""
     import yaml
-    path.write_text(DESIGN_HEADER + yaml.safe_dump(design, sort_keys=False), encoding="utf-8")
+    write_text(path, DESIGN_HEADER + yaml.safe_dump(design, sort_keys=False))
 
 
 def ledgers(run) -> dict[str, dict[str, Any]]:
@@ -413,8 +413,10 @@ def network_study(cfg: NetworkConfig, out: str | Path, *, baseline_run: Any = No
     from optimise.wess import network as nw
     from optimise.wess.pipeline import require_solution
 
-    out = prepare_out_dir(out)
+    folder = OutputFolder.check(out, command="netsim optimise wess --timetable")
     setup = load_network_setup(cfg)       # input errors before the (long) simulations
+    from netsim.runner import check_run
+    check_run(RunConfig(**setup.run_config))
     t0 = time.perf_counter()
     base = baseline_run if baseline_run is not None else run_timetable(RunConfig(**setup.run_config))
     sim_base_s = None if baseline_run is not None else time.perf_counter() - t0
@@ -424,17 +426,19 @@ def network_study(cfg: NetworkConfig, out: str | Path, *, baseline_run: Any = No
     run = nw.solve_network(inp, time_limit_s=cfg.time_limit_s)
     require_solution(run.outcome, "WESS network", nw.infeasibility_hint(inp))
     design = nw.design_wess_yaml(run.result, setup.store)
-    design_path = out / "design_wess.yaml"
-    write_design(design_path, design)
-
-    baseline = nw.annual_cost_of_demand(inp, [d.demand_kwh for d in inp.days])
-    simulated, sim_wess_s = None, None
-    if cfg.resimulate and design["wess"]:
-        simulated, sim_wess_s = resimulate(setup, design_path, inp, run.result, base, baseline)
-    times = {"simulation_without_wess": sim_base_s, "milp_inputs": prep_s,
-             "milp_build": run.build_s, "milp_solve": run.outcome.solve_time_s,
-             "simulation_with_wess": sim_wess_s}
-    summary = network_summary(cfg, setup, inp, run, base, design_path, baseline, simulated, times)
-    plot_wess_dispatch(out / "wess_dispatch.png", inp, run.result)
-    write_json(out / "summary.json", summary)
+    design_path = folder.path / "design_wess.yaml"        # where it is once the folder is written
+    with folder.writing() as tmp:
+        write_design(tmp / "design_wess.yaml", design)
+        baseline = nw.annual_cost_of_demand(inp, [d.demand_kwh for d in inp.days])
+        simulated, sim_wess_s = None, None
+        if cfg.resimulate and design["wess"]:
+            simulated, sim_wess_s = resimulate(setup, tmp / "design_wess.yaml", inp, run.result,
+                                               base, baseline)
+        times = {"simulation_without_wess": sim_base_s, "milp_inputs": prep_s,
+                 "milp_build": run.build_s, "milp_solve": run.outcome.solve_time_s,
+                 "simulation_with_wess": sim_wess_s}
+        summary = network_summary(cfg, setup, inp, run, base, design_path, baseline, simulated,
+                                  times)
+        plot_wess_dispatch(tmp / "wess_dispatch.png", inp, run.result)
+        write_json(tmp / "summary.json", summary)
     return NetworkStudy(summary, inp, run.result, design_path)
