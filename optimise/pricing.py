@@ -9,7 +9,10 @@ priced by its tariff period (:meth:`optimise.tariffs.Tariff.annual_energy_by_per
 Demand charges (tariffs that have them, e.g. LIPA Rate 285): every demand window of the
 bundled tariffs is on weekdays, so each month's demand is that of the simulated weekday
 placed on the month's first weekday (a representative-day assumption: all weekdays of a
-month run the same timetable, so they have the same peaks).
+month run the same timetable, so they have the same peaks). The demand of a clock interval
+(the tariff's ``demand.interval_min``, aligned to :00) is calendar-true: the energy drawn in the
+interval divided by the interval's length, so the time no train runs counts as zero
+(:func:`interval_average_kw`); a tick belongs to the interval it starts in.
 """
 
 from __future__ import annotations
@@ -41,6 +44,23 @@ def system_draw(day, tick_s: float) -> tuple[np.ndarray, np.ndarray]:
     return uniq - tick_s, p
 
 
+def interval_average_kw(t_start_s: np.ndarray, power_w: np.ndarray, tick_s: float,
+                        interval_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(interval start [s since midnight], mean power over the whole interval [kW]) for every
+    clock interval from midnight to the end of the last tick, idle intervals included (0 kW).
+
+    Mean power = (sum over the interval's ticks of P dt) / interval length: a 2-minute draw of
+    1 MW in a 15-minute interval is a demand of 1000 x 120 / 900 = 133.3 kW, not 1000 kW."""
+    t = np.asarray(t_start_s, float)
+    e = np.asarray(power_w, float) * tick_s                  # [J] per tick
+    if t.size == 0:
+        return np.zeros(0), np.zeros(0)
+    k = np.floor(t / interval_s).astype(np.int64)
+    n = int(max(k.max() + 1, np.ceil(86_400 / interval_s)))
+    energy = np.bincount(k, weights=e, minlength=n)
+    return np.arange(n) * float(interval_s), energy / interval_s / 1000.0
+
+
 def price_run(days: dict, tariff, tick_s: float, year: int = 2022) -> dict[str, Any]:
     from optimise.tariffs import co2_kg, co2_lb
     missing = [d for d in ("weekday", "saturday", "sunday") if d not in days]
@@ -57,14 +77,16 @@ def price_run(days: dict, tariff, tick_s: float, year: int = 2022) -> dict[str, 
         out["energy_cost_usd"] = bill.total_cost_usd
         annual_kwh = bill.total_energy_kwh
     if tariff.has_demand_charges:
-        t, p = draws["weekday"]
+        t_tick, p_tick = draws["weekday"]
+        t, p_kw = interval_average_kw(t_tick, p_tick, tick_s, tariff.demand_interval_s)
         charges = []
         for month in range(1, 13):
             d = dt.date(year, month, 1)
             while service_day_type(d) != "weekday":
                 d += dt.timedelta(days=1)
             times = pd.Timestamp(d) + pd.to_timedelta(t, unit="s")
-            tab = tariff.demand_charges(pd.DatetimeIndex(times), np.maximum(p, 0.0) / 1000.0).table
+            # one value per clock interval: the tariff's interval mean is that value itself
+            tab = tariff.demand_charges(pd.DatetimeIndex(times), np.maximum(p_kw, 0.0)).table
             tab = tab.assign(month=month)
             charges.append(tab)
         table = pd.concat(charges, ignore_index=True)
@@ -76,6 +98,8 @@ def price_run(days: dict, tariff, tick_s: float, year: int = 2022) -> dict[str, 
     out["annual_energy_kwh"] = annual_kwh
     out["co2_lb"] = float(co2_lb(annual_kwh))
     out["co2_kg"] = float(co2_kg(annual_kwh))
+    if not tariff.has_energy_rates:
+        out["note"] = "the tariff prices no energy (energy_unpriced: true): costs are demand charges only"
     costs = [out.get("energy_cost_usd"), out.get("demand_cost_usd")]
     out["total_cost_usd"] = float(sum(c for c in costs if c is not None)) if any(
         c is not None for c in costs) else None

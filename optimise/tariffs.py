@@ -129,6 +129,9 @@ class TariffFile(Strict):
     name: str
     source: str
     currency: Literal["USD"] = "USD"
+    # true: the tariff prices no energy (demand charges only, e.g. LIPA Rate 285 as bundled);
+    # false (the default): every period must have an energy rate, so no energy goes unpriced
+    energy_unpriced: bool = False
     default_period: str
     demand: DemandSpec | None = None
     periods: list[PeriodSpec] = Field(min_length=1, max_length=64)
@@ -144,6 +147,14 @@ class TariffFile(Strict):
         default = self.periods[names.index(self.default_period)]
         if default.windows:
             raise ValueError(f"the default period {self.default_period!r} must have no windows")
+        for i, p in enumerate(self.periods):
+            if self.energy_unpriced and p.energy_usd_per_kwh is not None:
+                raise ValueError(f"periods[{i}].energy_usd_per_kwh: the tariff says energy_unpriced: "
+                                 f"true, so no period may have an energy rate")
+            if not self.energy_unpriced and p.energy_usd_per_kwh is None:
+                raise ValueError(f"periods[{i}].energy_usd_per_kwh: period {p.name!r} has no energy "
+                                 "rate; give one, or say energy_unpriced: true for a tariff that "
+                                 "prices no energy")
         has_demand = any(p.demand_usd_per_kw is not None for p in self.periods)
         if has_demand and self.demand is None:
             raise ValueError("periods have demand charges, so a `demand:` section (interval_min) is required")

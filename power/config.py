@@ -65,6 +65,9 @@ class WessConfig(Strict):
     soc_initial: float = Field(ge=0, le=1)
     charge_threshold_v: float = Field(gt=0)
     discharge_threshold_v: float = Field(gt=0)
+    # true: thresholds need not lie around the substations' no-load voltage (a store that charges
+    # from the substations or discharges into an unloaded line is then intended)
+    thresholds_override: bool = False
 
     @model_validator(mode="after")
     def _consistent(self) -> "WessConfig":
@@ -108,10 +111,15 @@ class NetworkConfig(Strict):
         if not self.line_end_m > self.line_start_m:
             raise ValueError(f"line_end_m ({self.line_end_m}) must exceed line_start_m "
                              f"({self.line_start_m})")
+        vmax = self.train_limits.max_voltage_v
         for k, s in enumerate(self.substations):
             if not self.line_start_m <= s.chainage_m <= self.line_end_m:
                 raise ValueError(f"substations[{k}].chainage_m ({s.chainage_m}) is outside the "
                                  f"line [{self.line_start_m}, {self.line_end_m}]")
+            if not s.no_load_voltage_v < vmax:
+                raise ValueError(f"substations[{k}].no_load_voltage_v ({s.no_load_voltage_v:g} V) "
+                                 f"must be below train_limits.max_voltage_v ({vmax:g} V): trains "
+                                 "could not run (or regenerate) on a line held above their limit")
         _check_wess(self.wess, self)
         return self
 
@@ -126,6 +134,19 @@ def _check_wess(wess: list[WessConfig], net: NetworkConfig) -> None:
             raise ValueError(f"wess[{k}].charge_threshold_v ({w.charge_threshold_v}) must be below "
                              f"train_limits.max_voltage_v ({net.train_limits.max_voltage_v}), "
                              "or braking trains burn their energy before the WESS charges")
+        if not w.thresholds_override:
+            e_lo = min(s.no_load_voltage_v for s in net.substations)
+            e_hi = max(s.no_load_voltage_v for s in net.substations)
+            if not w.charge_threshold_v > e_hi:
+                raise ValueError(f"wess[{k}].charge_threshold_v ({w.charge_threshold_v:g} V) must be "
+                                 f"above the substations' no-load voltage ({e_hi:g} V), or the "
+                                 "store charges from the substations (set thresholds_override: "
+                                 "true if that is intended)")
+            if not w.discharge_threshold_v < e_lo:
+                raise ValueError(f"wess[{k}].discharge_threshold_v ({w.discharge_threshold_v:g} V) "
+                                 f"must be below the substations' no-load voltage ({e_lo:g} V), or "
+                                 "the store discharges into an unloaded line (set "
+                                 "thresholds_override: true if that is intended)")
         if w.name in names:
             raise ValueError(f"wess[{k}].name {w.name!r} is used twice")
         names.add(w.name)

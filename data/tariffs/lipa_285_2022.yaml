@@ -17,6 +17,7 @@ schema_version: 1
 name: LIPA Rate 285 (primary, TOU demand charges, 2022)
 source: "OpenEI URDB, LIPA Rate 285, effective 2022-05-01 to 2024-04-30"
 currency: USD
+energy_unpriced: true              # the bundled file has demand charges only (energy: see its header)
 default_period: off_peak
 demand:
   interval_min: 15                    # assumption: 15-minute demand interval
