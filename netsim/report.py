@@ -17,8 +17,25 @@ REGIME_COLOURS = {"accelerate": "tab:red", "coast1": "tab:cyan", "cruise": "tab:
                   "coast": "tab:blue", "brake": "tab:purple", "stopped": "grey"}
 
 
-def plot_profile(arrays: dict[str, np.ndarray], title: str, path: Path) -> None:
-    """Speed and cumulative energy against distance, coloured by regime."""
+def _hhmm(ax, hours: np.ndarray | list[float]) -> None:
+    """Fit the x axis (hours of the service day) to the data, whole hours, hh:mm labels
+    (hours past midnight of the service day run on: 25:10 is 01:10 the next morning)."""
+    from matplotlib.ticker import FuncFormatter, MultipleLocator
+    h = np.asarray(hours, float)
+    h = h[np.isfinite(h)]
+    if h.size:
+        lo, hi = np.floor(h.min()), np.ceil(h.max())
+        ax.set_xlim(lo, max(hi, lo + 1))
+        step = 1 if hi - lo <= 12 else 2
+        ax.xaxis.set_major_locator(MultipleLocator(step))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{int(x):02d}:{int(round(x % 1 * 60)):02d}"))
+
+
+def plot_profile(arrays: dict[str, np.ndarray], title: str, path: Path,
+                 limit: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+    """Speed (with the speed limit, ``limit`` = (breakpoints [m], limits [m/s]) in path
+    coordinates) and the gradient, and cumulative net energy against distance, coloured by
+    regime."""
     x = arrays["position_m"] / 1000.0
     v = arrays["speed_m_per_s"] * 3.6
     e = arrays["energy_kwh"]
@@ -36,11 +53,20 @@ def plot_profile(arrays: dict[str, np.ndarray], title: str, path: Path) -> None:
             ax1.plot(x[sl], v[sl], color=c, lw=2, label=lab)
             ax2.plot(x[sl], e[sl], color=c, lw=2)
             start = i
+    if limit is not None and len(limit[0]):
+        ls = np.append(np.asarray(limit[0], float), x[-1] * 1000.0 if len(x) else limit[0][-1])
+        lv = np.append(np.asarray(limit[1], float), limit[1][-1]) * 3.6
+        ax1.step(ls / 1000.0, lv, where="post", color="black", lw=1, ls="--", label="speed limit")
     ax1.set_ylabel("speed [km/h]")
-    ax1.legend(loc="lower center", ncol=5, fontsize=8)
+    ax1.legend(loc="lower center", ncol=6, fontsize=8)
     ax1.grid(alpha=0.3)
     ax1.set_title(title)
-    ax2.set_ylabel("cumulative net energy [kWh]")
+    if "grade_permille" in arrays and len(x):
+        axg = ax1.twinx()
+        axg.plot(x, arrays["grade_permille"], color="0.55", lw=0.8, drawstyle="steps-post")
+        axg.set_ylabel("gradient [per mille] (grey)", color="0.4")
+        axg.tick_params(axis="y", colors="0.4")
+    ax2.set_ylabel("cumulative net energy [kWh]\n(traction + auxiliary - regenerated)")
     ax2.set_xlabel("distance [km]")
     ax2.grid(alpha=0.3)
     save_figure(fig, path)
@@ -64,6 +90,7 @@ def plot_train_graph(days: dict, line, path: Path) -> None:
     chain = [s.chainage_m / 1000.0 for s in line.stations]
     for ax, (service, day) in zip(axes[:, 0], days.items()):
         ser = day.series
+        ax.set_xlim(4, 27)
         if len(ser.get("time_s", [])):
             t = ser["time_s"] / 3600.0
             x = ser["chainage_m"] / 1000.0
@@ -73,25 +100,30 @@ def plot_train_graph(days: dict, line, path: Path) -> None:
             cut = np.flatnonzero(np.diff(tr)) + 1
             for ts, xs, ks in zip(np.split(t, cut), np.split(x, cut), np.split(trk, cut)):
                 ax.plot(ts, xs, lw=0.7, color="tab:red" if ks[0] == 0 else "tab:blue")
+            _hhmm(ax, t)
         ax.set_yticks(chain, codes, fontsize=7)
         ax.set_ylabel("station")
-        ax.set_xlim(4, 27)
         ax.grid(alpha=0.3)
         ax.set_title(f"{service}: {day.trips} trips (red eastbound, blue westbound)", fontsize=9)
-    axes[-1, 0].set_xlabel("time of day [h]")
+    axes[-1, 0].set_xlabel("time of the service day [hh:mm]")
     save_figure(fig, path)
 
 
-def plot_network(days: dict, line, out_dir: Path) -> list[str]:
+def plot_network(days: dict, line, out_dir: Path, substation_names: list[str] | None = None,
+                 wess_names: list[str] | None = None) -> list[str]:
     """Plots of a coupled run: train voltage along the line over the day (heat map),
-    substation power, WESS state of charge. Returns the file names written."""
+    substation power (one named line per substation, gaps where no train runs), WESS state of
+    charge (named stores). Returns the file names written."""
     written = []
     n = len(days)
     # voltage heat map: lowest train voltage per (5 min, 250 m) cell, per track
     fig, axes = plt.subplots(n, 1, figsize=(14, 3.4 * n), squeeze=False)
     length = max(s.chainage_m for s in line.stations)
     xb = np.arange(0.0, length + 250.0, 250.0)
-    tb = np.arange(4 * 3600.0, 27 * 3600.0 + 300.0, 300.0)
+    times = [d.series["time_s"] for d in days.values() if len(d.series.get("time_s", []))]
+    t_lo = np.floor(min(t.min() for t in times) / 3600.0) * 3600.0 if times else 4 * 3600.0
+    t_hi = np.ceil(max(t.max() for t in times) / 3600.0) * 3600.0 if times else 27 * 3600.0
+    tb = np.arange(t_lo, max(t_hi, t_lo + 3600.0) + 300.0, 300.0)
     mesh = None
     for ax, (service, day) in zip(axes[:, 0], days.items()):
         ser = day.series
@@ -112,9 +144,10 @@ def plot_network(days: dict, line, out_dir: Path) -> list[str]:
         ax.set_yticks([s.chainage_m / 1000.0 for s in line.stations], [s.code for s in line.stations],
                       fontsize=7)
         ax.set_title(f"{service}: lowest train voltage per 5 min x 250 m [V]", fontsize=9)
+        _hhmm(ax, tb / 3600.0)
     if mesh is not None:
         fig.colorbar(mesh, ax=axes[:, 0].tolist(), label="train voltage [V]")
-        axes[-1, 0].set_xlabel("time of day [h]")
+        axes[-1, 0].set_xlabel("time of the service day [hh:mm]")
         save_figure(fig, out_dir / "voltage_heatmap.png")
         written.append("voltage_heatmap.png")
     else:
@@ -131,14 +164,24 @@ def plot_network(days: dict, line, out_dir: Path) -> list[str]:
         t = sup["time_s"]
         m = (t // 60).astype(int)
         uniq, inv = np.unique(m, return_inverse=True)
+        # a gap (NaN) after every minute followed by a minute without a train, so idle
+        # periods show as gaps, not as a line drawn across them
+        gap = np.flatnonzero(np.diff(uniq) > 1) + 1
+        hours = np.insert(uniq / 60.0, gap, np.nan)
+        names = substation_names if substation_names and len(substation_names) == p.shape[1] \
+            else [f"substation {k + 1}" for k in range(p.shape[1])]
+        cmap = plt.get_cmap("tab20")
         for k in range(p.shape[1]):
             mean = np.bincount(inv, weights=p[:, k]) / np.bincount(inv)
-            ax.plot(uniq / 60.0, mean / 1e6, lw=0.6)
-        ax.set_ylabel("MW (1-min mean)")
-        ax.set_title(f"{service}: power of each substation", fontsize=9)
+            ax.plot(hours, np.insert(mean / 1e6, gap, np.nan), lw=0.7, color=cmap(k % 20),
+                    label=names[k])
+        ax.set_ylabel("power [MW] (1-min mean)")
+        ax.set_title(f"{service}: power of each substation (gaps: no train running)", fontsize=9)
         ax.grid(alpha=0.3)
+        _hhmm(ax, uniq / 60.0)
+        ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.0, 1.0), ncol=1 + p.shape[1] // 14)
     if any_sub:
-        axes[-1, 0].set_xlabel("time of day [h]")
+        axes[-1, 0].set_xlabel("time of the service day [hh:mm]")
         save_figure(fig, out_dir / "substation_power.png")
         written.append("substation_power.png")
     else:
@@ -150,13 +193,16 @@ def plot_network(days: dict, line, out_dir: Path) -> list[str]:
         fig, axes = plt.subplots(len(socs), 1, figsize=(14, 3 * len(socs)), squeeze=False)
         for ax, (service, soc) in zip(axes[:, 0], socs.items()):
             t = days[service].supply_series["time_s"] / 3600.0
+            names = wess_names if wess_names and len(wess_names) == soc.shape[1] \
+                else [f"WESS {k + 1}" for k in range(soc.shape[1])]
             for k in range(soc.shape[1]):
-                ax.plot(t, soc[:, k], lw=0.7, label=f"WESS {k + 1}")
-            ax.set_ylabel("state of charge")
+                ax.plot(t, soc[:, k], lw=0.7, label=names[k])
+            ax.set_ylabel("state of charge [-]")
             ax.set_ylim(0, 1)
             ax.legend(fontsize=7, loc="upper right")
             ax.set_title(f"{service}: WESS state of charge", fontsize=9)
-        axes[-1, 0].set_xlabel("time of day [h]")
+            _hhmm(ax, t)
+        axes[-1, 0].set_xlabel("time of the service day [hh:mm]")
         save_figure(fig, out_dir / "wess_soc.png")
         written.append("wess_soc.png")
     return written

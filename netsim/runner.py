@@ -333,7 +333,13 @@ def write_run_outputs(res: RunResult, out: Path) -> dict:
     plot_train_graph(res.days, res.line, out / "train_graph.png")
     files.append("train_graph.png")
     if res.config.supply == "network":
-        files += plot_network(res.days, res.line, out)
+        import power
+        cfg = res.config
+        net = power.load_network_with_wess(
+            resolve_data_file(cfg.network or DEFAULT_NETWORK, "networks"),
+            resolve_data_file(cfg.wess, "wess") if cfg.wess else None)
+        files += plot_network(res.days, res.line, out, [s.name for s in net.substations],
+                              [w.name for w in net.wess])
     summary = {
         "timetable": str(res.config.timetable),
         "line": res.line.name,

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from netsim.driving import (DEFAULT_DT_S, coast_for_running_time, flat_out_run, kim_chien_plan,
@@ -259,6 +260,7 @@ def write_profile_outputs(res, out_dir: Path, extra: dict | None = None) -> dict
     title = (f"{res.path.origin} - {res.path.destination}, {res.train.name} ({res.train.load}), "
              f"{res.plan.label or 'plan'}: {summary['running_time_s']:.1f} s, "
              f"{summary['net_energy_kwh']:.1f} kWh")
-    plot_profile(arrays, title, out_dir / "profile.png")
+    plot_profile(arrays, title, out_dir / "profile.png",
+                 limit=(np.asarray(res.path.limit_s), np.asarray(res.path.limit_m_per_s)))
     write_json(out_dir / "summary.json", summary)
     return summary

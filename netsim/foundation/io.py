@@ -210,11 +210,19 @@ class OutputFolder:
                 shutil.rmtree(tmp, ignore_errors=True)
 
     def _commit(self, tmp: Path) -> None:
-        """Replace the folder by ``tmp``, with SIGINT/SIGTERM held back until it is done."""
+        """Replace the folder by ``tmp``, with SIGINT/SIGTERM held back until it is done.
+
+        The signals are recorded by a temporary Python handler (a signal mask would not do: a
+        signal sent to the process may be taken by another thread, e.g. a numba or BLAS worker,
+        and Python then raises KeyboardInterrupt in the main thread anyway); a held-back signal
+        is delivered to the previous handler once the folder is in place."""
         held = (signal.SIGINT, signal.SIGTERM)
+        pending: list[int] = []
         main = threading.current_thread() is threading.main_thread()
+        old = {}
         if main:
-            old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+            for sig in held:
+                old[sig] = signal.signal(sig, lambda signum, frame: pending.append(signum))
         try:
             trash = None
             if self.path.exists():
@@ -227,8 +235,16 @@ class OutputFolder:
             if trash is not None:
                 shutil.rmtree(trash, ignore_errors=True)
         finally:
-            if main:
-                signal.pthread_sigmask(signal.SIG_SETMASK, old)
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
+        for sig in pending[:1]:
+            handler = old.get(sig)
+            if callable(handler):
+                handler(sig, None)
+            elif handler == signal.SIG_DFL:
+                if sig == signal.SIGINT:
+                    raise KeyboardInterrupt
+                os.kill(os.getpid(), sig)
 
 
 def prepare_out_dir(path: str | Path) -> Path:
