@@ -326,23 +326,53 @@ class SegmentRun:
 
     def _forces_for(self, mode: str, s: float, v: float, power_cap_w: float | None,
                     dt: float | None = None):
-        """(F_t, F_b, R, F_g, grade) for a free-running mode at (s, v)."""
+        """(F_t, F_b, R, F_g, grade) for a free-running mode at (s, v), held over a step of dt.
+
+        Accelerating and coasting are a second-order (midpoint) step: the speed-dependent
+        forces (resistance, adhesion, the force curve) are taken at the speed predicted for
+        the middle of the step, and the power limit binds on the step's energy (see
+        :meth:`_power_force`), so the power drawn over a step never exceeds the rating and
+        a run converges as dt^2 (docs/tps.md, "Integration")."""
         tp = self.tp
         g = self.path.grade_at(s)
         r = resistance_n(tp, self.path, s, v)
         fg = grade_force_n(tp, g)
         if mode == ACCELERATE:
-            ft = max_tractive_force_n(tp, v, g, power_cap_w)
-            ft = min(ft, comfort_traction_limit_n(tp, r, fg))
-            if power_cap_w is not None and dt:
-                ft = min(ft, self._capped_force(v, r, fg, power_cap_w, dt))
+            ft = min(max_tractive_force_n(tp, v, g, power_cap_w), comfort_traction_limit_n(tp, r, fg))
+            if dt:
+                # predictor: the speed at mid-step under the start forces; corrector: forces there
+                vm = v + 0.5 * dt * (max(ft, 0.0) - r - fg) / self.meff
+                vm = vm if vm > 0.0 else 0.0
+                r = resistance_n(tp, self.path, s, vm)
+                ft = min(max_tractive_force_n(tp, vm, g, power_cap_w), comfort_traction_limit_n(tp, r, fg),
+                         self._power_force(v, r, fg, power_cap_w, dt))
             return max(ft, 0.0), 0.0, r, fg, g
         if mode == CRUISE:
             need = r + fg
             if need >= 0:
                 return min(need, max_tractive_force_n(tp, v, g, power_cap_w)), 0.0, r, fg, g
             return 0.0, min(-need, max_braking_force_n(tp, v, g)), r, fg, g
-        return 0.0, 0.0, r, fg, g   # coasting
+        if dt:                          # coasting: resistance at the predicted mid-step speed
+            vm = v - 0.5 * dt * (r + fg) / self.meff
+            r = resistance_n(tp, self.path, s, vm if vm > 0.0 else 0.0)
+        return 0.0, 0.0, r, fg, g
+
+    def _power_force(self, v: float, r: float, fg: float, power_cap_w: float | None, dt: float) -> float:
+        """The largest constant tractive force [N] whose electrical energy over any part
+        [0, tau <= dt] of the step stays within P tau, P = min(rating, supply cap) [W].
+
+        Accelerating, the step's energy binds: F ds(dt) = eta P dt with
+        ds = v dt + (F - R - F_g) dt^2 / (2 m_eff) (a quadratic in F; the mean power over
+        the step is then exactly P, and over a shorter part of it less, as the mean speed
+        rises with tau). Decelerating under power (a steep climb), the mean speed falls
+        with tau, so the bound is the start speed: F = eta P / v."""
+        p = self.tp.max_power_w if power_cap_w is None else min(self.tp.max_power_w, max(0.0, power_cap_w))
+        f = self._capped_force(v, r, fg, p, dt)
+        if v > 1e-9:
+            f_v = self.tp.traction_efficiency * p / v
+            if f_v < f:
+                f = f_v
+        return f
 
     def _commit(self, dt: float, a: float, ft: float, fb: float, r: float, fg: float, g: float,
                 regime: str, v_end: float | None = None, ds: float | None = None,
@@ -354,18 +384,28 @@ class SegmentRun:
         if ds is None:
             ds = 0.5 * (v0 + v1) * dt
         tp = self.tp
-        # the electric brake's power limit is applied at the step's mean speed, so the
-        # regenerated power over the step is exactly the limit when it binds
-        fe = electric_brake_force_n(tp, 0.5 * (v0 + v1) if v0 >= tp.regen_min_speed_m_per_s else v0,
-                                    fb, self.plan.regen, regen_cap_w)
+        # the electric brake's power limit is applied at the mean speed of the part of the
+        # step it acts on, so the regenerated power is exactly the limit when it binds; a
+        # step that slows through the brake's minimum speed regenerates only down to it
+        # (the speed is linear in time over a step), so the energy does not depend on where
+        # the tick boundaries fall
+        fe = 0.0
+        ds_e = ds
+        if fb > 0.0 and self.plan.regen and v0 >= tp.regen_min_speed_m_per_s:
+            vmin = tp.regen_min_speed_m_per_s
+            v_lo = v1
+            if v1 < vmin and v0 > v1:
+                ds_e = ds * (v0 * v0 - vmin * vmin) / (v0 * v0 - v1 * v1)
+                v_lo = vmin
+            fe = electric_brake_force_n(tp, 0.5 * (v0 + v_lo), fb, True, regen_cap_w)
         tt = self.totals
         tt.time_s += dt
         tt.traction_work_j += ft * ds
         e_trac = ft * ds / tp.traction_efficiency
         tt.traction_elec_j += e_trac
         tt.braking_work_j += fb * ds
-        tt.regen_work_j += fe * ds
-        e_regen = fe * ds * tp.regen_efficiency
+        tt.regen_work_j += fe * ds_e
+        e_regen = fe * ds_e * tp.regen_efficiency
         tt.regen_elec_j += e_regen
         tt.resistance_work_j += r * ds
         tt.grade_work_j += fg * ds
@@ -407,7 +447,7 @@ class SegmentRun:
         if env(s0 + 0.01) >= e0 - 1e-9 and env(s0 + min(v0 * dt, ds_max)) < e0 - 1e-9:
             # the kink: the last point still on the cap
             a_ = _first_true(lambda m: env(m) < e0 - 1e-9, s0 + min(v0 * dt, ds_max), 1e-9, lo=s0)[0]
-            xk = min(a_, self._next_grade_break(s0))
+            xk = min(a_, self._next_break(s0))
             if xk - s0 > 1e-9:
                 tau = (xk - s0) / v0
                 if not self._apply_envelope_step(tau, 0.0, xk - s0, v0, power_cap_w):
@@ -435,8 +475,9 @@ class SegmentRun:
                 if side == 1:
                     f_hi *= 0.5
                 side = 1
-        xb = self._next_grade_break(s0)
-        if s0 + ds > xb:                      # end the step on the grade change (exact ledger)
+        xb = self._next_break(s0)
+        if s0 + ds > xb:                      # end the step on a grade change (exact ledger) or
+                                              # where a plan command or the coasting point starts
             ds = xb - s0
             v1 = math.sqrt(max(env(xb), 0.0))
             if v1 > v0 + 1e-9:
@@ -457,12 +498,14 @@ class SegmentRun:
     def _apply_envelope_step(self, dt, a, ds, v1, power_cap_w) -> bool:
         tp = self.tp
         g = self.path.grade_at(self.s)
-        r = resistance_n(tp, self.path, self.s, self.v)
+        r = resistance_n(tp, self.path, self.s, 0.5 * (self.v + v1))    # at the step's mean speed
         fg = grade_force_n(tp, g)
         net = self.meff * a + r + fg           # force the wheels must give (+) or take (-)
         if net >= 0:
             if self.phase in (COAST, COAST1) or \
-                    net > max_tractive_force_n(tp, self.v, g, power_cap_w) + 1e-6:
+                    net > max_tractive_force_n(tp, self.v, g, power_cap_w) + 1e-6 or \
+                    net * ds > tp.traction_efficiency * tp.max_power_w * dt * (1.0 + 1e-12) or \
+                    (power_cap_w is not None and net * ds > tp.traction_efficiency * max(power_cap_w, 0.0) * dt):
                 return False    # coasting does not power; or traction cannot hold the limit
             ft, fb = net, 0.0
             regime = CRUISE
@@ -476,6 +519,19 @@ class SegmentRun:
         gs = self.path.grade_s
         i = bisect.bisect_right(gs, s0 + 1e-9)
         return gs[i] if i < len(gs) else math.inf
+
+    def _next_break(self, s0: float) -> float:
+        """The next position ahead of s0 a step must end on: a grade change, the start of a
+        plan command, the coasting point."""
+        x = self._next_grade_break(s0)
+        if self._cmd_s:
+            i = bisect.bisect_right(self._cmd_s, s0 + 1e-9)
+            if i < len(self._cmd_s) and self._cmd_s[i] < x:
+                x = self._cmd_s[i]
+        cs = self.plan.coast_start_m
+        if cs is not None and s0 + 1e-9 < cs < x:
+            x = cs
+        return x
 
     def _stop_point(self) -> float | None:
         """Where the envelope reaches zero speed ahead (station or end of authority)."""
@@ -532,10 +588,11 @@ class SegmentRun:
         ft, fb, r, fg, g = self._forces_for(mode, s0, v0, power_cap_w, dt)
         a = (ft - fb - r - fg) / self.meff
         drifting = False
-        if mode == CRUISE and v0 > self.v_target + 1e-6 and self.plan.commands:
+        if mode == CRUISE and v0 > self.v_target + 1e-6 and self.plan.commands \
+                and r + fg > 0.0:
             ft, fb = 0.0, 0.0              # faster than the command's speed: coast down to it
-            a = -(r + fg) / self.meff
-            drifting = a < 0
+            a = -(r + fg) / self.meff      # (down a grade that would speed it up: hold, as cruise)
+            drifting = True
         tau = dt
         v_end = None
         snap = None          # a position the step must end on exactly

@@ -36,21 +36,22 @@ def test_follower_is_held_at_the_signal_and_departs_when_the_block_clears(line, 
     tt = load_timetable("timetables/two_train_follow.csv", line)
     _, res = simulate(line, m7, tt.trips)
     t0 = 8 * 3600
-    # the leader's tail leaves the first block (1,126.6 m + 259 m of train) 72 s after departing
-    assert (t0 + 72.0, "block_clear", "0:0") in events_of(res, "FOLLOW-1")
+    # the leader's tail leaves the first block (1,126.6 m + 259 m of train) 72.03 s after
+    # departing (the converged kernel at 0.01 s), so in the tick that ends at 73 s
+    assert (t0 + 73.0, "block_clear", "0:0") in events_of(res, "FOLLOW-1")
     follower = events_of(res, "FOLLOW-2")
     assert follower[:5] == [
         (t0 + 60.0, "ready", "JAM coasting"),      # scheduled departure, plan for 510 s
         (t0 + 60.0, "signal_red", "0:0"),          # the leader still occupies the first block
-        (t0 + 72.0, "block_granted", "0:0"),       # ... until its tail clears it
-        (t0 + 72.0, "signal_red", "0:1"),
-        (t0 + 72.0, "depart", "JAM"),              # and the follower starts at once
+        (t0 + 73.0, "block_granted", "0:0"),       # ... until its tail clears it
+        (t0 + 73.0, "signal_red", "0:1"),
+        (t0 + 73.0, "depart", "JAM"),              # and the follower starts at once
     ]
     rows = {(r["trip_id"], r["station"]): r for r in res.stop_rows}
-    assert rows[("FOLLOW-2", "JAM")]["departure_delay_s"] == 12.0
+    assert rows[("FOLLOW-2", "JAM")]["departure_delay_s"] == 13.0
     assert rows[("FOLLOW-1", "LYN")]["arrival_delay_s"] == pytest.approx(0.0, abs=1.0)
     # held at red signals on the way, it arrives late; the leader is on time
-    assert rows[("FOLLOW-2", "LYN")]["arrival_delay_s"] > 12.0
+    assert rows[("FOLLOW-2", "LYN")]["arrival_delay_s"] > 13.0
 
 
 def test_no_train_ever_enters_an_occupied_block(line, m7):
