@@ -8,7 +8,9 @@ Strategies (all produce a :class:`~netsim.tps.DrivingPlan`):
   1st coast from V_c1, cruise at V_M, 2nd coast from a position, brake; TC1-TC3;
 * the scenarios of Allen (``001_…`` §5.2.2): I flat-out without regeneration, II the most
   coasting that still meets a running time (no regeneration), III flat-out with
-  regeneration (IV, optimal coasting with regeneration, is the optimiser's).
+  regeneration (IV, optimal coasting with regeneration, is the optimiser's); given a running
+  time with slack, III brakes with the electric brake alone, or at the gentlest rate that
+  keeps the time, where that saves energy (issue #13).
 """
 
 from __future__ import annotations
@@ -257,11 +259,15 @@ def _coast_from_lower_speed(tp, path, running_time_s, v_top, regen, dt_s, fallba
 
 def scenario_plan(scenario: str, tp: TrainParams, path: Path, *, running_time_s: float | None,
                   max_speed_m_per_s: float = math.inf, dt_s: float = DEFAULT_DT_S) -> ProfileResult:
-    """Scenarios I, II, III of 001 §5.2.2."""
+    """Scenarios I, II, III of 001 §5.2.2 (III with a running time: the gentlest on-time
+    braking, :func:`_gentlest_on_time_braking`)."""
     if scenario == "I":
         return run_profile(tp, path, DrivingPlan(max_speed_m_per_s, regen=False, label="scenario I"), dt_s)
     if scenario == "III":
-        return run_profile(tp, path, DrivingPlan(max_speed_m_per_s, regen=True, label="scenario III"), dt_s)
+        flat = run_profile(tp, path, DrivingPlan(max_speed_m_per_s, regen=True, label="scenario III"), dt_s)
+        if running_time_s is None or running_time_s <= flat.running_time_s + 1e-9 or tp.regen_max_power_w <= 0:
+            return flat
+        return _gentlest_on_time_braking(tp, path, running_time_s, max_speed_m_per_s, dt_s, flat)
     if scenario == "II":
         if running_time_s is None:
             raise InputError("scenario II (the most coasting that meets a running time) needs "
@@ -270,6 +276,27 @@ def scenario_plan(scenario: str, tp: TrainParams, path: Path, *, running_time_s:
                                       regen=False, dt_s=dt_s)
     raise InputError(f"unknown scenario '{scenario}' (expected one of {', '.join(SCENARIOS)}; "
                      "IV is `netsim optimise profile`)", where="--scenario")
+
+
+def _gentlest_on_time_braking(tp, path, running_time_s, max_speed_m_per_s, dt_s, flat) -> ProfileResult:
+    """Scenario III with time to spare: flat-out driving, braking as electrically as the
+    running time allows (issue #13). The electric brake alone if that arrives on time, else
+    the lowest constant rate (blended, electric first; to 0.01 m/s^2) that does; kept only
+    where it saves net energy (traction + auxiliaries - regenerated) over the flat-out run."""
+    def attempt(law) -> ProfileResult:
+        return run_profile(tp, path, DrivingPlan(max_speed_m_per_s, regen=True, braking=law,
+                                                 label="scenario III (electric braking)"), dt_s)
+    best = attempt("electric")
+    if best.running_time_s > running_time_s:
+        found = earliest_on_time(attempt, 0.05, tp.max_decel_m_per_s2, running_time_s, xtol=0.01)
+        best = found[1] if found is not None else flat
+    if best is flat or best.net_energy_kwh >= flat.net_energy_kwh:
+        return flat
+    law = best.plan.braking
+    best.note = (f"braking {'with the electric brake alone' if law == 'electric' else f'at {law:.2f} m/s^2'}: "
+                 f"{best.running_time_s:.1f} s of {running_time_s:.1f} s, "
+                 f"{flat.net_energy_kwh - best.net_energy_kwh:.2f} kWh less than flat-out")
+    return best
 
 
 def kim_chien_plan(control: str, alignment: str, *, v_m: float = 105 * KMH_M_PER_S,

@@ -33,7 +33,13 @@ Laws and their sources (Kim & Chien 2010 = seed ``000_…``; Allen 2022 = seed `
 * regenerative (electric) brake: the part of a braking force F_b it takes is
   min(F_b, F_e,max, P_e,max / (eta_r v)) at v >= v_min, else 0; the electrical power returned
   at the shoe is F_e v eta_r (001 Eq. 4.19, regeneration coefficient eta_r). ``regen_cap_w``
-  lowers P_e,max (a supply that cannot take more).
+  lowers P_e,max (a supply that cannot take more). Its capacity (the most it can give) is
+  min(F_e,max, P_e,max / (eta_r v)) at v >= v_min. A vehicle without blended braking
+  (``tp.blended_braking`` false) cannot split a demand: the electric brake takes F_b when its
+  capacity covers it, otherwise friction takes all of F_b;
+* braking laws (issue #13): the service brake at the comfort rate (above), a target rate
+  b <= b_max, or the electric brake alone (its capacity, comfort-capped; below v_min, where it
+  fades, friction finishes at the comfort rate).
 """
 
 from __future__ import annotations
@@ -56,7 +62,21 @@ __all__ = [
     "max_braking_force_n", "max_braking_force_n_array",
     "braking_deceleration_m_per_s2", "braking_deceleration_m_per_s2_array",
     "electric_brake_force_n", "electric_brake_force_n_array",
+    "electric_brake_capacity_n", "electric_brake_capacity_n_array",
+    "SERVICE", "ELECTRIC", "check_braking_law",
 ]
+
+SERVICE, ELECTRIC = "service", "electric"     # braking laws; a float is a target rate [m/s^2]
+
+
+def check_braking_law(law) -> str | float:
+    """A braking law: ``"service"`` (comfort rate), ``"electric"`` (electric brake only) or
+    a target deceleration [m/s^2] > 0. Raises ValueError otherwise."""
+    if law in (SERVICE, ELECTRIC):
+        return law
+    if isinstance(law, (int, float)) and not isinstance(law, bool) and math.isfinite(law) and law > 0:
+        return float(law)
+    raise ValueError(f"braking must be 'service', 'electric' or a deceleration > 0 in m/s^2, not {law!r}")
 
 
 # ------------------------------------------------------------------------------- adhesion
@@ -156,37 +176,80 @@ def max_braking_force_n_array(tp: TrainParams, v: np.ndarray, grade: float | np.
     return adhesion_mu_array(tp, v) * tp.mass_kg * G_M_PER_S2 / np.sqrt(1.0 + grade * grade)
 
 
-def braking_deceleration_m_per_s2(tp: TrainParams, v: float, grade: float, passive_n: float) -> float:
-    """Deceleration of the service brake [m/s^2]: the comfort rate b_max (000 Eq. 11, 13)
-    unless adhesion cannot give it (Eq. 10), or unless the passive forces ``passive_n`` =
-    R + F_g [N] alone exceed it (then no brake)."""
+def braking_deceleration_m_per_s2(tp: TrainParams, v: float, grade: float, passive_n: float,
+                                  law: str | float = SERVICE, regen: bool = True) -> float:
+    """Deceleration of a braking law [m/s^2]. ``"service"``: the comfort rate b_max (000 Eq.
+    11, 13) unless adhesion cannot give it (Eq. 10); a float b: the rate min(b, b_max), so
+    limited; ``"electric"``: what the electric brake's capacity gives (comfort- and
+    adhesion-capped), and below its minimum speed (or without ``regen``) the comfort rate.
+    In every law the passive forces ``passive_n`` = R + F_g [N] alone may exceed the rate
+    (then no brake)."""
     meff = tp.mass_kg * tp.rotating_mass_factor
-    need = meff * tp.max_decel_m_per_s2 - passive_n
+    rate = tp.max_decel_m_per_s2
+    if law != SERVICE and law != ELECTRIC and law < rate:
+        rate = law
+    need = meff * rate - passive_n
     if need <= 0:
         return passive_n / meff
-    return (min(need, max_braking_force_n(tp, v, grade)) + passive_n) / meff
+    f = min(need, max_braking_force_n(tp, v, grade))
+    if law == ELECTRIC and regen and tp.regen_max_power_w > 0 and v >= tp.regen_min_speed_m_per_s:
+        f = min(f, electric_brake_capacity_n(tp, v))
+    return (f + passive_n) / meff
 
 
 def braking_deceleration_m_per_s2_array(tp: TrainParams, v: np.ndarray, grade: float | np.ndarray,
-                                        passive_n: np.ndarray) -> np.ndarray:
+                                        passive_n: np.ndarray, law: str | float = SERVICE,
+                                        regen: bool = True) -> np.ndarray:
     """Array form of :func:`braking_deceleration_m_per_s2` [m/s^2]."""
     meff = tp.mass_kg * tp.rotating_mass_factor
-    need = meff * tp.max_decel_m_per_s2 - passive_n
-    braked = (np.minimum(need, max_braking_force_n_array(tp, v, grade)) + passive_n) / meff
+    rate = tp.max_decel_m_per_s2
+    if law != SERVICE and law != ELECTRIC and law < rate:
+        rate = law
+    need = meff * rate - passive_n
+    f = np.minimum(need, max_braking_force_n_array(tp, v, grade))
+    if law == ELECTRIC and regen and tp.regen_max_power_w > 0:
+        f = np.where(v >= tp.regen_min_speed_m_per_s, np.minimum(f, electric_brake_capacity_n_array(tp, v)), f)
+    braked = (f + passive_n) / meff
     return np.where(need <= 0, passive_n / meff, braked)
+
+
+def electric_brake_capacity_n(tp: TrainParams, v: float, regen_cap_w: float | None = None) -> float:
+    """The most braking force the electric brake can give at speed v [N]:
+    min(F_e,max, P_e,max / (eta_r v)) at v >= v_min, else 0 (001 Eq. 4.19 limits)."""
+    if tp.regen_max_power_w <= 0 or v < tp.regen_min_speed_m_per_s:
+        return 0.0
+    p_el = tp.regen_max_power_w if regen_cap_w is None else min(tp.regen_max_power_w, regen_cap_w)
+    f_pow = p_el / (tp.regen_efficiency * v) if v > V_STANDSTILL_M_PER_S else math.inf
+    return min(tp.regen_max_force_n, f_pow)
+
+
+def electric_brake_capacity_n_array(tp: TrainParams, v: np.ndarray,
+                                    regen_cap_w: float | None = None) -> np.ndarray:
+    """Array form of :func:`electric_brake_capacity_n` [N]."""
+    v = np.asarray(v, dtype=float)
+    if tp.regen_max_power_w <= 0:
+        return np.zeros(v.shape)
+    p_el = tp.regen_max_power_w if regen_cap_w is None else min(tp.regen_max_power_w, regen_cap_w)
+    f_pow = np.where(v > V_STANDSTILL_M_PER_S,
+                     p_el / (tp.regen_efficiency * np.maximum(v, V_STANDSTILL_M_PER_S)), math.inf)
+    return np.where(v >= tp.regen_min_speed_m_per_s, np.minimum(tp.regen_max_force_n, f_pow), 0.0)
 
 
 def electric_brake_force_n(tp: TrainParams, v: float, f_brake: float, regen: bool = True,
                            regen_cap_w: float | None = None) -> float:
     """Part of a braking force ``f_brake`` [N] the regenerative brake takes [N]:
-    min(F_b, F_e,max, P_e,max / (eta_r v)) at v >= v_min, else 0 (the rest is friction).
+    min(F_b, F_e,max, P_e,max / (eta_r v)) at v >= v_min, else 0 (the rest is friction);
+    without blended braking, F_b if the capacity covers it, else 0.
     P_e,max [W] is the vehicle's limit at the shoe, lowered to ``regen_cap_w`` if given; the
     power returned is F_e v eta_r (001 Eq. 4.19)."""
     if not regen or tp.regen_max_power_w <= 0 or v < tp.regen_min_speed_m_per_s or f_brake <= 0:
         return 0.0
     p_el = tp.regen_max_power_w if regen_cap_w is None else min(tp.regen_max_power_w, regen_cap_w)
     f_pow = p_el / (tp.regen_efficiency * v) if v > V_STANDSTILL_M_PER_S else math.inf
-    return min(f_brake, tp.regen_max_force_n, f_pow)
+    fe = min(f_brake, tp.regen_max_force_n, f_pow)
+    if not tp.blended_braking and fe < f_brake:
+        return 0.0
+    return fe
 
 
 def electric_brake_force_n_array(tp: TrainParams, v: np.ndarray, f_brake: np.ndarray, regen: bool = True,
@@ -199,4 +262,6 @@ def electric_brake_force_n_array(tp: TrainParams, v: np.ndarray, f_brake: np.nda
     f_pow = np.where(v > V_STANDSTILL_M_PER_S,
                      p_el / (tp.regen_efficiency * np.maximum(v, V_STANDSTILL_M_PER_S)), math.inf)
     fe = np.minimum(np.minimum(f_brake, tp.regen_max_force_n), f_pow)
+    if not tp.blended_braking:
+        fe = np.where(fe < f_brake, 0.0, fe)
     return np.where((v >= tp.regen_min_speed_m_per_s) & (f_brake > 0), fe, 0.0)

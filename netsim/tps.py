@@ -36,8 +36,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from netsim.line import Path
-from netsim.physics import (braking_deceleration_m_per_s2, comfort_traction_limit_n, electric_brake_force_n,
-                            grade_force_n, max_braking_force_n, max_tractive_force_n, running_resistance_n)
+from netsim.physics import (ELECTRIC, SERVICE, braking_deceleration_m_per_s2, check_braking_law,
+                            comfort_traction_limit_n, electric_brake_force_n, grade_force_n, max_braking_force_n,
+                            max_tractive_force_n, running_resistance_n)
 from netsim.vehicle import TrainParams
 
 GRID_M = 1.0            # resolution of braking curves [m]
@@ -53,15 +54,34 @@ class StallError(RuntimeError):
     """The plan makes the train stop short of its destination (e.g. coasting uphill)."""
 
 
+COMMAND_MODES = ("power", "coast", "brake")
+
+
 @dataclass(frozen=True)
 class PlanCommand:
     """From ``start_m`` on (until the next command): ``power`` = drive towards
     ``speed_m_per_s`` with full effort and hold it (drifting down to it without power if
-    faster), or ``coast`` = no traction. Braking for stops and limits always applies."""
+    faster), ``coast`` = no traction, or ``brake`` = brake down to ``speed_m_per_s`` and
+    hold it: at the target deceleration ``decel_m_per_s2`` [m/s^2] (capped at the comfort
+    rate and by adhesion; the electric brake takes what it can, as the vehicle blends), or,
+    with ``electric_only``, with the electric brake alone at its force and power limits
+    (comfort-capped, and capped at ``decel_m_per_s2`` if that is > 0; no friction, so below
+    the brake's minimum speed it coasts). Braking for stops and limits always applies: a
+    gentle command that meets the stop's braking curve follows that curve (friction where
+    the stop demands it)."""
 
     start_m: float
-    mode: str            # "power" | "coast"
+    mode: str            # "power" | "coast" | "brake"
     speed_m_per_s: float = 0.0
+    decel_m_per_s2: float = 0.0
+    electric_only: bool = False
+
+    def describe(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"start_m": self.start_m, "mode": self.mode, "speed_m_per_s": self.speed_m_per_s}
+        if self.mode == "brake":
+            d["decel_m_per_s2"] = self.decel_m_per_s2
+            d["electric_only"] = self.electric_only
+        return d
 
 
 @dataclass(frozen=True)
@@ -75,6 +95,11 @@ class DrivingPlan:
     * ``coast_end_speed_m_per_s``: coasting-termination speed of ``001_…`` (V_c): coast from
       where the cruise meets the coasting curve that reaches the braking curve at V_c.
     * ``regen``: use the regenerative brake (scenarios III/IV); otherwise friction only.
+    * ``braking``: the law of the braking curves before the stop and every limit drop:
+      ``"service"`` (the comfort rate, blended as the vehicle blends), ``"electric"`` (the
+      electric brake alone at its force and power limits; friction only below its minimum
+      speed, at the comfort rate) or a target deceleration [m/s^2]. Signals' braking curves
+      are always the service brake's.
     * ``commands``: a position-triggered plan (e.g. exported by the optimiser); when given it
       replaces the phase logic above, and ``target_speed_m_per_s`` is only the overall cap.
     """
@@ -87,6 +112,7 @@ class DrivingPlan:
     cruise: bool = True                   # False: no cruising (TC3 of 000): coast at V_M
     commands: tuple[PlanCommand, ...] = ()
     label: str = ""
+    braking: str | float = SERVICE
 
     def describe(self) -> dict[str, Any]:
         return {
@@ -96,9 +122,9 @@ class DrivingPlan:
             "coast_end_speed_m_per_s": self.coast_end_speed_m_per_s,
             "regen": self.regen,
             "cruise": self.cruise,
-            "commands": [{"start_m": c.start_m, "mode": c.mode, "speed_m_per_s": c.speed_m_per_s}
-                         for c in self.commands],
+            "commands": [c.describe() for c in self.commands],
             "label": self.label,
+            "braking": self.braking,
         }
 
 
@@ -110,11 +136,13 @@ def resistance_n(tp: TrainParams, path: Path, s: float, v: float) -> float:
     return running_resistance_n(tp, v, path.curvature_at(s))
 
 
-def braking_deceleration(tp: TrainParams, path: Path, s: float, v: float) -> float:
-    """Deceleration the braking regime applies at path position s [m/s^2]
+def braking_deceleration(tp: TrainParams, path: Path, s: float, v: float, law: str | float = SERVICE,
+                         regen: bool = True) -> float:
+    """Deceleration a braking law applies at path position s [m/s^2]
     (:func:`netsim.physics.braking_deceleration_m_per_s2`)."""
     g = path.grade_at(s)
-    return braking_deceleration_m_per_s2(tp, v, g, resistance_n(tp, path, s, v) + grade_force_n(tp, g))
+    return braking_deceleration_m_per_s2(tp, v, g, resistance_n(tp, path, s, v) + grade_force_n(tp, g),
+                                         law, regen)
 
 
 @dataclass
@@ -128,7 +156,7 @@ class Curve:
 
     @classmethod
     def braking(cls, tp: TrainParams, path: Path, s_target: float, v_target: float = 0.0,
-                v_top: float | None = None) -> "Curve":
+                v_top: float | None = None, law: str | float = SERVICE, regen: bool = True) -> "Curve":
         vals = [v_target * v_target]
         s = s_target
         v2 = vals[0]
@@ -138,9 +166,9 @@ class Curve:
         while s - h >= -1e-9 and v2 < v2_stop:
             v = math.sqrt(v2)
             sm = s - 0.5 * h
-            b1 = braking_deceleration(tp, path, sm, v)
+            b1 = braking_deceleration(tp, path, sm, v, law, regen)
             v_mid = math.sqrt(v2 + b1 * h)
-            v2 += 2.0 * braking_deceleration(tp, path, sm, v_mid) * h
+            v2 += 2.0 * braking_deceleration(tp, path, sm, v_mid, law, regen) * h
             s -= h
             vals.append(v2)
         vals.reverse()
@@ -264,12 +292,20 @@ class SegmentRun:
         self._cmd_s = [c.start_m for c in plan.commands]
         if plan.commands:
             for c in plan.commands:
-                if c.mode not in ("power", "coast"):
-                    raise ValueError(f"unknown plan command mode {c.mode!r}")
+                if c.mode not in COMMAND_MODES:
+                    raise ValueError(f"unknown plan command mode {c.mode!r} (expected one of "
+                                     f"{', '.join(COMMAND_MODES)})")
+                if c.mode == "brake" and not c.electric_only and not c.decel_m_per_s2 > 0:
+                    raise ValueError(f"the brake command at {c.start_m} m needs decel_m_per_s2 > 0 "
+                                     "or electric_only")
             if any(b < a for a, b in zip(self._cmd_s, self._cmd_s[1:])):
                 raise ValueError("plan commands must be ordered by start_m")
+        law = check_braking_law(plan.braking)
         # the plan's target speed is a cap like a speed limit (cruise = ride the envelope)
-        self.curves = curves or PathCurves(tp, path, v_cap=self.v_target)
+        if curves is None or not curves.serves(law, plan.regen):
+            curves = PathCurves(tp, path, v_cap=self.v_target if curves is None else curves.v_cap,
+                                braking=law, regen=plan.regen)
+        self.curves = curves
         self.s = 0.0
         self.v = 0.0
         self.t = 0.0
@@ -352,10 +388,46 @@ class SegmentRun:
             if need >= 0:
                 return min(need, max_tractive_force_n(tp, v, g, power_cap_w)), 0.0, r, fg, g
             return 0.0, min(-need, max_braking_force_n(tp, v, g)), r, fg, g
+        if mode == BRAKE:
+            return self._brake_command_forces(s, v, r, fg, g, dt)
         if dt:                          # coasting: resistance at the predicted mid-step speed
             vm = v - 0.5 * dt * (r + fg) / self.meff
             r = resistance_n(tp, self.path, s, vm if vm > 0.0 else 0.0)
         return 0.0, 0.0, r, fg, g
+
+    def _brake_command_forces(self, s: float, v: float, r: float, fg: float, g: float,
+                              dt: float | None):
+        """(F_t, F_b, R, F_g, grade) of the active brake command (:class:`PlanCommand`),
+        a midpoint step like the free modes. Electric only at the power limit, the force is
+        the constant one whose mechanical work over the step is P_e,max / eta_r x dt:
+        F (v dt - (F + R + F_g) dt^2 / (2 m_eff)) = P_e,max dt / eta_r, so the regenerated
+        power over the step is exactly the limit."""
+        tp, meff = self.tp, self.meff
+        c = self._active_command()
+        rate = tp.max_decel_m_per_s2
+        if c.decel_m_per_s2 > 0 and c.decel_m_per_s2 < rate:
+            rate = c.decel_m_per_s2
+        if dt:
+            vm = v - 0.5 * dt * rate
+            r = resistance_n(tp, self.path, s, vm if vm > 0.0 else 0.0)
+        passive = r + fg
+        need = meff * rate - passive
+        if need <= 0:
+            return 0.0, 0.0, r, fg, g
+        fb = min(need, max_braking_force_n(tp, v, g))
+        if c.electric_only:
+            if not self.plan.regen or tp.regen_max_power_w <= 0 or v < tp.regen_min_speed_m_per_s:
+                return 0.0, 0.0, r, fg, g               # no electric brake here: coast
+            p_m = tp.regen_max_power_w / tp.regen_efficiency
+            f_p = p_m / v if v > 1e-9 else math.inf
+            if dt and v > 1e-9:
+                a2 = dt / (2.0 * meff)
+                b = v - passive * a2
+                disc = b * b - 4.0 * a2 * p_m
+                if disc > 0.0 and b > 0.0:
+                    f_p = 2.0 * p_m / (b + math.sqrt(disc))
+            fb = min(fb, tp.regen_max_force_n, f_p)
+        return 0.0, fb, r, fg, g
 
     def _power_force(self, v: float, r: float, fg: float, power_cap_w: float | None, dt: float) -> float:
         """The largest constant tractive force [N] whose electrical energy over any part
@@ -502,7 +574,7 @@ class SegmentRun:
         fg = grade_force_n(tp, g)
         net = self.meff * a + r + fg           # force the wheels must give (+) or take (-)
         if net >= 0:
-            if self.phase in (COAST, COAST1) or \
+            if self.phase in (COAST, COAST1, BRAKE) or \
                     net > max_tractive_force_n(tp, self.v, g, power_cap_w) + 1e-6 or \
                     net * ds > tp.traction_efficiency * tp.max_power_w * dt * (1.0 + 1e-12) or \
                     (power_cap_w is not None and net * ds > tp.traction_efficiency * max(power_cap_w, 0.0) * dt):
@@ -561,6 +633,9 @@ class SegmentRun:
                     self.v_target = self.v_cap
                 return self.phase
             self.v_target = min(c.speed_m_per_s, self.v_cap)
+            if c.mode == "brake":
+                self.phase = BRAKE if self.v > self.v_target + 1e-9 else CRUISE
+                return self.phase
             self.phase = CRUISE if self.v >= self.v_target - 1e-9 else ACCELERATE
             return self.phase
         if self.phase == COAST:
@@ -593,56 +668,73 @@ class SegmentRun:
             ft, fb = 0.0, 0.0              # faster than the command's speed: coast down to it
             a = -(r + fg) / self.meff      # (down a grade that would speed it up: hold, as cruise)
             drifting = True
-        tau = dt
-        v_end = None
-        snap = None          # a position the step must end on exactly
         # events: speed reaching the target / coast1 speed
         p = self.plan
         if mode == CRUISE and v0 < self.v_target - 1e-6:
             ft, fb, r, fg, g = self._forces_for(ACCELERATE, s0, v0, power_cap_w, dt)  # regain speed
             a = (ft - fb - r - fg) / self.meff
-        if drifting and v0 + a * tau < self.v_target:
-            tau = (self.v_target - v0) / a
-            v_end = self.v_target
-        if a > 1e-12:
-            for vt in (self.v_target, p.coast1_speed_m_per_s if mode == ACCELERATE else None):
-                if vt is not None and v0 < vt - 1e-9 and v0 + a * tau > vt:
-                    tau = (vt - v0) / a
-                    v_end = vt
-        # coasting point, grade change (steps end there so the grade work is exact)
-        points = [self._next_grade_break(s0)]
-        if p.coast_start_m is not None and mode != COAST and s0 < p.coast_start_m:
-            points.append(p.coast_start_m)
-        if p.commands:
-            i = bisect.bisect_right(self._cmd_s, s0 + 1e-9)
-            if i < len(self._cmd_s):
-                points.append(self._cmd_s[i])
-        for xp in points:
-            sp = xp - s0
-            if sp > 0 and v0 * tau + 0.5 * a * tau * tau > sp:
-                # s0 + v0 x + a x^2/2 = coast point
-                if abs(a) > 1e-12:
-                    disc = v0 * v0 + 2 * a * sp
-                    x = (-v0 + math.sqrt(max(disc, 0.0))) / a
-                else:
-                    x = sp / v0
-                if 0 < x < tau:
-                    tau, v_end, snap = x, None, xp
-        # envelope crossing
-        def over(x: float) -> bool:
-            v1 = v0 + a * x
-            s1 = s0 + 0.5 * (v0 + v1) * x
-            return v1 > math.sqrt(max(self.env_v2(s1), 0.0)) + 1e-9
-        if over(tau):
-            tau, v_end, snap = _first_true(over, tau)[0], None, None
-        # coast curve crossing (001 switching point)
-        if self.coast_curve is not None and mode in (CRUISE, ACCELERATE, COAST1):
-            def over_c(x: float) -> bool:
+
+        def events(a: float):
+            """(tau, v_end, snap) of a step at constant acceleration a: the first event."""
+            tau = dt
+            v_end = None
+            snap = None          # a position the step must end on exactly
+            if (drifting or mode == BRAKE) and a < -1e-12 and v0 + a * tau < self.v_target:
+                tau = (self.v_target - v0) / a          # down to the command's speed
+                v_end = self.v_target
+            if a > 1e-12:
+                for vt in (self.v_target, p.coast1_speed_m_per_s if mode == ACCELERATE else None):
+                    if vt is not None and v0 < vt - 1e-9 and v0 + a * tau > vt:
+                        tau = (vt - v0) / a
+                        v_end = vt
+            # coasting point, grade change (steps end there so the grade work is exact)
+            points = [self._next_grade_break(s0)]
+            if p.coast_start_m is not None and mode != COAST and s0 < p.coast_start_m:
+                points.append(p.coast_start_m)
+            if p.commands:
+                i = bisect.bisect_right(self._cmd_s, s0 + 1e-9)
+                if i < len(self._cmd_s):
+                    points.append(self._cmd_s[i])
+            for xp in points:
+                sp = xp - s0
+                if sp > 0 and v0 * tau + 0.5 * a * tau * tau > sp:
+                    # s0 + v0 x + a x^2/2 = coast point
+                    if abs(a) > 1e-12:
+                        disc = v0 * v0 + 2 * a * sp
+                        x = (-v0 + math.sqrt(max(disc, 0.0))) / a
+                    else:
+                        x = sp / v0
+                    if 0 < x < tau:
+                        tau, v_end, snap = x, None, xp
+            # envelope crossing
+            def over(x: float) -> bool:
                 v1 = v0 + a * x
                 s1 = s0 + 0.5 * (v0 + v1) * x
-                return v1 > 0.5 and v1 * v1 > self.coast_curve.v2_at(s1)
-            if over_c(tau) and not over_c(0.0):
-                tau, v_end, snap = _first_true(over_c, tau)[1], None, None
+                return v1 > math.sqrt(max(self.env_v2(s1), 0.0)) + 1e-9
+            if over(tau):
+                tau, v_end, snap = _first_true(over, tau)[0], None, None
+            # coast curve crossing (001 switching point)
+            if self.coast_curve is not None and mode in (CRUISE, ACCELERATE, COAST1):
+                def over_c(x: float) -> bool:
+                    v1 = v0 + a * x
+                    s1 = s0 + 0.5 * (v0 + v1) * x
+                    return v1 > 0.5 and v1 * v1 > self.coast_curve.v2_at(s1)
+                if over_c(tau) and not over_c(0.0):
+                    tau, v_end, snap = _first_true(over_c, tau)[1], None, None
+            return tau, v_end, snap
+
+        tau, v_end, snap = events(a)
+        if mode == BRAKE and tau < dt - 1e-12 and fb > 0.0 and v0 > 1e-9:
+            c = self._active_command()
+            if c is not None and c.electric_only:
+                # an event shortened the step, so its mean speed is above the full step's and
+                # the energy-exact force of the full step would exceed the electric brake's
+                # power limit; the start speed bounds any part of the step
+                f_safe = self.tp.regen_max_power_w / (self.tp.regen_efficiency * v0)
+                if fb > f_safe:
+                    fb = f_safe
+                    a = (ft - fb - r - fg) / self.meff
+                    tau, v_end, snap = events(a)
         if tau <= 1e-12:
             return 0.0
         regime = mode
@@ -703,20 +795,28 @@ class PathCurves:
     every limit drop and before the stop; cached per (train, path). Signals' braking
     curves are cached here too (``signal_curve``)."""
 
-    def __init__(self, tp: TrainParams, path: Path, v_cap: float | None = None) -> None:
+    def __init__(self, tp: TrainParams, path: Path, v_cap: float | None = None,
+                 braking: str | float = SERVICE, regen: bool = True) -> None:
         self.tp = tp
         self.path = path
         self.v_cap = min(tp.max_speed_m_per_s, v_cap if v_cap is not None else math.inf)
+        self.braking = check_braking_law(braking)
+        self.regen = regen
+        law = dict(law=self.braking, regen=regen)
         lim = list(zip(path.limit_s, path.limit_m_per_s))
         self.lim_s = [x for x, _ in lim]
         self.lim_v2 = [min(v, self.v_cap) ** 2 for _, v in lim]
-        self.curves: list[Curve] = [Curve.braking(tp, path, path.length_m, 0.0, self.v_cap)]
+        self.curves: list[Curve] = [Curve.braking(tp, path, path.length_m, 0.0, self.v_cap, **law)]
         for i in range(1, len(lim)):
             if lim[i][1] < lim[i - 1][1]:
                 self.curves.append(Curve.braking(tp, path, lim[i][0], min(lim[i][1], self.v_cap),
-                                                 min(lim[i - 1][1], self.v_cap)))
+                                                 min(lim[i - 1][1], self.v_cap), **law))
         self._signal: dict[float, Curve] = {}
         self._coast: dict[tuple[float, float], CoastCurve] = {}
+
+    def serves(self, braking: str | float, regen: bool) -> bool:
+        """Whether these curves are the ones of a plan with this braking law."""
+        return self.braking == braking and (braking != ELECTRIC or self.regen == regen)
 
     def static_v2(self, s: float) -> float:
         if s >= self.path.length_m:

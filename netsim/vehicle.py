@@ -67,6 +67,13 @@ class RegenerativeBraking(Strict):
     efficiency: Fraction = Field(description="electrical power returned / mechanical braking power (001 eta_r)")
 
 
+class Braking(Strict):
+    blended: bool = Field(
+        True, description="true: the brake controller blends the electric and the friction brake, "
+        "electric first, friction makes up the rest of the demanded rate; false: the electric brake "
+        "acts alone when it can give the whole demand, otherwise the friction brake takes all of it")
+
+
 class LinearAdhesion(Strict):
     model: Literal["linear"]
     mu_at_standstill: Fraction
@@ -112,6 +119,7 @@ class VehicleFile(Strict):
     comfort: Comfort
     traction: Traction
     regenerative_braking: RegenerativeBraking | None = None
+    braking: Braking = Field(default_factory=Braking)
     adhesion: Annotated[Union[LinearAdhesion, ConstantAdhesion], Field(discriminator="model")]
     resistance: Annotated[Union[DavisResistance, ModifiedDavisResistance], Field(discriminator="model")]
     auxiliary_power_w: NonNegFloat = 0.0
@@ -159,6 +167,8 @@ class TrainParams:
     davis_c: float
     wind_along_m_per_s: float
     auxiliary_power_w: float
+    # braking: electric and friction blended (electric first) or not (see Braking)
+    blended_braking: bool = True
 
     @property
     def effective_mass_kg(self) -> float:
@@ -221,4 +231,5 @@ def train_params(veh: VehicleFile, load: str = "peak", *, file: str | Path | Non
         mu0=mu0, mu_slope=slope, mu_min=mu_min,
         davis_a_n=a, davis_b=b, davis_c=c, wind_along_m_per_s=wind,
         auxiliary_power_w=veh.auxiliary_power_w,
+        blended_braking=veh.braking.blended,
     )

@@ -28,6 +28,11 @@ regenerative_braking:
   max_force_n: 1.0e6
   min_speed_m_per_s: 2.0
   efficiency: 0.82                # regeneration coefficient (Table 5.1, Eq. 4.19)
+braking:
+  # ASSUMPTION: blended braking (the M7's brake control blends the regenerative brake with the
+  # friction brake, electric first); not stated in Allen (2022). false would mean the electric
+  # brake acts only when it can give the whole demanded rate (docs/tps.md).
+  blended: true
 adhesion:
   # Appendix listing: mu = 0.3 - 0.002413 V[mph]  ->  slope 0.002413 / 0.44704 per m/s
   model: linear

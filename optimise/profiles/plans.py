@@ -52,10 +52,19 @@ def plan_from_dict(d: dict[str, Any]) -> DrivingPlan:
         coast_end_speed_m_per_s=d.get("coast_end_speed_m_per_s"),
         regen=bool(d.get("regen", True)),
         cruise=bool(d.get("cruise", True)),
-        commands=tuple(PlanCommand(float(c["start_m"]), c["mode"], float(c.get("speed_m_per_s", 0.0)))
+        commands=tuple(PlanCommand(float(c["start_m"]), c["mode"], float(c.get("speed_m_per_s", 0.0)),
+                                   float(c.get("decel_m_per_s2", 0.0)), bool(c.get("electric_only", False)))
                        for c in d.get("commands", [])),
         label=d.get("label", ""),
+        braking=_braking_from_json(d.get("braking", "service")),
     )
+
+
+def _braking_from_json(b: Any) -> str | float:
+    """The plan's braking law: "service" (absent in plans written before issue #13),
+    "electric", or a deceleration [m/s^2]."""
+    from netsim.physics import check_braking_law
+    return check_braking_law(b if isinstance(b, str) else float(b))
 
 
 def _digest(obj: Any) -> str:
@@ -63,9 +72,15 @@ def _digest(obj: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+# train parameters added after plans were first cached: left out of the hash at their
+# default (which is how the kernel ran before they existed), so cached plans stay valid
+_HASH_LATER_DEFAULTS = {"blended_braking": True}
+
+
 def train_hash(tp: TrainParams) -> str:
     """Hash of every train parameter (floats by repr, so exact)."""
-    return _digest({k: repr(v) for k, v in dataclasses.asdict(tp).items()})
+    return _digest({k: repr(v) for k, v in dataclasses.asdict(tp).items()
+                    if not (k in _HASH_LATER_DEFAULTS and v == _HASH_LATER_DEFAULTS[k])})
 
 
 def path_hash(path: Path) -> str:

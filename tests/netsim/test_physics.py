@@ -49,7 +49,8 @@ def _variants(tp, rng):
     heavy = replace(tp, mass_kg=tp.mass_kg * rng.uniform(0.5, 2.0))
     curve = ((0.0, 0.4 * tp.mass_kg * 9.8), (10.0, 0.3 * tp.mass_kg * 9.8), (40.0, 0.05 * tp.mass_kg * 9.8))
     limited = replace(tp, max_tractive_force_n=0.2 * tp.mass_kg * 9.8, force_curve=curve)
-    return [tp, heavy, limited]
+    unblended = replace(tp, blended_braking=False)
+    return [tp, heavy, limited, unblended]
 
 
 def _check(name, scalar_fn, array_out):
@@ -79,9 +80,15 @@ def test_scalar_and_array_forms_agree(tp0):
         _check("max_braking_force_n", [ph.max_braking_force_n(tp, x, g) for x, g, _, _ in it],
                ph.max_braking_force_n_array(tp, v, grade))
         passive = r + fg
-        _check("braking_deceleration_m_per_s2",
-               [ph.braking_deceleration_m_per_s2(tp, x, g, p) for (x, g, _, _), p in zip(it, passive.tolist())],
-               ph.braking_deceleration_m_per_s2_array(tp, v, grade, passive))
+        for law in ("service", "electric", 0.4, 5.0):
+            for regen in (True, False):
+                _check(f"braking_deceleration_m_per_s2 law={law} regen={regen}",
+                       [ph.braking_deceleration_m_per_s2(tp, x, g, p, law, regen)
+                        for (x, g, _, _), p in zip(it, passive.tolist())],
+                       ph.braking_deceleration_m_per_s2_array(tp, v, grade, passive, law, regen))
+        for cap in (None, 0.25 * max(tp.regen_max_power_w, 1.0)):
+            _check(f"electric_brake_capacity_n cap={cap}", [ph.electric_brake_capacity_n(tp, x, cap) for x, *_ in it],
+                   ph.electric_brake_capacity_n_array(tp, v, cap))
         for regen in (True, False):
             for cap in (None, 0.0, 0.25 * max(tp.regen_max_power_w, 1.0)):
                 _check(f"electric_brake_force_n regen={regen} cap={cap}",
