@@ -44,6 +44,12 @@ def main() -> None:
               f"({n / t:,.0f} ticks/s, {t / n * 1e6:.1f} us/tick), running time {run.t:.2f} s")
     t, res = best_of(lambda: run_profile(tp, path, plan, DEFAULT_DT_S), 5)
     print(f"run_profile (recorded, envelope included) at {DEFAULT_DT_S} s: {t * 1e3:.2f} ms")
+    # fidelity (issue #13): the peak power over any step against the rating, and the tick error
+    peak = max(r.e_trac_j / r.dt for r in res.run.records if r.dt > 0) / tp.max_power_w
+    fine = run_profile(tp, path, plan, 0.01, record=False)
+    print(f"peak step traction power / rating: {peak:.6f}; running time at {DEFAULT_DT_S} s vs 0.01 s: "
+          f"{(res.running_time_s / fine.running_time_s - 1) * 100:+.4f} %, net energy "
+          f"{(res.net_energy_kwh / fine.net_energy_kwh - 1) * 100:+.4f} %")
 
 
 if __name__ == "__main__":
