@@ -43,12 +43,19 @@ def test_flat_track_structure_and_albrecht_coast_brake_speed(flat, receptivity):
     rho = rho_of(tp, receptivity)
     u_theory = coast_brake_speed(tp, V, rho)
     assert abs(U / u_theory - 1.0) < 0.02, (V, U, u_theory)
-    # accelerating at full power: the tractive force is the power limit (or the comfort cap)
+    # accelerating at full power: the tractive force is the power limit (or the comfort cap);
+    # the kernel's power limit binds on each step's energy, i.e. at the step's mean speed
     acc = reg == "accelerate"
     ft = a["tractive_force_n"][acc]
-    limit = np.minimum(tp.traction_efficiency * tp.max_power_w / np.maximum(v[acc], 1e-6), tp.max_tractive_force_n)
-    comfort = tp.effective_mass_kg * tp.max_accel_m_per_s2 + tp.resistance_n(v[acc])
-    assert np.all(ft >= np.minimum(limit, comfort) * 0.999)
+    idx = np.flatnonzero(acc)
+    vm = 0.5 * (v[idx] + v[idx + 1])
+    limit = np.minimum(tp.traction_efficiency * tp.max_power_w / np.maximum(vm, 1e-6), tp.max_tractive_force_n)
+    comfort = tp.effective_mass_kg * tp.max_accel_m_per_s2 + tp.resistance_n(vm)
+    # (a step an event ends early, e.g. the last one reaching the cruise speed, keeps the force
+    # of the full step: its mean power is a little below the rating, never above)
+    last = ~acc[idx + 1]
+    assert np.all(ft[~last] >= np.minimum(limit, comfort)[~last] * 0.999)
+    assert np.all(ft[last] >= np.minimum(limit, comfort)[last] * 0.99)
     assert 559.5 <= o.running_time_s <= 560.0
 
 
