@@ -138,5 +138,10 @@ def test_installed_wheel_runs_from_an_empty_directory(installed, tmp_path):
         assert day["energy_check_error"] < 1e-9
         days.append(day)
     assert days[0] == days[1]
-    # the plans computed for the run went to the user cache directory ($XDG_CACHE_HOME/netsim)
+    # the plans computed for a run go to the user cache directory ($XDG_CACHE_HOME/netsim);
+    # (two_train_sync leaves LYN-RVC less than the planner's 0.5 s margin over flat-out since
+    # the kernel no longer overdraws power, so both its trips run flat-out: give one slack)
+    slack = (work / "my_timetable.csv").read_text().replace("08:01:59", "08:02:10")
+    (work / "slack.csv").write_text(slack)
+    _sh([netsim, "run", "slack.csv", *common, "--out", "slack"], work, env)
     assert list((Path(env["XDG_CACHE_HOME"]) / "netsim" / "plans").glob("*.json"))
