@@ -19,11 +19,16 @@ from netsim.foundation.calendar import DAY_TYPES, day_type_counts
 from netsim.foundation.errors import EnergyBalanceError, InputError
 from netsim.line import Line, load_line
 from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_VEHICLE, bundled_dir, resolve_data_file
-from netsim.simulation import DayResult, DaySimulation, IdealSupply, SimOptions
+from netsim.simulation import DayResult, DaySimulation, SimOptions
+from netsim.supply import IdealSupply
 from netsim.foundation.units import J_PER_KWH
 from netsim.vehicle import TrainParams, load_vehicle, train_params
 
 BALANCE_TOLERANCE = 1e-3      # a ledger that does not close to 0.1 % is an error
+REGEN_CLOSURE_TOLERANCE = 1e-9   # the regeneration identity is exact up to rounding
+# where the kernel's regeneration goes (power.ledger): their sum is regenerated_energy_kwh
+REGEN_TERMS = ("regen_used_on_board_kwh", "regen_reused_by_trains_kwh", "regen_to_wess_kwh",
+               "regen_returned_to_substations_kwh", "regen_burnt_kwh")
 
 
 @dataclass
@@ -109,10 +114,26 @@ def make_planner(cfg: RunConfig, line: Line):
                           progress=cfg.progress)
 
 
+def regen_closure_error(summary: dict[str, Any]) -> float:
+    """(regenerated - (on board + reused + to WESS + returned + burnt)) / regenerated: the
+    kernel's regeneration (trip totals) against the supply's split of it (power.ledger)."""
+    regen = summary["regenerated_energy_kwh"]
+    return (regen - sum(summary[k] for k in REGEN_TERMS)) / max(abs(regen), 1.0)
+
+
 def check_day_balance(day: DayResult, tick_s: float) -> float:
-    """The day's ledger must close: tick series vs trip totals, and every segment's
-    mechanical ledger. Returns the relative error; raises EnergyBalanceError if it does not."""
+    """The day's ledger must close: tick series vs trip totals, every segment's mechanical
+    ledger, the network's balance, and the regeneration identity (to
+    REGEN_CLOSURE_TOLERANCE). Returns the relative error of the energy balance; raises
+    EnergyBalanceError if any of them does not close."""
     s = day.summary
+    if any(k not in s for k in REGEN_TERMS):
+        raise EnergyBalanceError(f"{day.service_id}: the supply reports no regeneration ledger "
+                                 f"({', '.join(k for k in REGEN_TERMS if k not in s)} missing)")
+    closure = regen_closure_error(s)
+    if not abs(closure) <= REGEN_CLOSURE_TOLERANCE:
+        raise EnergyBalanceError(f"{day.service_id}: the regeneration identity does not close "
+                                 f"(relative error {closure:.2e} > {REGEN_CLOSURE_TOLERANCE:g})")
     errs = [s.get("mechanical_balance_error", 0.0)]
     if day.series and len(day.series.get("power_w", [])):
         series_kwh = float(np.sum(day.series["power_w"]) * tick_s / J_PER_KWH)
@@ -129,7 +150,8 @@ def check_day_balance(day: DayResult, tick_s: float) -> float:
 
 ADDITIVE_KEYS = ("trips", "train_km", "traction_energy_kwh", "regenerated_energy_kwh",
                  "auxiliary_energy_kwh", "net_energy_kwh", "substation_energy_kwh",
-                 "regen_reused_by_trains_kwh", "regen_to_wess_kwh", "regen_burnt_kwh", "line_loss_kwh",
+                 "regen_used_on_board_kwh", "regen_reused_by_trains_kwh", "regen_to_wess_kwh",
+                 "regen_burnt_kwh", "line_loss_kwh",
                  "substation_loss_kwh", "wess_loss_kwh")
 
 

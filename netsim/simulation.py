@@ -8,10 +8,11 @@
   movement authority ends at the end of the last block it holds, so a follower brakes to and
   waits at a red signal and goes when the block ahead clears (the leader's tail leaves it).
 * A clock process steps every train on the line each tick (after all other events of that
-  instant: it is scheduled at a lower priority), then asks the supply for the tick: with the
-  ideal supply every train gets what it asks; with the network supply the power flow is
-  solved with the trains' tick-average powers and the voltages limit the next tick's
-  traction (see :mod:`netsim.coupling`).
+  instant: it is scheduled at a lower priority), then asks the supply for the tick through
+  the array protocol :class:`netsim.supply.Supply` (tracks, chainages, powers, ratings in;
+  voltages, re-step caps and mask out): with the ideal supply every train gets what it
+  asks; with the network supply the power flow is solved with the trains' tick-average
+  powers and the voltages limit the next tick's traction (see :mod:`netsim.coupling`).
 
 Deterministic: no randomness, and SimPy orders simultaneous events by (time, priority, id).
 """
@@ -27,9 +28,10 @@ from typing import Any, Callable
 import numpy as np
 import simpy
 
-from netsim.foundation.errors import InputError
+from netsim.foundation.errors import ConvergenceError, InputError
 from netsim.line import Line, Path
 from netsim.planning import CoastingPlanner, Planner
+from netsim.supply import IdealSupply, Supply
 from netsim.tps import SegmentRun, StallError
 from netsim.foundation.units import J_PER_KWH
 from netsim.vehicle import TrainParams
@@ -106,9 +108,9 @@ class TrainOnLine:
         self.seg_origin_m = self.chain[0]
         self.arrived_event = None
         self.ma_key: float | None = None
-        self.power_cap_w: float | None = None
         self.voltage_v = float("nan")
         self.tick_power_w = 0.0          # tick-average electrical power (+ draw, - regen)
+        self.tick_on_board_w = 0.0       # tick-average regeneration used on board
         self.energy = {"traction_j": 0.0, "regen_j": 0.0, "aux_j": 0.0, "distance_m": 0.0}
         self.first_step_pending = False
         self.done = False
@@ -169,37 +171,6 @@ class TrainOnLine:
         self.granted.clear()
 
 
-# --------------------------------------------------------------------------- supplies
-
-class IdealSupply:
-    """Every train gets the power it asks for, and all regeneration is received."""
-
-    name = "ideal"
-    can_restep = False        # never asks a train to re-run its tick
-
-    def begin_day(self, sim: "DaySimulation") -> None:
-        pass
-
-    def cap_for(self, train: TrainOnLine) -> float | None:
-        return None
-
-    def solve_tick(self, sim: "DaySimulation", trains: list[TrainOnLine], t: float, dt: float) -> None:
-        for tr in trains:
-            tr.voltage_v = float("nan")
-
-    def restep_needed(self, trains: list[TrainOnLine]) -> list[TrainOnLine]:
-        return []
-
-    def finish_tick(self) -> None:
-        pass
-
-    def series(self) -> dict[str, np.ndarray]:
-        return {}
-
-    def summary(self) -> dict[str, Any]:
-        return {}
-
-
 # --------------------------------------------------------------------------- the day
 
 @dataclass
@@ -228,7 +199,8 @@ class DayResult:
 
 class DaySimulation:
     def __init__(self, line: Line, trips: list, trains_for: Callable[[Any], TrainParams],
-                 options: SimOptions | None = None, supply=None, planner: Planner | None = None,
+                 options: SimOptions | None = None, supply: Supply | None = None,
+                 planner: Planner | None = None,
                  service_id: str = "") -> None:
         self.line = line
         self.trips = list(trips)
@@ -245,6 +217,7 @@ class DaySimulation:
         self._series: dict[str, list] = {k: [] for k in ("time_s", "train", "chainage_m", "speed_m_per_s",
                                                           "power_w", "voltage_v", "track")}
         self.trip_index: dict[str, int] = {}
+        self._roster = None              # (track, rating, aux arrays, voltages) of on_line
         self.ticks = 0
         self.mech_residual_j = 0.0
         self.mech_scale_j = 0.0
@@ -267,6 +240,7 @@ class DaySimulation:
         env.process(self._block_process(tr))
         tr.on_line_since = env.now
         self.on_line.append(tr)
+        self._roster = None
         self._kick()
         for i in range(len(trip.stops) - 1):
             rec = tr.records[i]
@@ -304,6 +278,7 @@ class DaySimulation:
         tr.done = True
         tr.release_all()
         self.on_line.remove(tr)
+        self._roster = None
         self._finished.append(tr)
 
     def _block_process(self, tr: TrainOnLine):
@@ -335,33 +310,54 @@ class DaySimulation:
             self._tick(env.now - dt, dt)
 
     # ------------------------------------------------------------------ the tick
+    def _roster_arrays(self, trains: list[TrainOnLine]):
+        """(track, rating [W], auxiliaries [W]) of the trains on the line, rebuilt only when a
+        train joins or leaves, and the voltages [V] they measured last tick."""
+        n = len(trains)
+        track = np.fromiter((tr.track for tr in trains), np.int64, n)
+        aux = np.fromiter((tr.tp.auxiliary_power_w for tr in trains), float, n)
+        # the current limit acts on the rating: full traction + auxiliaries
+        rating = np.fromiter((tr.tp.max_power_w + tr.tp.auxiliary_power_w for tr in trains), float, n)
+        volt = np.fromiter((tr.voltage_v for tr in trains), float, n)
+        return track, rating, aux, volt
+
     def _tick(self, t: float, dt: float) -> None:
         trains = self.on_line
         if not trains:
             return
         self.ticks += 1
-        snaps = []
-        for tr in trains:
-            snaps.append(self._step_train(tr, t, dt, self.supply.cap_for(tr)))
-        self.supply.solve_tick(self, trains, t, dt)
+        supply = self.supply
+        if self._roster is None:
+            self._roster = self._roster_arrays(trains)
+        track, rating, aux, volt = self._roster
+        caps = supply.precap_w(volt, rating, aux)
+        step = self._step_train
+        if caps is None:
+            snaps = [step(tr, t, dt, None) for tr in trains]
+        else:
+            snaps = [step(tr, t, dt, None if c != c else c) for tr, c in zip(trains, caps.tolist())]
+        res = self._solve(trains, track, rating, aux, supply.can_restep, t, dt)
         # network coupling: trains the supply could not feed re-run the tick with less power
-        for _ in range(3):
-            redo = self.supply.restep_needed(trains)
-            if not redo:
+        for rounds_left in (2, 1, 0):
+            if res.restep is None:
                 break
-            for tr in redo:
-                k = trains.index(tr)
+            cap = res.power_cap_w.tolist()
+            for k in np.flatnonzero(res.restep).tolist():
                 snap = snaps[k]
                 if snap is None:
                     continue
+                tr = trains[k]
                 tr.run.restore(snap[0])
                 tr.energy.update(snap[1])
                 tr.first_step_pending = snap[2]
-                self._step_train(tr, t, dt, tr.power_cap_w)
-            self.supply.solve_tick(self, trains, t, dt)
-        self.supply.finish_tick()
+                step(tr, t, dt, cap[k])
+            res = self._solve(trains, track, rating, aux, rounds_left > 0, t, dt)
+        supply.finish_tick(sum(tr.tick_on_board_w for tr in trains))
+        volt = res.voltage_v
+        self._roster = (track, rating, aux, volt)
         arrived = []
-        for tr in trains:
+        for tr, v in zip(trains, volt.tolist()):
+            tr.voltage_v = v
             if tr.run is not None and tr.run.arrived and tr.arrived_event is not None \
                     and not tr.arrived_event.triggered:
                 arrived.append(tr)
@@ -380,9 +376,23 @@ class DaySimulation:
         for tr in arrived:
             tr.arrived_event.succeed()
 
+    def _solve(self, trains, track, rating, aux, may_restep: bool, t, dt):
+        """Ask the supply for the tick; ``may_restep``: another round of re-steps is possible
+        (then the trains still running their segment may be asked to re-run the tick)."""
+        n = len(trains)
+        x = np.fromiter((tr.head_m for tr in trains), float, n)
+        p = np.fromiter((tr.tick_power_w for tr in trains), float, n)
+        restep_ok = (np.fromiter((tr.run is not None and not tr.run.arrived for tr in trains),
+                                 bool, n) if may_restep else None)
+        try:
+            return self.supply.solve_tick(track, x, p, rating, aux, restep_ok, t, dt)
+        except ConvergenceError as e:
+            raise ConvergenceError(f"{self.service_id} {e}") from None
+
     def _step_train(self, tr: TrainOnLine, t: float, dt: float, cap: float | None):
         run = tr.run
         aux = tr.tp.auxiliary_power_w
+        tr.tick_on_board_w = 0.0
         if t < tr.on_line_since - 1e-9:          # joined the line during this interval
             tr.tick_power_w = 0.0
             return None
@@ -413,6 +423,10 @@ class DaySimulation:
         tr.energy["aux_j"] += aux * dt
         tr.energy["distance_m"] += run.s - s0
         tr.tick_power_w = (d_tr - d_rg) / dt + aux
+        # regeneration the train uses itself: its auxiliaries and, in a tick that mixes braking
+        # and traction, its own traction; the network is offered the rest, max(0, -p)
+        if d_rg > 0.0:
+            tr.tick_on_board_w = min(d_rg, d_tr + aux * dt) / dt
         return snap
 
     # ------------------------------------------------------------------ results
@@ -420,7 +434,7 @@ class DaySimulation:
         wall0 = _time.perf_counter()
         env = self.env
         self._finished: list[TrainOnLine] = []
-        self.supply.begin_day(self)
+        self.supply.begin_day()
         order = sorted(self.trips, key=lambda tp_: (self._first_dep(tp_), tp_.trip_id))
         for i, trip in enumerate(order):
             self.trip_index[trip.trip_id] = i

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from power.ledger import LedgerTerms
 
 try:
     from power._kernel import ledger_terms as _ledger_kernel
@@ -35,10 +36,8 @@ except ImportError:  # pragma: no cover - numba missing
 def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d) -> np.ndarray:
     """The scalar ledger terms (numpy reference of ``power._kernel.ledger_terms``).
 
-    Index: 0 substation E I, 1 substation loss, 2 traction requested, 3 traction granted,
-    4 traction curtailed, 5 regen offered, 6 regen accepted, 7 regen burnt, 8 line loss,
-    9 WESS charge, 10 WESS discharge, 11 WESS loss, 12 power returned by substations,
-    13 min and 14 max train voltage.  Powers in W, voltages in V.
+    The index is the field order of :class:`power.ledger.LedgerTerms` (use
+    ``Snapshot.terms()`` for the named terms). Powers in W, voltages in V.
     """
     vb = vbus[sub_bus]
     psub = sub_e * isub
@@ -227,107 +226,94 @@ class Snapshot:
             c["terms"] = t
         return t
 
+    def terms(self) -> LedgerTerms:
+        """The snapshot's ledger terms, named (:class:`power.ledger.LedgerTerms`)."""
+        c = self._cache
+        t = c.get("named")
+        if t is None:
+            t = c["named"] = LedgerTerms.from_array(self._terms())
+        return t
+
     @property
     def line_loss_w(self) -> float:
         """Conductor + return losses [W]: sum(V_bus I_sub) - sum(V_i I_i) (Tellegen)."""
-        return float(self._terms()[8])
+        return self.terms().line_loss_w
 
     @property
     def traction_w(self) -> float:
-        return float(self._terms()[3])
+        return self.terms().traction_w
 
     @property
     def traction_requested_w(self) -> float:
-        return float(self._terms()[2])
+        return self.terms().traction_requested_w
 
     @property
     def regen_offered_w(self) -> float:
-        return float(self._terms()[5])
+        return self.terms().regen_offered_w
 
     @property
     def regen_accepted_w(self) -> float:
-        return float(self._terms()[6])
+        return self.terms().regen_accepted_w
 
     @property
     def regen_burnt_w(self) -> float:
-        return float(self._terms()[7])
+        return self.terms().regen_burnt_w
 
     @property
     def substation_total_w(self) -> float:
-        return float(self._terms()[0])
+        return self.terms().substation_w
 
     @property
     def substation_loss_total_w(self) -> float:
-        return float(self._terms()[1])
+        return self.terms().substation_loss_w
 
     @property
     def wess_charge_w(self) -> float:
-        return float(self._terms()[9])
+        return self.terms().wess_charge_w
 
     @property
     def wess_discharge_w(self) -> float:
-        return float(self._terms()[10])
+        return self.terms().wess_discharge_w
 
     @property
     def wess_loss_total_w(self) -> float:
-        return float(self._terms()[11])
+        return self.terms().wess_loss_w
+
+    # the split of accepted regeneration: see power.ledger (returned, then WESS, then reused)
+    @property
+    def regen_returned_w(self) -> float:
+        """Accepted regeneration returned through reversible substations [W]."""
+        return self.terms().regen_returned_w
 
     @property
     def regen_to_wess_w(self) -> float:
-        """Ledger convention: accepted regeneration is credited first to WESS charging."""
-        return min(self.regen_accepted_w, self.wess_charge_w)
-
-    @property
-    def regen_to_supply_w(self) -> float:
-        """... then to power returned through reversible substations ..."""
-        return min(self.regen_accepted_w - self.regen_to_wess_w, float(self._terms()[12]))
+        return self.terms().regen_to_wess_w
 
     @property
     def regen_reused_w(self) -> float:
-        """... and the rest to other trains (including the line loss of carrying it)."""
-        return self.regen_accepted_w - self.regen_to_wess_w - self.regen_to_supply_w
+        """Accepted regeneration taken by other trains (with the line loss of carrying it)."""
+        return self.terms().regen_reused_w
 
     @property
     def balance_error_w(self) -> float:
         """Sources - sinks of the snapshot's power balance [W] (should be ~0)."""
-        t = self._terms()
-        return float((t[0] + t[10] + t[6]) - (t[3] + t[8] + t[1] + t[9]))
+        return self.terms().balance_error_w
 
     @property
     def min_train_voltage_v(self) -> float:
-        return float(self._terms()[13])
+        return self.terms().min_train_voltage_v
 
     @property
     def max_train_voltage_v(self) -> float:
-        return float(self._terms()[14])
+        return self.terms().max_train_voltage_v
 
     def ledger_array(self) -> np.ndarray:
-        """The raw ledger terms [W, V] (index in :func:`ledger_terms`); cheapest per tick."""
+        """The raw ledger terms [W, V] (index in :func:`ledger_terms`)."""
         return self._terms()
 
     def ledger(self) -> dict[str, float]:
         """The scalar ledger terms of this snapshot [W] (multiply by dt for J)."""
-        t = self._terms().tolist()
-        to_wess = min(t[6], t[9])
-        to_supply = min(t[6] - to_wess, t[12])
-        return {
-            "substation_w": t[0],
-            "substation_loss_w": t[1],
-            "traction_requested_w": t[2],
-            "traction_w": t[3],
-            "traction_curtailed_w": t[4],
-            "regen_offered_w": t[5],
-            "regen_accepted_w": t[6],
-            "regen_reused_w": t[6] - to_wess - to_supply,
-            "regen_to_wess_w": to_wess,
-            "regen_to_supply_w": to_supply,
-            "regen_burnt_w": t[7],
-            "line_loss_w": t[8],
-            "wess_charge_w": t[9],
-            "wess_discharge_w": t[10],
-            "wess_loss_w": t[11],
-            "balance_error_w": (t[0] + t[10] + t[6]) - (t[3] + t[8] + t[1] + t[9]),
-        }
+        return self.terms().as_dict()
 
     # ---------------------------------------------------------------- records
     def node_records(self, train_ids: list[str] | None = None) -> list[dict[str, Any]]:

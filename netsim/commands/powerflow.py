@@ -165,8 +165,8 @@ def _print_table(net, res, ids) -> None:
     for k, name in enumerate(net.wess_names):
         print(f"{name}: {res.wess_power_w[k] / 1e3:.1f} kW, SoC {res.soc_before[k]:.4f} -> "
               f"{res.soc[k]:.4f}")
-    L = res.ledger()
-    print(f"line loss {L['line_loss_w'] / 1e3:.1f} kW, substation loss "
-          f"{L['substation_loss_w'] / 1e3:.1f} kW, regen reused {L['regen_reused_w'] / 1e3:.1f} "
-          f"kW, burnt {L['regen_burnt_w'] / 1e3:.1f} kW, balance error "
-          f"{L['balance_error_w']:.3g} W")
+    L = res.terms()           # the snapshot's ledger (power.ledger.LedgerTerms)
+    print(f"line loss {L.line_loss_w / 1e3:.1f} kW, substation loss "
+          f"{L.substation_loss_w / 1e3:.1f} kW, regen reused {L.regen_reused_w / 1e3:.1f} kW, "
+          f"to WESS {L.regen_to_wess_w / 1e3:.1f} kW, returned {L.regen_returned_w / 1e3:.1f} kW, "
+          f"burnt {L.regen_burnt_w / 1e3:.1f} kW, balance error {L.balance_error_w:.3g} W")

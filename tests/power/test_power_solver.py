@@ -127,7 +127,7 @@ def test_diode_substation_never_conducts_backwards_reversible_one_does(backend):
     net_r = net_of(make_cfg([(0, E, RS, True), (L, E, RS, False)], line=(0, L)), backend)
     res_r = one(net_r, [0, 0], [100.0, 2900.0], [-1.5e6, 3.0e6])
     assert res_r.substation_current_a[0] < -10.0
-    assert res_r.substation_power_w[0] < 0 and res_r.regen_to_supply_w > 0
+    assert res_r.substation_power_w[0] < 0 and res_r.regen_returned_w > 0
     assert res_r.substation_voltage_v[0] > E
     # a surplus of regeneration: the diode network burns it, the reversible one returns it
     big = one(net, [0, 0], [100.0, 2900.0], [-3.0e6, 1.0e6])
@@ -342,15 +342,20 @@ def test_energy_ledger_of_a_braking_then_motoring_train_with_a_wess_closes(backe
         led.add(res, 0.5)
         soc = res.soc
     s = led.summary()
-    assert abs(s["energy_balance_error"]) < 1e-12
+    assert abs(s["network_balance_error"]) < 1e-12
     # stored energy change equals the SoC change, and the WESS losses show its efficiencies
     assert s["wess_stored_change_kwh"] == pytest.approx((soc[0] - soc0[0]) * 0.5, abs=1e-12)
     assert s["wess_loss_kwh"] == pytest.approx(0.1 * s["wess_charge_kwh"]
                                                + 0.25 * s["wess_discharge_kwh"], rel=1e-12)
     assert s["regen_to_wess_kwh"] > 0 and s["regen_burnt_kwh"] > 0      # it filled up
-    assert s["regenerated_energy_kwh"] == pytest.approx(1.5e6 * 15 / 3.6e6, rel=1e-12)
+    assert s["regen_offered_kwh"] == pytest.approx(1.5e6 * 15 / 3.6e6, rel=1e-12)
     assert s["regen_accepted_kwh"] + s["regen_burnt_kwh"] == pytest.approx(
-        s["regenerated_energy_kwh"], rel=1e-9)
+        s["regen_offered_kwh"], rel=1e-9)
+    # the split of what was accepted closes (no reversible substation: nothing returned)
+    assert s["regen_returned_to_substations_kwh"] == 0.0
+    assert (s["regen_reused_by_trains_kwh"] + s["regen_to_wess_kwh"]
+            + s["regen_returned_to_substations_kwh"]) == pytest.approx(s["regen_accepted_kwh"],
+                                                                        rel=1e-12)
     assert 0 < s["receptivity"] < 1 and s["max_train_voltage_v"] <= 900.0 + 1e-9
 
 

@@ -1,0 +1,96 @@
+"""What feeds the trains: the ``Supply`` protocol the day simulation talks to, and the ideal
+supply.
+
+The simulation and its supply exchange arrays only (one entry per train on the line, in
+the simulation's order); the supply never sees a train object. Per tick:
+
+1. ``caps = supply.precap_w(voltage_v, rating_w, aux_w)``: the traction cap [W] of each
+   train for this tick from the voltage it measured last tick (``nan``: no cap), or
+   ``None`` when no train is capped.
+2. the trains step; ``res = supply.solve_tick(track, chainage_m, power_w, rating_w, aux_w,
+   restep_ok, t, dt)`` returns the voltages [V], the traction caps [W] of a re-run and the
+   mask of trains whose tick must be re-run with that cap (only trains ``restep_ok`` allows;
+   ``restep_ok=None``: no re-run is possible, e.g. in the last round); the simulation re-runs
+   them and calls ``solve_tick`` again (three rounds at most);
+3. ``supply.finish_tick(on_board_w)`` books the last solve, with the regeneration the
+   braking trains used themselves [W] (computed by the simulation from the kernel).
+
+Powers are tick averages at the shoe, auxiliaries included (``+`` drawn, ``-`` offered);
+``rating_w`` is each train's full traction power plus auxiliaries (its current limiter acts
+on it). The energy ledger behind ``summary()`` is :class:`power.ledger.EnergyLedger`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from power.ledger import EnergyLedger
+
+
+@dataclass(slots=True)
+class TickResult:
+    """A supply's answer for one tick (arrays over the trains on the line)."""
+
+    voltage_v: np.ndarray       # line voltage at each train [V] (nan: not modelled)
+    power_cap_w: np.ndarray     # traction cap for a re-run [W] (nan where no re-run)
+    restep: np.ndarray | None   # bool mask: re-run these trains' tick (None: none)
+
+
+class Supply(Protocol):
+    name: str
+    can_restep: bool            # may ask for a tick to be re-run (the simulation snapshots)
+
+    def begin_day(self) -> None: ...
+
+    def precap_w(self, voltage_v: np.ndarray, rating_w: np.ndarray,
+                 aux_w: np.ndarray) -> np.ndarray | None: ...
+
+    def solve_tick(self, track: np.ndarray, chainage_m: np.ndarray, power_w: np.ndarray,
+                   rating_w: np.ndarray, aux_w: np.ndarray, restep_ok: np.ndarray | None,
+                   t: float, dt: float) -> TickResult: ...
+
+    def finish_tick(self, on_board_w: float) -> None: ...
+
+    def summary(self) -> dict[str, Any]: ...
+
+    def series(self) -> dict[str, np.ndarray]: ...
+
+
+class IdealSupply:
+    """Every train gets the power it asks for, and all regeneration offered is taken."""
+
+    name = "ideal"
+    can_restep = False        # never asks a train to re-run its tick
+
+    def __init__(self) -> None:
+        self.begin_day()
+
+    def begin_day(self) -> None:
+        self.led = EnergyLedger()
+        self._offered_w = 0.0
+        self._dt = 0.0
+
+    def precap_w(self, voltage_v, rating_w, aux_w) -> None:
+        return None
+
+    def solve_tick(self, track, chainage_m, power_w, rating_w, aux_w, restep_ok, t, dt) -> TickResult:
+        # the regeneration offered: max(0, -p) summed (a few trains: plain Python is cheapest)
+        self._offered_w = -sum(p for p in power_w.tolist() if p < 0.0)
+        self._dt = dt
+        nan = np.full(len(power_w), np.nan)
+        return TickResult(nan, nan, None)
+
+    def finish_tick(self, on_board_w: float) -> None:
+        self.led.add_ideal(self._offered_w, self._dt)
+        self.led.add_on_board(on_board_w * self._dt)
+
+    def summary(self) -> dict[str, Any]:
+        s = self.led.regen_summary()
+        del s["receptivity"]
+        return s
+
+    def series(self) -> dict[str, np.ndarray]:
+        return {}
