@@ -339,21 +339,22 @@ class DaySimulation:
         else:
             snaps = [step(tr, t, dt, None if c != c else c) for tr, c in zip(trains, caps.tolist())]
         res, xs, ps = self._solve(trains, track, rating, aux, supply.can_restep, t, dt)
-        # network coupling: trains the supply could not feed re-run the tick with less power
-        for rounds_left in (2, 1, 0):
-            if res.restep is None:
-                break
-            cap = res.power_cap_w.tolist()
-            for k in np.flatnonzero(res.restep).tolist():
-                snap = snaps[k]
-                if snap is None:
-                    continue
-                tr = trains[k]
-                tr.run.restore(snap[0])
-                tr.energy.update(snap[1])
-                tr.first_step_pending = snap[2]
-                step(tr, t, dt, cap[k])
-            res, xs, ps = self._solve(trains, track, rating, aux, rounds_left > 0, t, dt)
+        if res.restep is not None:
+            # network coupling: trains the supply could not feed re-run the tick with less power
+            for rounds_left in (2, 1, 0):
+                cap = res.power_cap_w.tolist()
+                for k in np.flatnonzero(res.restep).tolist():
+                    snap = snaps[k]
+                    if snap is None:
+                        continue
+                    tr = trains[k]
+                    tr.run.restore(snap[0])
+                    tr.energy.update(snap[1])
+                    tr.first_step_pending = snap[2]
+                    step(tr, t, dt, cap[k])
+                res, xs, ps = self._solve(trains, track, rating, aux, rounds_left > 0, t, dt)
+                if res.restep is None:
+                    break
         supply.finish_tick()
         volt = roster[3] = res.voltage_v
         vs = volt.tolist()
@@ -385,11 +386,10 @@ class DaySimulation:
         restep_ok = (np.array([tr.run is not None and not tr.run.arrived for tr in trains])
                      if may_restep else None)
         try:
-            res = self.supply.solve_tick(track, np.array(xs, float), np.array(ps, float), rating,
-                                         aux, restep_ok, t, dt)
+            return self.supply.solve_tick(track, np.array(xs, float), np.array(ps, float), rating,
+                                          aux, restep_ok, t, dt), xs, ps
         except ConvergenceError as e:
             raise ConvergenceError(f"{self.service_id} {e}") from None
-        return res, xs, ps
 
     def _step_train(self, tr: TrainOnLine, t: float, dt: float, cap: float | None):
         run = tr.run

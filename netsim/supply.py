@@ -76,17 +76,15 @@ class IdealSupply:
 
     def begin_day(self) -> None:
         self.led = EnergyLedger()
-        self._offered_w = 0.0       # this tick's [W]
-        self._offered_j = 0.0       # the day's [J] (booked in the ledger by finish_day)
-        self._dt = 0.0
+        self._tick = (None, 0.0)                             # this tick's (power [W], dt [s])
+        self._powers: list[np.ndarray] = []                  # every tick's, booked by finish_day
+        self._dts: list[float] = []
 
     def precap_w(self, voltage_v, rating_w, aux_w) -> None:
         return None
 
     def solve_tick(self, track, chainage_m, power_w, rating_w, aux_w, restep_ok, t, dt) -> TickResult:
-        # the regeneration offered: max(0, -p) summed (a few trains: plain Python is cheapest)
-        self._offered_w = -sum([p for p in power_w.tolist() if p < 0.0])
-        self._dt = dt
+        self._tick = (power_w, dt)
         n = len(power_w)
         res = self._answers.get(n)
         if res is None:
@@ -96,10 +94,17 @@ class IdealSupply:
         return res
 
     def finish_tick(self) -> None:
-        self._offered_j += self._offered_w * self._dt
+        p, dt = self._tick
+        self._powers.append(p)
+        self._dts.append(dt)
 
     def finish_day(self, on_board_j: float) -> None:
-        self.led.add_ideal(self._offered_j)
+        # the regeneration offered, max(0, -p) dt over every train and tick (summed once)
+        if self._powers:
+            p = np.concatenate(self._powers)
+            dt = np.repeat(self._dts, [len(q) for q in self._powers])
+            self.led.add_ideal(float(np.dot(np.maximum(-p, 0.0), dt)))
+        self._powers, self._dts = [], []
         self.led.add_on_board(on_board_j)
 
     def summary(self) -> dict[str, Any]:
