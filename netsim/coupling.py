@@ -84,6 +84,7 @@ class NetworkSupply:
         self.t_series: list[float] = []
         self._nsub = len(self.cfg.substations)
         self._last = None
+        self._above_v = None        # the last voltages if no train was below v_cl
         self.burn_t: list[float] = []
         self.burn_x: list[float] = []
         self.burn_track: list[int] = []
@@ -98,6 +99,8 @@ class NetworkSupply:
         if not PRECAP:
             return None
         net = self.net
+        if voltage_v is self._above_v:          # last tick's answer, every train above the band
+            return None
         low = voltage_v < net.v_cl              # nan compares False
         if not low.any():
             return None
@@ -118,7 +121,8 @@ class NetworkSupply:
             raise ConvergenceError(f"at {t:.0f} s: {e}") from None
         self.solves += 1
         self.iterations += snap.iterations
-        self._last = (snap, t, dt, power_w)
+        volt = snap.train_voltage_v
+        self._last = (snap, t, dt, power_w, volt)
         restep = None
         cap = _NO_CAP
         if restep_ok is not None and snap.terms().traction_curtailed_w > CURTAIL_TOL_W:
@@ -127,14 +131,15 @@ class NetworkSupply:
                 restep = cut
                 self.resteps += int(cut.sum())
                 cap = np.maximum(0.0, snap.granted_power_w - aux_w)
-        return TickResult(snap.train_voltage_v, cap, restep)
+        return TickResult(volt, cap, restep)
 
-    def finish_tick(self, on_board_w: float) -> None:
+    def finish_tick(self) -> None:
         """Book the tick's last solved snapshot in the ledger."""
-        snap, t, dt, p = self._last
+        snap, t, dt, p, volt = self._last
         # what the trains' own kernels drew (traction + aux: the positive requests)
         terms = self.led.add(snap, dt, drawn_w=float(p[p > 0].sum()))
-        self.led.add_on_board(on_board_w * dt)
+        # no train below the current-limit band: the next precap_w need not look (nan: none)
+        self._above_v = volt if not terms.min_train_voltage_v < self.net.v_cl else None
         self.soc = snap.soc
         self.t_series.append(t)
         self.sub_series.append(snap.substation_power_w.astype(np.float32))
@@ -147,6 +152,10 @@ class NetworkSupply:
                 self.burn_w.append(float(b[k]))
         if len(self.soc):
             self.soc_series.append(np.asarray(self.soc, dtype=np.float32))
+
+    def finish_day(self, on_board_j: float) -> None:
+        """The regeneration the braking trains used themselves [J] (kernel side)."""
+        self.led.add_on_board(on_board_j)
 
     # ------------------------------------------------------------------ results
     def summary(self) -> dict[str, Any]:

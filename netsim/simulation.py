@@ -110,8 +110,8 @@ class TrainOnLine:
         self.ma_key: float | None = None
         self.voltage_v = float("nan")
         self.tick_power_w = 0.0          # tick-average electrical power (+ draw, - regen)
-        self.tick_on_board_w = 0.0       # tick-average regeneration used on board
-        self.energy = {"traction_j": 0.0, "regen_j": 0.0, "aux_j": 0.0, "distance_m": 0.0}
+        self.energy = {"traction_j": 0.0, "regen_j": 0.0, "aux_j": 0.0, "distance_m": 0.0,
+                       "regen_on_board_j": 0.0}
         self.first_step_pending = False
         self.done = False
         self.index = -1
@@ -311,15 +311,16 @@ class DaySimulation:
 
     # ------------------------------------------------------------------ the tick
     def _roster_arrays(self, trains: list[TrainOnLine]):
-        """(track, rating [W], auxiliaries [W]) of the trains on the line, rebuilt only when a
-        train joins or leaves, and the voltages [V] they measured last tick."""
+        """(track, rating [W], auxiliaries [W], voltages [V] measured last tick, and the track
+        and train-index lists of the series) of the trains on the line: rebuilt only when a
+        train joins or leaves."""
         n = len(trains)
         track = np.fromiter((tr.track for tr in trains), np.int64, n)
         aux = np.fromiter((tr.tp.auxiliary_power_w for tr in trains), float, n)
         # the current limit acts on the rating: full traction + auxiliaries
         rating = np.fromiter((tr.tp.max_power_w + tr.tp.auxiliary_power_w for tr in trains), float, n)
         volt = np.fromiter((tr.voltage_v for tr in trains), float, n)
-        return track, rating, aux, volt
+        return [track, rating, aux, volt, track.tolist(), [tr.index for tr in trains]]
 
     def _tick(self, t: float, dt: float) -> None:
         trains = self.on_line
@@ -327,16 +328,17 @@ class DaySimulation:
             return
         self.ticks += 1
         supply = self.supply
-        if self._roster is None:
-            self._roster = self._roster_arrays(trains)
-        track, rating, aux, volt = self._roster
+        roster = self._roster
+        if roster is None:
+            roster = self._roster = self._roster_arrays(trains)
+        track, rating, aux, volt = roster[:4]
         caps = supply.precap_w(volt, rating, aux)
         step = self._step_train
         if caps is None:
             snaps = [step(tr, t, dt, None) for tr in trains]
         else:
             snaps = [step(tr, t, dt, None if c != c else c) for tr, c in zip(trains, caps.tolist())]
-        res = self._solve(trains, track, rating, aux, supply.can_restep, t, dt)
+        res, xs, ps = self._solve(trains, track, rating, aux, supply.can_restep, t, dt)
         # network coupling: trains the supply could not feed re-run the tick with less power
         for rounds_left in (2, 1, 0):
             if res.restep is None:
@@ -351,12 +353,12 @@ class DaySimulation:
                 tr.energy.update(snap[1])
                 tr.first_step_pending = snap[2]
                 step(tr, t, dt, cap[k])
-            res = self._solve(trains, track, rating, aux, rounds_left > 0, t, dt)
-        supply.finish_tick(sum(tr.tick_on_board_w for tr in trains))
-        volt = res.voltage_v
-        self._roster = (track, rating, aux, volt)
+            res, xs, ps = self._solve(trains, track, rating, aux, rounds_left > 0, t, dt)
+        supply.finish_tick()
+        volt = roster[3] = res.voltage_v
+        vs = volt.tolist()
         arrived = []
-        for tr, v in zip(trains, volt.tolist()):
+        for tr, v in zip(trains, vs):
             tr.voltage_v = v
             if tr.run is not None and tr.run.arrived and tr.arrived_event is not None \
                     and not tr.arrived_event.triggered:
@@ -364,35 +366,34 @@ class DaySimulation:
             tr.release_cleared_blocks()
         if self.opt.record_series:
             s = self._series
-            t_end = t + dt
-            for tr in trains:
-                s["time_s"].append(t_end)
-                s["train"].append(tr.index)
-                s["chainage_m"].append(tr.head_m)
-                s["speed_m_per_s"].append(tr.speed)
-                s["power_w"].append(tr.tick_power_w)
-                s["voltage_v"].append(tr.voltage_v)
-                s["track"].append(tr.track)
+            s["time_s"] += [t + dt] * len(trains)
+            s["train"] += roster[5]
+            s["chainage_m"] += xs
+            s["speed_m_per_s"] += [tr.speed for tr in trains]
+            s["power_w"] += ps
+            s["voltage_v"] += vs
+            s["track"] += roster[4]
         for tr in arrived:
             tr.arrived_event.succeed()
 
     def _solve(self, trains, track, rating, aux, may_restep: bool, t, dt):
         """Ask the supply for the tick; ``may_restep``: another round of re-steps is possible
-        (then the trains still running their segment may be asked to re-run the tick)."""
-        n = len(trains)
-        x = np.fromiter((tr.head_m for tr in trains), float, n)
-        p = np.fromiter((tr.tick_power_w for tr in trains), float, n)
-        restep_ok = (np.fromiter((tr.run is not None and not tr.run.arrived for tr in trains),
-                                 bool, n) if may_restep else None)
+        (then the trains still running their segment may be asked to re-run the tick).
+        Returns the supply's answer and the chainages [m] and powers [W] it was given."""
+        xs = [tr.head_m for tr in trains]
+        ps = [tr.tick_power_w for tr in trains]
+        restep_ok = (np.array([tr.run is not None and not tr.run.arrived for tr in trains])
+                     if may_restep else None)
         try:
-            return self.supply.solve_tick(track, x, p, rating, aux, restep_ok, t, dt)
+            res = self.supply.solve_tick(track, np.array(xs, float), np.array(ps, float), rating,
+                                         aux, restep_ok, t, dt)
         except ConvergenceError as e:
             raise ConvergenceError(f"{self.service_id} {e}") from None
+        return res, xs, ps
 
     def _step_train(self, tr: TrainOnLine, t: float, dt: float, cap: float | None):
         run = tr.run
         aux = tr.tp.auxiliary_power_w
-        tr.tick_on_board_w = 0.0
         if t < tr.on_line_since - 1e-9:          # joined the line during this interval
             tr.tick_power_w = 0.0
             return None
@@ -424,9 +425,9 @@ class DaySimulation:
         tr.energy["distance_m"] += run.s - s0
         tr.tick_power_w = (d_tr - d_rg) / dt + aux
         # regeneration the train uses itself: its auxiliaries and, in a tick that mixes braking
-        # and traction, its own traction; the network is offered the rest, max(0, -p)
+        # and traction, its own traction; the supply is offered the rest, max(0, -p) dt
         if d_rg > 0.0:
-            tr.tick_on_board_w = min(d_rg, d_tr + aux * dt) / dt
+            tr.energy["regen_on_board_j"] += min(d_rg, d_tr + aux * dt)
         return snap
 
     # ------------------------------------------------------------------ results
@@ -527,6 +528,8 @@ class DaySimulation:
             "supply": self.supply.name,
             "mechanical_balance_error": self.mech_residual_j / max(self.mech_scale_j, 1.0),
         }
+        # the kernel's regeneration used on board (per train and tick), for the supply's ledger
+        self.supply.finish_day(sum(tr.energy["regen_on_board_j"] for tr in by_id.values()))
         summary.update(self.supply.summary())
         series = {k: np.asarray(v) for k, v in self._series.items()}
         return DayResult(self.service_id, len(trip_rows), stop_rows, trip_rows, series, summary,

@@ -12,8 +12,11 @@ the simulation's order); the supply never sees a train object. Per tick:
    mask of trains whose tick must be re-run with that cap (only trains ``restep_ok`` allows;
    ``restep_ok=None``: no re-run is possible, e.g. in the last round); the simulation re-runs
    them and calls ``solve_tick`` again (three rounds at most);
-3. ``supply.finish_tick(on_board_w)`` books the last solve, with the regeneration the
-   braking trains used themselves [W] (computed by the simulation from the kernel).
+3. ``supply.finish_tick()`` books the last solve.
+
+At the end of the day ``supply.finish_day(on_board_j)`` hands over the regeneration the
+braking trains used themselves [J] (computed by the simulation from the kernel, per train
+and tick: see :mod:`power.ledger`), then ``summary()`` reports the day.
 
 Powers are tick averages at the shoe, auxiliaries included (``+`` drawn, ``-`` offered);
 ``rating_w`` is each train's full traction power plus auxiliaries (its current limiter acts
@@ -52,7 +55,9 @@ class Supply(Protocol):
                    rating_w: np.ndarray, aux_w: np.ndarray, restep_ok: np.ndarray | None,
                    t: float, dt: float) -> TickResult: ...
 
-    def finish_tick(self, on_board_w: float) -> None: ...
+    def finish_tick(self) -> None: ...
+
+    def finish_day(self, on_board_j: float) -> None: ...
 
     def summary(self) -> dict[str, Any]: ...
 
@@ -66,11 +71,13 @@ class IdealSupply:
     can_restep = False        # never asks a train to re-run its tick
 
     def __init__(self) -> None:
+        self._answers: dict[int, TickResult] = {}     # by number of trains (all nan)
         self.begin_day()
 
     def begin_day(self) -> None:
         self.led = EnergyLedger()
-        self._offered_w = 0.0
+        self._offered_w = 0.0       # this tick's [W]
+        self._offered_j = 0.0       # the day's [J] (booked in the ledger by finish_day)
         self._dt = 0.0
 
     def precap_w(self, voltage_v, rating_w, aux_w) -> None:
@@ -78,14 +85,22 @@ class IdealSupply:
 
     def solve_tick(self, track, chainage_m, power_w, rating_w, aux_w, restep_ok, t, dt) -> TickResult:
         # the regeneration offered: max(0, -p) summed (a few trains: plain Python is cheapest)
-        self._offered_w = -sum(p for p in power_w.tolist() if p < 0.0)
+        self._offered_w = -sum([p for p in power_w.tolist() if p < 0.0])
         self._dt = dt
-        nan = np.full(len(power_w), np.nan)
-        return TickResult(nan, nan, None)
+        n = len(power_w)
+        res = self._answers.get(n)
+        if res is None:
+            nan = np.full(n, np.nan)
+            nan.flags.writeable = False
+            res = self._answers[n] = TickResult(nan, nan, None)
+        return res
 
-    def finish_tick(self, on_board_w: float) -> None:
-        self.led.add_ideal(self._offered_w, self._dt)
-        self.led.add_on_board(on_board_w * self._dt)
+    def finish_tick(self) -> None:
+        self._offered_j += self._offered_w * self._dt
+
+    def finish_day(self, on_board_j: float) -> None:
+        self.led.add_ideal(self._offered_j)
+        self.led.add_on_board(on_board_j)
 
     def summary(self) -> dict[str, Any]:
         s = self.led.regen_summary()

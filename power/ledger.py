@@ -164,14 +164,11 @@ class EnergyLedger:
         self.ticks += 1
         self.duration_s += dt_s
 
-    def add_ideal(self, offered_w: float, dt_s: float) -> None:
-        """A tick of the ideal supply: everything offered [W] is taken (returned to it)."""
-        e = offered_w * dt_s
-        self.regen_offered_j += e
-        self.regen_accepted_j += e
-        self.regen_returned_j += e
-        self.ticks += 1
-        self.duration_s += dt_s
+    def add_ideal(self, offered_j: float) -> None:
+        """Regeneration offered to the ideal supply [J]: everything is taken (returned to it)."""
+        self.regen_offered_j += offered_j
+        self.regen_accepted_j += offered_j
+        self.regen_returned_j += offered_j
 
     def add_on_board(self, energy_j: float) -> None:
         """Regeneration the braking trains consumed themselves [J] (kernel side)."""

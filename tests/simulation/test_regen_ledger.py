@@ -74,8 +74,8 @@ def test_on_board_is_min_of_regen_and_own_demand():
         sup.begin_day()
         sup.solve_tick(np.zeros(1, np.int64), np.zeros(1), np.array([p]), np.ones(1),
                        np.array([aux]), None, 0.0, 1.0)
-        on_board = min(regen, traction + aux)
-        sup.finish_tick(on_board)
+        sup.finish_tick()
+        sup.finish_day(min(regen, traction + aux))
         s = sup.summary()
         assert (s["regen_used_on_board_kwh"] + s["regen_offered_kwh"]) * J_PER_KWH \
             == pytest.approx(regen, rel=1e-12)
