@@ -86,8 +86,10 @@ def main() -> int:
     k = int(np.argsort(its)[len(its) // 2])
     tr, x, p = snaps[k]
     pc, pd = net.wess_available(soc, 1.0)
-    args = (tr, x, p, p, x.shape[0], net.bus_x, net.slot_ia, net.slot_ib, net.slot_x0,
-            net.slot_sign, net.slot_inv_len, net.tracks, net.r_ohm_per_m, net.bus.y_cond,
+    n = x.shape[0]
+    args = (tr, x, p, p, np.full(n, np.inf), np.full(n, net.v_min), n, net.bus_x, net.slot_ia,
+            net.slot_ib, net.slot_x0, net.slot_sign, net.slot_inv_len, net.tracks,
+            net.r_own_per_m, net.r_common_per_m, net.bus.y_cond,
             net.sub_bus, net.bus.g, net.sub_e, net.sub_reversible, net.wess_bus,
             net.wess_v_discharge, net.wess_v_charge, pc, pd, net.v_max, net.v_cl, net.v_min,
             net.tol_v, net.tol_p, net.max_iter, net.max_outer, net._zb_all, net._v0b_all,

@@ -34,7 +34,7 @@ PRECAP = True                 # the limiter acts on the voltage measured last ti
 CURTAIL_TOL_W = 100.0         # re-step a train whose traction is cut by more than this [W]
 
 # the ledger's terms a run summary reports (power.ledger.EnergyLedger.summary), in order
-RUN_SUMMARY_KEYS = ("substation_energy_kwh", "substation_loss_kwh", "line_loss_kwh",
+RUN_SUMMARY_KEYS = ("substation_energy_kwh", "substation_loss_kwh", "line_loss_kwh", "feeder_loss_kwh",
                     "delivered_to_trains_kwh", "regen_offered_kwh", "regen_used_on_board_kwh",
                     "regen_reused_by_trains_kwh", "regen_to_wess_kwh",
                     "regen_returned_to_substations_kwh", "regen_burnt_kwh", "wess_charge_kwh",
@@ -90,25 +90,36 @@ class NetworkSupply:
         self.burn_track: list[int] = []
         self.burn_w: list[float] = []
 
-    def precap_w(self, voltage_v: np.ndarray, rating_w: np.ndarray,
-                 aux_w: np.ndarray) -> np.ndarray | None:
+    def precap_w(self, voltage_v: np.ndarray, rating_w: np.ndarray, aux_w: np.ndarray,
+                 max_current_a: np.ndarray | None = None,
+                 cutout_v: np.ndarray | None = None) -> np.ndarray | None:
         """Each train's current limiter acts on the line voltage it measured last tick: below
         the current-limit voltage its traction is capped at rating x f(V) - aux [W] (the
-        network's own law); if the voltage falls further in this tick, the re-step cuts more.
-        ``nan``: no cap (above the band, or not solved yet); None: no train is capped."""
+        network's own law, f falling to zero at the train's cutout), and at I_max x V - aux
+        where its line-current limit binds; if the voltage falls further in this tick, the
+        re-step cuts more. ``nan``: no cap (above the band, or not solved yet); None: no
+        train is capped."""
         if not PRECAP:
             return None
         net = self.net
-        if voltage_v is self._above_v:          # last tick's answer, every train above the band
+        if voltage_v is self._above_v:          # last tick's answer, no train limited
             return None
         low = voltage_v < net.v_cl              # nan compares False
+        ilim = None
+        if max_current_a is not None:
+            ilim = max_current_a * voltage_v < rating_w
+            low = low | ilim
         if not low.any():
             return None
-        f = np.maximum(0.0, (voltage_v - net.v_min) / (net.v_cl - net.v_min))
-        return np.where(low, np.maximum(0.0, rating_w * f - aux_w), np.nan)
+        vmin = net.v_min if cutout_v is None else np.where(np.isnan(cutout_v), net.v_min, cutout_v)
+        f = np.clip((voltage_v - vmin) / (net.v_cl - vmin), 0.0, 1.0)
+        cap = rating_w * f
+        if ilim is not None:
+            cap = np.minimum(cap, max_current_a * voltage_v)
+        return np.where(low, np.maximum(0.0, cap - aux_w), np.nan)
 
     def solve_tick(self, track, chainage_m, power_w, rating_w, aux_w, restep_ok,
-                   t: float, dt: float) -> TickResult:
+                   t: float, dt: float, max_current_a=None, cutout_v=None) -> TickResult:
         """Solve the network with the trains' tick powers; a train whose traction the network
         cuts by more than CURTAIL_TOL_W (and whose tick ``restep_ok`` allows to re-run; None:
         no re-run is possible) is to be re-run with its traction capped at what it was
@@ -116,7 +127,8 @@ class NetworkSupply:
         try:
             # each train's current limit acts on its rating (full traction + auxiliaries), so
             # a train asking for part power in the low-voltage band is not cut
-            snap = self.net.solve(track, chainage_m, power_w, self.soc, dt, rating_w=rating_w)
+            snap = self.net.solve(track, chainage_m, power_w, self.soc, dt, rating_w=rating_w,
+                                  max_current_a=max_current_a, cutout_v=cutout_v)
         except ConvergenceError as e:
             raise ConvergenceError(f"at {t:.0f} s: {e}") from None
         self.solves += 1
@@ -138,8 +150,10 @@ class NetworkSupply:
         snap, t, dt, p, volt = self._last
         # what the trains' own kernels drew (traction + aux: the positive requests)
         terms = self.led.add(snap, dt, drawn_w=float(p[p > 0].sum()))
-        # no train below the current-limit band: the next precap_w need not look (nan: none)
-        self._above_v = volt if not terms.min_train_voltage_v < self.net.v_cl else None
+        # no train below the current-limit band and none current-limited: the next precap_w
+        # need not look (nan: none)
+        self._above_v = (volt if not terms.min_train_voltage_v < self.net.v_cl
+                         and not terms.traction_curtailed_w > 0.0 else None)
         self.soc = snap.soc
         self.t_series.append(t)
         self.sub_series.append(snap.substation_power_w.astype(np.float32))

@@ -320,7 +320,10 @@ class DaySimulation:
         # the current limit acts on the rating: full traction + auxiliaries
         rating = np.fromiter((tr.tp.max_power_w + tr.tp.auxiliary_power_w for tr in trains), float, n)
         volt = np.fromiter((tr.voltage_v for tr in trains), float, n)
-        return [track, rating, aux, volt, track.tolist(), [tr.index for tr in trains]]
+        # the vehicles' electrical limits: line-current limit [A], low-voltage cutout [V]
+        limits = {"max_current_a": np.fromiter((tr.tp.max_line_current_a for tr in trains), float, n),
+                  "cutout_v": np.fromiter((tr.tp.low_voltage_cutout_v for tr in trains), float, n)}
+        return [track, rating, aux, volt, track.tolist(), [tr.index for tr in trains], limits]
 
     def _tick(self, t: float, dt: float) -> None:
         trains = self.on_line
@@ -332,13 +335,13 @@ class DaySimulation:
         if roster is None:
             roster = self._roster = self._roster_arrays(trains)
         track, rating, aux, volt = roster[:4]
-        caps = supply.precap_w(volt, rating, aux)
+        caps = supply.precap_w(volt, rating, aux, **roster[6])
         step = self._step_train
         if caps is None:
             snaps = [step(tr, t, dt, None) for tr in trains]
         else:
             snaps = [step(tr, t, dt, None if c != c else c) for tr, c in zip(trains, caps.tolist())]
-        res, xs, ps = self._solve(trains, track, rating, aux, supply.can_restep, t, dt)
+        res, xs, ps = self._solve(trains, track, rating, aux, supply.can_restep, t, dt, roster[6])
         # network coupling: trains the supply could not feed re-run the tick with less power
         for rounds_left in (2, 1, 0):
             if res.restep is None:
@@ -353,7 +356,7 @@ class DaySimulation:
                 tr.energy.update(snap[1])
                 tr.first_step_pending = snap[2]
                 step(tr, t, dt, cap[k])
-            res, xs, ps = self._solve(trains, track, rating, aux, rounds_left > 0, t, dt)
+            res, xs, ps = self._solve(trains, track, rating, aux, rounds_left > 0, t, dt, roster[6])
         supply.finish_tick()
         volt = roster[3] = res.voltage_v
         vs = volt.tolist()
@@ -376,7 +379,7 @@ class DaySimulation:
         for tr in arrived:
             tr.arrived_event.succeed()
 
-    def _solve(self, trains, track, rating, aux, may_restep: bool, t, dt):
+    def _solve(self, trains, track, rating, aux, may_restep: bool, t, dt, limits):
         """Ask the supply for the tick; ``may_restep``: another round of re-steps is possible
         (then the trains still running their segment may be asked to re-run the tick).
         Returns the supply's answer and the chainages [m] and powers [W] it was given."""
@@ -386,7 +389,7 @@ class DaySimulation:
                      if may_restep else None)
         try:
             res = self.supply.solve_tick(track, np.array(xs, float), np.array(ps, float), rating,
-                                         aux, restep_ok, t, dt)
+                                         aux, restep_ok, t, dt, **limits)
         except ConvergenceError as e:
             raise ConvergenceError(f"{self.service_id} {e}") from None
         return res, xs, ps

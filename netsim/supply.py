@@ -20,7 +20,10 @@ and tick: see :mod:`power.ledger`), then ``summary()`` reports the day.
 
 Powers are tick averages at the shoe, auxiliaries included (``+`` drawn, ``-`` offered);
 ``rating_w`` is each train's full traction power plus auxiliaries (its current limiter acts
-on it). The energy ledger behind ``summary()`` is :class:`power.ledger.EnergyLedger`.
+on it); the optional per-train ``max_current_a`` [A] (line-current limit, inf: none) and
+``cutout_v`` [V] (low-voltage cutout, nan: the supply's default) come from the vehicle file
+and are passed to ``precap_w`` and ``solve_tick`` as keywords. The energy ledger behind
+``summary()`` is :class:`power.ledger.EnergyLedger`.
 """
 
 from __future__ import annotations
@@ -49,11 +52,13 @@ class Supply(Protocol):
     def begin_day(self) -> None: ...
 
     def precap_w(self, voltage_v: np.ndarray, rating_w: np.ndarray,
-                 aux_w: np.ndarray) -> np.ndarray | None: ...
+                 aux_w: np.ndarray, max_current_a: np.ndarray | None = None,
+                 cutout_v: np.ndarray | None = None) -> np.ndarray | None: ...
 
     def solve_tick(self, track: np.ndarray, chainage_m: np.ndarray, power_w: np.ndarray,
                    rating_w: np.ndarray, aux_w: np.ndarray, restep_ok: np.ndarray | None,
-                   t: float, dt: float) -> TickResult: ...
+                   t: float, dt: float, max_current_a: np.ndarray | None = None,
+                   cutout_v: np.ndarray | None = None) -> TickResult: ...
 
     def finish_tick(self) -> None: ...
 
@@ -80,10 +85,11 @@ class IdealSupply:
         self._offered_j = 0.0       # the day's [J] (booked in the ledger by finish_day)
         self._dt = 0.0
 
-    def precap_w(self, voltage_v, rating_w, aux_w) -> None:
+    def precap_w(self, voltage_v, rating_w, aux_w, max_current_a=None, cutout_v=None) -> None:
         return None
 
-    def solve_tick(self, track, chainage_m, power_w, rating_w, aux_w, restep_ok, t, dt) -> TickResult:
+    def solve_tick(self, track, chainage_m, power_w, rating_w, aux_w, restep_ok, t, dt,
+                   max_current_a=None, cutout_v=None) -> TickResult:
         # the regeneration offered: max(0, -p) summed (a few trains: plain Python is cheapest)
         self._offered_w = -sum([p for p in power_w.tolist() if p < 0.0])
         self._dt = dt

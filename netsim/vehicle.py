@@ -115,6 +115,12 @@ class VehicleFile(Strict):
     adhesion: Annotated[Union[LinearAdhesion, ConstantAdhesion], Field(discriminator="model")]
     resistance: Annotated[Union[DavisResistance, ModifiedDavisResistance], Field(discriminator="model")]
     auxiliary_power_w: NonNegFloat = 0.0
+    # the train's electrical limits at the shoe (power/ applies them in the network solve)
+    max_line_current_a: PositiveFloat | None = Field(
+        default=None, description="line-current limit [A]: traction power <= I_max x line voltage")
+    low_voltage_cutout_v: PositiveFloat | None = Field(
+        default=None, description="line voltage [V] at which traction power reaches zero "
+                                  "(default: the network's min_voltage_v)")
 
     @model_validator(mode="after")
     def _loads(self):
@@ -159,6 +165,8 @@ class TrainParams:
     davis_c: float
     wind_along_m_per_s: float
     auxiliary_power_w: float
+    max_line_current_a: float = math.inf       # line-current limit [A] (inf: none)
+    low_voltage_cutout_v: float = math.nan     # traction zero at this voltage [V] (nan: network's)
 
     @property
     def effective_mass_kg(self) -> float:
@@ -221,4 +229,6 @@ def train_params(veh: VehicleFile, load: str = "peak", *, file: str | Path | Non
         mu0=mu0, mu_slope=slope, mu_min=mu_min,
         davis_a_n=a, davis_b=b, davis_c=c, wind_along_m_per_s=wind,
         auxiliary_power_w=veh.auxiliary_power_w,
+        max_line_current_a=veh.max_line_current_a or math.inf,
+        low_voltage_cutout_v=veh.low_voltage_cutout_v or math.nan,
     )

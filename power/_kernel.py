@@ -124,7 +124,7 @@ def _bus(y_cond, sub_bus, g, e, conducting):
 
 
 @njit(cache=True)
-def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di, r):
+def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r):
     n = x.shape[0]
     for k in range(n):
         s = st[k]
@@ -138,8 +138,9 @@ def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di
             vs = vk if vk > V_FLOOR else V_FLOOR
             dp = 0.0
             if kind[k] == 0:
-                # traction: current limit caps the power at rating x f (rating in phi)
-                f = (vk - vmin) * inv_dv
+                # traction: current limit caps the power at rating x f (rating in phi),
+                # f falling to zero at the train's cutout vmin[k]
+                f = (vk - vmin[k]) * inv_dv[k]
                 if f <= 0.0:
                     pk = 0.0
                 elif f >= 1.0:
@@ -148,9 +149,14 @@ def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di
                     cap = phi[k] * f
                     if cap < preq[k]:
                         pk = cap
-                        dp = phi[k] * inv_dv
+                        dp = phi[k] * inv_dv[k]
                     else:
                         pk = preq[k]
+                # the train's line-current limit: p <= I_max V (I = I_max, dI/dV = 0)
+                pi = imax[k] * vs
+                if pi < pk:
+                    pk = pi
+                    dp = imax[k] if vk > V_FLOOR else 0.0
             else:
                 pk = plo[k] if s == 0 else (0.0 if s == 2 else phi[k])
             i[k] = pk / vs
@@ -167,9 +173,10 @@ def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di
 
 
 @njit(cache=True)
-def solve_kernel(track, xpos, preq_in, prate_in, ntr, bus_x, slot_ia, slot_ib, slot_x0, slot_sign,
-                 slot_inv_len, tracks, r_per_m, y_cond, sub_bus, g, e, reversible, wess_bus,
-                 wess_vd, wess_vc, pc, pd, vmax, vcl, vmin, tol_v, tol_p, max_iter, max_outer,
+def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, slot_ia, slot_ib,
+                 slot_x0, slot_sign, slot_inv_len, tracks, r_own, r_common, y_cond, sub_bus, g,
+                 e, reversible, wess_bus, wess_vd, wess_vc, pc, pd, vmax, vcl, vmin_net, tol_v,
+                 tol_p, max_iter, max_outer,
                  zb_all, v0b_all, line_start, line_end, island_lo, island_hi):
     """Returns (status, v, i, st, vbus, isub, conducting, iterations, elem, resid).
 
@@ -200,6 +207,8 @@ def solve_kernel(track, xpos, preq_in, prate_in, ntr, bus_x, slot_ia, slot_ib, s
     vb = np.empty(n)
     plo = np.zeros(n)
     phi = np.zeros(n)
+    vmin = np.full(n, vmin_net)          # per element: traction power zero here [V]
+    imax = np.full(n, np.inf)            # per element: line-current limit [A]
     for k in range(ntr):
         s = np.searchsorted(bus_x, xpos[k], side="right")
         ia[k] = slot_ia[s]
@@ -216,6 +225,8 @@ def solve_kernel(track, xpos, preq_in, prate_in, ntr, bus_x, slot_ia, slot_ib, s
         else:
             preq[k] = preq_in[k]
             phi[k] = prate_in[k] if prate_in[k] > preq_in[k] else preq_in[k]
+            vmin[k] = vcut_in[k]
+            imax[k] = imax_in[k]
             va[k] = -np.inf
         vb[k] = np.inf
     for q in range(nw):
@@ -232,14 +243,19 @@ def solve_kernel(track, xpos, preq_in, prate_in, ntr, bus_x, slot_ia, slot_ib, s
         phi[k] = pc[q]
         va[k] = wess_vd[q] if pd[q] > 0.0 else -np.inf
         vb[k] = wess_vc[q] if pc[q] > 0.0 else np.inf
-    inv_dv = 1.0 / (vcl - vmin)
+    inv_dv = np.empty(n)
+    for k in range(n):
+        inv_dv[k] = 1.0 / (vcl - vmin[k])
     zloc = np.zeros((n, n))
     for a in range(ntr):
         for b in range(ntr):
-            if seg[a] == seg[b]:
+            # own conductor of the same track's chain; the cross-bonded return (r_common)
+            # is shared by every track's chain of the same slot
+            if seg[a] // tracks == seg[b] // tracks:
                 umin = u[a] if u[a] < u[b] else u[b]
                 umax = u[a] if u[a] > u[b] else u[b]
-                zloc[a, b] = r_per_m * umin * (1.0 - umax * invl[a])
+                gg = umin * (1.0 - umax * invl[a])
+                zloc[a, b] = (r_own + r_common) * gg if seg[a] == seg[b] else r_common * gg
     conducting = np.ones(ns, np.bool_)
     seen = np.zeros((max_outer + 1, ns), np.bool_)
     nseen = 0
@@ -312,7 +328,7 @@ def solve_kernel(track, xpos, preq_in, prate_in, ntr, bus_x, slot_ia, slot_ib, s
         alt = island
         while True:
             status, its, vref, worst, resid = _newton(
-                z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, r, tol_v,
+                z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i, di, r, tol_v,
                 tol_p, max_iter, island, vref, iscale, give_up, island_lo, island_hi)
             if status != 0 and status != 3:
                 return (status, v, i, st, vbus, isub, conducting, total + its, worst, resid)
@@ -418,12 +434,12 @@ def _island_start(x, st, kind, plo, pc, wess_vc, ntr, vmax, by_wess):
 
 
 @njit(cache=True)
-def _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di, r, island,
+def _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r, island,
               vref, iscale):
     if island:
         for a in range(v0.shape[0]):
             v0[a] = vref
-    rn = _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di, r)
+    rn = _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r)
     s = 0.0
     if island:
         for a in range(i.shape[0]):
@@ -434,7 +450,7 @@ def _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di
 
 
 @njit(cache=True)
-def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, r, tol_v,
+def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i, di, r, tol_v,
             tol_p, max_iter, island, vref, iscale, give_up, island_lo, island_hi):
     """Newton with active sets on (1); in an island the extra unknown is V_ref and the
     extra equation is the island's KCL, sum(I) = 0.  Returns (status, its, vref, k, res);
@@ -449,7 +465,7 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
     it_ = np.empty(n)
     dit = np.empty(n)
     rt = np.empty(n)
-    rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i, di, r,
+    rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r,
                       island, vref, iscale)
     its = 0
     n_changes = 0
@@ -522,7 +538,7 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
             changed = True
         if changed:
             n_changes += 1
-            rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i,
+            rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i,
                               di, r, island, vref, iscale)
         if (not changed) and rn <= tol_v:
             return 0, its, vref, -1, 0.0
@@ -572,7 +588,7 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
                 xt[k] = xv
             if island:
                 vreft = vref - step * dx[n]
-            rnt, st_ = _residual(xt, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, vt,
+            rnt, st_ = _residual(xt, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, vt,
                                  it_, dit, rt, island, vreft, iscale)
             mt = 0.0
             for k in range(n):
@@ -610,7 +626,7 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
                     elif not (st[k] == 1 or st[k] == 3):
                         x[k] = vhold
                 vref = vhold
-                rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0,
+                rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0,
                                   z, v, i, di, r, island, vref, iscale)
                 n_changes = 0
                 continue
@@ -627,7 +643,7 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v, i, di, 
                 else:
                     st[k] = 2
             vref = island_lo
-            rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, v0, z, v, i,
+            rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i,
                               di, r, island, vref, iscale)
             if restarted and give_up >= 0:
                 return 3, its, vref, -1, 0.0
@@ -649,19 +665,24 @@ def _seen(seen, nseen, c):
 
 
 @njit(cache=True)
-def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d):
-    """The scalar ledger terms of a snapshot in one pass (see power.results.TERMS)."""
-    out = np.zeros(15)
+def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed):
+    """The scalar ledger terms of a snapshot in one pass (see power.results.ledger_terms)."""
+    out = np.zeros(16)
     sub_w = 0.0
     sub_loss = 0.0
+    feed = 0.0
     back = 0.0
     bus_w = 0.0
     for k in range(sub_e.shape[0]):
         vb = vbus[sub_bus[k]]
-        pk = sub_e[k] * isub[k]
+        ik = isub[k]
+        # from the supply: busbar power + rectifier loss + feeder loss (the lossless part of
+        # the regulation drops voltage without taking power)
+        pk = (vb + (r_loss[k] + r_feed[k]) * ik) * ik
         sub_w += pk
-        sub_loss += (sub_e[k] - vb) * isub[k]
-        bus_w += vb * isub[k]
+        sub_loss += r_loss[k] * ik * ik
+        feed += r_feed[k] * ik * ik
+        bus_w += vb * ik
         if pk < 0.0:
             back -= pk
     pts = 0.0
@@ -704,6 +725,7 @@ def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d):
     out[12] = back
     out[13] = vmin if n > 0 else np.nan
     out[14] = vmax if n > 0 else np.nan
+    out[15] = feed
     return out
 
 

@@ -18,21 +18,59 @@ SCHEMA_VERSION = 1
 
 
 class SubstationConfig(Strict):
-    """A rectifier substation: no-load voltage behind an equivalent source resistance."""
+    """A rectifier substation.
+
+    Regulation curve (DC side): ``V_out = E - R_s I`` with ``E = no_load_voltage_v`` and
+    ``R_s = source_resistance_ohm`` (the slope of the rectifier's regulation, AC supply and
+    transformer included). Losses: only ``loss_resistance_ohm`` (``R_loss <= R_s``) of it
+    dissipates, ``R_loss I^2``; the rest of the regulation (a diode rectifier's
+    commutation reactance) drops voltage without losing energy. ``None``: all of ``R_s``
+    is loss (the older model). ``feeder_resistance_ohm``: the cable between the
+    rectifier and its busbar (positive and negative feeders together), in series.
+    """
 
     name: str = Field(min_length=1)
     chainage_m: float
     no_load_voltage_v: float = Field(gt=0)
     source_resistance_ohm: float = Field(gt=0)
+    loss_resistance_ohm: float | None = Field(default=None, ge=0)
+    feeder_resistance_ohm: float = Field(default=0.0, ge=0)
     # a diode rectifier cannot take power back; a reversible (inverting) one can
     reversible: bool = False
 
+    @model_validator(mode="after")
+    def _loss_within_regulation(self) -> "SubstationConfig":
+        if self.loss_resistance_ohm is not None and \
+                self.loss_resistance_ohm > self.source_resistance_ohm:
+            raise ValueError(f"loss_resistance_ohm ({self.loss_resistance_ohm}) cannot exceed "
+                             f"source_resistance_ohm ({self.source_resistance_ohm}): the loss "
+                             "is part of the regulation")
+        return self
+
+    @property
+    def loss_ohm(self) -> float:
+        """The dissipating part of the source resistance [Ohm]."""
+        return self.source_resistance_ohm if self.loss_resistance_ohm is None \
+            else self.loss_resistance_ohm
+
+
+class TphConfig(Strict):
+    """A track-paralleling hut: the conductor rails of all tracks (and their returns) tied
+    together at ``chainage_m``, with no source."""
+
+    name: str = Field(min_length=1)
+    chainage_m: float
+
 
 class ConductorConfig(Strict):
-    """Resistances per km of ONE track: its conductor (third) rail and its return (running) rails."""
+    """Resistances per km of ONE track: its conductor (third) rail and its return (running)
+    rails. ``return_cross_bonded``: the running rails of all tracks are bonded together
+    along the line (one common return of ``return_ohm_per_km / tracks``); false: each
+    track's return carries only its own trains' current (joined only at busbars)."""
 
     third_rail_ohm_per_km: float = Field(gt=0)
     return_ohm_per_km: float = Field(ge=0)
+    return_cross_bonded: bool = False
 
 
 class TrainLimitsConfig(Strict):
@@ -92,6 +130,7 @@ class NetworkConfig(Strict):
     conductors: ConductorConfig
     train_limits: TrainLimitsConfig
     wess: list[WessConfig] = Field(default_factory=list)
+    track_paralleling_huts: list[TphConfig] = Field(default_factory=list)
 
     @field_validator("substations")
     @classmethod
@@ -112,6 +151,10 @@ class NetworkConfig(Strict):
             if not self.line_start_m <= s.chainage_m <= self.line_end_m:
                 raise ValueError(f"substations[{k}].chainage_m ({s.chainage_m}) is outside the "
                                  f"line [{self.line_start_m}, {self.line_end_m}]")
+        for k, h in enumerate(self.track_paralleling_huts):
+            if not self.line_start_m <= h.chainage_m <= self.line_end_m:
+                raise ValueError(f"track_paralleling_huts[{k}].chainage_m ({h.chainage_m}) is "
+                                 f"outside the line [{self.line_start_m}, {self.line_end_m}]")
         _check_wess(self.wess, self)
         return self
 

@@ -45,8 +45,8 @@ class LedgerTerms(NamedTuple):
     """The scalar terms of one solved snapshot [W] (voltages [V]); the field order is the
     index of ``power.results.ledger_terms`` and of the compiled ``power._kernel.ledger_terms``."""
 
-    substation_w: float            # sum of E I (source losses included)
-    substation_loss_w: float       # sum of (E - V_bus) I
+    substation_w: float            # from the supply: sum of V_bus I + (R_loss + R_feed) I^2
+    substation_loss_w: float       # rectifier loss: sum of R_loss I^2
     traction_requested_w: float    # positive requests (traction + auxiliaries)
     traction_w: float              # traction (+ auxiliaries) delivered
     traction_curtailed_w: float    # requested but not delivered (low voltage)
@@ -60,6 +60,7 @@ class LedgerTerms(NamedTuple):
     substation_returned_w: float   # power returned through reversible substations
     min_train_voltage_v: float     # nan without trains
     max_train_voltage_v: float
+    feeder_loss_w: float = 0.0     # feeder cables: sum of R_feed I^2
 
     @classmethod
     def from_array(cls, a: np.ndarray) -> "LedgerTerms":
@@ -82,7 +83,8 @@ class LedgerTerms(NamedTuple):
     def balance_error_w(self) -> float:
         """Sources - sinks of the snapshot's power balance [W] (Tellegen; ~0)."""
         return ((self.substation_w + self.wess_discharge_w + self.regen_accepted_w)
-                - (self.traction_w + self.line_loss_w + self.substation_loss_w + self.wess_charge_w))
+                - (self.traction_w + self.line_loss_w + self.substation_loss_w
+                   + self.feeder_loss_w + self.wess_charge_w))
 
     def as_dict(self) -> dict[str, float]:
         """The snapshot's ledger [W] (``Snapshot.ledger()``, ``netsim powerflow``)."""
@@ -99,6 +101,7 @@ class LedgerTerms(NamedTuple):
             "regen_returned_w": self.regen_returned_w,
             "regen_burnt_w": self.regen_burnt_w,
             "line_loss_w": self.line_loss_w,
+            "feeder_loss_w": self.feeder_loss_w,
             "wess_charge_w": self.wess_charge_w,
             "wess_discharge_w": self.wess_discharge_w,
             "wess_loss_w": self.wess_loss_w,
@@ -113,6 +116,7 @@ class EnergyLedger:
     substation_j: float = 0.0
     substation_loss_j: float = 0.0
     line_loss_j: float = 0.0
+    feeder_loss_j: float = 0.0
     traction_requested_j: float = 0.0
     delivered_j: float = 0.0            # traction + auxiliaries delivered to the trains
     traction_curtailed_j: float = 0.0
@@ -145,6 +149,7 @@ class EnergyLedger:
         self.substation_j += t.substation_w * dt_s
         self.substation_loss_j += t.substation_loss_w * dt_s
         self.line_loss_j += t.line_loss_w * dt_s
+        self.feeder_loss_j += t.feeder_loss_w * dt_s
         self.traction_requested_j += t.traction_requested_w * dt_s
         self.delivered_j += t.traction_w * dt_s
         self.traction_curtailed_j += t.traction_curtailed_w * dt_s
@@ -181,7 +186,8 @@ class EnergyLedger:
     def network_balance_error(self) -> float:
         """(sources - sinks) / sources of the network's energy balance (Tellegen)."""
         src = self.substation_j + self.wess_discharge_j + self.regen_accepted_j
-        sink = self.delivered_j + self.line_loss_j + self.substation_loss_j + self.wess_charge_j
+        sink = (self.delivered_j + self.line_loss_j + self.substation_loss_j + self.feeder_loss_j
+                + self.wess_charge_j)
         return (src - sink) / max(src, 1.0)
 
     def train_network_mismatch(self) -> float:
@@ -212,6 +218,7 @@ class EnergyLedger:
             "substation_energy_kwh": self.substation_j * k,
             "substation_loss_kwh": self.substation_loss_j * k,
             "line_loss_kwh": self.line_loss_j * k,
+            "feeder_loss_kwh": self.feeder_loss_j * k,
             "delivered_to_trains_kwh": self.delivered_j * k,
             "traction_requested_kwh": self.traction_requested_j * k,
             "traction_curtailed_kwh": self.traction_curtailed_j * k,

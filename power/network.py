@@ -32,12 +32,16 @@ _EMPTY_F = np.zeros(0)
 class Network:
     """A DC traction network as arrays, ready to be solved every tick.
 
-    Attributes (SI): ``bus_x`` [m] busbar chainages (substations and WESS sites, where all
-    tracks are paralleled); ``sub_*`` per substation (``sub_e`` [V], ``sub_r`` [Ohm],
-    ``sub_reversible``); ``wess_*`` per WESS (``wess_energy_j`` [J], ``wess_pmax_w`` [W],
-    ``wess_eta_c``, ``wess_eta_d``, SoC window, thresholds [V]); ``r_ohm_per_m``: loop
-    resistance (conductor + return) of one track; ``v_max``, ``v_cl``, ``v_min`` [V]:
-    the train limits.
+    Attributes (SI): ``bus_x`` [m] busbar chainages (substations, WESS sites and
+    track-paralleling huts, where all tracks are paralleled); ``sub_*`` per substation
+    (``sub_e`` [V], ``sub_r`` [Ohm] the regulation slope, ``sub_r_loss`` [Ohm] its
+    dissipating part, ``sub_r_feed`` [Ohm] the feeder cable, ``sub_reversible``); ``wess_*``
+    per WESS (``wess_energy_j`` [J], ``wess_pmax_w`` [W], ``wess_eta_c``, ``wess_eta_d``,
+    SoC window, thresholds [V]); ``r_ohm_per_m``: loop resistance (conductor + return) of
+    one track; ``r_own_per_m`` and ``r_common_per_m``: the part of it only the track's own
+    trains load and the part every track's trains share (the cross-bonded return,
+    ``return / tracks``; 0 without cross-bonding); ``v_max``, ``v_cl``, ``v_min`` [V]: the
+    train limits.
     """
 
     def __init__(self, cfg: NetworkConfig, *, tol_v: float = 1e-8, max_iter: int = 200,
@@ -57,8 +61,17 @@ class Network:
             raise ValueError("backend 'numba' requested but numba is not available")
         self.backend = "numpy" if backend == "numpy" or solve_kernel is None else "numba"
         # conductor (third rail) + return (running rails) of one track, in series [Ohm/m]
-        self.r_ohm_per_m = (cfg.conductors.third_rail_ohm_per_km
-                            + cfg.conductors.return_ohm_per_km) / 1000.0
+        cond = cfg.conductors
+        self.r_ohm_per_m = (cond.third_rail_ohm_per_km + cond.return_ohm_per_km) / 1000.0
+        # busbar to busbar the loop is the same either way (tracks in parallel: third rails
+        # r3/T, returns rr/T); inside a chain the cross-bonded return couples the tracks
+        self.cross_bonded = bool(cond.return_cross_bonded) and self.tracks > 1
+        if self.cross_bonded:
+            self.r_own_per_m = cond.third_rail_ohm_per_km / 1000.0
+            self.r_common_per_m = cond.return_ohm_per_km / 1000.0 / self.tracks
+        else:
+            self.r_own_per_m = self.r_ohm_per_m
+            self.r_common_per_m = 0.0
         lim = cfg.train_limits
         self.v_max, self.v_cl, self.v_min = lim.max_voltage_v, lim.current_limit_start_v, \
             lim.min_voltage_v
@@ -68,6 +81,8 @@ class Network:
         self.sub_x = np.array([s.chainage_m for s in subs], float)
         self.sub_e = np.array([s.no_load_voltage_v for s in subs], float)
         self.sub_r = np.array([s.source_resistance_ohm for s in subs], float)
+        self.sub_r_loss = np.array([s.loss_ohm for s in subs], float)
+        self.sub_r_feed = np.array([s.feeder_resistance_ohm for s in subs], float)
         self.sub_reversible = np.array([s.reversible for s in subs], bool)
 
         w = cfg.wess
@@ -83,8 +98,12 @@ class Network:
         self.wess_v_charge = np.array([x.charge_threshold_v for x in w], float)
         self.wess_v_discharge = np.array([x.discharge_threshold_v for x in w], float)
 
-        # busbars: every substation and WESS site (sites closer than 1 mm are one busbar)
-        xs = np.concatenate([self.sub_x, self.wess_x])
+        self.tph_names = [h.name for h in cfg.track_paralleling_huts]
+        self.tph_x = np.array([h.chainage_m for h in cfg.track_paralleling_huts], float)
+
+        # busbars: every substation, WESS site and track-paralleling hut (sites closer than
+        # 1 mm are one busbar)
+        xs = np.concatenate([self.sub_x, self.wess_x, self.tph_x])
         order = np.sort(xs)
         keep = np.concatenate([[True], np.diff(order) > 1e-3])
         self.bus_x = order[keep]
@@ -102,7 +121,8 @@ class Network:
             y[k + 1, k + 1] += gk
             y[k, k + 1] -= gk
             y[k + 1, k] -= gk
-        self.bus = BusSystem(y, self.sub_bus, 1.0 / self.sub_r, self.sub_e)
+        # the source conductance seen at the busbar: regulation slope + feeder in series
+        self.bus = BusSystem(y, self.sub_bus, 1.0 / (self.sub_r + self.sub_r_feed), self.sub_e)
         self._all_on = np.ones(len(subs), bool)
         zb_all, v0b_all, _, _ = self.bus.get(self._all_on)
         self._zb_all = np.ascontiguousarray(zb_all)
@@ -148,8 +168,11 @@ class Network:
         same = seg[:, None] == seg[None, :]
         umin = np.minimum(u[:, None], u[None, :])
         umax = np.maximum(u[:, None], u[None, :])
-        zloc = (self.r_ohm_per_m * umin) * (1.0 - umax * self.slot_inv_len[s][:, None])
-        zloc *= same
+        g = umin * (1.0 - umax * self.slot_inv_len[s][:, None])
+        # own conductor of the same track's chain, plus the common return of the slot
+        zloc = (self.r_own_per_m * g) * same
+        if self.r_common_per_m:
+            zloc += (self.r_common_per_m * g) * (s[:, None] == s[None, :])
         return w, zloc
 
     # ------------------------------------------------------------------ state
@@ -176,7 +199,8 @@ class Network:
         return self._solve(_EMPTY_I, _EMPTY_F, _EMPTY_F, soc, 1.0, np.zeros(nw), np.zeros(nw))
 
     def solve(self, track, chainage_m, power_w, state: np.ndarray | None = None,
-              dt_s: float = 1.0, rating_w=None) -> Snapshot:
+              dt_s: float = 1.0, rating_w=None, max_current_a=None,
+              cutout_v=None) -> Snapshot:
         """Solve one snapshot.
 
         Parameters
@@ -191,6 +215,12 @@ class Network:
                                       full power, auxiliaries included); below the current-
                                       limit voltage a train gets min(request, rating x f(V)).
                                       None: the request itself (the cap scales the request)
+        max_current_a : float array (n,) line-current limit of each train [A] (inf: none;
+                                      None: no train has one): traction p <= I_max V
+        cutout_v : float array (n,)   low-voltage cutout of each train [V], where its
+                                      traction power reaches zero (None or nan: the
+                                      network's ``min_voltage_v``); must be below
+                                      ``current_limit_start_v``
 
         Returns a :class:`~power.results.Snapshot`; raises
         :class:`~netsim.foundation.errors.ConvergenceError` (with a diagnosis) if it cannot converge.
@@ -215,6 +245,15 @@ class Network:
             if rate.shape != p.shape:
                 raise ValueError("rating_w must have the shape of power_w")
             rate = np.maximum(rate, p)
+        imax = np.full(n, np.inf) if max_current_a is None else \
+            np.array(max_current_a, dtype=float)
+        vcut = np.full(n, self.v_min) if cutout_v is None else \
+            np.where(np.isnan(cutout_v), self.v_min, np.asarray(cutout_v, dtype=float))
+        if imax.shape != p.shape or vcut.shape != p.shape:
+            raise ValueError("max_current_a and cutout_v must have the shape of power_w")
+        if n and not ((imax > 0).all() and (vcut >= 0).all() and (vcut < self.v_cl).all()):
+            raise ValueError("max_current_a must be > 0 and cutout_v in [0, "
+                             f"current_limit_start_v = {self.v_cl}) V")
         if self.n_wess:
             if self.backend == "numba":
                 pc, pd = wess_limits(soc, float(dt_s), self.wess_soc_min, self.wess_soc_max,
@@ -235,7 +274,7 @@ class Network:
             if (track.min() < 0 or track.max() >= self.tracks or x.min() < self.line_start_m
                     or x.max() > self.line_end_m or not np.isfinite(p).all()):
                 raise ValueError(self._bad_input(track, x, p))
-        return self._solve(track, x, p, soc, dt_s, pc, pd, rate)
+        return self._solve(track, x, p, soc, dt_s, pc, pd, rate, imax, vcut)
 
     def _bad_input(self, track, x, p) -> str:
         for k in range(x.shape[0]):
@@ -248,17 +287,22 @@ class Network:
                 return f"train {k}: power_w {p[k]} is not finite"
         return "bad input"
 
-    def _solve(self, track, x, p, soc, dt_s, pc, pd, rate=None) -> Snapshot:
+    def _solve(self, track, x, p, soc, dt_s, pc, pd, rate=None, imax=None, vcut=None) -> Snapshot:
         if rate is None:
             rate = p
+        if imax is None:
+            imax = np.full(x.shape[0], np.inf)
+        if vcut is None:
+            vcut = np.full(x.shape[0], self.v_min)
         if self.backend == "numba":
-            return self._solve_compiled(track, x, p, soc, dt_s, pc, pd, rate)
-        return self._solve_numpy(track, x, p, soc, dt_s, pc, pd, rate)
+            return self._solve_compiled(track, x, p, soc, dt_s, pc, pd, rate, imax, vcut)
+        return self._solve_numpy(track, x, p, soc, dt_s, pc, pd, rate, imax, vcut)
 
-    def _solve_compiled(self, track, x, p, soc, dt_s, pc, pd, rate) -> Snapshot:
+    def _solve_compiled(self, track, x, p, soc, dt_s, pc, pd, rate, imax, vcut) -> Snapshot:
         (status, v, i, st, vbus, isub, conducting, its, elem, resid) = solve_kernel(
-            track, x, p, rate, x.shape[0], self.bus_x, self.slot_ia, self.slot_ib, self.slot_x0,
-            self.slot_sign, self.slot_inv_len, self.tracks, self.r_ohm_per_m,
+            track, x, p, rate, imax, vcut, x.shape[0], self.bus_x, self.slot_ia, self.slot_ib,
+            self.slot_x0, self.slot_sign, self.slot_inv_len, self.tracks, self.r_own_per_m,
+            self.r_common_per_m,
             self.bus.y_cond, self.sub_bus, self.bus.g, self.sub_e, self.sub_reversible,
             self.wess_bus, self.wess_v_discharge, self.wess_v_charge, pc, pd, self.v_max,
             self.v_cl, self.v_min, self.tol_v, self.tol_p, self.max_iter, self.max_outer,
@@ -289,7 +333,7 @@ class Network:
             raise self._diagnosed(err, track, x, p)
         return Snapshot(self, track, x, p, v, i, st, vbus, isub, conducting, soc, dt_s, its)
 
-    def _solve_numpy(self, track, x, p, soc, dt_s, pc, pd, rate) -> Snapshot:
+    def _solve_numpy(self, track, x, p, soc, dt_s, pc, pd, rate, imax, vcut) -> Snapshot:
         n, nw = x.shape[0], self.n_wess
         if n:
             w_tr, zloc = self._point_matrices(track, x)
@@ -305,8 +349,10 @@ class Network:
         p_lo = np.concatenate([np.where(regen, p, 0.0), -pd])
         p_hi = np.concatenate([np.zeros(n), pc])
         p_rate = np.concatenate([np.where(regen, 0.0, rate), np.zeros(nw)])
-        el, va, vb = element_tables(trac, p_req, self.v_min, self.v_cl, va, vb, p_lo, p_hi,
-                                    self.tol_v, self.tol_p, p_rate)
+        vmin = np.concatenate([vcut, np.full(nw, self.v_min)])
+        i_max = np.concatenate([np.where(regen, np.inf, imax), np.full(nw, np.inf)])
+        el, va, vb = element_tables(trac, p_req, vmin, self.v_cl, va, vb, p_lo, p_hi,
+                                    self.tol_v, self.tol_p, p_rate, i_max)
 
         conducting = self._all_on
         seen = set()

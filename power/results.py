@@ -6,16 +6,19 @@ Sign conventions (all powers in W, at the network side of each element):
   (after current limiting), - regeneration actually accepted by the network.
 * ``burnt_w`` >= 0: regeneration offered but not accepted (dissipated on board).
 * ``curtailed_w`` >= 0: traction requested but not delivered (low voltage).
-* substation ``power_w`` = E I: power taken from the supply behind the source
-  resistance (negative only for a reversible substation returning power);
-  ``loss_w`` = (E - V_bus) I: its source-resistance loss; ``busbar_power_w`` = V_bus I.
+* substation ``power_w`` = V_bus I + (R_loss + R_feed) I^2: power taken from the supply
+  (negative only for a reversible substation returning power); the busbar sits at
+  V_bus = E - (R_s + R_feed) I (the regulation curve and the feeder), and only R_loss <= R_s
+  of the regulation dissipates (with R_loss = R_s, power_w = E I);
+  ``loss_w`` = R_loss I^2: the rectifier loss; ``feeder_loss_w`` = R_feed I^2;
+  ``busbar_power_w`` = V_bus I.
 * WESS ``power_w``: + charging (taken from the network), - discharging (given to it);
   ``loss_w`` >= 0: conversion loss inside the WESS.
 
 Power balance of every snapshot (Tellegen's theorem on the linear network):
 
     sum(substation power) + WESS discharge + regen accepted
-        = traction granted + line loss + substation loss + WESS charge
+        = traction granted + line loss + substation loss + feeder loss + WESS charge
 """
 
 from __future__ import annotations
@@ -33,20 +36,22 @@ except ImportError:  # pragma: no cover - numba missing
     _ledger_kernel = _wess_update = None
 
 
-def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d) -> np.ndarray:
+def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r_loss,
+                 r_feed) -> np.ndarray:
     """The scalar ledger terms (numpy reference of ``power._kernel.ledger_terms``).
 
     The index is the field order of :class:`power.ledger.LedgerTerms` (use
     ``Snapshot.terms()`` for the named terms). Powers in W, voltages in V.
     """
     vb = vbus[sub_bus]
-    psub = sub_e * isub
+    psub = (vb + (r_loss + r_feed) * isub) * isub
     p = v * i
     pt, rq = p[:n], req
     pw = p[n:]
-    out = np.zeros(15)
+    out = np.zeros(16)
     out[0] = psub.sum()
-    out[1] = ((sub_e - vb) * isub).sum()
+    out[1] = (r_loss * isub * isub).sum()
+    out[15] = (r_feed * isub * isub).sum()
     out[2] = rq[rq > 0].sum()
     out[3] = pt[pt > 0].sum()
     out[4] = np.maximum(rq - pt, 0.0)[rq > 0].sum()
@@ -151,8 +156,9 @@ class Snapshot:
 
     @property
     def substation_power_w(self) -> np.ndarray:
-        """E I per substation [W] (power from the supply)."""
-        return self.net.sub_e * self.substation_current_a
+        """Power from the supply per substation [W]: V_bus I + (R_loss + R_feed) I^2."""
+        i = self.substation_current_a
+        return (self.substation_voltage_v + (self.net.sub_r_loss + self.net.sub_r_feed) * i) * i
 
     @property
     def substation_busbar_power_w(self) -> np.ndarray:
@@ -160,8 +166,20 @@ class Snapshot:
 
     @property
     def substation_loss_w(self) -> np.ndarray:
-        """(E - V_bus) I per substation [W] >= 0: source-resistance loss."""
-        return (self.net.sub_e - self.substation_voltage_v) * self.substation_current_a
+        """R_loss I^2 per substation [W] >= 0: the rectifier's dissipated loss."""
+        i = self.substation_current_a
+        return self.net.sub_r_loss * i * i
+
+    @property
+    def feeder_loss_w(self) -> np.ndarray:
+        """R_feed I^2 per substation [W] >= 0: loss in its feeder cable."""
+        i = self.substation_current_a
+        return self.net.sub_r_feed * i * i
+
+    @property
+    def rectifier_voltage_v(self) -> np.ndarray:
+        """Rectifier output per substation [V]: E - R_s I (its regulation curve)."""
+        return self.net.sub_e - self.net.sub_r * self.substation_current_a
 
     # ---------------------------------------------------------------- WESS
     @property
@@ -220,7 +238,7 @@ class Snapshot:
             net = self.net
             args = (self.requested_w, self.voltage_v, self.current_a, self.n_trains, net.sub_e,
                     self.substation_current_a, self.bus_voltage_v, net.sub_bus, net.wess_eta_c,
-                    net.wess_eta_d)
+                    net.wess_eta_d, net.sub_r_loss, net.sub_r_feed)
             t = _ledger_kernel(*args) if (_ledger_kernel is not None
                                           and net.backend == "numba") else ledger_terms(*args)
             c["terms"] = t
@@ -238,6 +256,10 @@ class Snapshot:
     def line_loss_w(self) -> float:
         """Conductor + return losses [W]: sum(V_bus I_sub) - sum(V_i I_i) (Tellegen)."""
         return self.terms().line_loss_w
+
+    @property
+    def feeder_loss_total_w(self) -> float:
+        return self.terms().feeder_loss_w
 
     @property
     def traction_w(self) -> float:
@@ -352,6 +374,7 @@ class Snapshot:
             "substations": {
                 name: {"power_w": float(self.substation_power_w[k]),
                        "loss_w": float(self.substation_loss_w[k]),
+                       "feeder_loss_w": float(self.feeder_loss_w[k]),
                        "current_a": float(self.substation_current_a[k]),
                        "busbar_voltage_v": float(self.substation_voltage_v[k]),
                        "conducting": bool(self.substation_conducting[k])}

@@ -24,8 +24,9 @@ zero otherwise.  ``Z_B`` is cached per rectifier conduction pattern.
 
 Non-linear elements (outer loop)
 --------------------------------
-* traction train: ``p(V) = P s(V)``, ``s = clip((V - V_min)/(V_cl - V_min), 0, 1)``;
-  current ``I = p/V``.
+* traction train: ``p(V) = min(P, P_rate s(V), I_max V)``,
+  ``s = clip((V - V_min)/(V_cl - V_min), 0, 1)`` (``V_min``: the train's cutout, ``I_max``
+  its line-current limit); current ``I = p/V``.
 * clamp-type element (regenerating train, WESS): a monotone power-voltage characteristic
   made of constant-power pieces joined by vertical pieces (voltage clamps)::
 
@@ -156,7 +157,8 @@ class BusSystem:
         return out
 
 
-def evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, v0, z, p_rate=None):
+def evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, v0, z, p_rate=None,
+             i_max=None):
     """Element voltages, currents, their derivatives and the residual of (1).
 
     Clamped elements: ``V = V_clamp + r_d I`` (``CLAMP_DROOP_OHM``).
@@ -177,6 +179,12 @@ def evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, v0, z
     limited = trac & inband & (cap < p_req)
     p = np.where(trac, np.minimum(p_req, cap), pconst)
     dp = np.where(limited, rate * inv_dv, 0.0)
+    if i_max is not None:
+        # the train's line-current limit: p <= I_max V (I = I_max, dI/dV = 0 there)
+        pi = i_max * vs
+        ilim = trac & (pi < p)
+        p = np.where(ilim, pi, p)
+        dp = np.where(ilim, np.where(v > V_FLOOR, i_max, 0.0), dp)
     i = np.where(clamped, x, p / vs)
     di = np.where(clamped, 1.0, (dp - p / vs) / vs)
     r = v - v0 + z @ i
@@ -211,13 +219,13 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
     if n == 0:
         return x, st, x, x, 0, vref
     (clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, lo_tab, hi_tab, qtol_tab,
-     has_clamp, p_rate) = el
+     has_clamp, p_rate, i_max) = el
     diag = np.arange(n) * (n + 1)
 
     def ev(x, vref):
         vv0 = np.full(n, vref) if island else v0
         v, i, di, r, clamped = evaluate(x, st, clamped_tab, vc_tab, p_tab, trac, p_req, vmin,
-                                        inv_dv, vv0, z, p_rate)
+                                        inv_dv, vv0, z, p_rate, i_max)
         rn = float(np.abs(r).max())
         s = 0.0
         if island:
@@ -357,7 +365,8 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
             history.append(f"it {it0 + it}: states {st.tolist()}")
 
 
-def element_tables(trac, p_req, vmin, vcl, va, vb, p_lo, p_hi, tol_v, tol_p, p_rate=None):
+def element_tables(trac, p_req, vmin, vcl, va, vb, p_lo, p_hi, tol_v, tol_p, p_rate=None,
+                   i_max=None):
     """Per-element lookup tables indexed by state, flattened for ``take``.
 
     Returned tables have shape (N, 5) and are indexed with ``st`` given as flat indices
@@ -386,8 +395,10 @@ def element_tables(trac, p_req, vmin, vcl, va, vb, p_lo, p_hi, tol_v, tol_p, p_r
     inv_dv = 1.0 / (vcl - vmin)
     has_clamp = bool((~trac).any())
     p_rate = p_req if p_rate is None else np.maximum(p_rate, p_req)
+    if i_max is not None and not np.isfinite(i_max).any():
+        i_max = None
     return (clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, lo_tab.ravel(),
-            hi_tab.ravel(), qtol_tab, has_clamp, p_rate), va, vb
+            hi_tab.ravel(), qtol_tab, has_clamp, p_rate, i_max), va, vb
 
 
 def initial_states(v0, va, vb, trac):

@@ -10,18 +10,23 @@ BACKENDS = ["numba", "numpy"]
 
 
 def make_cfg(subs, *, tracks=1, line=(0.0, 4000.0), third=0.014, ret=0.0075, wess=(),
-             limits=(900.0, 600.0, 500.0)):
-    """``subs``: (chainage_m, E [V], R [Ohm], reversible) tuples."""
+             limits=(900.0, 600.0, 500.0), cross_bonded=False, tph=(), loss=None, feeder=0.0):
+    """``subs``: (chainage_m, E [V], R [Ohm], reversible) tuples; ``tph``: chainages of
+    track-paralleling huts; ``loss`` / ``feeder`` [Ohm]: every substation's loss resistance
+    (None: all of R) and feeder resistance."""
     return NetworkConfig.model_validate({
         "schema_version": 1, "name": "test", "nominal_voltage_v": 750.0,
         "line_start_m": line[0], "line_end_m": line[1], "tracks": tracks,
-        "conductors": {"third_rail_ohm_per_km": third, "return_ohm_per_km": ret},
+        "conductors": {"third_rail_ohm_per_km": third, "return_ohm_per_km": ret,
+                       "return_cross_bonded": cross_bonded},
         "train_limits": {"max_voltage_v": limits[0], "current_limit_start_v": limits[1],
                          "min_voltage_v": limits[2]},
         "substations": [{"name": f"S{k}", "chainage_m": x, "no_load_voltage_v": e,
-                         "source_resistance_ohm": r, "reversible": rev}
+                         "source_resistance_ohm": r, "reversible": rev,
+                         "loss_resistance_ohm": loss, "feeder_resistance_ohm": feeder}
                         for k, (x, e, r, rev) in enumerate(subs)],
         "wess": [dict(w) for w in wess],
+        "track_paralleling_huts": [{"name": f"T{k}", "chainage_m": x} for k, x in enumerate(tph)],
     })
 
 

@@ -97,7 +97,8 @@ def test_kcl_and_balance_hold_on_random_snapshots_and_backends_agree():
         a = out[0]
         ref = ledger_terms(a.requested_w, a.voltage_v, a.current_a, a.n_trains, a.net.sub_e,
                            a.substation_current_a, a.bus_voltage_v, a.net.sub_bus,
-                           a.net.wess_eta_c, a.net.wess_eta_d)
+                           a.net.wess_eta_c, a.net.wess_eta_d, a.net.sub_r_loss,
+                           a.net.sub_r_feed)
         assert np.allclose(a._terms(), ref, rtol=1e-12, atol=1e-6, equal_nan=True)
         assert np.allclose(out[0].soc, out[1].soc, rtol=0, atol=1e-12)
         soc = out[0].soc
