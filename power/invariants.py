@@ -138,9 +138,9 @@ def check_invariants(res, *, v_tol: float = 1e-6, nodal: bool | None = None) -> 
     src = res.substation_total_w + res.wess_discharge_w + res.regen_accepted_w
     bal = res.balance_error_w
     viol = []
-    vmax_train = res.max_train_voltage_v
-    if n and vmax_train > net.v_max + v_tol:
-        viol.append(f"train voltage {vmax_train:.9g} V above max_voltage_v {net.v_max}")
+    over = _regenerating_above_limit(res, v_tol)
+    if over is not None:
+        viol.append(over)
     diode = ~net.sub_reversible & res.substation_conducting
     if (res.substation_current_a[diode] < -1e-9 * scale).any():
         viol.append("a diode substation conducts backwards")
@@ -154,6 +154,25 @@ def check_invariants(res, *, v_tol: float = 1e-6, nodal: bool | None = None) -> 
         kcl_max_a=kcl_max, kcl_rel=kcl_max / scale, line_loss_branches_w=loss,
         line_loss_rel_error=abs(loss - line) / max(abs(line), 1e3),
         balance_error_w=bal, balance_rel=abs(bal) / max(src, 1.0), violations=viol)
+
+
+def _regenerating_above_limit(res, v_tol: float) -> str | None:
+    """A train injecting power above max_voltage_v (its chopper holds it there). With a
+    cross-bonded return an idle or motoring train may see a little more: a braking train on
+    the other track lowers the common return's potential under it, which no clamp of its
+    own can undo (without bonding no train ever exceeds the highest clamp)."""
+    n = res.n_trains
+    if not n:
+        return None
+    net = res.net
+    v = res.train_voltage_v
+    bad = v > net.v_max + v_tol
+    if net.cross_bonded:
+        bad &= res.granted_power_w < 0.0
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        return f"train {k} voltage {v[k]:.9g} V above max_voltage_v {net.v_max}"
+    return None
 
 
 def _check_nodal(res, v_tol: float) -> InvariantReport:
@@ -271,8 +290,9 @@ def _check_nodal(res, v_tol: float) -> InvariantReport:
     src = res.substation_total_w + res.wess_discharge_w + res.regen_accepted_w
     bal = res.balance_error_w
     viol = []
-    if n and res.max_train_voltage_v > net.v_max + v_tol:
-        viol.append(f"train voltage {res.max_train_voltage_v:.9g} V above max_voltage_v {net.v_max}")
+    over = _regenerating_above_limit(res, v_tol)
+    if over is not None:
+        viol.append(over)
     diode = ~net.sub_reversible & res.substation_conducting
     if (res.substation_current_a[diode] < -1e-9 * imax).any():
         viol.append("a diode substation conducts backwards")

@@ -63,9 +63,14 @@ def _digest(obj: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+# the train's electrical limits at the shoe act only in the network solve, never in a plan
+_NOT_IN_PLANS = ("max_line_current_a", "low_voltage_cutout_v")
+
+
 def train_hash(tp: TrainParams) -> str:
-    """Hash of every train parameter (floats by repr, so exact)."""
-    return _digest({k: repr(v) for k, v in dataclasses.asdict(tp).items()})
+    """Hash of every train parameter a plan depends on (floats by repr, so exact)."""
+    return _digest({k: repr(v) for k, v in dataclasses.asdict(tp).items()
+                    if k not in _NOT_IN_PLANS})
 
 
 def path_hash(path: Path) -> str:

@@ -45,3 +45,17 @@ def backend(request):
 
 def net_of(cfg, backend):
     return build_network(cfg, backend=backend)
+
+
+def babylon_recorded():
+    """The bundled Babylon network with the supply model its recorded weekday snapshots
+    (the stress and clamp cases) were taken on: return 0.0075 Ohm/km per track, not
+    cross-bonded, all of the regulation lossy, no feeders. Those cases pin hard active-set
+    situations of that network; the present file is tested by the other tests."""
+    from power import load_network
+    cfg = load_network("data/networks/babylon.yaml")
+    cond = cfg.conductors.model_copy(update={"return_ohm_per_km": 0.0075,
+                                             "return_cross_bonded": False})
+    subs = [s.model_copy(update={"loss_resistance_ohm": None, "feeder_resistance_ohm": 0.0})
+            for s in cfg.substations]
+    return cfg.model_copy(update={"conductors": cond, "substations": subs})

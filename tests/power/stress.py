@@ -15,6 +15,7 @@ import sys
 
 import numpy as np
 
+from tests.power.conftest import babylon_recorded
 from power import WessConfig, build_network, check_invariants, load_network, with_wess
 
 # station chainages [m] of the Babylon branch (data/lines/babylon.yaml)
@@ -133,7 +134,7 @@ def run(n_designs=50, per_design=40, seed=0, backends=("numba", "numpy"), verbos
     """Solve ``n_designs * per_design`` snapshots on each backend; returns the failures
     as ``(design, snapshot, backend, message)`` and the total Newton iterations."""
     rng = np.random.default_rng(seed)
-    base = load_network("data/networks/babylon.yaml")
+    base = babylon_recorded()
     fails = []
     iters = 0
     for _ in range(n_designs):

@@ -91,7 +91,9 @@ def test_kcl_and_balance_hold_on_random_snapshots_and_backends_agree():
             rep.assert_ok(1e-9)
             src = res.substation_total_w + res.wess_discharge_w + res.regen_accepted_w
             assert abs(res.balance_error_w) <= 1e-9 * max(src, 1.0)
-            assert res.max_train_voltage_v <= 900.0 + 1e-6 if n else True
+            # regenerating trains are held at the limit (with the bundled cross-bonded return
+            # an idle or motoring train may see a little more, see power.invariants)
+            assert (res.train_voltage_v[res.granted_power_w < 0] <= 900.0 + 1e-6).all()
         assert np.allclose(out[0].voltage_v, out[1].voltage_v, rtol=0, atol=1e-6)
         # the compiled ledger and its numpy reference agree
         a = out[0]
@@ -187,8 +189,8 @@ def test_regen_reused_by_a_train_at_the_same_place_matches_hand_calculation(back
     # substation power falls by the reused power minus the extra losses (here the losses
     # fall, so it falls by more than the reused power)
     drop = alone.substation_total_w - both.substation_total_w
-    extra = (both.line_loss_w + both.substation_loss_total_w) - (
-        alone.line_loss_w + alone.substation_loss_total_w)
+    extra = (both.line_loss_w + both.substation_loss_total_w + both.feeder_loss_total_w) - (
+        alone.line_loss_w + alone.substation_loss_total_w + alone.feeder_loss_total_w)
     assert drop == pytest.approx(pb - extra, rel=1e-9)
     assert extra == pytest.approx(loss2 - loss1, rel=1e-8)
 
@@ -200,8 +202,8 @@ def test_regen_shared_with_a_nearby_train_reduces_substation_power(backend):
     both = one(net, [0, 1], [15000.0, 15400.0], [pa, -pb])
     assert both.regen_burnt_w < 1e-6 and both.regen_reused_w == pytest.approx(pb, rel=1e-9)
     drop = alone.substation_total_w - both.substation_total_w
-    extra = (both.line_loss_w + both.substation_loss_total_w) - (
-        alone.line_loss_w + alone.substation_loss_total_w)
+    extra = (both.line_loss_w + both.substation_loss_total_w + both.feeder_loss_total_w) - (
+        alone.line_loss_w + alone.substation_loss_total_w + alone.feeder_loss_total_w)
     assert drop == pytest.approx(pb - extra, rel=1e-9)
     assert 0.8 * pb < drop < 1.2 * pb
 
@@ -416,6 +418,6 @@ def test_clustered_snapshots_all_converge_with_kirchhoff(backend):
             p = np.where(rng.random(n) < .5, -rng.uniform(.1e6, 5e6, n), rng.uniform(.1e6, 9e6, n))
         res = net.solve(tr, x, p, soc, 1.0)
         check_invariants(res).assert_ok(1e-9)
-        assert res.max_train_voltage_v <= 900.0 + 1e-9     # (round-off)
+        assert (res.train_voltage_v[res.granted_power_w < 0] <= 900.0 + 1e-9).all()
         assert (res.curtailed_w >= 0).all() and (res.burnt_w >= 0).all()
         soc = res.soc

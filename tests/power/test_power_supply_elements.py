@@ -229,7 +229,7 @@ def test_bundled_babylon_network_uses_the_new_elements():
 def test_tph_outside_the_line_is_an_input_error(tmp_path):
     text = open("data/networks/babylon.yaml").read()
     bad = tmp_path / "bad.yaml"
-    bad.write_text(text.replace("track_paralleling_huts:", "track_paralleling_huts:\n"
+    bad.write_text(text.replace("track_paralleling_huts: []", "track_paralleling_huts:\n"
                                 "  - {name: Nowhere, chainage_m: 99999}", 1))
     with pytest.raises(InputError, match="track_paralleling_huts"):
         load_network(bad)

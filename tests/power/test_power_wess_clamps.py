@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.power.conftest import babylon_recorded
 from power import WessConfig, build_network, check_invariants, load_network, with_wess
 from power.solver import CLAMP_DROOP_OHM
 from tests.power.conftest import wess_dict
@@ -29,7 +30,7 @@ RTOL = 1e-8
 def _net(backend, site_m, power_kw=2400.0, energy_kwh=40.0):
     w = wess_dict("W", site_m, energy_kwh, power_kw, 0.95, 0.9, SOC_MIN, SOC_MAX, 0.5,
                   V_CH, V_DIS)
-    cfg = with_wess(load_network("data/networks/babylon.yaml"), [WessConfig(**w)])
+    cfg = with_wess(babylon_recorded(), [WessConfig(**w)])
     return build_network(cfg, backend=backend)
 
 
@@ -177,9 +178,8 @@ def test_braking_train_far_from_three_wess_charges_the_nearest(backend):
     nearest (Valley Stream) holds 860 V and takes what 40 V across 5.7 km of rail can
     carry (~0.56 MW); the train holds 900 V and burns the rest.  (A restart of the
     island at low voltage, meant for a deficit, once threw this surplus case away.)"""
-    from power import load_network_with_wess
-    cfg = load_network_with_wess("data/networks/babylon.yaml",
-                                 "data/networks/babylon_wess_example.yaml")
+    from power import load_wess
+    cfg = with_wess(babylon_recorded(), load_wess("data/networks/babylon_wess_example.yaml"))
     net = build_network(cfg, backend=backend)
     res = net.solve(np.array([1]), np.array([5694.7176232]), np.array([-2713171.70272871]),
                     None, 1.0)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.power.conftest import babylon_recorded
 from power import WessConfig, build_network, load_network, with_wess
 from tests.power import stress
 
@@ -27,7 +28,7 @@ def test_weekday_22585_s_three_stores_island_at_a_store_limit(backend):
     store, 0.6 MW of traction elsewhere.  Every rectifier blocks; the surplus left after
     the store's limit (12 kW) is less than the line losses, so the store charges just below
     its limit at its threshold and the other stores stay idle (no train burns anything)."""
-    net = build_network(with_wess(load_network("data/networks/babylon.yaml"), _three()),
+    net = build_network(with_wess(babylon_recorded(), _three()),
                         backend=backend)
     soc = np.array([0.26680195697735093, 0.3690965319872067, 0.314009055562819])
     res = net.solve(np.array([1, 0, 1]),
@@ -93,7 +94,7 @@ WEEKDAY_CASES = {
 @pytest.mark.parametrize("case", sorted(WEEKDAY_CASES))
 def test_weekday_snapshots_of_other_designs(backend, case):
     (off, e, pk, count), track, x, p, soc = WEEKDAY_CASES[case]
-    net = build_network(with_wess(load_network("data/networks/babylon.yaml"),
+    net = build_network(with_wess(babylon_recorded(),
                                   _stores(off, e, pk, count)), backend=backend)
     soc = np.array(soc)
     res = net.solve(np.array(track), np.array(x), np.array(p), soc, 1.0,

@@ -1,6 +1,7 @@
 """The simulation coupled with the DC network: regeneration shared between trains, burnt,
 or stored; every ledger closes; an impossible demand ends as curtailed traction."""
 
+import numpy as np
 import pytest
 import yaml
 
@@ -56,7 +57,8 @@ def test_synchronised_braking_feeds_the_accelerating_train(sync, shifted):
     # small difference in traction delivered when the voltages differ): the ledger identity
     d_sub = b["substation_energy_kwh"] - a["substation_energy_kwh"]
     d_reg = a["regen_offered_kwh"] - a["regen_burnt_kwh"] - (b["regen_offered_kwh"] - b["regen_burnt_kwh"])
-    d_loss = (a["line_loss_kwh"] + a["substation_loss_kwh"]) - (b["line_loss_kwh"] + b["substation_loss_kwh"])
+    d_loss = (a["line_loss_kwh"] + a["substation_loss_kwh"] + a["feeder_loss_kwh"]) \
+        - (b["line_loss_kwh"] + b["substation_loss_kwh"] + b["feeder_loss_kwh"])
     d_trac = b["delivered_to_trains_kwh"] - a["delivered_to_trains_kwh"]
     assert d_sub == pytest.approx(d_reg - d_loss + d_trac, rel=1e-6)
     assert d_sub > 0.5 * d_reg
@@ -94,3 +96,29 @@ def test_a_network_too_weak_for_the_demand_curtails_traction(tmp_path):
     late = [r["arrival_delay_s"] for r in weak.stop_rows if r["arrival_delay_s"] is not None]
     assert max(late) > 30.0                                   # the trains run slower
     assert s["traction_energy_kwh"] < ideal.days["weekday"].summary["traction_energy_kwh"]
+
+
+def test_the_vehicles_line_current_limit_holds_in_every_tick(tmp_path):
+    """A vehicle file with a 4 kA line-current limit (and a 520 V cutout): no motoring tick
+    of either train draws more, the trains run later than without it, the ledger closes."""
+    veh = yaml.safe_load(open("data/vehicles/m7_10car.yaml"))
+    veh["max_line_current_a"] = 4000.0
+    veh["low_voltage_cutout_v"] = 520.0
+    vp = tmp_path / "m7_4ka.yaml"
+    vp.write_text(yaml.safe_dump(veh), encoding="utf-8")
+    tt = open("timetables/two_train_sync.csv").read().replace("m7_10car", str(vp))
+    tp = tmp_path / "tt.csv"
+    tp.write_text(tt, encoding="utf-8")
+    lim = day(str(tp))
+    base = day("timetables/two_train_sync.csv")
+    ser = lim.series
+    p, v = np.asarray(ser["power_w"]), np.asarray(ser["voltage_v"])
+    assert (p[p > 0] / v[p > 0]).max() <= 4000.0 * (1 + 1e-6)
+    assert (p[p > 0] / v[p > 0]).max() >= 4000.0 * (1 - 1e-3)      # it binds
+    s = lim.summary
+    assert abs(s["energy_balance_error"]) < 1e-5
+    assert abs(s["network_balance_error"]) < 1e-9
+    assert s["network_resteps"] > base.summary["network_resteps"]
+    late = [r["arrival_delay_s"] or 0.0 for r in lim.stop_rows]
+    late0 = [r["arrival_delay_s"] or 0.0 for r in base.stop_rows]
+    assert max(late) > max(late0) + 1.0
