@@ -106,14 +106,16 @@ def test_the_vehicles_line_current_limit_holds_in_every_tick(tmp_path):
     veh["low_voltage_cutout_v"] = 520.0
     vp = tmp_path / "m7_4ka.yaml"
     vp.write_text(yaml.safe_dump(veh), encoding="utf-8")
-    tt = open("timetables/two_train_sync.csv").read().replace("m7_10car", str(vp))
+    tt = open("timetables/two_train_sync.csv").read().replace(",m7_10car,", ",,")
     tp = tmp_path / "tt.csv"
     tp.write_text(tt, encoding="utf-8")
-    lim = day(str(tp))
+    lim = day(str(tp), vehicle=str(vp))            # trips that name no vehicle get this one
     base = day("timetables/two_train_sync.csv")
     ser = lim.series
     p, v = np.asarray(ser["power_w"]), np.asarray(ser["voltage_v"])
-    assert (p[p > 0] / v[p > 0]).max() <= 4000.0 * (1 + 1e-6)
+    # the kernel's tick power (series) may exceed what the network granted by the re-step
+    # tolerance, netsim.coupling.CURTAIL_TOL_W = 100 W (0.13 A at 750 V)
+    assert (p[p > 0] / v[p > 0]).max() <= 4000.0 + 100.0 / 700.0
     assert (p[p > 0] / v[p > 0]).max() >= 4000.0 * (1 - 1e-3)      # it binds
     s = lim.summary
     assert abs(s["energy_balance_error"]) < 1e-5
