@@ -190,8 +190,10 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
     mb = bus_x.shape[0]
     ns = g.shape[0]
     for k in range(ntr):
+        vc = vcut_in[k]
         if (track[k] < 0 or track[k] >= tracks or not (xpos[k] >= line_start)
-                or not (xpos[k] <= line_end) or not np.isfinite(preq_in[k])):
+                or not (xpos[k] <= line_end) or not np.isfinite(preq_in[k])
+                or not (imax_in[k] > 0.0) or (vc == vc and not (0.0 <= vc < vcl))):
             return (5, np.zeros(0), np.zeros(0), np.zeros(0, np.int64), np.zeros(mb),
                     np.zeros(ns), np.ones(ns, np.bool_), 0, k, 0.0)
     ia = np.empty(n, np.int64)
@@ -225,7 +227,8 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
         else:
             preq[k] = preq_in[k]
             phi[k] = prate_in[k] if prate_in[k] > preq_in[k] else preq_in[k]
-            vmin[k] = vcut_in[k]
+            if vcut_in[k] == vcut_in[k]:        # nan: the network's min_voltage_v
+                vmin[k] = vcut_in[k]
             imax[k] = imax_in[k]
             va[k] = -np.inf
         vb[k] = np.inf

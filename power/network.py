@@ -146,6 +146,7 @@ class Network:
         # just below the lowest no-load voltage, 10 % above the highest source voltage
         self.island_band = (float(self.sub_e.min()) - 1.0,
                             1.1 * max([self.v_max, *self.sub_e, *self.wess_v_discharge]))
+        self._fills: dict = {}
         self._noload = None
         self._noload = self._solve_noload()
 
@@ -245,15 +246,17 @@ class Network:
             if rate.shape != p.shape:
                 raise ValueError("rating_w must have the shape of power_w")
             rate = np.maximum(rate, p)
-        imax = np.full(n, np.inf) if max_current_a is None else \
-            np.array(max_current_a, dtype=float)
-        vcut = np.full(n, self.v_min) if cutout_v is None else \
-            np.where(np.isnan(cutout_v), self.v_min, np.asarray(cutout_v, dtype=float))
+        # per-train limits (nan cutout: the network's min_voltage_v); the compiled kernel
+        # checks their values itself, the numpy path below
+        imax = self._fill(n, np.inf) if max_current_a is None else \
+            np.asarray(max_current_a, dtype=float)
+        vcut = self._fill(n, np.nan) if cutout_v is None else np.asarray(cutout_v, dtype=float)
         if imax.shape != p.shape or vcut.shape != p.shape:
             raise ValueError("max_current_a and cutout_v must have the shape of power_w")
-        if n and not ((imax > 0).all() and (vcut >= 0).all() and (vcut < self.v_cl).all()):
-            raise ValueError("max_current_a must be > 0 and cutout_v in [0, "
-                             f"current_limit_start_v = {self.v_cl}) V")
+        if n and self.backend == "numpy":
+            vcut = np.where(np.isnan(vcut), self.v_min, vcut)
+            if not ((imax > 0).all() and (vcut >= 0).all() and (vcut < self.v_cl).all()):
+                raise ValueError(self._bad_input(track, x, p, imax, vcut))
         if self.n_wess:
             if self.backend == "numba":
                 pc, pd = wess_limits(soc, float(dt_s), self.wess_soc_min, self.wess_soc_max,
@@ -276,8 +279,22 @@ class Network:
                 raise ValueError(self._bad_input(track, x, p))
         return self._solve(track, x, p, soc, dt_s, pc, pd, rate, imax, vcut)
 
-    def _bad_input(self, track, x, p) -> str:
+    def _fill(self, n: int, value: float) -> np.ndarray:
+        """A read-only array of n times ``value`` (cached: the tick loop asks every tick)."""
+        key = (n, value if value == value else "nan")
+        a = self._fills.get(key)
+        if a is None:
+            a = self._fills[key] = np.full(n, value)
+            a.flags.writeable = False
+        return a
+
+    def _bad_input(self, track, x, p, imax=None, vcut=None) -> str:
         for k in range(x.shape[0]):
+            if imax is not None and not imax[k] > 0:
+                return f"train {k}: max_current_a {imax[k]} must be > 0"
+            if vcut is not None and not (0 <= vcut[k] < self.v_cl or vcut[k] != vcut[k]):
+                return (f"train {k}: cutout_v {vcut[k]} must be in [0, current_limit_start_v "
+                        f"= {self.v_cl}) V")
             if not 0 <= track[k] < self.tracks:
                 return f"train {k}: track {track[k]} is not in 0..{self.tracks - 1}"
             if not self.line_start_m <= x[k] <= self.line_end_m:
@@ -293,7 +310,7 @@ class Network:
         if imax is None:
             imax = np.full(x.shape[0], np.inf)
         if vcut is None:
-            vcut = np.full(x.shape[0], self.v_min)
+            vcut = np.full(x.shape[0], np.nan)
         if self.backend == "numba":
             return self._solve_compiled(track, x, p, soc, dt_s, pc, pd, rate, imax, vcut)
         return self._solve_numpy(track, x, p, soc, dt_s, pc, pd, rate, imax, vcut)
@@ -309,7 +326,7 @@ class Network:
             self._zb_all, self._v0b_all, self.line_start_m, self.line_end_m,
             self.island_band[0], self.island_band[1])
         if status == 5:
-            raise ValueError(self._bad_input(track, x, p))
+            raise ValueError(self._bad_input(track, x, p, imax, vcut))
         if status != 0:
             if status == 1:
                 msg = (f"power flow did not converge in {its} iterations: worst element "
@@ -349,7 +366,7 @@ class Network:
         p_lo = np.concatenate([np.where(regen, p, 0.0), -pd])
         p_hi = np.concatenate([np.zeros(n), pc])
         p_rate = np.concatenate([np.where(regen, 0.0, rate), np.zeros(nw)])
-        vmin = np.concatenate([vcut, np.full(nw, self.v_min)])
+        vmin = np.concatenate([np.where(np.isnan(vcut), self.v_min, vcut), np.full(nw, self.v_min)])
         i_max = np.concatenate([np.where(regen, np.inf, imax), np.full(nw, np.inf)])
         el, va, vb = element_tables(trac, p_req, vmin, self.v_cl, va, vb, p_lo, p_hi,
                                     self.tol_v, self.tol_p, p_rate, i_max)
