@@ -72,15 +72,18 @@ def _digest(obj: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+# the train's electrical limits at the shoe act only in the network solve, never in a plan
+_NOT_IN_PLANS = ("max_line_current_a", "low_voltage_cutout_v")
 # train parameters added after plans were first cached: left out of the hash at their
 # default (which is how the kernel ran before they existed), so cached plans stay valid
 _HASH_LATER_DEFAULTS = {"blended_braking": True}
 
 
 def train_hash(tp: TrainParams) -> str:
-    """Hash of every train parameter (floats by repr, so exact)."""
+    """Hash of every train parameter a plan depends on (floats by repr, so exact)."""
     return _digest({k: repr(v) for k, v in dataclasses.asdict(tp).items()
-                    if not (k in _HASH_LATER_DEFAULTS and v == _HASH_LATER_DEFAULTS[k])})
+                    if k not in _NOT_IN_PLANS
+                    and not (k in _HASH_LATER_DEFAULTS and v == _HASH_LATER_DEFAULTS[k])})
 
 
 def path_hash(path: Path) -> str:
