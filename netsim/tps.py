@@ -596,6 +596,10 @@ class SegmentRun:
         self._commit(tau, a, ft, fb, r, fg, g, regime, v_end=v_end)
         if snap is not None:
             self.s = snap
+        if self.v <= 1e-9 and a < 0 and self.path.length_m - 0.05 <= self.s < self.path.length_m:
+            # stopped within the stop tolerance short of the stop (e.g. coasting uphill into
+            # it): that is the arrival; without this the train neither arrived nor stalled
+            self.s = self.path.length_m
         if self.v <= 1e-9 and self.s < self.path.length_m - 0.05 and a < 0:
             raise StallError(f"the train stops at {self.s:.1f} m of {self.path.length_m:.1f} m "
                              f"({self.path.origin}-{self.path.destination}) while {mode}; "

@@ -51,8 +51,11 @@ import numpy as np
 from netsim.driving import DEFAULT_DT_S, ProfileResult, flat_out_run, run_profile
 from netsim.line import Path
 from netsim.tps import DrivingPlan, PlanCommand, StallError
+from netsim.foundation.errors import InputError
 from netsim.foundation.units import J_PER_KWH
-from netsim.physics import (comfort_traction_limit_n, electric_brake_force_n_array, grade_force_n,
+from netsim.physics import (braking_deceleration_m_per_s2, braking_deceleration_m_per_s2_array,
+                            comfort_traction_limit_n, electric_brake_force_n, max_braking_force_n,
+                            max_tractive_force_n, running_resistance_n, electric_brake_force_n_array, grade_force_n,
                             max_braking_force_n_array, max_tractive_force_n_array, running_resistance_n_array)
 from netsim.vehicle import TrainParams
 
@@ -62,6 +65,10 @@ GAP_S = 1.0                   # T - DP time above which the slow-side DP solutio
 JUMP_TOL_S = 0.5              # accepted across a discontinuity of the kernel's time [s]
 DEFAULT_TIME_TOL_S = 0.05     # the kernel run ends within [T - tol, T] (issue: 0.5 s)
 _INF = np.inf
+# decisions that land between speed levels (policy codes -1, -2, -3): coasting, full
+# traction, and the kernel's service brake (the comfort rate), whose speed change over a
+# stage is narrower than a grid step at high speed, so a grid-only brake cannot follow it
+OFFGRID = ("coast", "full", "brake")
 
 
 @dataclass(frozen=True)
@@ -92,6 +99,8 @@ class _StageType:
     # off-grid decisions (coast, full traction): per decision (next speed (M,) with nan if
     # infeasible, time (M,) [s], energy (M,) [J])
     offgrid: list[tuple[np.ndarray, np.ndarray, np.ndarray]]
+    # (h, sin_grade, curv, v_lim, rec, regen, brake_min_fraction): to cost moves from any speed
+    params: tuple = ()
 
 
 @dataclass
@@ -115,12 +124,13 @@ def _pairs(tp: TrainParams, v: np.ndarray, h: float) -> _Pairs:
     return _Pairs(i_idx, j_idx, start)
 
 
-def _stage_type(tp: TrainParams, v: np.ndarray, pairs: _Pairs, h: float, sin_grade: float,
+def _pair_costs(tp: TrainParams, vi: np.ndarray, vj: np.ndarray, h: float, sin_grade: float,
                 curv: float, v_lim: float, rec: float, regen: bool,
-                brake_min_fraction: float) -> _StageType:
+                brake_min_fraction: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Energy [J] (inf if infeasible), time [s] (inf if infeasible) and wheel force [N] of the
+    constant-acceleration moves vi -> vj over a stage (any speeds: grid levels in the backward
+    pass, the exact speed reached in the forward pass)."""
     meff = tp.effective_mass_kg
-    vi = v[pairs.i_idx]
-    vj = v[pairs.j_idx]
     a = (vj * vj - vi * vi) / (2.0 * h)
     vm = np.sqrt(0.5 * (vi * vi + vj * vj))
     # the stage's mean grade as rise/run, for the force laws (grade force m g sin(theta),
@@ -144,19 +154,28 @@ def _stage_type(tp: TrainParams, v: np.ndarray, pairs: _Pairs, h: float, sin_gra
     fe = electric_brake_force_n_array(tp, vm, fb, regen)
     energy = np.where(trac, force * h / tp.traction_efficiency,
                       -rec * tp.regen_efficiency * fe * h)
-    energy = np.where(ok, energy, _INF)
-    t = np.where(ok, t, _INF)
-    # off-grid decisions, integrated with RK2 (midpoint) in v^2 over the stage:
-    # coasting (F = 0) and full traction (F = min(F_max(v), m_eff a_max + R + F_g))
+    return np.where(ok, energy, _INF), np.where(ok, t, _INF), force
+
+
+def _offgrid_moves(tp: TrainParams, v: np.ndarray, h: float, sin_grade: float, curv: float,
+                   v_lim: float, rec: float, regen: bool) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The decisions of :data:`OFFGRID` from speeds ``v`` over a stage, integrated with RK2
+    (midpoint) in v^2: per decision (end speed, nan if infeasible; time [s]; energy [J])."""
+    meff = tp.effective_mass_kg
+    grade = sin_grade / math.sqrt(1.0 - sin_grade * sin_grade)
+    fg = grade_force_n(tp, grade)
     offgrid = []
-    for mode in ("coast", "full"):
-        def accel2(vv):       # d(v^2)/ds = 2 a, and the tractive force used
+    for mode in OFFGRID:
+        def accel2(vv):       # d(v^2)/ds = 2 a, and the tractive (+) or braking (-) force used
             r = running_resistance_n_array(tp, vv, curv)
             if mode == "coast":
                 ft = np.zeros_like(vv)
-            else:
+            elif mode == "full":
                 ft = np.maximum(np.minimum(max_tractive_force_n_array(tp, vv, grade),
                                            comfort_traction_limit_n(tp, r, fg)), 0.0)
+            else:             # the kernel's service brake: the comfort rate unless adhesion limits
+                dec = braking_deceleration_m_per_s2_array(tp, vv, grade, r + fg)
+                ft = -np.maximum(meff * dec - r - fg, 0.0)
             return 2.0 * (ft - r - fg) / meff, ft
         v2 = v * v
         d0, f0 = accel2(v)
@@ -166,16 +185,88 @@ def _stage_type(tp: TrainParams, v: np.ndarray, pairs: _Pairs, h: float, sin_gra
         v2e = v2 + h * d1
         ve = np.sqrt(np.maximum(v2e, 0.0))
         good = (v2m > 0) & (v2e > 1e-6) & (v <= v_lim + 1e-9) & (ve <= v_lim + 1e-9)
-        if mode == "coast":
+        if mode != "full":
             good &= v > 1e-9
         with np.errstate(divide="ignore", invalid="ignore"):
             # Simpson in 1/v over the stage (v at start, mid, end); constant-acceleration
             # form 2h/(v0+v1) from standstill
             tt = np.where(v > 1e-9, h / 6.0 * (1.0 / np.maximum(v, 1e-12) + 4.0 / np.maximum(vmid, 1e-12)
                                                + 1.0 / np.maximum(ve, 1e-12)), 2.0 * h / np.maximum(ve, 1e-12))
-        en = f1 * h / tp.traction_efficiency
+        if mode == "brake":
+            en = -rec * tp.regen_efficiency * electric_brake_force_n_array(tp, vmid, -f1, regen) * h
+        else:
+            en = f1 * h / tp.traction_efficiency
         offgrid.append((np.where(good, ve, np.nan), np.where(good, tt, _INF), np.where(good, en, _INF)))
-    return _StageType(energy, t, force, offgrid)
+    return offgrid
+
+
+def _pair_cost_scalar(tp: TrainParams, vi: float, vj: float, params: tuple) -> tuple[float, float, float]:
+    """Scalar form of :func:`_pair_costs` for one move (the forward pass from an exact speed):
+    (energy [J], time [s], force [N]); inf energy and time if infeasible."""
+    h, sin_g, curv, v_lim, rec, regen, bmf = params
+    meff = tp.effective_mass_kg
+    a = (vj * vj - vi * vi) / (2.0 * h)
+    vm = math.sqrt(0.5 * (vi * vi + vj * vj))
+    grade = sin_g / math.sqrt(1.0 - sin_g * sin_g)
+    force = meff * a + running_resistance_n(tp, vm, curv) + grade_force_n(tp, grade)
+    if vi + vj <= 0 or vi > v_lim + 1e-9 or vj > v_lim + 1e-9:
+        return _INF, _INF, force
+    t = 2.0 * h / (vi + vj)
+    if force > 0:
+        if a > tp.max_accel_m_per_s2 + 1e-9 or force > max_tractive_force_n(tp, vm, grade) + 1e-6:
+            return _INF, _INF, force
+        return force * h / tp.traction_efficiency, t, force
+    if -a > tp.max_decel_m_per_s2 + 1e-9 and force < 0:
+        return _INF, _INF, force
+    if bmf > 0 and vj < vi - 1e-9 and -a < bmf * tp.max_decel_m_per_s2 and vj > 1e-9:
+        return _INF, _INF, force
+    fb = -force
+    if fb > max_braking_force_n(tp, vm, grade) + 1e-6:
+        return _INF, _INF, force
+    return -rec * tp.regen_efficiency * electric_brake_force_n(tp, vm, fb, regen) * h, t, force
+
+
+def _offgrid_scalar(tp: TrainParams, v: float, mode: str, params: tuple) -> tuple[float, float, float]:
+    """Scalar form of one decision of :func:`_offgrid_moves`: (end speed, time [s], energy [J]),
+    time inf if infeasible."""
+    h, sin_g, curv, v_lim, rec, regen, _ = params
+    meff = tp.effective_mass_kg
+    grade = sin_g / math.sqrt(1.0 - sin_g * sin_g)
+    fg = grade_force_n(tp, grade)
+
+    def accel2(vv: float) -> tuple[float, float]:
+        r = running_resistance_n(tp, vv, curv)
+        if mode == "coast":
+            ft = 0.0
+        elif mode == "full":
+            ft = max(min(max_tractive_force_n(tp, vv, grade), comfort_traction_limit_n(tp, r, fg)), 0.0)
+        else:
+            dec = braking_deceleration_m_per_s2(tp, vv, grade, r + fg)
+            ft = -max(meff * dec - r - fg, 0.0)
+        return 2.0 * (ft - r - fg) / meff, ft
+    d0, _ = accel2(v)
+    v2m = v * v + 0.5 * h * d0
+    vmid = math.sqrt(max(v2m, 0.0))
+    d1, f1 = accel2(vmid)
+    v2e = v * v + h * d1
+    ve = math.sqrt(max(v2e, 0.0))
+    if not (v2m > 0 and v2e > 1e-6 and v <= v_lim + 1e-9 and ve <= v_lim + 1e-9) or (mode != "full" and v <= 1e-9):
+        return math.nan, _INF, _INF
+    tt = (h / 6.0 * (1.0 / max(v, 1e-12) + 4.0 / max(vmid, 1e-12) + 1.0 / max(ve, 1e-12)) if v > 1e-9
+          else 2.0 * h / max(ve, 1e-12))
+    if mode == "brake":
+        en = -rec * tp.regen_efficiency * electric_brake_force_n(tp, vmid, -f1, regen) * h
+    else:
+        en = f1 * h / tp.traction_efficiency
+    return ve, tt, en
+
+
+def _stage_type(tp: TrainParams, v: np.ndarray, pairs: _Pairs, h: float, sin_grade: float,
+                curv: float, v_lim: float, rec: float, regen: bool,
+                brake_min_fraction: float) -> _StageType:
+    args = (h, sin_grade, curv, v_lim, rec, regen)
+    energy, t, force = _pair_costs(tp, v[pairs.i_idx], v[pairs.j_idx], *args, brake_min_fraction)
+    return _StageType(energy, t, force, _offgrid_moves(tp, v, *args), args + (brake_min_fraction,))
 
 
 @dataclass
@@ -250,14 +341,14 @@ def build_problem(tp: TrainParams, path: Path, receptivity: float,
 @dataclass
 class DPSolution:
     lam: float                     # Lagrange multiplier [J/s]
-    energy_j: float                # DP-predicted net energy: J_0 - lambda x time_s [J]
+    energy_j: float                # net energy along the reconstructed trajectory [J]
     time_s: float                  # DP-predicted running time (reconstructed path) [s]
     s: np.ndarray                  # stage boundaries [m]
     v: np.ndarray                  # speed at each boundary [m/s]
     regime: list[str]              # per stage: "power" | "hold" | "coast" | "brake"
+    snapped: int = 0               # stages where no move from the exact speed was feasible
 
 
-OFFGRID = ("coast", "full")     # policy codes -1, -2
 
 
 class _Interp:
@@ -331,47 +422,119 @@ def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
         Js[k] = J
     if not np.isfinite(Js[0, 0]):
         return None
-    # forward reconstruction (continuous speed on the off-grid decisions); the decision at
-    # each stage is re-derived for the visited state from the stored value functions
+    return _forward(prob, lam, Js, cost, ocost)
+
+
+def _value_at(J: np.ndarray, x: float) -> float:
+    """The value function at fractional level x: Catmull-Rom where the four neighbours are
+    finite, else linear, else the exact level (as :class:`_Interp`)."""
+    m = len(J)
+    lo = min(max(int(math.floor(x)), 0), m - 2)
+    w = min(max(x - lo, 0.0), 1.0)
+    ja, jb = J[lo], J[lo + 1]
+    fa, fb = math.isfinite(ja), math.isfinite(jb)
+    if fa and fb:
+        if 1 <= lo and lo + 2 <= m - 1:
+            jm, jp = J[lo - 1], J[lo + 2]
+            if math.isfinite(jm) and math.isfinite(jp):
+                w2, w3 = w * w, w * w * w
+                return 0.5 * ((-w + 2 * w2 - w3) * jm + (2 - 5 * w2 + 3 * w3) * ja
+                              + (w + 4 * w2 - 3 * w3) * jb + (-w2 + w3) * jp)
+        return (1.0 - w) * ja + w * jb
+    if w < 1e-12 and fa:
+        return ja
+    if w > 1 - 1e-12 and fb:
+        return jb
+    return math.inf
+
+
+def _regime(force: float, v0: float, v1: float) -> str:
+    if force > 0:
+        return "power" if v1 > v0 + 1e-9 else "hold"
+    return "brake" if v1 < v0 - 1e-9 else "hold"
+
+
+def _forward(prob: DPProblem, lam: float, Js: np.ndarray, cost, ocost) -> DPSolution:
+    """Forward reconstruction from standstill with the exact speed reached: at every stage the
+    decision is re-derived for the speed the train actually has, with the moves costed from
+    that speed (the grid's rows where it is on a level, the same force laws from the exact
+    speed where an off-grid decision left it between levels) and the next stage's value
+    function at the landing speed. Time and energy are summed along this one trajectory, so
+    the time the lambda search sees is the time of the path that is exported.
+
+    (Costing a move from the nearest level instead, as before, made the trajectory jump to
+    that level: a coast became coast-and-power pulses and its time and energy were those of
+    another path; see docs/optimiser.md.)"""
+    tp = prob.tp
     v_grid = prob.v
+    v2_grid = v_grid * v_grid
     dv = v_grid[1] - v_grid[0]
+    n = prob.n_stages
     vs = np.zeros(n + 1)
     regime: list[str] = []
-    t_tot = 0.0
-    i = 0
+    t_tot = e_tot = 0.0
     vcur = 0.0
+    snapped = 0
     for k in range(n):
         ki = prob.stage_kind[k]
         kt = prob.kinds[ki]
         pr = prob.pairs[prob.kind_h[ki]]
         Jn = Js[k + 1]
-        a, b = pr.start[i], pr.start[i + 1]
-        row = cost[ki][a:b] + Jn[pr.j_idx[a:b]]
-        r = int(np.argmin(row))
-        best, choice = row[r], a + r
-        for d, ip in enumerate(prob._interp[ki]):
-            c = ocost[ki][d][i] + ip.at(Jn, i)
-            if c < best:
-                best, choice = c, -1 - d
-        if choice >= 0:
-            j = int(pr.j_idx[choice])
-            t_tot += kt.time[choice]
-            if j == i:
-                regime.append("hold")
-            else:
-                regime.append("power" if kt.force[choice] > 0 else "brake")
-            i = j
-            vcur = v_grid[i]
-        else:
-            nv, tt, _ = kt.offgrid[-1 - choice]
-            ok = np.isfinite(tt)
-            vcur_new = float(np.interp(vcur, v_grid[ok], nv[ok]))
-            t_tot += float(np.interp(vcur, v_grid[ok], tt[ok]))
-            regime.append("coast" if choice == -1 else "power")
-            vcur = vcur_new
-            i = int(min(m - 1, max(0, round(vcur / dv))))
+        x = vcur / dv
+        i = int(round(x))
+        best, move = math.inf, None
+        if abs(x - i) < 1e-9:               # on a level: the precomputed rows
+            a, b = pr.start[i], pr.start[i + 1]
+            row = cost[ki][a:b] + Jn[pr.j_idx[a:b]]
+            r = int(np.argmin(row))
+            if row[r] < best:
+                c = a + r
+                j = int(pr.j_idx[c])
+                best, move = row[r], (v_grid[j], kt.time[c], kt.energy[c], _regime(kt.force[c], vcur, v_grid[j]))
+            for d, ip in enumerate(prob._interp[ki]):
+                q = ocost[ki][d][i] + ip.at(Jn, i)
+                if q < best:
+                    nv, tt, en = kt.offgrid[d]
+                    best, move = q, (float(nv[i]), float(tt[i]), float(en[i]), ("coast", "power", "brake")[d])
+        else:                               # between levels: cost the moves from vcur itself
+            params = kt.params
+            # candidate levels: around the best targets of the two neighbouring levels' rows
+            cand: set[int] = set()
+            for il in (int(math.floor(x)), int(math.floor(x)) + 1):
+                if 0 <= il < len(v_grid):
+                    a, b = pr.start[il], pr.start[il + 1]
+                    if b > a:
+                        jb = int(pr.j_idx[a + int(np.argmin(cost[ki][a:b] + Jn[pr.j_idx[a:b]]))])
+                        cand.update(range(max(jb - 2, 0), min(jb + 3, len(v_grid))))
+            for j in sorted(cand):
+                en, tt, force = _pair_cost_scalar(tp, vcur, float(v_grid[j]), params)
+                q = en + lam * tt + Jn[j]
+                if q < best:
+                    best, move = q, (float(v_grid[j]), tt, en, _regime(force, vcur, v_grid[j]))
+            for d, mode in enumerate(OFFGRID):
+                ve, tt, en = _offgrid_scalar(tp, vcur, mode, params)
+                if not math.isfinite(tt):
+                    continue
+                q = en + lam * tt + _value_at(Jn, ve / dv)
+                if q < best:
+                    best, move = q, (ve, tt, en, ("coast", "power", "brake")[d])
+            if move is None or not math.isfinite(best):
+                # nothing feasible from the exact speed (the grid's policy is for levels):
+                # the nearest level's best move (counted in ``snapped``)
+                snapped += 1
+                i = min(max(i, 0), len(v_grid) - 1)
+                a, b = pr.start[i], pr.start[i + 1]
+                row = cost[ki][a:b] + Jn[pr.j_idx[a:b]]
+                c = a + int(np.argmin(row))
+                j = int(pr.j_idx[c])
+                move = (v_grid[j], kt.time[c], kt.energy[c], _regime(kt.force[c], vcur, v_grid[j]))
+        v_next, t_k, e_k, reg = move
+        t_tot += float(t_k)
+        e_tot += float(e_k)
+        regime.append(reg)
+        vcur = float(v_next)
         vs[k + 1] = vcur
-    return DPSolution(lam, float(Js[0, 0]) - lam * t_tot, t_tot, prob.s, vs, regime)
+    return DPSolution(lam, e_tot, t_tot, prob.s, vs, regime, snapped)
 
 
 def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40,
@@ -449,50 +612,110 @@ def _brentq_or_found(f, a: float, b: float, *, xtol: float, maxiter: int) -> Any
 
 # ------------------------------------------------------------------ DP optimum -> driving plan
 
+CRUISE_BAND_LEVELS = 2.5     # a speed band this many grid steps wide counts as one speed (chatter)
+CRUISE_MIN_STAGES = 20       # shortest pulse-and-glide stretch read as a cruise [stages]
+
+
+def _is_cruise(group: list[list], v: np.ndarray, regime: list[str]) -> bool:
+    """A stretch of short runs within a speed band is a cruise (pulse and glide) if its powering
+    makes up for most of what its coasting loses: its net speed loss is less than a quarter
+    of the coasting stages' rate times its length. A coast whose speed the DP's grid nudges
+    back up now and then (a stage snapped to a level) keeps falling at most of the coasting
+    rate and stays a coast."""
+    a, b = group[0][1], group[-1][2]
+    drops = [v[k] - v[k + 1] for k in range(a, b) if regime[k] in ("coast", "brake")]
+    if not drops:
+        return True
+    rate = max(sum(drops) / len(drops), 0.0)
+    return (v[a] - v[b]) < 0.25 * rate * (b - a)
+
+
 def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_stages: int = 3,
+                       dv_m_per_s: float = DEFAULT_DV_M_PER_S,
                        label: str = "optimal (DP)") -> DrivingPlan:
     """Switch points by position and target speeds from the DP trajectory.
 
     Stages are classed as powering (accelerating or holding, including braking to hold a
-    speed downhill) or not (coasting, or braking to a lower speed). Runs shorter than
-    ``min_run_stages`` (grid chatter) join the run before them. A powering run becomes
-    ``power`` to its highest speed (the kernel drives at full effort and holds it); a
-    non-powering run becomes ``coast`` (the kernel brakes itself for limits and the stop).
+    speed downhill) or not (coasting, or braking to a lower speed), and consecutive stages of
+    one class form runs. A DP cruise is often not a run of "hold" stages: where holding a grid
+    level is not the cheapest way to keep a speed (the level lies off the best cruising
+    speed, or the power limit makes the grid's accelerations infeasible), the DP alternates
+    short coasts and full-power pulses that keep the speed within a fraction of a grid step.
+    Such a stretch is a cruise at its time-mean speed: a maximal sequence of two or more
+    consecutive runs, each keeping the speed within ``CRUISE_BAND_LEVELS`` grid steps, becomes
+    one powering run held at the stretch's length / time (so the exported hold takes the DP's
+    time). Classing those pulses by their length instead (the rule that remains for isolated
+    short runs: shorter than ``min_run_stages`` joins the run before it) turned a 16 km
+    pulse-and-glide cruise into a 16 km coast, 114 s late (issue #14). A powering run becomes
+    ``power`` to its highest (cruise: time-mean) speed (the kernel drives at full effort up
+    to it and holds it); a non-powering run becomes ``coast`` (the kernel brakes itself for
+    limits and the stop).
     """
-    cls = []
+    v = np.asarray(sol.v, dtype=float)
+    s = np.asarray(sol.s, dtype=float)
+    n = len(sol.regime)
+    band = CRUISE_BAND_LEVELS * dv_m_per_s
+    runs: list[list] = []          # [class, start_stage, end_stage_exclusive]
     for k, r in enumerate(sol.regime):
-        cls.append("P" if r in ("power", "hold") else "C")
-    # the trailing braking into the stop belongs to the kernel
-    runs: list[list[int]] = []          # [class, start_stage, end_stage_exclusive]
-    for k, c in enumerate(cls):
+        c = "P" if r in ("power", "hold") else "C"
         if runs and runs[-1][0] == c:
             runs[-1][2] = k + 1
         else:
             runs.append([c, k, k + 1])
+
+    def flat(r) -> bool:
+        seg = v[r[1]:r[2] + 1]
+        return r[1] > 0 and r[2] < n and float(seg.max() - seg.min()) <= band
+    # effective speed per stage boundary for the targets: cruise stretches at their time-mean
+    v_eff = v.copy()
+    merged: list[list] = []
+    idx = 0
+    while idx < len(runs):
+        # the longest stretch of flat runs from here whose speeds stay within the band
+        jdx, lo_v, hi_v = idx, math.inf, -math.inf
+        while jdx < len(runs) and flat(runs[jdx]):
+            seg = v[runs[jdx][1]:runs[jdx][2] + 1]
+            if max(hi_v, seg.max()) - min(lo_v, seg.min()) > band:
+                break
+            lo_v, hi_v = min(lo_v, seg.min()), max(hi_v, seg.max())
+            jdx += 1
+        group = runs[idx:jdx]
+        if (len(group) >= 2 and group[-1][2] - group[0][1] >= CRUISE_MIN_STAGES
+                and _is_cruise(group, v, sol.regime)):
+            a, b = group[0][1], group[-1][2]
+            t = np.sum(2.0 * np.diff(s[a:b + 1]) / (v[a:b] + v[a + 1:b + 1]))
+            v_eff[a:b + 1] = (s[b] - s[a]) / t
+            merged.append(["P", a, b])
+            idx = jdx
+            continue
+        merged.append(runs[idx])
+        idx += 1
+    runs = merged
     changed = True
     while changed and len(runs) > 1:
         changed = False
         for idx in range(1, len(runs)):
+            if runs[idx][0] == runs[idx - 1][0]:
+                runs[idx - 1][2] = runs[idx][2]
+                del runs[idx]
+                changed = True
+                break
             r = runs[idx]
             if r[2] - r[1] < min_run_stages and idx < len(runs) - 1:
                 runs[idx - 1][2] = r[2]
                 del runs[idx]
-                # merge equal neighbours
-                if idx < len(runs) and runs[idx][0] == runs[idx - 1][0]:
-                    runs[idx - 1][2] = runs[idx][2]
-                    del runs[idx]
                 changed = True
                 break
     cmds: list[PlanCommand] = []
     for c, a, b in runs:
-        start = float(sol.s[a])
+        start = float(s[a])
         if c == "P":
-            vt = float(np.max(sol.v[a:b + 1]))
+            vt = float(np.max(v_eff[a:b + 1]))
             cmds.append(PlanCommand(start, "power", min(vt, v_cap)))
         else:
             cmds.append(PlanCommand(start, "coast"))
     if cmds and cmds[0].mode != "power":
-        cmds.insert(0, PlanCommand(0.0, "power", float(np.max(sol.v))))
+        cmds.insert(0, PlanCommand(0.0, "power", float(np.max(v))))
     return DrivingPlan(target_speed_m_per_s=v_cap, regen=regen, commands=tuple(cmds), label=label)
 
 
@@ -506,11 +729,14 @@ def _scaled(plan: DrivingPlan, factor: float, coast_m: float | None, v_cap: floa
     the last) moved to ``coast_m``."""
     cmds = []
     k = _last_coast(plan) if knob is None else knob
-    for i, c in enumerate(plan.commands):
+    pc = plan.commands
+    for i, c in enumerate(pc):
         if c.mode == "power":
             cmds.append(PlanCommand(c.start_m, "power", min(v_cap, c.speed_m_per_s * factor)))
         elif i == k and coast_m is not None:
-            cmds.append(PlanCommand(coast_m, "coast"))
+            # kept between its neighbours (moved to the next command's start = dropped)
+            x = min(coast_m, pc[i + 1].start_m) if i + 1 < len(pc) else coast_m
+            cmds.append(PlanCommand(max(x, pc[i - 1].start_m if i > 0 else 0.0), "coast"))
         else:
             cmds.append(c)
     return replace(plan, commands=tuple(cmds))
@@ -526,8 +752,9 @@ class _Eval:
 class _Kernel:
     """Kernel evaluations of plans (net energy with receptivity), memoised."""
 
-    def __init__(self, tp, path, rec, dt_s):
+    def __init__(self, tp, path, rec, dt_s, max_time_s: float = 4 * 3600.0):
         self.tp, self.path, self.rec, self.dt_s = tp, path, rec, dt_s
+        self.max_time_s = max_time_s
         self.calls = 0
         self._memo: dict[DrivingPlan, _Eval] = {}
 
@@ -537,10 +764,10 @@ class _Kernel:
             return hit
         self.calls += 1
         try:
-            r = run_profile(self.tp, self.path, plan, self.dt_s, record=False)
+            r = run_profile(self.tp, self.path, plan, self.dt_s, record=False, max_time_s=self.max_time_s)
             t = r.run.totals
             e = _Eval(plan, t.time_s, t.traction_elec_j - self.rec * t.regen_elec_j)
-        except StallError:
+        except (StallError, InputError):      # stalls, or does not arrive within max_time_s
             e = _Eval(plan, math.inf, math.inf)
         self._memo[plan] = e
         return e
@@ -836,7 +1063,8 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
     prob = build_problem(tp, path, receptivity, resolution)
     sol, hist, slow = solve_for_time(prob, running_time_s)
     v_cap = min(tp.max_speed_m_per_s, max(path.limit_m_per_s))
-    kern = _Kernel(tp, path, receptivity, dt_s)
+    # a plan slower than 3 T (or T + 10 min) is of no use: cut the kernel run there
+    kern = _Kernel(tp, path, receptivity, dt_s, max_time_s=max(3.0 * running_time_s, running_time_s + 600.0))
     # the DP optimum on the fast side of T and, when the lambda search left a gap of more
     # than GAP_S, also the one on the slow side (its structure may be the better one for T);
     # each is fitted to T in the kernel and the lower energy wins
@@ -845,7 +1073,8 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         cands.append(slow)
     tried = []
     for cand in cands:
-        plan_c = plan_from_solution(cand, regen=regen, v_cap=v_cap)
+        plan_c = plan_from_solution(cand, regen=regen, v_cap=v_cap,
+                                    dv_m_per_s=float(prob.v[1] - prob.v[0]))
         ev_c, fit_c = fit_plan_to_time(kern, plan_c, running_time_s, cand.lam, tol=time_tol_s,
                                        polish=False, v_cap=v_cap)
         late = not (ev_c.time_s <= running_time_s + 1e-9)
