@@ -162,20 +162,47 @@ def optimise_single_profile(req: OptimiseRequest):
     extra = opt.extra()
     extra["resolution"] = opt.info.get("resolution") if req.method == "dp" else {
         "ga_bits_per_variable": opt.info["config"]["bits"], "dt_s": req.dt_s}
+    if not opt.ok:
+        raise OptimiserFailed(opt, extra)
     return opt, extra
 
 
-def write_profile_outputs(res, out_dir: Path, extra: dict | None = None) -> dict[str, Any]:
-    """``profile.csv``, ``profile.png`` and ``summary.json`` of one run; returns the summary."""
+class OptimiserFailed(RuntimeError):
+    """The optimiser's best plan misses the running time or did not converge (exit 1): not a
+    result. ``opt`` and ``extra`` are the best plan found, for :func:`write_best_found`."""
+
+    def __init__(self, opt, extra: dict) -> None:
+        super().__init__(f"{opt.status.replace('_', ' ')}: {opt.problem}")
+        self.opt, self.extra = opt, extra
+
+
+BEST_FOUND_PREFIX = "best_found_"
+
+
+def write_best_found(err: OptimiserFailed, out_dir: Path) -> dict[str, Any]:
+    """The best plan of a failed optimisation, written as ``best_found_profile.csv``,
+    ``best_found_summary.json`` and ``best_found_profile.png`` (never under the result names);
+    a result of an earlier run in ``out_dir`` is removed so that it cannot be mistaken for
+    this one's."""
+    for name in ("profile.csv", "summary.json", "profile.png"):
+        (Path(out_dir) / name).unlink(missing_ok=True)
+    extra = dict(err.extra, best_found_not_a_result=True)
+    return write_profile_outputs(err.opt.result, out_dir, extra, prefix=BEST_FOUND_PREFIX)
+
+
+def write_profile_outputs(res, out_dir: Path, extra: dict | None = None, *,
+                          prefix: str = "") -> dict[str, Any]:
+    """``profile.csv``, ``profile.png`` and ``summary.json`` of one run (names after
+    ``prefix``); returns the summary."""
     arrays = res.arrays()
     frame = pd.DataFrame({c: arrays[c] for c in CSV_COLUMNS})
     summary = res.summary()
     if extra:
         summary.update(extra)
-    write_csv(out_dir / "profile.csv", frame)
+    write_csv(out_dir / f"{prefix}profile.csv", frame)
     title = (f"{res.path.origin} - {res.path.destination}, {res.train.name} ({res.train.load}), "
              f"{res.plan.label or 'plan'}: {summary['running_time_s']:.1f} s, "
              f"{summary['net_energy_kwh']:.1f} kWh")
-    plot_profile(arrays, title, out_dir / "profile.png")
-    write_json(out_dir / "summary.json", summary)
+    plot_profile(arrays, title, out_dir / f"{prefix}profile.png")
+    write_json(out_dir / f"{prefix}summary.json", summary)
     return summary

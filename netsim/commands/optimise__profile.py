@@ -3,13 +3,20 @@
 Same outputs as ``netsim profile`` (profile.csv, summary.json, profile.png) plus, in
 summary.json, ``method``, the resolution and the optimiser's own figures (DP: lambda and its
 iterations, DP-predicted vs re-simulated energy; GA: best per generation).
+
+A running time shorter than flat-out, a run that misses it (late, or early by more than 0.5 s
+when more time would save energy) or a non-converged optimiser is an error: exit 1, the best
+plan found written as ``best_found_*`` files, never as the result.
 """
 
 from __future__ import annotations
 
+import sys
+
 from netsim.commands.profile import add_profile_args, print_summary
 from netsim.foundation.io import prepare_out_dir
-from netsim.single_train import OptimiseRequest, optimise_single_profile, write_profile_outputs
+from netsim.single_train import (BEST_FOUND_PREFIX, OptimiseRequest, OptimiserFailed, optimise_single_profile,
+                                 write_best_found, write_profile_outputs)
 
 
 def register(sub) -> None:
@@ -34,8 +41,15 @@ def _run(args) -> int:
                           regen_receptivity=args.regen_receptivity, method=args.method,
                           step_m=args.step_m, dv_m_per_s=args.dv_m_per_s, seed=args.seed,
                           dt_s=args.dt_s)
-    opt, extra = optimise_single_profile(req)
     out = prepare_out_dir(args.out)
+    try:
+        opt, extra = optimise_single_profile(req)
+    except OptimiserFailed as err:
+        write_best_found(err, out)
+        print(f"netsim optimise profile: error: {err}; the best plan found is in {out}/"
+              f"{BEST_FOUND_PREFIX}profile.csv, {BEST_FOUND_PREFIX}summary.json (not a result)",
+              file=sys.stderr)
+        return 1
     summary = write_profile_outputs(opt.result, out, extra)
     print_summary(summary, out)
     print(f"  method {opt.method}: net energy (traction - {req.regen_receptivity:g} x regenerated) "

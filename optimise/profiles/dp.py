@@ -64,6 +64,8 @@ DEFAULT_DV_M_PER_S = 0.1      # speed grid [m/s]
 GAP_S = 1.0                   # T - DP time above which the slow-side DP solution is tried too [s]
 JUMP_TOL_S = 0.5              # accepted across a discontinuity of the kernel's time [s]
 DEFAULT_TIME_TOL_S = 0.05     # the kernel run ends within [T - tol, T] (issue: 0.5 s)
+MISS_TOL_S = 0.5              # a result earlier than T - this is not converged (later than T: late)
+LAMBDA_MIN_J_PER_S = 1.0      # smallest lambda of the search: its path is the least-energy one
 _INF = np.inf
 # decisions that land between speed levels (policy codes -1, -2, -3): coasting, full
 # traction, and the kernel's service brake (the comfort rate), whose speed change over a
@@ -292,6 +294,27 @@ class DPProblem:
         return len(self.s) - 1
 
 
+MAX_DP_MEMORY_BYTES = 2 * 1024 ** 3     # the DP's arrays may take at most this much [B]
+
+
+def dp_memory_bytes(n_stages: int, n_levels: int, n_pairs: int, n_kinds: int) -> int:
+    """Memory the DP needs [B]: the value function of every stage (float64, kept for the
+    forward pass), per stage kind its transition energies, times and forces and the off-grid
+    decisions, and the pair indices and the per-solve cost arrays (the largest kind)."""
+    return 8 * ((n_stages + 1) * n_levels + n_kinds * (4 * n_pairs + 13 * n_levels) + 5 * n_pairs)
+
+
+def _check_memory(n: int, m: int, n_pairs: int, n_kinds: int, resolution: Resolution) -> None:
+    need = dp_memory_bytes(n, m, n_pairs, n_kinds)
+    if need > MAX_DP_MEMORY_BYTES:
+        raise InputError(
+            f"the DP grid would need about {need / 1024 ** 3:.1f} GiB ({n} stages x {m} speed levels, "
+            f"{n_pairs} transitions per stage, {n_kinds} stage kind(s)); the limit is "
+            f"{MAX_DP_MEMORY_BYTES / 1024 ** 3:.0f} GiB: choose a larger step "
+            f"(now {resolution.step_m:g} m, {resolution.dv_m_per_s:g} m/s)",
+            where="--step-m / --dv-m-per-s")
+
+
 def build_problem(tp: TrainParams, path: Path, receptivity: float,
                   resolution: Resolution = Resolution()) -> DPProblem:
     """Stages, grid and transition matrices."""
@@ -303,11 +326,18 @@ def build_problem(tp: TrainParams, path: Path, receptivity: float,
     m = max(3, int(math.ceil(v_top / resolution.dv_m_per_s - 1e-9)) + 1)
     v = np.linspace(0.0, v_top, m)
     regen = receptivity > 0 and tp.regen_max_power_w > 0
+    # memory before anything is allocated: the value functions of all stages and the
+    # transitions of one stage kind (counted without building them)
+    v2 = v * v
+    n_pairs = int(np.sum(np.searchsorted(v2, v2 + 2.0 * resolution.step_m * tp.max_accel_m_per_s2, side="right")
+                         - np.searchsorted(v2, v2 - 2.0 * resolution.step_m * tp.max_decel_m_per_s2, side="left")))
+    _check_memory(n, m, n_pairs, 1, resolution)
     keys: dict[tuple, int] = {}
     kinds: list[_StageType] = []
     stage_kind: list[int] = []
     pair_cache: dict[float, _Pairs] = {}
     kind_h: list[float] = []
+    kind_args: list[tuple[float, float, float, float]] = []
     lim_s = np.asarray(path.limit_s)
     lim_v = np.asarray(path.limit_m_per_s)
     for k in range(n):
@@ -322,14 +352,17 @@ def build_problem(tp: TrainParams, path: Path, receptivity: float,
         key = (round(h, 6), round(sin_g, 10), round(curv, 8), round(vl, 6))
         idx = keys.get(key)
         if idx is None:
-            idx = len(kinds)
+            idx = len(keys)
             keys[key] = idx
             kind_h.append(h)
-            if h not in pair_cache:
-                pair_cache[h] = _pairs(tp, v, h)
-            kinds.append(_stage_type(tp, v, pair_cache[h], h, sin_g, curv, vl, receptivity, regen,
-                                      resolution.brake_min_fraction))
+            kind_args.append((h, sin_g, curv, vl))
         stage_kind.append(idx)
+    _check_memory(n, m, n_pairs, len(kind_args), resolution)
+    for h, sin_g, curv, vl in kind_args:
+        if h not in pair_cache:
+            pair_cache[h] = _pairs(tp, v, h)
+        kinds.append(_stage_type(tp, v, pair_cache[h], h, sin_g, curv, vl, receptivity, regen,
+                                  resolution.brake_min_fraction))
     prob = DPProblem(tp, path, receptivity, resolution, s, v, stage_kind, kinds, pair_cache, kind_h)
     dv = v[1] - v[0]
     for kt in kinds:
@@ -551,7 +584,7 @@ def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40
             raise RuntimeError("the DP found no feasible profile (check limits and grid)")
         hist.append({"lambda_j_per_s": lam, "dp_time_s": sol.time_s, "dp_energy_kwh": sol.energy_j / J_PER_KWH})
         return sol
-    lo, hi = 1.0, 1e5
+    lo, hi = LAMBDA_MIN_J_PER_S, 1e5
     s_hi = run(hi)
     s_lo = None
     while s_hi.time_s > running_time_s and hi < 1e10:
@@ -1020,6 +1053,15 @@ class OptimisedProfile:
     running_time_target_s: float
     net_energy_j: float                  # traction - receptivity x regenerated (kernel) [J]
     info: dict[str, Any]
+    # "ok"; "infeasible" (T shorter than flat-out: the flat-out run is the best found);
+    # "late" (the kernel's run misses T); "not_converged" (early by more than MISS_TOL_S
+    # although more time would save energy). Anything but "ok" is not a result.
+    status: str = "ok"
+    problem: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
 
     @property
     def running_time_s(self) -> float:
@@ -1031,7 +1073,8 @@ class OptimisedProfile:
 
     def extra(self) -> dict[str, Any]:
         """Fields added to summary.json."""
-        return {"method": self.method, "receptivity": self.receptivity,
+        return {"method": self.method, "receptivity": self.receptivity, "status": self.status,
+                "problem": self.problem, "time_tolerance_s": MISS_TOL_S,
                 "running_time_target_s": self.running_time_target_s,
                 "useful_regenerated_energy_kwh": self.receptivity * self.result.run.totals.regen_elec_j / J_PER_KWH,
                 "optimised_net_traction_energy_kwh": self.net_energy_kwh,
@@ -1058,10 +1101,13 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         fast.plan = replace(fast.plan, label="flat-out (T too short)")
         info = {"flat_out": True, "flat_out_time_s": fast.running_time_s,
                 "resolution": resolution.describe(), "solve_time_s": _time.perf_counter() - t_start}
-        return OptimisedProfile(fast, fast.plan, "dp", receptivity, running_time_s,
-                                net_energy_j(fast, receptivity), info)
+        opt = OptimisedProfile(fast, fast.plan, "dp", receptivity, running_time_s,
+                               net_energy_j(fast, receptivity), info)
+        return check_running_time(opt)
     prob = build_problem(tp, path, receptivity, resolution)
     sol, hist, slow = solve_for_time(prob, running_time_s)
+    # the DP's least-energy path at the smallest lambda searched (T generous if under T)
+    floor_time = min((h["dp_time_s"] for h in hist if h["lambda_j_per_s"] <= LAMBDA_MIN_J_PER_S), default=None)
     v_cap = min(tp.max_speed_m_per_s, max(path.limit_m_per_s))
     # a plan slower than 3 T (or T + 10 min) is of no use: cut the kernel run there
     kern = _Kernel(tp, path, receptivity, dt_s, max_time_s=max(3.0 * running_time_s, running_time_s + 600.0))
@@ -1104,5 +1150,32 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         "kernel_runs": kern.calls, **fit_info,
         "build_time_s": prob.build_s, "solve_time_s": _time.perf_counter() - t_start,
     }
-    return OptimisedProfile(res, ev.plan, "dp", receptivity, running_time_s,
-                            net_energy_j(res, receptivity), info)
+    info["energy_floor_time_s"] = floor_time
+    return check_running_time(OptimisedProfile(res, ev.plan, "dp", receptivity, running_time_s,
+                                               net_energy_j(res, receptivity), info))
+
+
+def check_running_time(opt: OptimisedProfile) -> OptimisedProfile:
+    """Set ``opt.status``: late by more than 1 us, or early by more than :data:`MISS_TOL_S`
+    unless no more time would lower the energy (``info["energy_floor_time_s"]``, the time of
+    the least-energy DP path, is under T), is not a result; a running time under the flat-out
+    time is infeasible."""
+    T, t = opt.running_time_target_s, opt.running_time_s
+    flat = opt.info.get("flat_out_time_s")
+    if opt.info.get("flat_out") and flat is not None and flat > T + 1e-6:
+        opt.status = "infeasible"
+        opt.problem = (f"the running time {T:.1f} s is shorter than the flat-out time {flat:.1f} s: "
+                       "no plan can meet it")
+    elif t > T + 1e-6:
+        opt.status = "late"
+        opt.problem = f"the optimised run takes {t:.2f} s, {t - T:.2f} s more than the {T:.1f} s allowed"
+    elif t < T - MISS_TOL_S and not opt.info.get("flat_out"):
+        floor = opt.info.get("energy_floor_time_s")
+        if floor is None or floor > T:
+            opt.status = "not_converged"
+            opt.problem = (f"the optimised run takes {t:.2f} s, {T - t:.2f} s less than the {T:.1f} s "
+                           f"allowed (tolerance {MISS_TOL_S} s): the optimiser did not converge to T")
+        else:
+            opt.info["early_note"] = (f"arrives {T - t:.1f} s early: the least-energy run takes "
+                                      f"{floor:.1f} s, more time would not lower the energy")
+    return opt

@@ -139,4 +139,9 @@ def optimise_ga(tp: TrainParams, path: Path, running_time_s: float, receptivity:
             "best_per_generation": history, "V_m_per_s": plan.target_speed_m_per_s,
             "V_c_m_per_s": plan.coast_end_speed_m_per_s, "late": late,
             "solve_time_s": _time.perf_counter() - t_start}
-    return OptimisedProfile(res, plan, "ga", receptivity, running_time_s, net_energy_j(res, receptivity), info)
+    opt = OptimisedProfile(res, plan, "ga", receptivity, running_time_s, net_energy_j(res, receptivity), info)
+    if late:        # (an early GA answer is its best on-time plan: the seed's method, not an error)
+        opt.status = "late"
+        opt.problem = (f"the GA's best run takes {res.running_time_s:.2f} s, "
+                       f"{res.running_time_s - running_time_s:.2f} s more than the {running_time_s:.1f} s allowed")
+    return opt

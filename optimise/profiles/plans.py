@@ -166,6 +166,11 @@ class PlanCache:
         from optimise.profiles import optimise_profile
         opt = optimise_profile(tp, path, key.running_time_ds / 10.0, key.receptivity_milli / 1000.0,
                                method=method)
+        if opt.status in ("late", "not_converged"):
+            # never cached as a plan for this running time: the simulation would run it
+            from netsim.foundation.errors import ConvergenceError
+            raise ConvergenceError(f"{path.origin}-{path.destination}, {tp.name} ({tp.load}), "
+                                   f"{key.running_time_ds / 10.0:.1f} s: {opt.status}: {opt.problem}")
         entry = CachedPlan(opt.plan, opt.running_time_s, opt.net_energy_kwh,
                            bool(opt.info.get("flat_out", False)), key)
         with self._lock:

@@ -40,3 +40,46 @@ def test_optimise_profile_bad_input(tmp_path, capsys):
     assert run(base + ["--running-time-s", "300", "--from", "XXX"]) == 2
     err = capsys.readouterr().err
     assert "receptivity" in err and "XXX" in err
+
+
+def test_running_time_shorter_than_flat_out_is_an_error_with_the_best_plan_apart(tmp_path, capsys):
+    """JAM-LYN flat-out takes 467.9 s: 330 s cannot be met (exit 1), the flat-out run is
+    written as best_found_* and no result files are left (an earlier result is removed)."""
+    (tmp_path / "summary.json").write_text("{}")          # a result of an earlier run
+    rc = run(["optimise", "profile", "--line", "babylon", "--vehicle", "m7_10car", "--from", "JAM",
+              "--to", "LYN", "--running-time-s", "330", "--out", str(tmp_path)])
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert "infeasible" in err and "467.9" in err and "best_found_" in err
+    assert not (tmp_path / "summary.json").exists() and not (tmp_path / "profile.csv").exists()
+    s = json.loads((tmp_path / "best_found_summary.json").read_text())
+    assert s["status"] == "infeasible" and s["best_found_not_a_result"] is True
+    assert (tmp_path / "best_found_profile.csv").exists()
+
+
+def test_a_grid_too_large_for_memory_is_bad_input_before_allocating(tmp_path, capsys):
+    rc = run(["optimise", "profile", "--line", "babylon", "--vehicle", "m7_10car", "--from", "JAM",
+              "--to", "LYN", "--running-time-s", "600", "--dv-m-per-s", "1e-4", "--out", str(tmp_path)])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "GiB" in err and "--dv-m-per-s" in err
+    assert not any(tmp_path.iterdir())
+
+
+def test_a_late_result_is_an_error(monkeypatch, tmp_path, capsys):
+    """Whatever makes the kernel's run late (here: a fit forced to fail) is exit 1, never a
+    result: the time check does not trust the optimiser."""
+    import optimise.profiles.dp as dp
+    real = dp.fit_plan_to_time
+
+    def late_fit(kern, plan, T, lam, **kw):
+        e, info = real(kern, plan, T, lam, **kw)
+        slow = dp._scaled(e.plan, 0.8, None, kw["v_cap"])
+        return kern(slow), info
+    monkeypatch.setattr(dp, "fit_plan_to_time", late_fit)
+    rc = run(["optimise", "profile", "--line", "babylon", "--vehicle", "m7_10car", "--from", "RVC",
+              "--to", "BWN", "--running-time-s", "160", "--out", str(tmp_path)])
+    assert rc == 1
+    assert "late" in capsys.readouterr().err
+    s = json.loads((tmp_path / "best_found_summary.json").read_text())
+    assert s["status"] == "late" and s["running_time_s"] > 160.0
