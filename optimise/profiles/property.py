@@ -1,0 +1,106 @@
+"""The optimiser's property check on one generated case (issue #14), shared by the test suite
+(a few fast cases) and ``bench/bench_profiles_property.py`` (the long sweep).
+
+For a case (:func:`optimise.profiles.cases.random_case`), a running time T = factor x the
+flat-out time and a receptivity, the DP at the default resolution must
+
+* meet T: its status is ``ok`` (on time within [T - 0.5 s, T], or early only where more time
+  would not lower the energy);
+* be no worse than the best coasting-only plan (the kernel's scenario II: the top speed, then
+  the latest coasting point that meets T, lowering the speed if even coasting from the top is
+  early) and than the seed's GA where the GA's answer is on time (it is late when none of its
+  plans meets T), both on the same kernel;
+* be within 1 % of the same DP on a grid twice as fine.
+
+Energies are compared relative to the larger of the two and of a tenth of the flat-out run's
+traction energy: with regeneration a net energy can be near 0 (a 0.1 kWh difference on 0.2 kWh
+is not a 50 % error of the optimiser).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from netsim.driving import coast_for_running_time, flat_out_run
+from netsim.foundation.units import J_PER_KWH
+from optimise.profiles.cases import random_case
+from optimise.profiles.dp import Resolution, net_energy_j, optimise_dp
+from optimise.profiles.ga import optimise_ga
+
+NOT_WORSE_TOL = 1e-3        # relative: "no worse" up to the kernel tick's noise (0.1 %)
+FINE_GRID_TOL = 0.01        # relative gap to the DP on a grid twice as fine
+
+
+@dataclass
+class PropertyResult:
+    seed: int
+    describe: str
+    factor: float
+    receptivity: float
+    running_time_s: float
+    flat_out_s: float
+    dp_kwh: float
+    dp_time_s: float
+    dp_status: str
+    coast_kwh: float
+    ga_kwh: float
+    fine_kwh: float
+    solve_s: float
+    failures: list[str] = field(default_factory=list)
+
+    scale_kwh: float = 0.0             # a tenth of the flat-out traction energy
+
+    @property
+    def gap_coast(self) -> float:        # > 0: the DP is dearer
+        return self._rel(self.dp_kwh, self.coast_kwh)
+
+    @property
+    def gap_ga(self) -> float:           # nan: the GA's answer is late
+        return self._rel(self.dp_kwh, self.ga_kwh)
+
+    @property
+    def gap_fine(self) -> float:
+        return self._rel(self.dp_kwh, self.fine_kwh)
+
+    def _rel(self, a: float, b: float) -> float:
+        if math.isnan(b):
+            return math.nan
+        if not (math.isfinite(a) and math.isfinite(b)):
+            return math.inf
+        return (a - b) / max(abs(a), abs(b), self.scale_kwh, 1e-9)
+
+
+def check_case(seed: int, factor: float, receptivity: float, *,
+               length_m: tuple[float, float] = (800.0, 5000.0), ga: bool = True,
+               fine: bool = True) -> PropertyResult:
+    c = random_case(seed, length_m)
+    tp, path = c.tp, c.path
+    regen = receptivity > 0 and tp.regen_max_power_w > 0
+    fast = flat_out_run(tp, path, regen=regen)
+    T = factor * fast.running_time_s
+    dp = optimise_dp(tp, path, T, receptivity)
+    co = coast_for_running_time(tp, path, T, regen=regen, lower_speed=True)
+    e_co = net_energy_j(co, receptivity) / J_PER_KWH
+    e_ga = math.nan
+    if ga:
+        g = optimise_ga(tp, path, T, receptivity)
+        e_ga = g.net_energy_kwh if g.ok else math.nan
+    e_fine = math.nan
+    if fine:
+        r = Resolution()
+        e_fine = optimise_dp(tp, path, T, receptivity,
+                             resolution=Resolution(r.step_m / 2, r.dv_m_per_s / 2)).net_energy_kwh
+    res = PropertyResult(seed, c.describe(), factor, receptivity, T, fast.running_time_s,
+                         dp.net_energy_kwh, dp.running_time_s, dp.status, e_co, e_ga, e_fine,
+                         dp.info.get("solve_time_s", math.nan),
+                         scale_kwh=0.1 * fast.run.totals.traction_elec_j / J_PER_KWH)
+    if not dp.ok:
+        res.failures.append(f"time: {dp.status} ({dp.problem})")
+    if co.running_time_s <= T + 1e-9 and res.gap_coast > NOT_WORSE_TOL:
+        res.failures.append(f"coasting plan cheaper by {res.gap_coast:.2%}")
+    if ga and res.gap_ga > NOT_WORSE_TOL:           # (False for nan: the GA late)
+        res.failures.append(f"GA cheaper by {res.gap_ga:.2%}")
+    if fine and abs(res.gap_fine) > FINE_GRID_TOL:
+        res.failures.append(f"{res.gap_fine:+.2%} from the grid twice as fine")
+    return res
