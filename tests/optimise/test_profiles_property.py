@@ -1,0 +1,46 @@
+"""The optimiser's properties on generated trains and lines (issue #14), the fast part: short
+sections at both ends of the running-time range. The sweep over 200+ cases, with the worst
+gaps, is bench/bench_profiles_property.py; the check itself is optimise/profiles/property.py."""
+
+from __future__ import annotations
+
+import pytest
+
+from optimise.profiles.cases import random_case
+from optimise.profiles.property import check_case
+from netsim.line import LineFile
+from netsim.vehicle import VehicleFile
+
+
+def test_generated_cases_are_valid_inputs_and_reproducible():
+    for seed in range(30):
+        c = random_case(seed)
+        VehicleFile.model_validate(c.vehicle)          # within the schemas' domain
+        LineFile.model_validate(c.line)
+        assert random_case(seed).line == c.line and random_case(seed).vehicle == c.vehicle
+    grades = [g["grade_permille"] for s in range(30) for g in random_case(s).line["gradients"]]
+    assert max(grades) > 30 and min(grades) < -30      # steep grades are drawn
+
+
+# (seed, running time / flat-out, receptivity): a power-limited 141 km/h train, a strong
+# short-haul EMU without and with regeneration, a light train on a hilly section
+CASES = [(2, 1.02, 1.0), (2, 1.5, 0.0), (1001, 1.02, 0.0), (1001, 1.5, 1.0), (1007, 1.2, 1.0)]
+LENGTH_M = (800.0, 3000.0)
+
+
+@pytest.mark.parametrize("seed,factor,rec", CASES)
+def test_dp_meets_time_and_is_no_worse_than_coasting_or_the_ga(seed, factor, rec):
+    r = check_case(seed, factor, rec, length_m=LENGTH_M, fine=False)
+    assert not r.failures, (r.describe, r.failures)
+    assert r.dp_status == "ok" and r.dp_time_s <= r.running_time_s + 1e-9
+
+
+@pytest.mark.parametrize("seed,factor,rec", [
+    (2, 1.02, 1.0),
+    # known failure: the kernel energies of the two grids' plans differ by 2.5 % (the property
+    # sweep's fine-grid failures; docs/optimiser.md, "What does not hold yet")
+    pytest.param(1007, 1.2, 1.0, marks=pytest.mark.xfail(strict=True, reason="export gap, issue #14")),
+])
+def test_dp_within_one_percent_of_a_grid_twice_as_fine(seed, factor, rec):
+    r = check_case(seed, factor, rec, length_m=LENGTH_M, ga=False)
+    assert abs(r.gap_fine) <= 0.01, (r.describe, r.dp_kwh, r.fine_kwh)
