@@ -50,6 +50,31 @@ def main() -> None:
                   f"{dp.running_time_s:6.1f} {dp.info['kernel_runs']:5d} | {t_ga:6.2f} {ga.net_energy_kwh:9.2f} "
                   f"{ga.running_time_s:6.1f} | {gain:6.1f}%")
     print(f"slowest DP segment: {worst:.2f} s (target <= 2 s)")
+    long_section(tp)
+
+
+def long_section(tp) -> None:
+    """Issue #14: a 50 km section (level, 120 km/h with an 80 km/h zone from 22 to 32 km) at
+    the default resolution, target <= 2 s; the time split into the DP (build + lambda search)
+    and the kernel runs of the export (fit and polish)."""
+    from netsim.line import Line, LineFile
+    line = Line(LineFile.model_validate({
+        "schema_version": 1, "name": "50 km section", "stations": [
+            {"code": "A", "name": "A", "chainage_m": 0.0}, {"code": "B", "name": "B", "chainage_m": 50000.0}],
+        "gradients": [{"start_m": 0.0, "grade_permille": 0.0}],
+        "speed_limits": [{"start_m": 0.0, "limit_kmh": 120.0}, {"start_m": 22000.0, "limit_kmh": 80.0},
+                         {"start_m": 32000.0, "limit_kmh": 120.0}]}))
+    path = line.path("A", "B")
+    T = round(1.06 * flat_out_run(tp, path).running_time_s, 1)
+    for rec in (1.0, 0.0):
+        t0 = time.perf_counter()
+        o = optimise_dp(tp, path, T, rec)
+        wall = time.perf_counter() - t0
+        i = o.info
+        print(f"50 km, T {T:.1f} s, rec {rec:g}: {wall:.1f} s in all (target <= 2 s): build "
+              f"{i['build_time_s']:.2f} s, {i['lambda_iterations']} DP solves {i['lambda_search_time_s']:.1f} s, "
+              f"{i['kernel_runs']} kernel runs {wall - i['build_time_s'] - i['lambda_search_time_s']:.1f} s; "
+              f"{o.net_energy_kwh:.2f} kWh in {o.running_time_s:.1f} s [{o.status}]")
 
 
 if __name__ == "__main__":

@@ -1105,7 +1105,9 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
                                net_energy_j(fast, receptivity), info)
         return check_running_time(opt)
     prob = build_problem(tp, path, receptivity, resolution)
+    t_lam = _time.perf_counter()
     sol, hist, slow = solve_for_time(prob, running_time_s)
+    lambda_search_s = _time.perf_counter() - t_lam
     # the DP's least-energy path at the smallest lambda searched (T generous if under T)
     floor_time = min((h["dp_time_s"] for h in hist if h["lambda_j_per_s"] <= LAMBDA_MIN_J_PER_S), default=None)
     v_cap = min(tp.max_speed_m_per_s, max(path.limit_m_per_s))
@@ -1148,7 +1150,8 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         "resimulated_time_s": res.running_time_s,
         "dp_plan_commands": [c.__dict__ for c in plan.commands],
         "kernel_runs": kern.calls, **fit_info,
-        "build_time_s": prob.build_s, "solve_time_s": _time.perf_counter() - t_start,
+        "build_time_s": prob.build_s, "lambda_search_time_s": lambda_search_s,
+        "solve_time_s": _time.perf_counter() - t_start,
     }
     info["energy_floor_time_s"] = floor_time
     return check_running_time(OptimisedProfile(res, ev.plan, "dp", receptivity, running_time_s,
