@@ -21,19 +21,24 @@ v_i at s_k to level v_j at s_{k+1} the train needs the constant force
 F = m_eff (v_j^2 - v_i^2) / (2 h) + R(v_m) + F_g (v_m the speed at mid-stage), which is
 feasible if it is within the traction / braking limits above; it takes t = 2 h / (v_i + v_j)
 (exact for constant acceleration); only pairs within the comfort limits are generated. Coasting
-(F = 0) and full traction are added as decisions that land between grid levels (integrated with
-RK2 in v^2, the value function interpolated by a Catmull-Rom cubic), so long coasts and slow
-power-limited acceleration are not forced onto the grid. Each stage is one vectorised numpy
+(F = 0), full traction and the kernel's service brake are added as decisions that land between
+grid levels (integrated with RK2 in v^2, the value function interpolated by a Catmull-Rom
+cubic), so long coasts, slow power-limited acceleration and comfort-rate braking at high speed
+are not forced onto the grid. The forward pass rebuilds the path at the exact speed reached
+(moves from between levels costed by the same force laws in scalar form), and time and energy
+are summed along that path, so the lambda search sees the time of the path that is exported. Each stage is one vectorised numpy
 ``minimum.reduceat`` over its grid pairs; stages with the same length, mean grade, curvature
 and limit share their transition arrays.
 
 The DP optimum is turned into a :class:`netsim.tps.DrivingPlan` of position-triggered commands
-(``power`` to a speed and hold it; ``coast``), which the TPS kernel re-simulates; a coasting
+(``power`` to a speed and hold it; ``coast``; a pulse-and-glide stretch becomes one hold at its
+time-mean speed), which the TPS kernel re-simulates; a coasting
 point is then moved (bracketing + Brent) until the kernel's running time lies within
 [T - tol, T]. When the lambda search leaves a gap, the DP solution on the slow side of T is
 fitted too and the better kept. A final 1-D polish scales the plan's target speeds (golden
 section on the kernel's E + lambda (t - T), the coasting point re-fitted for each). Reported
-energy and time are the kernel's. See docs/optimiser.md.
+energy and time are the kernel's, and so is the status (late, early or infeasible is not a
+result: :func:`check_running_time`). See docs/optimiser.md.
 
 Reference for the structure checked in the tests: Albrecht, Howlett, Pudney, Vu & Zhou (2016),
 "The key principles of optimal train control", Transp. Res. B 94 (parts 1-2).
