@@ -931,7 +931,50 @@ def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, 
         e, polish_info = _polish_speed_scale(kern, plan, e, f_star, T, lam, tol=tol, v_cap=v_cap, knob=knob,
                                              polish_range=polish_range, polish_iterations=polish_iterations)
         info.update(polish_info)
+        e, moved = _earliest_on_time(kern, e, T, knob)
+        info["coast_moved_earlier_m"] = moved
     return e, info
+
+
+def _earliest_on_time(kern: _Kernel, e: _Eval, T: float, knob: int | None,
+                      tol_m: float = 0.05) -> tuple[_Eval, float]:
+    """The kernel's time is flat in the coasting point between ticks, so a fitted point lies
+    somewhere in a window of points with the same time; the earliest of them coasts longest,
+    costs no more (kept only if the energy does not rise) and leaves the most margin at another
+    tick (a plan fitted at 0.5 s and run at 1 s came out 0.23 % above the coasting plan fitted
+    at 1 s). Move the knob's coasting point back to the earliest position still on time (to
+    ``tol_m``). Returns the run and how far the point moved [m]."""
+    cmds = e.plan.commands
+    if knob is None or knob >= len(cmds) or cmds[knob].mode != "coast":
+        return e, 0.0
+    x0 = cmds[knob].start_m
+    floor = cmds[knob - 1].start_m if knob > 0 else 0.0
+
+    def at(x: float) -> _Eval:
+        c = list(cmds)
+        c[knob] = PlanCommand(x, "coast")
+        return kern(replace(e.plan, commands=tuple(c)))
+    good, step, bad = x0, 0.5, None
+    while bad is None and step < 400.0:
+        x = max(floor, x0 - step)
+        r = at(x)
+        if r.time_s <= T and r.energy_j <= e.energy_j + 1e-6:
+            good = x
+        else:
+            bad = x
+        if x <= floor:
+            break
+        step *= 2.0
+    if bad is not None:
+        while good - bad > tol_m:
+            mid = 0.5 * (good + bad)
+            r = at(mid)
+            if r.time_s <= T and r.energy_j <= e.energy_j + 1e-6:
+                good = mid
+            else:
+                bad = mid
+    best = at(good) if good != x0 else e
+    return (best, x0 - good) if best.energy_j <= e.energy_j else (e, 0.0)
 
 
 def _fit_coasting_point(kern: _Kernel, plan: DrivingPlan, T: float, tol: float,
