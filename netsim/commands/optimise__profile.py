@@ -3,12 +3,18 @@
 Same outputs as ``netsim profile`` (profile.csv, summary.json, profile.png) plus, in
 summary.json, ``method``, the resolution and the optimiser's own figures (DP: lambda and its
 iterations, DP-predicted vs re-simulated energy; GA: best per generation).
+
+A running time shorter than flat-out, a run that misses it (late, or early by more than 0.5 s
+when more time would save energy) or a non-converged optimiser is an error: exit 1, the best
+plan found written as ``best_found_*`` files, never as the result.
 """
 
 from __future__ import annotations
 
+import sys
+
 from netsim.commands.profile import add_profile_args, print_summary
-from netsim.single_train import OptimiseRequest, optimise_to_folder
+from netsim.single_train import BEST_FOUND_PREFIX, OptimiseRequest, OptimiserFailed, optimise_to_folder
 
 
 def register(sub) -> None:
@@ -33,7 +39,13 @@ def _run(args) -> int:
                           regen_receptivity=args.regen_receptivity, method=args.method,
                           step_m=args.step_m, dv_m_per_s=args.dv_m_per_s, seed=args.seed,
                           dt_s=args.dt_s)
-    opt, summary, out = optimise_to_folder(req, args.out)
+    try:
+        opt, summary, out = optimise_to_folder(req, args.out)
+    except OptimiserFailed as err:
+        print(f"netsim optimise profile: error: {err}; the best plan found is in {err.folder}/"
+              f"{BEST_FOUND_PREFIX}profile.csv, {BEST_FOUND_PREFIX}summary.json (not a result)",
+              file=sys.stderr)
+        return 1
     print_summary(summary, out)
     print(f"  method {opt.method}: net energy (traction - {req.regen_receptivity:g} x regenerated) "
           f"{opt.net_energy_kwh:.2f} kWh in {opt.running_time_s:.1f} s (allowed {req.running_time_s:.1f} s)")
