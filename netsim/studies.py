@@ -249,8 +249,32 @@ STUDIES: dict[str, Callable[..., pd.DataFrame]] = {
     "fig5_9": fig5_9, "fig8": fig8, "fig9": fig9, "fig10": fig10}
 
 
+# what each study shows, as its plot's title
+STUDY_TITLES = {
+    "table5_2": "Allen (2022) Table 5.2: JAM-ENY scenarios, net energy and running time against the published values",
+    "table5_3": "Allen (2022) Table 5.3: net energy and running time against the expected travel time",
+    "fig5_6": "Allen (2022) Fig. 5.6: net energy against the speed cap",
+    "fig5_8": "Allen (2022) Fig. 5.8: net energy per car against the train length",
+    "fig5_9": "Allen (2022) Fig. 5.9: net energy against the coasting-termination speed",
+    "fig8": "Kim & Chien (2010) Fig. 8: energy and travel time of the train controls by alignment",
+    "fig9": "Kim & Chien (2010) Fig. 9: energy and travel time against the 2nd coasting position",
+    "fig10": "Kim & Chien (2010) Fig. 10: optimal 2nd coasting position and energy against the allowable time",
+}
+
+# column names as axis labels, in words with their units
+AXIS_LABELS = {
+    "speed_cap_kmh": "speed cap [km/h]",
+    "cars": "train length [cars]",
+    "coast_end_speed_kmh": "coasting-termination speed [km/h]",
+    "net_energy_kwh": "net energy [kWh]",
+    "net_energy_per_car_kwh": "net energy per car [kWh]",
+}
+
+
 def plot_study(name: str, df: pd.DataFrame, out: FsPath) -> None:
-    """One PNG per study (matplotlib, Agg)."""
+    """One PNG per study (matplotlib, Agg): a title naming the source figure or table, and axes
+    labelled in words with units. Net energy is traction + auxiliaries - regeneration at the
+    shoe (docs/inputs-and-outputs.md)."""
     from netsim.report import plt, save_figure
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     a1, a2 = axes
@@ -286,9 +310,9 @@ def plot_study(name: str, df: pd.DataFrame, out: FsPath) -> None:
         d = df.dropna(subset=[ycol]) if ycol in df else df
         a1.plot(d[xcol], d[ycol], "o-", label="netsim")
         a2.plot(d[xcol], d["running_time_s"] if name != "fig5_8" else d["net_energy_kwh"], "o-", label="netsim")
-        a1.set_xlabel(xcol)
-        a2.set_xlabel(xcol)
-        a1.set_ylabel(ycol)
+        a1.set_xlabel(AXIS_LABELS[xcol])
+        a2.set_xlabel(AXIS_LABELS[xcol])
+        a1.set_ylabel(AXIS_LABELS[ycol])
         a2.set_ylabel("running time [s]" if name != "fig5_8" else "net energy per train [kWh]")
     elif name == "fig8":
         for al, g in df.groupby("alignment"):
@@ -320,7 +344,12 @@ def plot_study(name: str, df: pd.DataFrame, out: FsPath) -> None:
         if a.get_legend_handles_labels()[0]:
             a.legend(fontsize=7)
         a.grid(alpha=0.3)
-    fig.suptitle(name)
+        if a.axison:
+            a.ticklabel_format(axis="y", useOffset=False)   # values, not an offset and 1e-11 steps
+            lo, hi = a.get_ylim()
+            if hi - lo < 1e-6 * max(abs(hi), 1.0):           # a constant: show it with some room
+                a.set_ylim(0.0 if lo > 0 else 2 * lo, 2 * hi if hi > 0 else 0.0)
+    fig.suptitle(STUDY_TITLES[name], fontsize=10)
     save_figure(fig, out)
 
 

@@ -102,3 +102,24 @@ def test_study_cli_writes_csv_and_png(tmp_path):
     assert (tmp_path / "fig9.csv").stat().st_size > 100
     assert (tmp_path / "fig9.png").stat().st_size > 1000
     assert run(["study", "fig9", "--out", str(tmp_path), "--running-time-s", "100"]) == 2
+
+
+def test_study_plots_have_titles_and_labels_in_words(monkeypatch, tmp_path):
+    """Every study's plot says what it shows (source figure or table) and labels its axes in
+    words with units, never with a raw column name."""
+    import pandas as pd
+
+    import netsim.report
+    shown = {}
+    monkeypatch.setattr(netsim.report, "save_figure", lambda fig, path: shown.update(fig=fig))
+    df = pd.DataFrame({"cars": [2, 4], "net_energy_per_car_kwh": [9.5, 9.5],
+                       "net_energy_kwh": [19.0, 38.0], "running_time_s": [400.0, 400.0]})
+    st.plot_study("fig5_8", df, tmp_path / "x.png")
+    fig = shown["fig"]
+    assert fig._suptitle.get_text().startswith("Allen (2022) Fig. 5.8")
+    for ax in fig.axes:
+        for label in (ax.get_xlabel(), ax.get_ylabel()):
+            assert "[" in label and "_" not in label, label
+    lo, hi = fig.axes[0].get_ylim()              # a constant per-car energy is shown, with room
+    assert lo <= 9.5 <= hi and hi - lo > 1.0
+    assert set(st.STUDY_TITLES) == set(st.STUDIES)
