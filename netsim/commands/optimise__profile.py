@@ -19,7 +19,7 @@ from netsim.single_train import BEST_FOUND_PREFIX, OptimiseRequest, OptimiserFai
 
 def register(sub) -> None:
     p = sub.add_parser("profile", help="energy-optimal speed profile for a running time (DP or the seed's GA)",
-                       description="Minimum net energy (traction minus useful regeneration) between two "
+                       description="Minimum energy objective (traction minus the useful share of regeneration) between two "
                                    "stations within a running time.")
     add_profile_args(p)
     p.add_argument("--running-time-s", type=float, required=True, help="running time to meet [s]")
@@ -47,6 +47,6 @@ def _run(args) -> int:
               file=sys.stderr)
         return 1
     print_summary(summary, out)
-    print(f"  method {opt.method}: net energy (traction - {req.regen_receptivity:g} x regenerated) "
+    print(f"  method {opt.method}: objective (traction - {req.regen_receptivity:g} x regenerated, not net energy) "
           f"{opt.net_energy_kwh:.2f} kWh in {opt.running_time_s:.1f} s (allowed {req.running_time_s:.1f} s)")
     return 0

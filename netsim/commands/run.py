@@ -57,7 +57,7 @@ def print_table(res, out) -> None:
             ("traction_energy_kwh", "traction [kWh]", "{:,.0f}"),
             ("regenerated_energy_kwh", "regenerated [kWh]", "{:,.0f}"),
             ("auxiliary_energy_kwh", "auxiliary [kWh]", "{:,.0f}"),
-            ("net_energy_kwh", "net [kWh]", "{:,.0f}"),
+            ("net_energy_kwh", "net energy [kWh]", "{:,.0f}"),
             ("mean_delay_s", "mean delay [s]", "{:,.1f}"), ("max_delay_s", "max delay [s]", "{:,.1f}")]
     cols = list(res.days) + ["year 2022"]
     print(f"{'':20s}" + "".join(f"{c:>14s}" for c in cols))
