@@ -141,7 +141,7 @@ def test_run_cli_on_the_sync_case(tmp_path, capsys):
     series = pd.read_parquet(out / "train_series.parquet")
     assert set(series["trip_id"].astype(str)) == {"SYNC-E", "SYNC-W"}
     assert (out / "train_graph.png").exists()
-    assert "net [kWh]" in capsys.readouterr().out
+    assert "net energy [kWh]" in capsys.readouterr().out
 
 
 def test_run_cli_bad_timetable_exits_2(tmp_path, capsys):
