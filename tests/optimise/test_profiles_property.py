@@ -37,9 +37,9 @@ def test_dp_meets_time_and_is_no_worse_than_coasting_or_the_ga(seed, factor, rec
 
 @pytest.mark.parametrize("seed,factor,rec", [
     (2, 1.02, 1.0),
-    # known failure: the kernel energies of the two grids' plans differ by 2.5 % (the property
-    # sweep's fine-grid failures; docs/optimiser.md, "What does not hold yet")
-    pytest.param(1007, 1.2, 1.0, marks=pytest.mark.xfail(strict=True, reason="export gap, issue #14")),
+    # a former failure (the two grids' plans 2.5 % apart in the kernel): it holds since the
+    # kernel holds a plan's speed on a down-grade instead of running away (issue #13)
+    (1007, 1.2, 1.0),
 ])
 def test_dp_within_one_percent_of_a_grid_twice_as_fine(seed, factor, rec):
     r = check_case(seed, factor, rec, length_m=LENGTH_M, ga=False)
