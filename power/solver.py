@@ -220,6 +220,7 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
         return x, st, x, x, 0, vref
     (clamped_tab, vc_tab, p_tab, trac, p_req, vmin, inv_dv, lo_tab, hi_tab, qtol_tab,
      has_clamp, p_rate, i_max) = el
+    tabs = (lo_tab, hi_tab, qtol_tab)
     diag = np.arange(n) * (n + 1)
 
     def ev(x, vref):
@@ -251,32 +252,7 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
         # updates (a cycling active set) only at converged iterates, one element at a time
         safe = n_changes >= SAFE_AFTER
         if has_clamp and (not safe or rn <= tol_v):
-            # active-set update: free elements by voltage, clamped ones by power
-            q = np.where(clamped, i * v, v)
-            up = q > hi_tab[st] + qtol_tab[st]
-            down = q < lo_tab[st] - qtol_tab[st]
-            # clamps are added all at once, but released one per iteration (the one
-            # furthest outside its power band): releasing two clamps that fight each other
-            # at once can throw the iteration onto a branch with no solution
-            rel = clamped & (up | down)
-            if rel.any():
-                ex = np.where(rel, np.where(up, q - hi_tab[st], lo_tab[st] - q), -np.inf)
-                if not island and (rel & down).any():
-                    # over-suppliers first (see RELEASE ORDER above)
-                    ex = np.where(down, ex, -np.inf)
-                rel[:] = False
-                if rn <= RELEASE_TOL_V or not island:     # (see RELEASE_TOL_V)
-                    rel[int(ex.argmax())] = True
-                keep = ~clamped | rel
-                up &= keep
-                down &= keep
-            if safe:
-                add = ~clamped & (up | down)
-                first = np.flatnonzero(add)[:1] if add.any() else np.flatnonzero(up | down)[:1]
-                keep = np.zeros(n, bool)
-                keep[first] = True
-                up &= keep
-                down &= keep
+            up, down = _state_moves(x, st, v, i, clamped, rn, tabs, safe, island)
             if up.any() or down.any():
                 n_changes += 1
                 newst = st + up.astype(np.int64) - down.astype(np.int64)
@@ -300,37 +276,9 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
                 + ("; the active set kept changing (" + ", ".join(history[-6:]) + ")"
                    if history else "")), k, it0 + it, float(r[k]))
         it += 1
-        # Jacobian J = Z diag(dI) + diag(free).  Z is symmetric, so the C-ordered array
-        # diag(dI) Z + diag(free) is J^T and its transpose view is J in Fortran order,
-        # which LAPACK takes without a copy.
-        jt = z * di[:, None]
-        jt.flat[diag] += np.where(clamped, CLAMP_DROOP_OHM, 1.0)
-        if island:
-            # bordered system: column -1 for V_ref, row iscale * dI for the island's KCL
-            j = np.zeros((n + 1, n + 1))
-            j[:n, :n] = jt.T
-            j[:n, n] = -1.0
-            j[n, :n] = iscale * di
-            lu, piv, dx, info = dgesv(j, np.append(r, iscale * ssum), overwrite_a=1)
-        else:
-            lu, piv, dx, info = dgesv(jt.T, r, overwrite_a=1)
-        if info != 0:
-            k = max(int(info) - 1, 0)
-            raise _diag(ConvergenceError(
-                f"power flow: singular Jacobian at iteration {it0 + it} (element {k}, state "
-                f"{int(st[k]) % 5}): two clamped elements at the same point, or an element with "
-                "no path to a source"), k, it0 + it, float("nan"))
-        # backtracking line search on the max-norm of the residual
-        m0 = merit(r, ssum)
-        step = 1.0
-        for _ in range(30):
-            xt = x - step * dx[:n]
-            xt = np.where(clamped, xt, np.maximum(xt, V_FLOOR))
-            vreft = vref - step * dx[n] if island else vref
-            vt, it_, dit, rt, clt, rnt, st_ = ev(xt, vreft)
-            if merit(rt, st_) < m0 or rnt <= tol_v:
-                break
-            step *= 0.5
+        dx = _newton_direction(z, di, clamped, r, ssum, diag, island, iscale, st, it0 + it)
+        xt, vreft, (vt, it_, dit, rt, clt, rnt, st_) = _line_search(
+            ev, merit, x, vref, dx, clamped, r, ssum, tol_v, island)
         x, v, i, di, r, clamped, rn, ssum, vref = xt, vt, it_, dit, rt, clt, rnt, st_, vreft
         runaway = island and vref > island_band[1] and ssum > 0.0
         if island and not stepped and (runaway or n_changes >= STEP_DOWN_AFTER):
@@ -363,6 +311,84 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
             n_changes = 0
         if changed:
             history.append(f"it {it0 + it}: states {st.tolist()}")
+
+
+
+def _state_moves(x, st, v, i, clamped, rn, tabs, safe, island):
+    """The active-set update of one Newton iterate: which elements move up or down a state
+    (boolean masks). Free elements move by voltage, clamped ones by power; clamps are added all
+    at once but released one per iteration (the one furthest outside its power band), since
+    releasing two clamps that fight each other at once can throw the iteration onto a branch
+    with no solution; in ``safe`` mode (a cycling active set) one element moves at a time."""
+    lo_tab, hi_tab, qtol_tab = tabs
+    n = x.shape[0]
+    q = np.where(clamped, i * v, v)
+    up = q > hi_tab[st] + qtol_tab[st]
+    down = q < lo_tab[st] - qtol_tab[st]
+    rel = clamped & (up | down)
+    if rel.any():
+        ex = np.where(rel, np.where(up, q - hi_tab[st], lo_tab[st] - q), -np.inf)
+        if not island and (rel & down).any():
+            # over-suppliers first (see RELEASE ORDER above)
+            ex = np.where(down, ex, -np.inf)
+        rel[:] = False
+        if rn <= RELEASE_TOL_V or not island:     # (see RELEASE_TOL_V)
+            rel[int(ex.argmax())] = True
+        keep = ~clamped | rel
+        up &= keep
+        down &= keep
+    if safe:
+        add = ~clamped & (up | down)
+        first = np.flatnonzero(add)[:1] if add.any() else np.flatnonzero(up | down)[:1]
+        keep = np.zeros(n, bool)
+        keep[first] = True
+        up &= keep
+        down &= keep
+    return up, down
+
+
+def _newton_direction(z, di, clamped, r, ssum, diag, island, iscale, st, iteration):
+    """The Newton step ``dx`` of (1) (with ``d V_ref`` last in an island).
+
+    Jacobian J = Z diag(dI) + diag(free).  Z is symmetric, so the C-ordered array
+    diag(dI) Z + diag(free) is J^T and its transpose view is J in Fortran order, which LAPACK
+    takes without a copy. An island is a bordered system: column -1 for V_ref, row
+    iscale * dI for the island's KCL."""
+    n = r.shape[0]
+    jt = z * di[:, None]
+    jt.flat[diag] += np.where(clamped, CLAMP_DROOP_OHM, 1.0)
+    if island:
+        j = np.zeros((n + 1, n + 1))
+        j[:n, :n] = jt.T
+        j[:n, n] = -1.0
+        j[n, :n] = iscale * di
+        lu, piv, dx, info = dgesv(j, np.append(r, iscale * ssum), overwrite_a=1)
+    else:
+        lu, piv, dx, info = dgesv(jt.T, r, overwrite_a=1)
+    if info != 0:
+        k = max(int(info) - 1, 0)
+        raise _diag(ConvergenceError(
+            f"power flow: singular Jacobian at iteration {iteration} (element {k}, state "
+            f"{int(st[k]) % 5}): two clamped elements at the same point, or an element with "
+            "no path to a source"), k, iteration, float("nan"))
+    return dx
+
+
+def _line_search(ev, merit, x, vref, dx, clamped, r, ssum, tol_v, island):
+    """Backtracking line search on the max-norm of the residual: halve the step until the
+    merit falls (or the iterate converges). Returns (x, vref, ev(x, vref))."""
+    n = x.shape[0]
+    m0 = merit(r, ssum)
+    step = 1.0
+    for _ in range(30):
+        xt = x - step * dx[:n]
+        xt = np.where(clamped, xt, np.maximum(xt, V_FLOOR))
+        vreft = vref - step * dx[n] if island else vref
+        evt = ev(xt, vreft)
+        if merit(evt[3], evt[6]) < m0 or evt[5] <= tol_v:
+            break
+        step *= 0.5
+    return xt, vreft, evt
 
 
 def element_tables(trac, p_req, vmin, vcl, va, vb, p_lo, p_hi, tol_v, tol_p, p_rate=None,
