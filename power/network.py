@@ -350,14 +350,10 @@ class Network:
             raise self._diagnosed(err, track, x, p)
         return Snapshot(self, track, x, p, v, i, st, vbus, isub, conducting, soc, dt_s, its)
 
-    def _solve_numpy(self, track, x, p, soc, dt_s, pc, pd, rate, imax, vcut) -> Snapshot:
-        n, nw = x.shape[0], self.n_wess
-        if n:
-            w_tr, zloc = self._point_matrices(track, x)
-            wf = np.concatenate([w_tr, self._w_wess]) if nw else w_tr
-        else:
-            wf, zloc = self._w_wess, None
-        # element parameters: trains then WESS
+    def _element_arrays(self, n, p, pc, pd, rate, imax, vcut):
+        """The solver's per-element parameters, trains then WESS (see :func:`element_tables`):
+        (regenerating mask, element tables, clamp voltages va, vb, traction mask)."""
+        nw = self.n_wess
         regen = p < 0.0
         trac = np.concatenate([~regen, np.zeros(nw, bool)])
         p_req = np.concatenate([np.where(regen, 0.0, p), np.zeros(nw)])
@@ -370,6 +366,16 @@ class Network:
         i_max = np.concatenate([np.where(regen, np.inf, imax), np.full(nw, np.inf)])
         el, va, vb = element_tables(trac, p_req, vmin, self.v_cl, va, vb, p_lo, p_hi,
                                     self.tol_v, self.tol_p, p_rate, i_max)
+        return regen, el, va, vb, trac
+
+    def _solve_numpy(self, track, x, p, soc, dt_s, pc, pd, rate, imax, vcut) -> Snapshot:
+        n, nw = x.shape[0], self.n_wess
+        if n:
+            w_tr, zloc = self._point_matrices(track, x)
+            wf = np.concatenate([w_tr, self._w_wess]) if nw else w_tr
+        else:
+            wf, zloc = self._w_wess, None
+        regen, el, va, vb, trac = self._element_arrays(n, p, pc, pd, rate, imax, vcut)
 
         conducting = self._all_on
         seen = set()
@@ -438,17 +444,7 @@ class Network:
             vref = float(vbus[0])
             if not (block.any() or unblock.any()):
                 break
-            seen.add(conducting.tobytes())
-            newc = (conducting & ~block) | unblock
-            if single or newc.tobytes() in seen:
-                # the all-at-once update cycles: from now on change only the lowest-index
-                # violator (Murty's least-index rule, finite for the linear complementarity
-                # problem of a P-matrix such as this network's)
-                single = True
-                k = int(np.flatnonzero(block | unblock)[0])
-                newc = conducting.copy()
-                newc[k] = not newc[k]
-            conducting = newc
+            conducting, single = _next_conducting(conducting, block, unblock, seen, single)
         else:
             k = int(np.flatnonzero(block | unblock)[0])
             raise ConvergenceError(
@@ -516,3 +512,17 @@ class Network:
 def build_network(cfg: NetworkConfig, **kw) -> Network:
     """Arrays of ``cfg`` (once per network); see :class:`Network` for options."""
     return Network(cfg, **kw)
+
+
+def _next_conducting(conducting, block, unblock, seen, single):
+    """The rectifiers' next conducting set: every violator flips at once, until that cycles;
+    from then on only the lowest-index violator (Murty's least-index rule, finite for the
+    linear complementarity problem of a P-matrix such as this network's). Returns (set, single)."""
+    seen.add(conducting.tobytes())
+    newc = (conducting & ~block) | unblock
+    if single or newc.tobytes() in seen:
+        single = True
+        k = int(np.flatnonzero(block | unblock)[0])
+        newc = conducting.copy()
+        newc[k] = not newc[k]
+    return newc, single
