@@ -194,6 +194,7 @@ def write_run_outputs(res: RunResult, out: Path) -> dict:
 
     from netsim.foundation.io import write_csv, write_json
     from netsim.report import plot_network, plot_train_graph
+    from netsim.report_html import write_run_report
     rows = [r for d in res.days.values() for r in d.stop_rows]
     write_csv(out / "trips.csv", pd.DataFrame(rows))
     write_csv(out / "trip_energy.csv",
@@ -217,6 +218,7 @@ def write_run_outputs(res: RunResult, out: Path) -> dict:
     files = ["trips.csv", "trip_energy.csv", "train_series.parquet", "train_graph.png"]
     if res.config.supply == "network":
         files += plot_network(res.days, res.line, out)
+    files += write_run_report(res, out, files)     # report.html: the plots above, embedded
     summary = {
         "timetable": str(res.config.timetable),
         "line": res.line.name,

@@ -32,6 +32,7 @@ LAYERS = {
     # 4 orchestration: the one place that wires planners, supplies and pricing
     "netsim.runner": 4, "netsim.plancache": 4, "netsim.studies": 4, "netsim.report": 4,
     "netsim.workflows": 4, "netsim.single_train": 4, "timetables": 4,
+    "netsim.whatif": 4, "netsim.report_html": 4,
     # 5 the command line
     "netsim.cli": 5, "netsim.__main__": 5, "netsim.commands": 5,
 }
