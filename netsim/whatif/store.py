@@ -24,10 +24,14 @@ from netsim.foundation.io import write_json
 
 
 def file_digest(path: str | Path | None) -> str | None:
-    """SHA-256 of a file's bytes (None for no file)."""
+    """SHA-256 of a file's bytes (None for no file; InputError naming it if unreadable)."""
     if path is None:
         return None
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError as e:
+        from netsim.foundation.errors import InputError
+        raise InputError(f"cannot read the file ({e.strerror})", file=path) from None
 
 
 @dataclass(frozen=True)

@@ -221,9 +221,10 @@ def _scaled_tariff_yaml(tariff: str, scale: float) -> str:
 
 
 def _paper_scenario(name: str, params: dict[str, Any], e: EconomicsOptions, **kw) -> Scenario:
-    from netsim.workflows.wess import DEFAULT_TRAINS, PaperConfig
+    from netsim.workflows.wess import DEFAULT_TRAINS, PaperConfig, load_paper_setup
     cfg = PaperConfig(segments_file=str(e.paper), trains_file=str(e.trains_file or DEFAULT_TRAINS),
                       tariff=e.tariff, costs_file=e.costs_file, life_years=e.life_years, **kw)
+    load_paper_setup(cfg)                     # input errors before anything runs
     digests = {"segments": file_digest(cfg.segments_file), "trains": file_digest(cfg.trains_file),
                "tariff": file_digest(resolve_data_file(cfg.tariff, "tariffs")),
                "costs": file_digest(resolve_data_file(cfg.costs_file, "wess"))}
