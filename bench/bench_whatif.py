@@ -1,0 +1,68 @@
+"""Benchmark: a 4-scenario headway sweep of the Babylon weekday, in parallel on a local Dask
+cluster and one after another, in one run (issue #12).
+
+Run: python bench/bench_whatif.py [OUT_DIR] [--workers N] [--headways 6,8,10,12]
+Target: a parallel speed-up of at least 1.6 on this 2-core machine (both times reported).
+
+Both legs start from nothing: their own study folder (no stored results) and their own empty
+plan cache (the bundled plans are read by both), so neither profits from the other's work.
+The parallel leg's time includes starting and closing the cluster. The two scenarios.csv are
+compared: they must be identical.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from netsim.whatif.studies import RunOptions, SweepOptions, headway_study  # noqa: E402
+
+TIMETABLE = "timetables/babylon_2022.csv"
+
+
+def leg(out: Path, workers: int, headways: list[float]) -> float:
+    cache = tempfile.mkdtemp(prefix="netsim-bench-plans-")
+    t0 = time.perf_counter()
+    res = headway_study(TIMETABLE, SweepOptions(str(out), workers=workers, progress=True),
+                        peak_headways_min=headways, opts=RunOptions(plan_cache_dir=cache))
+    wall = time.perf_counter() - t0
+    assert len(res.sweep.computed) == len(headways), "a leg reused stored results"
+    return wall
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("out", nargs="?", default=None)
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
+    ap.add_argument("--headways", default="6,8,10,12")
+    a = ap.parse_args()
+    headways = [float(x) for x in a.headways.split(",")]
+    root = Path(a.out or tempfile.mkdtemp(prefix="netsim-bench-whatif-"))
+    print(f"headway sweep of the Babylon weekday: peak headways {headways} min, "
+          f"{a.workers} workers, {os.cpu_count()} cores", flush=True)
+    t_par = leg(root / "parallel", a.workers, headways)
+    print(f"parallel ({a.workers} Dask workers): {t_par:.1f} s", flush=True)
+    t_ser = leg(root / "serial", 0, headways)
+    print(f"serial (one after another):  {t_ser:.1f} s", flush=True)
+    same = (root / "parallel" / "scenarios.csv").read_bytes() == (root / "serial" / "scenarios.csv").read_bytes()
+    print(f"speed-up {t_ser / t_par:.2f} (target >= 1.6); scenarios.csv identical: {same}")
+    print(f"study folders: {root}")
+    import pandas as pd
+    tab = pd.read_csv(root / "serial" / "scenarios.csv")
+    cols = ["scenario", "trips", "substation_energy_kwh", "substation_peak_15min_kw",
+            "energy_cost_usd_per_year", "receptivity", "regen_burnt_kwh", "min_train_voltage_v",
+            "curtailed_traction_train_s", "mean_delay_s", "max_delay_s", "signal_wait_train_s",
+            "min_scheduled_headway_s"]
+    print(tab[cols].to_string(index=False))
+    if not same:
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()
