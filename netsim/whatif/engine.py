@@ -25,7 +25,7 @@ import logging
 import os
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
@@ -42,6 +42,7 @@ class SweepOutcome:
     reused: list[str]              # names of the scenarios taken from the store
     workers: int                   # 0: in this process
     wall_s: float
+    task_s: dict[str, float] = field(default_factory=dict)   # each computed scenario's own time
 
 
 class Progress:
@@ -86,8 +87,8 @@ def _run_dir(out: Path, sc: Scenario) -> str:
 
 
 def _serial(todo: list[Scenario], out: Path, store: ResultStore, bar: Progress,
-            on_result: Callable[[Scenario], None] | None) -> None:
-    from netsim.whatif.tasks import baseline_run, execute
+            on_result: Callable[[Scenario], None] | None, times: dict[str, float]) -> None:
+    from netsim.whatif.tasks import baseline_run, timed_execute
     bases: dict[str, Any] = {}
     for sc in todo:
         base = None
@@ -96,7 +97,8 @@ def _serial(todo: list[Scenario], out: Path, store: ResultStore, bar: Progress,
             if k not in bases:
                 bases[k] = baseline_run(sc.baseline)
             base = bases[k]
-        store.put(sc, _normalised(execute(sc, _run_dir(out, sc), base)))
+        row, times[sc.name] = timed_execute(sc, _run_dir(out, sc), base)
+        store.put(sc, _normalised(row), times[sc.name])
         bar.step(sc.name)
         if on_result:
             on_result(sc)
@@ -115,9 +117,9 @@ def _cluster(workers: int | None, scheduler: str | None):
 
 
 def _distributed(todo: list[Scenario], out: Path, store: ResultStore, bar: Progress,
-                 client, on_result: Callable[[Scenario], None] | None) -> None:
+                 client, on_result: Callable[[Scenario], None] | None, times: dict[str, float]) -> None:
     from distributed import as_completed
-    from netsim.whatif.tasks import baseline_run, execute
+    from netsim.whatif.tasks import baseline_run, timed_execute
     bases: dict[str, Any] = {}
     futures = {}
     for sc in todo:
@@ -128,12 +130,13 @@ def _distributed(todo: list[Scenario], out: Path, store: ResultStore, bar: Progr
                 bases[k] = client.submit(baseline_run, sc.baseline, pure=False,
                                          key=f"baseline-{sc.key}")
             base = bases[k]
-        fut = client.submit(execute, sc, _run_dir(out, sc), base, pure=False, key=f"{sc.name}-{sc.key}")
+        fut = client.submit(timed_execute, sc, _run_dir(out, sc), base, pure=False, key=f"{sc.name}-{sc.key}")
         futures[fut] = sc
     try:
         for fut in as_completed(list(futures)):
             sc = futures[fut]
-            store.put(sc, _normalised(fut.result()))
+            row, times[sc.name] = fut.result()
+            store.put(sc, _normalised(row), times[sc.name])
             bar.step(sc.name)
             if on_result:
                 on_result(sc)
@@ -161,13 +164,14 @@ def run_sweep(scenarios: list[Scenario], out: str | Path, *, workers: int | None
     t0 = time.perf_counter()
     bar = Progress(len(scenarios), len(reused), progress)
     n_workers = 0
+    times: dict[str, float] = {}
     try:
         if todo and (workers == 0 and not scheduler):
-            _serial(todo, out, store, bar, on_result)
+            _serial(todo, out, store, bar, on_result, times)
         elif todo:
             client, cluster, n_workers = _cluster(workers, scheduler)
             try:
-                _distributed(todo, out, store, bar, client, on_result)
+                _distributed(todo, out, store, bar, client, on_result, times)
             finally:
                 client.close()
                 if cluster is not None:
@@ -179,4 +183,4 @@ def run_sweep(scenarios: list[Scenario], out: str | Path, *, workers: int | None
         row = store.get(sc.key)
         rows.append({"scenario": sc.name, **row})
     return SweepOutcome(rows, [sc.name for sc in todo], reused, n_workers,
-                        time.perf_counter() - t0)
+                        time.perf_counter() - t0, times)

@@ -78,9 +78,9 @@ class ResultStore:
         except (ValueError, KeyError):       # unreadable: computed again
             return None
 
-    def put(self, scenario: Scenario, row: dict[str, Any]) -> None:
+    def put(self, scenario: Scenario, row: dict[str, Any], wall_s: float | None = None) -> None:
         write_json(self.path(scenario.key), {"name": scenario.name, "params": scenario.params,
-                                             "task": scenario.task, "row": row})
+                                             "task": scenario.task, "wall_s": wall_s, "row": row})
 
     def keys(self) -> set[str]:
         return {p.stem for p in self.folder.glob("*.json")}

@@ -108,3 +108,12 @@ def execute(sc: Scenario, run_dir: str, base=None) -> dict[str, Any]:
     if sc.task == "network":
         return network_scenario(sc, run_dir, base)
     return TASKS[sc.task](sc, run_dir)
+
+
+def timed_execute(sc: Scenario, run_dir: str, base=None) -> tuple[dict[str, Any], float]:
+    """(row, seconds the scenario took where it ran); the time is kept out of the row so that
+    the table does not depend on where or how fast it ran."""
+    import time
+    t0 = time.perf_counter()
+    row = execute(sc, run_dir, base)
+    return row, time.perf_counter() - t0
