@@ -136,11 +136,11 @@ def headway_scenarios(timetable: str, *, peak_headways_min: Sequence[float] = ()
             raise InputError(f"must be positive, got {h:g}", where="--peak-headway-min")
         d = with_peak_headway(tt, h * 60.0, peaks, opts.services)
         out.append(_run_scenario(f"peak_headway_min={_label(h)}",
-                                 {"peak_headway_min": h, "service_scale": None}, d, line, opts))
+                                 {"peak_headway_min": float(h), "service_scale": None}, d, line, opts))
     for f in service_scales:
         d = with_service_scale(tt, f, opts.services)
         out.append(_run_scenario(f"service_scale={_label(f)}",
-                                 {"peak_headway_min": None, "service_scale": f}, d, line, opts))
+                                 {"peak_headway_min": None, "service_scale": float(f)}, d, line, opts))
     return out
 
 

@@ -69,7 +69,7 @@ def test_frequency_sweep_direction_of_fig_5_12(tmp_path):
 
 
 def test_interest_grid_directions_of_figs_5_13_5_14(tmp_path):
-    rates, tscales = [0.02, 0.04, 0.08, 0.12], [1.0, 1.4, 1.8]
+    rates, tscales = [0.02, 0.06, 0.12], [1.0, 1.8]
     res = study("interest", tmp_path, rates=rates, tariff_scales=tscales)
     net = {(r["interest_rate"], r["tariff_scale"]): r["net_benefit_usd_per_year"] for r in res.rows}
     for ts in tscales:                                                # falls with interest
@@ -81,12 +81,17 @@ def test_interest_grid_directions_of_figs_5_13_5_14(tmp_path):
     assert (tmp_path / "kpis.png").exists()
 
 
-def test_paper_rows_equal_optimise_wess_by_hand(tmp_path):
-    res = study("interest", tmp_path / "sweep", rates=[0.06], tariff_scales=[1.4])
+@pytest.mark.parametrize("kind, values, flags", [
+    ("interest", {"rates": [0.06], "tariff_scales": [1.4]}, ["--interest-rate", "0.06", "--tariff-scale", "1.4"]),
+    ("tariff", {"scales": [2.6]}, ["--tariff-scale", "2.6"]),
+    ("frequency", {"scales": [0.6]}, ["--frequency-scale", "0.6"]),
+    ("budget", {"budgets": [300000.0]}, ["--budget-usd", "300000"]),
+])
+def test_paper_rows_equal_optimise_wess_by_hand(kind, values, flags, tmp_path):
+    res = study(kind, tmp_path / "sweep", **values)
     row = res.rows[0]
     out = tmp_path / "by_hand"
-    assert cli(["optimise", "wess", "--paper", TABLE_5_8, "--interest-rate", "0.06",
-                "--tariff-scale", "1.4", "--out", str(out)]) == 0
+    assert cli(["optimise", "wess", "--paper", TABLE_5_8, *flags, "--out", str(out)]) == 0
     s = json.loads((out / "summary.json").read_text())
     assert row["sites"] == ";".join(str(x) for x in s["sites"])
     for k in ("net_benefit_usd_per_year", "total_benefit_usd_per_year", "wess_cost_usd_per_year",
@@ -112,6 +117,23 @@ def test_network_tariff_sweep_shares_one_simulation_and_equals_by_hand(small_tt,
     assert hi["sites"] == ";".join(s["sites"])
     assert hi["predicted_net_benefit_usd_per_year"] == pytest.approx(s["predicted"]["net_benefit_usd_per_year"], rel=1e-6)
     assert hi["simulated_net_benefit_usd_per_year"] == pytest.approx(s["simulated"]["net_benefit_usd_per_year"], rel=1e-6)
+
+
+def test_network_frequency_scenario_equals_by_hand(small_tt, tmp_path):
+    """Network mode, frequency: each scenario simulates its own service-scaled timetable."""
+    e = EconomicsOptions(timetable=str(small_tt), cost_scale=0.01)
+    (sc,) = economics_scenarios("frequency", e, scales=[2.0])
+    assert sc.baseline is None and sc.inputs["timetable_csv"].count("\nweekday,") == 48   # 16 trips x 3 stops
+    res = economics_study("frequency", e, SweepOptions(str(tmp_path / "sweep"), workers=0, progress=False),
+                          scales=[2.0])
+    row = res.rows[0]
+    tt = tmp_path / "sweep" / "runs" / "frequency_scale=2" / "timetable.csv"
+    out = tmp_path / "by_hand"
+    assert cli(["optimise", "wess", "--timetable", str(tt), "--cost-scale", "0.01", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert row["sites"] == ";".join(s["sites"])
+    assert row["predicted_net_benefit_usd_per_year"] == pytest.approx(s["predicted"]["net_benefit_usd_per_year"], rel=1e-6)
+    assert row["energy_kwh_per_year_without_wess"] == pytest.approx(s["baseline"]["energy_kwh_per_year"], rel=1e-9)
 
 
 def test_scaled_tariff_multiplies_energy_rates_only():

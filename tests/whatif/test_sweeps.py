@@ -82,6 +82,21 @@ def test_dask_two_workers_equal_serial(serial, small_tt, tmp_path):
     assert (tmp_path / "scenarios.csv").read_bytes() == (serial.out / "scenarios.csv").read_bytes()
 
 
+def test_existing_cluster_by_scheduler_address(serial, small_tt, tmp_path):
+    """--scheduler: the sweep goes to a cluster that is already running (and leaves it running)."""
+    import logging
+
+    from distributed import LocalCluster
+    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster:
+        res = headway_study(str(small_tt), SweepOptions(str(tmp_path), scheduler=cluster.scheduler_address,
+                                                        progress=False),
+                            peak_headways_min=[10], peaks=PEAK, opts=OPTS)
+        assert res.sweep.workers == 1 and cluster.status.name == "running"
+    want = (serial.out / "scenarios.csv").read_text().splitlines()
+    assert (tmp_path / "scenarios.csv").read_text().splitlines() == [want[0], want[2]]
+
+
 def test_interrupted_sweep_recomputes_only_the_missing(small_tt, tmp_path):
     scs = headway_scenarios(str(small_tt), peak_headways_min=[5, 10], service_scales=[0.5],
                             peaks=PEAK, opts=OPTS)
