@@ -1,7 +1,7 @@
 """Benchmark: a 4-scenario headway sweep of the Babylon weekday, in parallel on a local Dask
 cluster and one after another, in one run (issue #12).
 
-Run: python bench/bench_whatif.py [OUT_DIR] [--workers N] [--headways 6,8,10,12]
+Run: python bench/bench_whatif.py [OUT_DIR] [--workers N] [--headways 6,8,10,12] [--cold | --plan-cache DIR]
 Target: a parallel speed-up of at least 1.6 on this 2-core machine (both times reported).
 
 Both timed legs start without stored results (each its own study folder) and share one plan
@@ -46,13 +46,15 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--headways", default="6,8,10,12")
     ap.add_argument("--cold", action="store_true", help="no warm-up: each leg its own empty plan cache")
+    ap.add_argument("--plan-cache", default=None, metavar="DIR",
+                    help="a plan cache a previous run of this benchmark filled (skips the warm-up)")
     a = ap.parse_args()
     headways = [float(x) for x in a.headways.split(",")]
     root = Path(a.out or tempfile.mkdtemp(prefix="netsim-bench-whatif-"))
     print(f"headway sweep of the Babylon weekday: peak headways {headways} min, "
           f"{a.workers} workers, {os.cpu_count()} cores", flush=True)
-    cache = None
-    if not a.cold:
+    cache = a.plan_cache
+    if not a.cold and cache is None:
         cache = str(root / "plan-cache")
         t_warm = leg(root / "warm-up", 0, headways, cache)
         print(f"warm-up (serial, fills the plan cache; not timed for the speed-up): {t_warm:.1f} s", flush=True)
