@@ -4,6 +4,7 @@ command itself: the leading underscore keeps it out of the CLI's command list)."
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any, Sequence
 
 from netsim.foundation.calendar import DAY_TYPES
@@ -113,6 +114,9 @@ def print_study(res, columns: Sequence[str]) -> None:
     print("  ".join(c.rjust(w[i]) if i else c.ljust(w[i]) for i, c in enumerate(cols)))
     for row in cells:
         print("  ".join(x.rjust(w[i]) if i else x.ljust(w[i]) for i, x in enumerate(row)))
+    failed = [r for r in res.rows if r.get("status") == "failed"]
+    for r in failed:
+        print(f"scenario {r['scenario']} failed: {r['error']}", file=sys.stderr)
     s = res.sweep
     where = f"{s.workers} Dask workers" if s.workers else "this process"
     print(f"{len(s.computed)} scenarios run ({where}), {len(s.reused)} reused, {s.wall_s:.1f} s; "

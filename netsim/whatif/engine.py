@@ -108,11 +108,16 @@ def _cluster(workers: int | None, scheduler: str | None):
     """(client, cluster or None, number of workers)."""
     from distributed import Client, LocalCluster
     if scheduler:
-        client = Client(scheduler)
+        from netsim.foundation.errors import InputError
+        try:
+            client = Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError, ValueError) as e:
+            raise InputError(f"cannot reach a Dask scheduler at {scheduler!r} ({e})",
+                             where="--scheduler") from None
         return client, None, len(client.scheduler_info().get("workers", {}))
     n = workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=None, silence_logs=logging.CRITICAL)
     return Client(cluster), cluster, n
 
 

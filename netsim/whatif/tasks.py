@@ -112,8 +112,20 @@ def execute(sc: Scenario, run_dir: str, base=None) -> dict[str, Any]:
 
 def timed_execute(sc: Scenario, run_dir: str, base=None) -> tuple[dict[str, Any], float]:
     """(row, seconds the scenario took where it ran); the time is kept out of the row so that
-    the table does not depend on where or how fast it ran."""
+    the table does not depend on where or how fast it ran.
+
+    A scenario the model cannot run (the simulation or the MILP rejects it: ``InputError``,
+    ``ConvergenceError``, ``EnergyBalanceError``) gives a row with ``status = failed`` and the
+    reason in ``error``, so that one impossible scenario (say a headway the trains cannot keep)
+    does not sink the sweep; its run directory is left as far as it got. Any other exception
+    stops the sweep.
+    """
     import time
+
+    from netsim.foundation.errors import ConvergenceError, EnergyBalanceError, InputError
     t0 = time.perf_counter()
-    row = execute(sc, run_dir, base)
+    try:
+        row = {**sc.params, "status": "ok", "error": None, **execute(sc, run_dir, base)}
+    except (InputError, ConvergenceError, EnergyBalanceError) as e:
+        row = {**sc.params, "status": "failed", "error": str(e)}
     return row, time.perf_counter() - t0

@@ -38,14 +38,14 @@ def test_study_folder(serial):
         assert (out / f).stat().st_size > 0, f
     tab = pd.read_csv(out / "scenarios.csv")
     assert list(tab["scenario"]) == ["peak_headway_min=5", "peak_headway_min=10", "service_scale=0.5"]
-    assert list(tab["trips"]) == [14, 8, 4]
+    assert list(tab["trips"]) == [14, 8, 4] and set(tab["status"]) == {"ok"}
     # more trains in the peak: more energy, a higher 15-min peak, more regeneration reused
     assert tab.loc[0, "substation_energy_kwh"] > tab.loc[1, "substation_energy_kwh"] > tab.loc[2, "substation_energy_kwh"]
     assert tab.loc[0, "substation_peak_15min_kw"] > tab.loc[1, "substation_peak_15min_kw"]
     assert tab.loc[0, "receptivity"] > tab.loc[1, "receptivity"]
     for c in tab.columns[1:]:
         if c not in ("peak_headway_min", "service_scale", "service_days", "trips", "receptivity",
-                     "on_time_share", "signalling_headway_checked"):
+                     "on_time_share", "signalling_headway_checked", "status"):
             assert c.rsplit("_", 1)[-1] in ("kwh", "kw", "km", "s", "v", "year", "error"), c
     for name in tab["scenario"]:
         run = out / "runs" / name
@@ -140,6 +140,19 @@ def test_killed_cli_sweep_resumes(small_tt, tmp_path):
     assert r.returncode == 0, r.stderr
     assert f"{3 - done} scenarios run (this process), {done} reused" in r.stdout
     assert len(pd.read_csv(tmp_path / "scenarios.csv")) == 3
+
+
+def test_a_scenario_the_trains_cannot_run_is_a_failed_row(small_tt, tmp_path, capsys):
+    """2-min headways: held followers cannot coast to the next station (the kernel says so);
+    that scenario is a failed row with the reason, the others are run and reported."""
+    assert cli(["whatif", "headway", str(small_tt), "--peak-headway-min", "2,10", "--peak", "08:00-08:30",
+                "--plans", "coasting", "--workers", "0", "--no-progress", "--out", str(tmp_path)]) == 0
+    tab = pd.read_csv(tmp_path / "scenarios.csv")
+    assert list(tab["status"]) == ["failed", "ok"]
+    assert "while coast" in tab.loc[0, "error"] and pd.isna(tab.loc[0, "substation_energy_kwh"])
+    assert tab.loc[1, "trips"] == 8
+    assert "scenario peak_headway_min=2 failed" in capsys.readouterr().err
+    assert (tmp_path / "report.html").exists()
 
 
 @pytest.mark.parametrize("argv, message", [
