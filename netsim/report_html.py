@@ -36,6 +36,8 @@ def _fmt(v: Any) -> str:
     if isinstance(v, float):
         if not math.isfinite(v):
             return ""
+        if v.is_integer():
+            return f"{v:,.0f}"
         if v != 0 and (abs(v) >= 1e5 or abs(v) < 1e-2):
             return f"{v:.4g}" if abs(v) < 1e-2 else f"{v:,.0f}"
         return f"{v:,.3f}".rstrip("0").rstrip(".") if abs(v) < 1000 else f"{v:,.1f}"
