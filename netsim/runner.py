@@ -333,6 +333,7 @@ def write_run_outputs(res: RunResult, out: Path) -> dict:
 
     from netsim.foundation.io import write_csv, write_json, write_parquet
     from netsim.report import plot_network, plot_train_graph
+    from netsim.report_html import write_run_report
     rows = [r for d in res.days.values() for r in d.stop_rows]
     write_csv(out / "trips.csv", pd.DataFrame(rows))
     write_csv(out / "trip_energy.csv",
@@ -362,6 +363,7 @@ def write_run_outputs(res: RunResult, out: Path) -> dict:
             resolve_data_file(cfg.wess, "wess") if cfg.wess else None)
         files += plot_network(res.days, res.line, out, [s.name for s in net.substations],
                               [w.name for w in net.wess])
+    files += write_run_report(res, out, files)     # report.html: the plots above, embedded
     summary = {
         "timetable": str(res.config.timetable),
         "line": res.line.name,
