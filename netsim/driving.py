@@ -309,3 +309,88 @@ def kim_chien_plan(control: str, alignment: str, *, v_m: float = 105 * KMH_M_PER
 
 __all__ = ["ProfileResult", "run_profile", "flat_out_plan", "flat_out_run", "coast_for_running_time",
            "scenario_plan", "kim_chien_plan", "earliest_on_time", "DEFAULT_DT_S", "REGIMES"]
+
+
+# --------------------------------------------------------------------------- re-planning
+# The simulation's driver re-decides the rest of a leg after a disturbance (held at a signal,
+# traction curtailed by the network, a late departure): the rest is planned from the train's
+# current position, speed and time. A full optimisation (the DP) from an arbitrary mid-leg
+# state costs seconds; the rule used instead is the coasting family of the kernel (power at
+# full effort, cruise, coast from x, brake), which is the structure of the energy-optimal
+# control on a level line (power - hold - coast - brake, Howlett & Pudney), searched for the
+# most coasting that still meets the time left. It needs one run of the rest of the leg to
+# know the flat-out time and about ten more for the coasting point (a few ms in all).
+
+REPLAN_XTOL_M = 5.0          # coasting-point tolerance of a re-plan [m]
+
+
+def resume_run(state: SegmentRun, plan: DrivingPlan, curves: PathCurves | None = None) -> SegmentRun:
+    """A new run of ``state``'s path under ``plan`` that continues from ``state``'s position,
+    speed, time and totals (the kernel's snapshot/restore), starting in the powering phase
+    (the driver has just re-decided); no movement authority is set."""
+    run = SegmentRun(state.tp, state.path, plan, curves=curves or state.curves)
+    snap = list(state.snapshot())
+    # snapshot layout (tps.SegmentRun.snapshot): s, v, t, phase, arrived, v_target, held, ...
+    snap[3] = "accelerate"
+    snap[5] = run.v_target
+    snap[6] = False
+    run.restore(tuple(snap))
+    return run
+
+
+def _rest_time_s(state: SegmentRun, plan: DrivingPlan, dt_s: float, max_time_s: float) -> float | None:
+    """Time from ``state`` to the stop under ``plan`` (ideal supply, no signals) [s];
+    None if the train would stall short of the platform or takes longer than max_time_s."""
+    run = resume_run(state, plan)
+    t0 = run.t
+    try:
+        while not run.arrived:
+            run.advance(dt_s)
+            if run.t - t0 > max_time_s:
+                return None
+    except StallError:
+        return None
+    return run.t - t0
+
+
+@dataclass
+class Replan:
+    plan: DrivingPlan
+    kind: str                  # "flat-out" | "coasting"
+    predicted_s: float         # predicted time to the stop [s]
+    runs: int                  # rest-of-leg runs it took
+
+
+def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float) -> Replan:
+    """Re-plan the rest of ``state``'s leg to arrive within ``time_left_s`` [s]: flat-out
+    when that is not more than the flat-out time left (late: recover as much as possible),
+    otherwise the latest-arriving on-time coasting point (the most coasting); a plan that
+    would coast to a stop short of the platform is never chosen (such runs count as late)."""
+    flat = DrivingPlan(regen=state.plan.regen, label="flat-out")
+    horizon = max(time_left_s, 0.0) * 2.0 + 600.0
+    t_flat = _rest_time_s(state, flat, dt_s, horizon)
+    if t_flat is None:         # cannot happen on a sound line; keep the kernel's message
+        return Replan(flat, "flat-out", math.nan, 1)
+    if time_left_s <= t_flat + 0.5 * dt_s:
+        return Replan(flat, "flat-out", t_flat, 1)
+    s0 = state.s
+    times: dict[float, float | None] = {}
+
+    def attempt(x: float) -> ProfileResult | None:
+        t = _rest_time_s(state, DrivingPlan(regen=state.plan.regen, coast_start_m=x, label="re-plan"),
+                         dt_s, horizon)
+        times[x] = t
+        if t is None:
+            return None
+        return _TimeOnly(t)
+    found = earliest_on_time(attempt, s0, state.path.length_m, time_left_s, xtol=REPLAN_XTOL_M)
+    if found is None:
+        return Replan(flat, "flat-out", t_flat, 1 + len(times))
+    x, r = found
+    return Replan(DrivingPlan(regen=state.plan.regen, coast_start_m=x, label="re-plan"), "coasting",
+                  r.running_time_s, 1 + len(times))
+
+
+@dataclass
+class _TimeOnly:
+    running_time_s: float

@@ -49,6 +49,8 @@ class Signalling(Strict):
     block_length_m: PositiveFloat | None = Field(
         None, description="fixed blocks of about this length between stations")
     block_boundaries_m: list[float] | None = Field(None, description="explicit signal positions")
+    aspects: Literal[3, 4] = Field(3, description="signal aspects: a train reads aspects - 1 blocks "
+                                   "beyond the last signal it passed (docs/signalling.md)")
 
 
 class LineFile(Strict):
@@ -80,6 +82,12 @@ class LineFile(Strict):
                     raise ValueError(f"{name}[{i}].start_m must increase ({st[i]} after {st[i - 1]})")
             if st[0] > ch[0]:
                 raise ValueError(f"{name}[0].start_m ({st[0]}) must be at or before the first station")
+        sig = self.signalling
+        if sig is not None and sig.block_boundaries_m:
+            for i, b in enumerate(sig.block_boundaries_m):
+                if not ch[0] <= b <= ch[-1]:
+                    raise ValueError(f"signalling.block_boundaries_m[{i}] ({b}) must lie between the "
+                                     f"first and the last station ({ch[0]} .. {ch[-1]})")
         prev_end = -math.inf
         for i, c in enumerate(sorted(self.curves, key=lambda c: c.start_m)):
             if c.end_m <= c.start_m or c.start_m < prev_end:
@@ -216,6 +224,11 @@ class Line:
         return Path(origin=a.code, destination=b.code, length_m=abs(cb - ca), direction=direction,
                     origin_chainage_m=ca, grade_s=gs, grade=gv, limit_s=ls, limit_m_per_s=lv,
                     curve_s=cs, curvature_deg=cv, intermediate=inter)
+
+    @property
+    def aspects(self) -> int:
+        sig = self.spec.signalling
+        return sig.aspects if sig is not None else 3
 
     def block_boundaries_m(self, default_block_length_m: float = 1500.0) -> list[float]:
         """Signal positions (chainage): explicit ones, or fixed blocks between stations.

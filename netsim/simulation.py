@@ -30,6 +30,7 @@ import simpy
 
 from netsim.foundation.errors import ConvergenceError, InputError
 from netsim.line import Line, Path
+from netsim.driving import replan_rest, resume_run
 from netsim.planning import CoastingPlanner, Planner
 from netsim.supply import IdealSupply, Supply
 from netsim.tps import SegmentRun, StallError
@@ -39,6 +40,8 @@ from netsim.vehicle import TrainParams
 CLOCK_PRIORITY = 2          # after NORMAL (1) and URGENT (0) events of the same instant
 DEFAULT_TICK_S = 1.0
 DEFAULT_MIN_DWELL_S = 20.0  # shortest dwell of a late train [s] (assumption)
+DEFAULT_ASPECTS = 3         # three-aspect signals: a train sees two blocks ahead
+LOW_COAST_M_PER_S = 3.0     # a coasting train this slow, far from its stop, re-plans [m/s]
 
 
 def fmt_hms(t: float | None) -> str:
@@ -84,6 +87,11 @@ class StopRecord:
     arr: float | None = None
     dep: float | None = None
     plan: str = ""
+    # the leg that arrives here: waiting at signals, signal stops, re-plans, net energy
+    signal_wait_s: float = 0.0
+    signal_stops: int = 0
+    replans: int = 0
+    net_energy_kwh: float = 0.0
 
 
 class TrainOnLine:
@@ -103,6 +111,14 @@ class TrainOnLine:
         blocks = [b for b in sim.blocks[self.track] if b.end_m > lo + 1e-6 and b.start_m < hi - 1e-6]
         self.route = blocks if self.direction > 0 else blocks[::-1]
         self.granted: list[tuple[Block, Any]] = []     # held blocks, in route order
+        # signals passed along the route (-1: standing before the first one); with n-aspect
+        # signals the driver reads n - 1 blocks beyond the last signal passed (docs/signalling.md)
+        self.last_signal = -1
+        self.lookahead = max(1, sim.aspects - 1)
+        self.signal_event = None         # the block process waits on it for the next signal
+        self.signal_needed = -1
+        self.leg_sched_arr = 0.0         # scheduled arrival at the end of the current leg [s]
+        self.replans = 0
         self.run: SegmentRun | None = None
         self.seg = -1
         self.seg_origin_m = self.chain[0]
@@ -110,8 +126,11 @@ class TrainOnLine:
         self.ma_key: float | None = None
         self.voltage_v = float("nan")
         self.tick_power_w = 0.0          # tick-average electrical power (+ draw, - regen)
+        # per-train accumulators a re-run tick rolls back (the tick loop restores this dict);
+        # the driver's state is kept here too so a re-run tick re-decides the same way
         self.energy = {"traction_j": 0.0, "regen_j": 0.0, "aux_j": 0.0, "distance_m": 0.0,
-                       "regen_on_board_j": 0.0}
+                       "regen_on_board_j": 0.0, "signal_wait_s": 0.0, "signal_stops": 0.0,
+                       "waiting": 0.0, "restricted": 0.0, "curtailed": 0.0, "replan_due": 0.0}
         self.first_step_pending = False
         self.done = False
         self.index = -1
@@ -143,6 +162,11 @@ class TrainOnLine:
             return
         ma = self.ma_end_m()
         s_ma = self.direction * (ma - self.seg_origin_m)
+        extended = self.ma_key is not None and (s_ma >= run.path.length_m - 1e-6 or s_ma > self.ma_key)
+        if extended and self.energy["restricted"]:
+            # the signal cleared after it slowed or stopped the train: re-decide the rest
+            self.energy["restricted"] = 0.0
+            self.energy["replan_due"] = 1.0
         if s_ma >= run.path.length_m - 1e-6:
             if self.ma_key is not None:
                 run.set_movement_authority(None)
@@ -153,7 +177,21 @@ class TrainOnLine:
             self.ma_key = s_ma
 
     def release_cleared_blocks(self) -> None:
-        tail = self.head_m - self.direction * self.tp.length_m
+        """After a tick: note the signals the head passed (the block process may then ask for
+        the next block) and release the blocks the tail has cleared."""
+        head = self.head_m
+        route = self.route
+        while self.last_signal + 1 < len(route):
+            nxt = route[self.last_signal + 1]
+            entry = nxt.start_m if self.direction > 0 else nxt.end_m
+            if (head - entry) * self.direction > 1e-6:
+                self.last_signal += 1
+            else:
+                break
+        ev = self.signal_event
+        if ev is not None and not ev.triggered and self.last_signal >= self.signal_needed:
+            ev.succeed()
+        tail = head - self.direction * self.tp.length_m
         while self.granted:
             blk, req = self.granted[0]
             end = blk.end_m if self.direction > 0 else blk.start_m
@@ -171,6 +209,69 @@ class TrainOnLine:
         self.granted.clear()
 
 
+# --------------------------------------------------------------------------- perturbations
+
+@dataclass(frozen=True)
+class Perturbation:
+    """Seeded disturbances for delay studies.
+
+    * initial delay: each trip's first departure is late, with probability ``initial_p``, by
+      an exponentially distributed time of mean ``initial_mean_s`` [s];
+    * dwell extension: at each intermediate stop, with probability ``dwell_p``, the dwell is
+      longer by an exponentially distributed time of mean ``dwell_mean_s`` [s].
+
+    The draws come from ``numpy.random.default_rng(seed)`` in the day's trip order (first
+    departure, then trip id), two numbers per trip and per intermediate stop whether used or
+    not, so the same seed gives the same disturbances whatever the supply or planner."""
+
+    initial_p: float = 0.0
+    initial_mean_s: float = 0.0
+    dwell_p: float = 0.0
+    dwell_mean_s: float = 0.0
+    seed: int = 0
+
+    SPEC = "initial=P:MEAN_S,dwell=P:MEAN_S (e.g. initial=0.3:120,dwell=0.1:30)"
+
+    @classmethod
+    def parse(cls, text: str, seed: int = 0) -> "Perturbation":
+        vals: dict[str, tuple[float, float]] = {}
+        for part in filter(None, (p.strip() for p in text.split(","))):
+            key, _, rest = part.partition("=")
+            p_s, _, m_s = rest.partition(":")
+            try:
+                p, m = float(p_s), float(m_s)
+            except ValueError:
+                p = m = math.nan
+            if key not in ("initial", "dwell") or key in vals or not (0.0 <= p <= 1.0) \
+                    or not (0.0 <= m < math.inf):
+                raise InputError(f"'{part}': expected {cls.SPEC}, P in [0, 1], MEAN_S >= 0",
+                                 where="--perturb")
+            vals[key] = (p, m)
+        if not vals:
+            raise InputError(f"expected {cls.SPEC}", where="--perturb")
+        ip, im = vals.get("initial", (0.0, 0.0))
+        dp, dm = vals.get("dwell", (0.0, 0.0))
+        return cls(ip, im, dp, dm, int(seed))
+
+    def draw(self, trips: list) -> dict[str, tuple[float, list[float]]]:
+        """trip_id -> (initial delay [s], dwell extension per stop index [s])."""
+        rng = np.random.default_rng(self.seed)
+        out = {}
+        for trip in trips:
+            u, x = rng.random(), rng.exponential(1.0)
+            init = x * self.initial_mean_s if u < self.initial_p else 0.0
+            ext = [0.0] * len(trip.stops)
+            for i in range(1, len(trip.stops) - 1):
+                u, x = rng.random(), rng.exponential(1.0)
+                ext[i] = x * self.dwell_mean_s if u < self.dwell_p else 0.0
+            out[trip.trip_id] = (init, ext)
+        return out
+
+    def describe(self) -> dict[str, Any]:
+        return {"initial_p": self.initial_p, "initial_mean_s": self.initial_mean_s,
+                "dwell_p": self.dwell_p, "dwell_mean_s": self.dwell_mean_s, "seed": self.seed}
+
+
 # --------------------------------------------------------------------------- the day
 
 @dataclass
@@ -179,6 +280,7 @@ class SimOptions:
     min_dwell_s: float = DEFAULT_MIN_DWELL_S
     default_block_length_m: float = 1500.0
     record_series: bool = True
+    perturbation: "Any" = None        # netsim.simulation.Perturbation (None: none)
     progress: bool = False
     trace: bool = False
 
@@ -211,6 +313,9 @@ class DaySimulation:
         self.service_id = service_id
         self.env = simpy.Environment()
         self.blocks = build_blocks(self.env, line, max(2, line.spec.tracks), self.opt.default_block_length_m)
+        self.aspects = line.aspects
+        self.replan_wall_s = 0.0
+        self.replan_runs = 0
         self.on_line: list[TrainOnLine] = []
         self.events: list[tuple[float, str, str, str]] = []
         self._wake = self.env.event()
@@ -219,6 +324,7 @@ class DaySimulation:
         self.trip_index: dict[str, int] = {}
         self._roster = None              # (track, rating, aux arrays, voltages) of on_line
         self.ticks = 0
+        self._perturb: dict[str, tuple[float, list[float]]] = {}
         self.mech_residual_j = 0.0
         self.mech_scale_j = 0.0
 
@@ -235,6 +341,10 @@ class DaySimulation:
         first_dep = trip.stops[0].departure_s
         if first_dep is None:
             first_dep = trip.stops[0].arrival_s
+        pert = self._perturb.get(trip.trip_id)
+        if pert is not None and pert[0] > 0:
+            first_dep += pert[0]
+            self.trace(trip.trip_id, "perturb_initial_delay", f"+{pert[0]:.1f} s", at=first_dep - pert[0])
         if first_dep > env.now:
             yield env.timeout(first_dep - env.now)
         env.process(self._block_process(tr))
@@ -247,7 +357,10 @@ class DaySimulation:
             sched_dep = trip.stops[i].departure_s if trip.stops[i].departure_s is not None else trip.stops[i].arrival_s
             if i > 0:
                 ready = rec.arr + self.opt.min_dwell_s
-                wait = max(sched_dep, ready) - env.now
+                extra = pert[1][i] if pert is not None else 0.0
+                if extra > 0:
+                    self.trace(trip.trip_id, "perturb_dwell", f"{trip.stops[i].station} +{extra:.1f} s")
+                wait = max(sched_dep, ready) + extra - env.now
                 if wait > 0:
                     yield env.timeout(wait)
             sched_arr = trip.stops[i + 1].arrival_s
@@ -256,6 +369,11 @@ class DaySimulation:
             path = self.line.path(trip.stops[i].station, trip.stops[i + 1].station)
             available = sched_arr - max(env.now, sched_dep)
             plan, kind = self.planner.plan(tp, path, available)
+            tr.leg_sched_arr = sched_arr
+            late = env.now - sched_dep
+            if late > 0.5:
+                self.trace(trip.trip_id, "late_departure",
+                           f"{trip.stops[i].station} +{late:.1f} s: {kind} for {available:.1f} s")
             curves = self.planner.curves_for(tp, path, min(plan.target_speed_m_per_s, tp.max_speed_m_per_s))
             tr.seg = i
             tr.seg_origin_m = tr.chain[i]
@@ -267,8 +385,19 @@ class DaySimulation:
             tr.arrived_event = env.event()
             self.trace(trip.trip_id, "ready", f"{trip.stops[i].station} {kind}")
             rec.plan = kind
+            e0, n0 = dict(tr.energy), tr.replans
             yield tr.arrived_event
-            tr.records[i + 1].arr = tr.arrival_time
+            nxt = tr.records[i + 1]
+            nxt.arr = tr.arrival_time
+            e1 = tr.energy
+            nxt.signal_wait_s = e1["signal_wait_s"] - e0["signal_wait_s"]
+            nxt.signal_stops = int(round(e1["signal_stops"] - e0["signal_stops"]))
+            nxt.replans = tr.replans - n0
+            nxt.net_energy_kwh = sum((e1[k] - e0[k]) * sg for k, sg in
+                                     (("traction_j", 1), ("aux_j", 1), ("regen_j", -1))) / J_PER_KWH
+            if tr.records[i + 1].sched_arr is not None:
+                self.trace(trip.trip_id, "arrival_delay",
+                           f"{trip.stops[i + 1].station} {tr.arrival_time - tr.records[i + 1].sched_arr:+.1f} s")
             tt = tr.run.totals
             # the segment's mechanical ledger: traction = resistance + grade + braking (+ KE = 0)
             resid = tt.traction_work_j - tt.resistance_work_j - tt.grade_work_j - tt.braking_work_j
@@ -282,7 +411,17 @@ class DaySimulation:
         self._finished.append(tr)
 
     def _block_process(self, tr: TrainOnLine):
-        for blk in tr.route:
+        for k, blk in enumerate(tr.route):
+            # block k is asked for once the driver can read its signal's aspect: when the head
+            # has passed the signal lookahead blocks before it (three aspects: two blocks ahead)
+            need = k - tr.lookahead
+            if tr.last_signal < need:
+                tr.signal_needed = need
+                tr.signal_event = self.env.event()
+                yield tr.signal_event
+                tr.signal_event = None
+                if tr.done:
+                    return
             req = blk.res.request()
             if not req.triggered:
                 self.trace(tr.trip.trip_id, "signal_red", f"{blk.track}:{blk.index}")
@@ -403,7 +542,12 @@ class DaySimulation:
             tr.energy["aux_j"] += aux * dt
             tr.tick_power_w = aux
             return None
-        snap = ((run.snapshot(), dict(tr.energy), tr.first_step_pending)
+        en = tr.energy
+        if en["replan_due"] or (run.phase in ("coast", "coast1") and run.v < LOW_COAST_M_PER_S
+                                and run.path.length_m - run.s > 20.0
+                                and run.v * run.v < run.env_v2(run.s) - 1.0):
+            run = self._replan(tr, t)
+        snap = ((run.snapshot(), dict(en), tr.first_step_pending)
                 if self.supply.can_restep else None)
         tt = run.totals
         e_tr0, e_rg0, s0 = tt.traction_elec_j, tt.regen_elec_j, run.s
@@ -411,6 +555,19 @@ class DaySimulation:
             used = run.advance(dt, cap)
         except StallError as e:
             raise InputError(f"trip {tr.trip.trip_id}: {e}") from None
+        # the driver's view of this tick: waiting at a signal, slowed by one, curtailed
+        if run.v <= 1e-9 and run.s == s0 and not run.arrived:
+            en["signal_wait_s"] += dt
+            if not en["waiting"]:
+                en["signal_stops"] += 1.0
+                en["waiting"] = 1.0
+                self.trace(tr.trip.trip_id, "signal_stop", f"{tr.head_m:.0f} m", at=t)
+            en["restricted"] = 1.0
+        else:
+            en["waiting"] = 0.0
+            ma = run.ma_curve
+            if ma is not None and run.v * run.v >= ma.v2_at(run.s) - 0.05:
+                en["restricted"] = 1.0
         if tr.first_step_pending and run.s > s0:
             tr.records[tr.seg].dep = t        # it starts moving in this tick
             tr.first_step_pending = False
@@ -424,11 +581,38 @@ class DaySimulation:
         tr.energy["aux_j"] += aux * dt
         tr.energy["distance_m"] += run.s - s0
         tr.tick_power_w = (d_tr - d_rg) / dt + aux
+        if cap is not None and d_tr > 0.0 and d_tr >= 0.999 * cap * used:
+            if not en["curtailed"]:
+                self.trace(tr.trip.trip_id, "curtailed", f"{tr.head_m:.0f} m cap {cap / 1e3:.0f} kW", at=t)
+            en["curtailed"] = 1.0
+        elif en["curtailed"] and not run.arrived:
+            en["curtailed"] = 0.0              # the network gives full power again: re-decide
+            en["replan_due"] = 1.0
         # regeneration the train uses itself: its auxiliaries and, in a tick that mixes braking
         # and traction, its own traction; the supply is offered the rest, max(0, -p) dt
         if d_rg > 0.0:
             tr.energy["regen_on_board_j"] += min(d_rg, d_tr + aux * dt)
         return snap
+
+    def _replan(self, tr: TrainOnLine, t: float) -> SegmentRun:
+        """Re-decide the rest of the leg from the train's position, speed and time at ``t``
+        (:func:`netsim.driving.replan_rest`) and continue under the new plan."""
+        w0 = _time.perf_counter()
+        old = tr.run
+        left = tr.leg_sched_arr - t
+        rp = replan_rest(old, left, self.opt.tick_s)
+        run = resume_run(old, rp.plan)
+        tr.run = run
+        tr.ma_key = None
+        tr.update_ma()
+        tr.energy["replan_due"] = 0.0
+        tr.replans += 1
+        self.replan_runs += rp.runs
+        self.replan_wall_s += _time.perf_counter() - w0
+        self.trace(tr.trip.trip_id, "replan",
+                   f"{tr.head_m:.0f} m {run.v * 3.6:.0f} km/h, {left:.1f} s left: {rp.kind}"
+                   f" (arrives in {rp.predicted_s:.1f} s)", at=t)
+        return run
 
     # ------------------------------------------------------------------ results
     def run(self) -> DayResult:
@@ -439,6 +623,8 @@ class DaySimulation:
         order = sorted(self.trips, key=lambda tp_: (self._first_dep(tp_), tp_.trip_id))
         for i, trip in enumerate(order):
             self.trip_index[trip.trip_id] = i
+        pert = self.opt.perturbation
+        self._perturb = pert.draw(order) if pert is not None else {}
         for trip in order:
             env.process(self._trip_process(trip, self.trains_for(trip)))
         env.process(self._clock())
@@ -498,6 +684,10 @@ class DaySimulation:
                     "simulated_arrival_s": r.arr, "simulated_departure_s": r.dep,
                     "arrival_delay_s": arr_delay, "departure_delay_s": dep_delay,
                     "plan": r.plan,
+                    "signal_wait_s": r.signal_wait_s if k > 0 else None,
+                    "signal_stops": r.signal_stops if k > 0 else None,
+                    "replans": r.replans if k > 0 else None,
+                    "leg_net_energy_kwh": r.net_energy_kwh if k > 0 else None,
                 })
             e = tr.energy
             trip_rows.append({
@@ -506,8 +696,16 @@ class DaySimulation:
                 "traction_energy_kwh": e["traction_j"] / J_PER_KWH,
                 "regenerated_energy_kwh": e["regen_j"] / J_PER_KWH,
                 "auxiliary_energy_kwh": e["aux_j"] / J_PER_KWH,
+                "net_energy_kwh": (e["traction_j"] + e["aux_j"] - e["regen_j"]) / J_PER_KWH,
                 "final_delay_s": (tr.records[-1].arr - tr.records[-1].sched_arr)
                 if tr.records[-1].sched_arr is not None else None,
+                "max_delay_s": max([max(0.0, r.arr - r.sched_arr) for r in tr.records[1:]
+                                    if r.arr is not None and r.sched_arr is not None], default=0.0),
+                "signal_wait_s": e["signal_wait_s"],
+                "signal_stops": int(round(e["signal_stops"])),
+                "replans": tr.replans,
+                "stop_delays_s": ";".join(f"{r.station}:{r.arr - r.sched_arr:+.1f}" for r in tr.records[1:]
+                                          if r.arr is not None and r.sched_arr is not None),
             })
         tot = {k: sum(r[k] for r in trip_rows) for k in
                ("distance_m", "traction_energy_kwh", "regenerated_energy_kwh", "auxiliary_energy_kwh")}
@@ -524,6 +722,17 @@ class DaySimulation:
             "mean_delay_s": float(np.mean(np.maximum(delays, 0.0))) if delays else 0.0,
             "max_delay_s": float(max(0.0, np.max(delays))) if delays else 0.0,
             "mean_arrival_deviation_s": float(np.mean(delays)) if delays else 0.0,
+            # punctuality: share of the arrivals no more than 1, 3, 5 minutes late
+            **{f"punctuality_{m}min": (float(np.mean(np.asarray(delays) <= 60.0 * m)) if delays else 1.0)
+               for m in (1, 3, 5)},
+            "signal_wait_s": sum(r["signal_wait_s"] for r in trip_rows),
+            "signal_stops": sum(r["signal_stops"] for r in trip_rows),
+            "largest_delays": [{"trip_id": r["trip_id"], "max_delay_s": r["max_delay_s"]}
+                               for r in sorted(trip_rows, key=lambda r: (-r["max_delay_s"], r["trip_id"]))[:5]
+                               if r["max_delay_s"] > 0.0],
+            "replans": sum(r["replans"] for r in trip_rows),
+            "replan_wall_s": self.replan_wall_s,
+            "perturbation": self.opt.perturbation.describe() if self.opt.perturbation is not None else None,
             "ticks": self.ticks,
             "supply": self.supply.name,
             "mechanical_balance_error": self.mech_residual_j / max(self.mech_scale_j, 1.0),

@@ -39,18 +39,25 @@ def test_follower_is_held_at_the_signal_and_departs_when_the_block_clears(line, 
     # the leader's tail leaves the first block (1,126.6 m + 259 m of train) 72 s after departing
     assert (t0 + 72.0, "block_clear", "0:0") in events_of(res, "FOLLOW-1")
     follower = events_of(res, "FOLLOW-2")
-    assert follower[:5] == [
+    assert follower[:7] == [
         (t0 + 60.0, "ready", "JAM coasting"),      # scheduled departure, plan for 510 s
         (t0 + 60.0, "signal_red", "0:0"),          # the leader still occupies the first block
+        (t0 + 60.0, "signal_stop", "0 m"),         # so the follower waits at the starting signal
         (t0 + 72.0, "block_granted", "0:0"),       # ... until its tail clears it
         (t0 + 72.0, "signal_red", "0:1"),
+        # the driver re-decides: 12 s late, 498 s left for the leg
+        (t0 + 72.0, "replan", "0 m 0 km/h, 498.0 s left: coasting (arrives in 497.9 s)"),
         (t0 + 72.0, "depart", "JAM"),              # and the follower starts at once
     ]
     rows = {(r["trip_id"], r["station"]): r for r in res.stop_rows}
     assert rows[("FOLLOW-2", "JAM")]["departure_delay_s"] == 12.0
     assert rows[("FOLLOW-1", "LYN")]["arrival_delay_s"] == pytest.approx(0.0, abs=1.0)
-    # held at red signals on the way, it arrives late; the leader is on time
-    assert rows[("FOLLOW-2", "LYN")]["arrival_delay_s"] > 12.0
+    # slowed by a signal on the way it re-plans again, and arrives late but with less delay
+    # than it departed with (it drives the rest of the leg faster)
+    assert 0.0 < rows[("FOLLOW-2", "LYN")]["arrival_delay_s"] < 12.0
+    assert rows[("FOLLOW-2", "LYN")]["signal_wait_s"] == 12.0
+    assert rows[("FOLLOW-2", "LYN")]["signal_stops"] == 1
+    assert rows[("FOLLOW-2", "LYN")]["replans"] >= 2
 
 
 def test_no_train_ever_enters_an_occupied_block(line, m7):
