@@ -19,7 +19,7 @@ from netsim.foundation.calendar import DAY_TYPES, day_type_counts
 from netsim.foundation.errors import EnergyBalanceError, InputError
 from netsim.line import Line, load_line
 from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_VEHICLE, bundled_dir, resolve_data_file, user_cache_dir
-from netsim.simulation import DayResult, DaySimulation, SimOptions
+from netsim.simulation import DayResult, DaySimulation, Perturbation, SimOptions
 from netsim.supply import IdealSupply
 from netsim.foundation.units import J_PER_KWH
 from netsim.vehicle import TrainParams, load_vehicle, train_params
@@ -49,6 +49,8 @@ class RunConfig:
     plan_receptivity: float | None = None     # None: 1 with the ideal supply, 0.2 with the network
     plan_cache_dir: str | None = None         # None: ~/.cache/netsim/plans
     planner: Any = None
+    perturb: str | None = None                # Perturbation.SPEC (None: no disturbances)
+    seed: int = 0
 
 
 @dataclass
@@ -185,6 +187,7 @@ def run_timetable(cfg: RunConfig) -> RunResult:
     for trip in tt.trips:            # validate every vehicle and load before simulating
         book.get(trip.vehicle, trip.load)
     supply = make_supply(cfg, line)
+    pert = Perturbation.parse(cfg.perturb, cfg.seed) if cfg.perturb else None
     days: dict[str, DayResult] = {}
     planner = cfg.planner or make_planner(cfg, line)
     for service in cfg.services:
@@ -193,7 +196,7 @@ def run_timetable(cfg: RunConfig) -> RunResult:
             continue
         sim = DaySimulation(line, trips, lambda t: book.get(t.vehicle, t.load),
                             SimOptions(tick_s=cfg.tick_s, progress=cfg.progress,
-                                       record_series=cfg.record_series),
+                                       record_series=cfg.record_series, perturbation=pert),
                             supply=supply, planner=planner, service_id=service)
         planner = sim.planner                     # plans are shared between the days
         day = sim.run()

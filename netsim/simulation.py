@@ -33,7 +33,7 @@ from netsim.line import Line, Path
 from netsim.driving import replan_rest, resume_run
 from netsim.planning import CoastingPlanner, Planner
 from netsim.supply import IdealSupply, Supply
-from netsim.tps import SegmentRun, StallError
+from netsim.tps import DrivingPlan, SegmentRun, StallError
 from netsim.foundation.units import J_PER_KWH
 from netsim.vehicle import TrainParams
 
@@ -119,6 +119,7 @@ class TrainOnLine:
         self.signal_needed = -1
         self.leg_sched_arr = 0.0         # scheduled arrival at the end of the current leg [s]
         self.replans = 0
+        self.curtail_traced_at = -1.0
         self.run: SegmentRun | None = None
         self.seg = -1
         self.seg_origin_m = self.chain[0]
@@ -229,29 +230,32 @@ class Perturbation:
     dwell_p: float = 0.0
     dwell_mean_s: float = 0.0
     seed: int = 0
+    initial_dist: str = "exp"          # "exp" (exponential) | "fixed" (exactly the mean)
+    dwell_dist: str = "exp"
 
-    SPEC = "initial=P:MEAN_S,dwell=P:MEAN_S (e.g. initial=0.3:120,dwell=0.1:30)"
+    SPEC = "initial=P:MEAN_S[:exp|fixed],dwell=P:MEAN_S[:exp|fixed] (e.g. initial=0.3:120,dwell=0.1:30)"
 
     @classmethod
     def parse(cls, text: str, seed: int = 0) -> "Perturbation":
-        vals: dict[str, tuple[float, float]] = {}
+        vals: dict[str, tuple[float, float, str]] = {}
         for part in filter(None, (p.strip() for p in text.split(","))):
             key, _, rest = part.partition("=")
-            p_s, _, m_s = rest.partition(":")
+            fields = rest.split(":")
+            dist = fields[2] if len(fields) == 3 else "exp"
             try:
-                p, m = float(p_s), float(m_s)
+                p, m = (float(fields[0]), float(fields[1])) if len(fields) in (2, 3) else (math.nan,) * 2
             except ValueError:
                 p = m = math.nan
             if key not in ("initial", "dwell") or key in vals or not (0.0 <= p <= 1.0) \
-                    or not (0.0 <= m < math.inf):
+                    or not (0.0 <= m < math.inf) or dist not in ("exp", "fixed"):
                 raise InputError(f"'{part}': expected {cls.SPEC}, P in [0, 1], MEAN_S >= 0",
                                  where="--perturb")
-            vals[key] = (p, m)
+            vals[key] = (p, m, dist)
         if not vals:
             raise InputError(f"expected {cls.SPEC}", where="--perturb")
-        ip, im = vals.get("initial", (0.0, 0.0))
-        dp, dm = vals.get("dwell", (0.0, 0.0))
-        return cls(ip, im, dp, dm, int(seed))
+        ip, im, idist = vals.get("initial", (0.0, 0.0, "exp"))
+        dp, dm, ddist = vals.get("dwell", (0.0, 0.0, "exp"))
+        return cls(ip, im, dp, dm, int(seed), idist, ddist)
 
     def draw(self, trips: list) -> dict[str, tuple[float, list[float]]]:
         """trip_id -> (initial delay [s], dwell extension per stop index [s])."""
@@ -259,17 +263,19 @@ class Perturbation:
         out = {}
         for trip in trips:
             u, x = rng.random(), rng.exponential(1.0)
-            init = x * self.initial_mean_s if u < self.initial_p else 0.0
+            init = (x if self.initial_dist == "exp" else 1.0) * self.initial_mean_s if u < self.initial_p else 0.0
             ext = [0.0] * len(trip.stops)
             for i in range(1, len(trip.stops) - 1):
                 u, x = rng.random(), rng.exponential(1.0)
-                ext[i] = x * self.dwell_mean_s if u < self.dwell_p else 0.0
+                ext[i] = (x if self.dwell_dist == "exp" else 1.0) * self.dwell_mean_s if u < self.dwell_p else 0.0
             out[trip.trip_id] = (init, ext)
         return out
 
     def describe(self) -> dict[str, Any]:
         return {"initial_p": self.initial_p, "initial_mean_s": self.initial_mean_s,
-                "dwell_p": self.dwell_p, "dwell_mean_s": self.dwell_mean_s, "seed": self.seed}
+                "initial_distribution": self.initial_dist, "dwell_p": self.dwell_p,
+                "dwell_mean_s": self.dwell_mean_s, "dwell_distribution": self.dwell_dist,
+                "seed": self.seed}
 
 
 # --------------------------------------------------------------------------- the day
@@ -368,12 +374,24 @@ class DaySimulation:
                 sched_arr = trip.stops[i + 1].departure_s
             path = self.line.path(trip.stops[i].station, trip.stops[i + 1].station)
             available = sched_arr - max(env.now, sched_dep)
-            plan, kind = self.planner.plan(tp, path, available)
             tr.leg_sched_arr = sched_arr
             late = env.now - sched_dep
             if late > 0.5:
+                # a late departure is a disturbance: the driver re-decides the leg for the time
+                # left (the kernel's rule, never a new optimisation during the run)
+                w0 = _time.perf_counter()
+                curves = self.planner.curves_for(tp, path, tp.max_speed_m_per_s)
+                rp = replan_rest(SegmentRun(tp, path, DrivingPlan(regen=True), curves=curves),
+                                 available, self.opt.tick_s)
+                plan, kind = rp.plan, rp.kind
+                tr.replans += 1
+                self.replan_runs += rp.runs
+                self.replan_wall_s += _time.perf_counter() - w0
                 self.trace(trip.trip_id, "late_departure",
-                           f"{trip.stops[i].station} +{late:.1f} s: {kind} for {available:.1f} s")
+                           f"{trip.stops[i].station} +{late:.1f} s: {rp.kind} for {available:.1f} s"
+                           f" (arrives in {rp.predicted_s:.1f} s)")
+            else:
+                plan, kind = self.planner.plan(tp, path, available)
             curves = self.planner.curves_for(tp, path, min(plan.target_speed_m_per_s, tp.max_speed_m_per_s))
             tr.seg = i
             tr.seg_origin_m = tr.chain[i]
@@ -582,7 +600,8 @@ class DaySimulation:
         tr.energy["distance_m"] += run.s - s0
         tr.tick_power_w = (d_tr - d_rg) / dt + aux
         if cap is not None and d_tr > 0.0 and d_tr >= 0.999 * cap * used:
-            if not en["curtailed"]:
+            if not en["curtailed"] and tr.curtail_traced_at != t:
+                tr.curtail_traced_at = t           # (once, also when the tick is re-run)
                 self.trace(tr.trip.trip_id, "curtailed", f"{tr.head_m:.0f} m cap {cap / 1e3:.0f} kW", at=t)
             en["curtailed"] = 1.0
         elif en["curtailed"] and not run.arrived:

@@ -31,6 +31,12 @@ def register(sub) -> None:
                         "(default 1 with the ideal supply, 0.2 with the network)")
     p.add_argument("--plan-cache", help="directory for computed plans (default ~/.cache/netsim/plans)")
     p.add_argument("--no-series", action="store_true", help="do not write the per-tick time series")
+    p.add_argument("--perturb", metavar="SPEC",
+                   help="seeded disturbances for delay studies: initial=P:MEAN_S[:exp|fixed] (a trip's "
+                        "first departure is late with probability P, by an exponential delay of mean "
+                        "MEAN_S, or exactly MEAN_S with fixed), dwell=P:MEAN_S[:exp|fixed] (each "
+                        "intermediate dwell is extended likewise); e.g. initial=0.3:120,dwell=0.1:30")
+    p.add_argument("--seed", type=int, default=0, help="seed of --perturb's draws (default 0)")
     p.add_argument("--out", default="out/run", help="output directory (default out/run)")
     p.set_defaults(func=_run)
 
@@ -41,7 +47,7 @@ def _run(args) -> int:
                     supply=args.supply, network=args.network, wess=args.wess, tariff=args.tariff,
                     tick_s=args.dt_s, progress=True, record_series=not args.no_series,
                     plans=args.plans, plan_receptivity=args.plan_receptivity,
-                    plan_cache_dir=args.plan_cache)
+                    plan_cache_dir=args.plan_cache, perturb=args.perturb, seed=args.seed)
     print(f"netsim run {args.timetable}: {', '.join(cfg.services)}, {cfg.supply} supply, "
           f"tick {cfg.tick_s:g} s", file=sys.stderr)
     res = run_timetable(cfg)
