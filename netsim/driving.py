@@ -361,18 +361,31 @@ class Replan:
     runs: int                  # rest-of-leg runs it took
 
 
-def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float) -> Replan:
+REPLAN_KEEP_LATE_S = 2.0     # the current plan is kept if it arrives at most this late [s]
+REPLAN_KEEP_EARLY_S = 10.0   # ... and at most this early [s]
+
+
+def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float, *, keep: bool = False) -> Replan:
     """Re-plan the rest of ``state``'s leg to arrive within ``time_left_s`` [s]: flat-out
     when that is not more than the flat-out time left (late: recover as much as possible),
     otherwise the latest-arriving on-time coasting point (the most coasting); a plan that
-    would coast to a stop short of the platform is never chosen (such runs count as late)."""
+    would coast to a stop short of the platform is never chosen (such runs count as late).
+
+    ``keep``: first try the train's current plan from its state; if it still reaches the
+    platform within [-REPLAN_KEEP_EARLY_S, +REPLAN_KEEP_LATE_S] of the time left, keep it
+    (kind "kept"; one run instead of about ten)."""
     flat = DrivingPlan(regen=state.plan.regen, label="flat-out")
     horizon = max(time_left_s, 0.0) * 2.0 + 600.0
+    if keep:
+        t_cur = _rest_time_s(state, state.plan, dt_s, horizon)
+        if t_cur is not None and -REPLAN_KEEP_EARLY_S <= t_cur - time_left_s <= REPLAN_KEEP_LATE_S:
+            return Replan(state.plan, "kept", t_cur, 1)
     t_flat = _rest_time_s(state, flat, dt_s, horizon)
+    n0 = 2 if keep else 1
     if t_flat is None:         # cannot happen on a sound line; keep the kernel's message
-        return Replan(flat, "flat-out", math.nan, 1)
+        return Replan(flat, "flat-out", math.nan, n0)
     if time_left_s <= t_flat + 0.5 * dt_s:
-        return Replan(flat, "flat-out", t_flat, 1)
+        return Replan(flat, "flat-out", t_flat, n0)
     s0 = state.s
     times: dict[float, float | None] = {}
 
@@ -385,10 +398,10 @@ def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float) -> Replan:
         return _TimeOnly(t)
     found = earliest_on_time(attempt, s0, state.path.length_m, time_left_s, xtol=REPLAN_XTOL_M)
     if found is None:
-        return Replan(flat, "flat-out", t_flat, 1 + len(times))
+        return Replan(flat, "flat-out", t_flat, n0 + len(times))
     x, r = found
     return Replan(DrivingPlan(regen=state.plan.regen, coast_start_m=x, label="re-plan"), "coasting",
-                  r.running_time_s, 1 + len(times))
+                  r.running_time_s, n0 + len(times))
 
 
 @dataclass

@@ -42,6 +42,7 @@ DEFAULT_TICK_S = 1.0
 DEFAULT_MIN_DWELL_S = 20.0  # shortest dwell of a late train [s] (assumption)
 DEFAULT_ASPECTS = 3         # three-aspect signals: a train sees two blocks ahead
 LOW_COAST_M_PER_S = 3.0     # a coasting train this slow, far from its stop, re-plans [m/s]
+CURTAIL_REPLAN_S = 10.0     # traction curtailed this long since the last plan: re-plan [s]
 
 
 def fmt_hms(t: float | None) -> str:
@@ -131,7 +132,8 @@ class TrainOnLine:
         # the driver's state is kept here too so a re-run tick re-decides the same way
         self.energy = {"traction_j": 0.0, "regen_j": 0.0, "aux_j": 0.0, "distance_m": 0.0,
                        "regen_on_board_j": 0.0, "signal_wait_s": 0.0, "signal_stops": 0.0,
-                       "waiting": 0.0, "restricted": 0.0, "curtailed": 0.0, "replan_due": 0.0}
+                       "waiting": 0.0, "restricted": 0.0, "curtailed": 0.0, "curtailed_s": 0.0,
+                       "replan_due": 0.0}
         self.first_step_pending = False
         self.done = False
         self.index = -1
@@ -403,6 +405,7 @@ class DaySimulation:
             tr.arrived_event = env.event()
             self.trace(trip.trip_id, "ready", f"{trip.stops[i].station} {kind}")
             rec.plan = kind
+            tr.energy["curtailed_s"] = 0.0
             e0, n0 = dict(tr.energy), tr.replans
             yield tr.arrived_event
             nxt = tr.records[i + 1]
@@ -604,9 +607,14 @@ class DaySimulation:
                 tr.curtail_traced_at = t           # (once, also when the tick is re-run)
                 self.trace(tr.trip.trip_id, "curtailed", f"{tr.head_m:.0f} m cap {cap / 1e3:.0f} kW", at=t)
             en["curtailed"] = 1.0
+            en["curtailed_s"] += used
         elif en["curtailed"] and not run.arrived:
-            en["curtailed"] = 0.0              # the network gives full power again: re-decide
-            en["replan_due"] = 1.0
+            # the network gives full power again: re-decide once the curtailment since the
+            # last plan adds up to CURTAIL_REPLAN_S (a tick or two at the current-limit band
+            # costs well under a second; re-planning after each would be most of a run's time)
+            en["curtailed"] = 0.0
+            if en["curtailed_s"] >= CURTAIL_REPLAN_S:
+                en["replan_due"] = 1.0
         # regeneration the train uses itself: its auxiliaries and, in a tick that mixes braking
         # and traction, its own traction; the supply is offered the rest, max(0, -p) dt
         if d_rg > 0.0:
@@ -619,12 +627,13 @@ class DaySimulation:
         w0 = _time.perf_counter()
         old = tr.run
         left = tr.leg_sched_arr - t
-        rp = replan_rest(old, left, self.opt.tick_s)
+        rp = replan_rest(old, left, self.opt.tick_s, keep=True)
         run = resume_run(old, rp.plan)
         tr.run = run
         tr.ma_key = None
         tr.update_ma()
         tr.energy["replan_due"] = 0.0
+        tr.energy["curtailed_s"] = 0.0
         tr.replans += 1
         self.replan_runs += rp.runs
         self.replan_wall_s += _time.perf_counter() - w0
