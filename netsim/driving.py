@@ -321,7 +321,7 @@ __all__ = ["ProfileResult", "run_profile", "flat_out_plan", "flat_out_run", "coa
 # most coasting that still meets the time left. It needs one run of the rest of the leg to
 # know the flat-out time and about ten more for the coasting point (a few ms in all).
 
-REPLAN_XTOL_M = 5.0          # coasting-point tolerance of a re-plan [m]
+REPLAN_XTOL_M = 10.0         # coasting-point tolerance of a re-plan [m]
 
 
 def resume_run(state: SegmentRun, plan: DrivingPlan, curves: PathCurves | None = None) -> SegmentRun:
@@ -361,7 +361,7 @@ class Replan:
     runs: int                  # rest-of-leg runs it took
 
 
-REPLAN_KEEP_LATE_S = 2.0     # the current plan is kept if it arrives at most this late [s]
+REPLAN_KEEP_LATE_S = 5.0     # the current plan is kept if it arrives at most this late [s]
 REPLAN_KEEP_EARLY_S = 10.0   # ... and at most this early [s]
 
 

@@ -37,6 +37,7 @@ from netsim.tps import PathCurves
 from netsim.vehicle import TrainParams
 
 DIRECTIONS = ("eastbound", "westbound")     # eastbound: chainage rising
+MAX_CHECKED_GAP_S = 900.0   # trips further apart than this are not checked against the headway [s]
 
 
 @dataclass(frozen=True)
@@ -222,8 +223,52 @@ def headway_warnings(line: Line, trips: list, headways_for) -> list[HeadwayWarni
     for (_, a, b), deps in sorted(by_leg.items()):
         deps.sort(key=lambda x: (x[0], x[1].trip_id))
         for (t1, lead), (t2, fol) in zip(deps, deps[1:]):
+            if t2 - t1 >= MAX_CHECKED_GAP_S:
+                continue              # (no headway table is computed for well-spaced trips)
             h = headways_for(fol).get((a, b), math.nan)
             if t2 - t1 < h - 1e-9:
                 out.append(HeadwayWarning(lead.trip_id, fol.trip_id, a, b, t2 - t1, h))
     out.sort(key=lambda w: (w.origin, w.follower))
     return out
+
+
+def headway_report(line: str, vehicle: str, load: str = "peak", stops: list[str] | None = None,
+                   dwell_s: float = DEFAULT_MIN_DWELL_S) -> tuple[Line, list[PairHeadway]]:
+    """``netsim headway``: load the line and vehicle (bundled names or files) and compute
+    :func:`minimum_headways`; bad input is an :class:`InputError`."""
+    from netsim.foundation.errors import InputError
+    from netsim.foundation.paths import resolve_data_file
+    from netsim.line import load_line
+    from netsim.vehicle import load_vehicle, train_params
+    if not (0.0 <= dwell_s < math.inf):
+        raise InputError("must be a finite number >= 0", where="--dwell-s")
+    ln = load_line(resolve_data_file(line, "lines"))
+    vf = resolve_data_file(vehicle, "vehicles")
+    tp = train_params(load_vehicle(vf), load, file=vf)
+    if stops is not None:
+        for c in stops:
+            ln.station(c, "--stops")
+        if len(stops) < 2 or len(set(stops)) != len(stops):
+            raise InputError("give at least two different station codes, in stopping order", where="--stops")
+        ch = [ln.station(c).chainage_m for c in stops]
+        if not (all(b > a for a, b in zip(ch, ch[1:])) or all(b < a for a, b in zip(ch, ch[1:]))):
+            raise InputError("the stations must be in the order of one direction of travel", where="--stops")
+    return ln, minimum_headways(ln, tp, stops, dwell_s=dwell_s)
+
+
+class HeadwayBook:
+    """Headway tables per train and stopping pattern, computed on first use."""
+
+    def __init__(self, line: Line, train_for, **kw) -> None:
+        self.line = line
+        self.train_for = train_for          # trip -> TrainParams
+        self.kw = kw
+        self._tables: dict[tuple, dict[tuple[str, str], float]] = {}
+
+    def __call__(self, trip) -> dict[tuple[str, str], float]:
+        tp = self.train_for(trip)
+        key = (id(tp), tuple(s.station for s in trip.stops))
+        tab = self._tables.get(key)
+        if tab is None:
+            tab = self._tables[key] = headway_lookup(minimum_headways(self.line, tp, list(key[1]), **self.kw))
+        return tab

@@ -9,6 +9,8 @@ Library use::
 
 from __future__ import annotations
 
+import sys
+
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -188,6 +190,8 @@ def run_timetable(cfg: RunConfig) -> RunResult:
         book.get(trip.vehicle, trip.load)
     supply = make_supply(cfg, line)
     pert = Perturbation.parse(cfg.perturb, cfg.seed) if cfg.perturb else None
+    from netsim.headway import HeadwayBook, headway_warnings
+    headways = HeadwayBook(line, lambda t: book.get(t.vehicle, t.load), dt_s=cfg.tick_s)
     days: dict[str, DayResult] = {}
     planner = cfg.planner or make_planner(cfg, line)
     for service in cfg.services:
@@ -199,7 +203,13 @@ def run_timetable(cfg: RunConfig) -> RunResult:
                                        record_series=cfg.record_series, perturbation=pert),
                             supply=supply, planner=planner, service_id=service)
         planner = sim.planner                     # plans are shared between the days
+        warn = headway_warnings(line, trips, headways)
+        for w in warn[:20]:
+            print(f"warning: {service}: {w.message()}", file=sys.stderr)
+        if len(warn) > 20:
+            print(f"warning: {service}: {len(warn) - 20} more headway warnings (summary.json)", file=sys.stderr)
         day = sim.run()
+        day.summary["headway_warnings"] = [w.message() for w in warn]
         day.summary["energy_check_error"] = check_day_balance(day, cfg.tick_s)
         days[service] = day
     if not days:
