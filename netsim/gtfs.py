@@ -16,11 +16,18 @@ Rules (also in ``timetables/README.md``):
   calling at fewer than 2 of them is dropped, and so is a trip whose kept stops do not progress
   monotonically along the line or lack times. Direction from the chainage order: increasing is
   ``eastbound``. The last kept stop loses its departure time (the trip leaves the line there).
-- Service day types: from ``calendar.txt`` flags (any of Monday-Friday -> ``weekday``,
-  Saturday -> ``saturday``, Sunday -> ``sunday``); a service_id only in ``calendar_dates.txt``
-  takes the day types of the weekdays of its added dates (exception_type 1). Exceptions to a
-  ``calendar.txt`` service are ignored. A trip whose service runs on several day types is written
-  once per type, its trip_id suffixed ``_weekday``/``_saturday``/``_sunday``.
+- Services by date: each ``service_id`` runs on the dates of ``calendar.txt`` (its weekday
+  flags between ``start_date`` and ``end_date``) plus the dates ``calendar_dates.txt`` adds
+  (exception_type 1) minus those it removes (2); operators' feeds often date every service
+  with ``calendar_dates.txt`` alone. Each day type (weekday, Saturday, Sunday) takes the
+  services of ONE date: ``--date [TYPE=]YYYY-MM-DD`` (the type defaults to the date's own:
+  Monday-Friday weekday), or by default the representative date: among the feed's dates of
+  that type that are not holidays (:func:`netsim.foundation.calendar.major_holidays`) and run
+  any service, the most common set of services (ties: the set whose services run on more
+  dates, then the earlier date), and its first date. So a weekend service that also runs on
+  holiday weekdays, or a one-off special, is not folded into the weekday. The chosen dates
+  and why are in the conversion's report. A trip in the services of several day types is
+  written once per type, its trip_id (the feed's) suffixed ``_weekday``/``_saturday``/``_sunday``.
 """
 
 from __future__ import annotations
@@ -33,7 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Any
 
-from netsim.foundation.calendar import DAY_TYPES
+from netsim.foundation.calendar import DAY_TYPES, major_holidays
 from netsim.foundation.errors import InputError
 from netsim.timetable import Stop, Timetable, Trip, parse_time
 
@@ -43,7 +50,7 @@ REQUIRED: dict[str, tuple[str, ...]] = {
     "trips.txt": ("route_id", "service_id", "trip_id"),
     "stop_times.txt": ("trip_id", "stop_id", "stop_sequence", "arrival_time", "departure_time"),
     "calendar.txt": ("service_id", "monday", "tuesday", "wednesday", "thursday", "friday",
-                     "saturday", "sunday"),
+                     "saturday", "sunday", "start_date", "end_date"),
     "calendar_dates.txt": ("service_id", "date", "exception_type"),
 }
 WEEKDAY_COLUMNS = ("monday", "tuesday", "wednesday", "thursday", "friday")
@@ -128,6 +135,7 @@ class Conversion:
     routes: list[str]
     skipped: dict[str, int] = field(default_factory=dict)
     unmatched_stops: list[str] = field(default_factory=list)
+    chosen: dict[str, "ChosenDate"] = field(default_factory=dict)     # day type -> its date
 
 
 def _norm(s: str) -> str:
@@ -175,54 +183,137 @@ def _flag(value: str, table: Table, i: int, col: str, feed: Feed) -> bool:
     return value == "1"
 
 
-def service_day_types(feed: Feed) -> dict[str, tuple[str, ...]]:
-    """service_id -> the day types it runs on (see the module docstring)."""
+def _date(text: str, label: str, where: str) -> dt.date:
+    try:
+        return dt.datetime.strptime(text, "%Y%m%d").date()
+    except ValueError:
+        raise InputError(f"bad date {text!r}: expected YYYYMMDD", file=label, where=where) from None
+
+
+def service_dates(feed: Feed) -> dict[str, set[dt.date]]:
+    """service_id -> the dates it runs on (see the module docstring)."""
     if not (feed.has("calendar.txt") or feed.has("calendar_dates.txt")):
         raise InputError("missing file: a GTFS feed needs calendar.txt and/or calendar_dates.txt",
                          file=feed.file_label("calendar.txt"))
-    types: dict[str, set[str]] = {}
-    in_calendar: set[str] = set()
+    dates: dict[str, set[dt.date]] = {}
+    cols = (*WEEKDAY_COLUMNS, "saturday", "sunday")
     if feed.has("calendar.txt"):
         cal = feed.table("calendar.txt")
+        label = feed.file_label("calendar.txt")
         for i, r in enumerate(cal.rows):
-            s = types.setdefault(r["service_id"], set())
-            in_calendar.add(r["service_id"])
-            if any([_flag(r[c], cal, i, c, feed) for c in WEEKDAY_COLUMNS]):
-                s.add("weekday")
-            if _flag(r["saturday"], cal, i, "saturday", feed):
-                s.add("saturday")
-            if _flag(r["sunday"], cal, i, "sunday", feed):
-                s.add("sunday")
+            flags = [_flag(r[c], cal, i, c, feed) for c in cols]
+            where = f"line {cal.lines[i]}"
+            a, b = _date(r["start_date"], label, where), _date(r["end_date"], label, where)
+            if b < a or (b - a).days > 3700:
+                raise InputError(f"end_date {r['end_date']} must be on or after start_date "
+                                 f"{r['start_date']} (and within ten years of it)", file=label, where=where)
+            s = dates.setdefault(r["service_id"], set())
+            d = a
+            while d <= b:
+                if flags[d.weekday()]:
+                    s.add(d)
+                d += dt.timedelta(days=1)
     if feed.has("calendar_dates.txt"):
         cd = feed.table("calendar_dates.txt")
         label = feed.file_label("calendar_dates.txt")
         for i, r in enumerate(cd.rows):
-            try:
-                day = dt.datetime.strptime(r["date"], "%Y%m%d").date()
-            except ValueError:
-                raise InputError(f"bad date {r['date']!r}: expected YYYYMMDD", file=label,
-                                 where=f"line {cd.lines[i]}") from None
+            day = _date(r["date"], label, f"line {cd.lines[i]}")
             if r["exception_type"] not in ("1", "2"):
                 raise InputError(f"exception_type must be 1 or 2, got {r['exception_type']!r}",
                                  file=label, where=f"line {cd.lines[i]}")
-            if r["service_id"] in in_calendar:
-                continue                       # exceptions to a calendar.txt service: ignored
-            s = types.setdefault(r["service_id"], set())
+            s = dates.setdefault(r["service_id"], set())
             if r["exception_type"] == "1":
-                wd = day.weekday()
-                s.add("weekday" if wd < 5 else ("saturday" if wd == 5 else "sunday"))
-    return {k: tuple(d for d in DAY_TYPES if d in v) for k, v in types.items()}
+                s.add(day)
+            else:
+                s.discard(day)
+    return dates
+
+
+def day_type_of(day: dt.date) -> str:
+    wd = day.weekday()
+    return "weekday" if wd < 5 else ("saturday" if wd == 5 else "sunday")
+
+
+@dataclass(frozen=True)
+class ChosenDate:
+    day_type: str
+    date: dt.date
+    services: tuple[str, ...]
+    how: str                     # "--date" or "representative: N of M dates ..."
+
+    def describe(self) -> str:
+        return (f"{self.day_type}: {self.date.isoformat()} ({self.date.strftime('%A')}), "
+                f"services {', '.join(self.services) or '(none)'} [{self.how}]")
+
+
+def parse_dates(texts: list[str] | None) -> dict[str, dt.date]:
+    """``--date [TYPE=]YYYY-MM-DD`` values -> day type -> date."""
+    out: dict[str, dt.date] = {}
+    for text in texts or []:
+        typ, _, day_s = text.rpartition("=")
+        try:
+            day = dt.date.fromisoformat(day_s.strip())
+        except ValueError:
+            raise InputError(f"{text!r}: expected [weekday|saturday|sunday=]YYYY-MM-DD", where="--date") from None
+        typ = typ.strip() or day_type_of(day)
+        if typ not in DAY_TYPES:
+            raise InputError(f"{text!r}: the day type must be one of {', '.join(DAY_TYPES)}", where="--date")
+        if typ in out:
+            raise InputError(f"two dates for {typ}", where="--date")
+        out[typ] = day
+    return out
+
+
+def choose_dates(dates: dict[str, set[dt.date]], requested: dict[str, dt.date] | None = None
+                 ) -> dict[str, ChosenDate]:
+    """The date (and so the services) of each day type: the requested one, or the
+    representative date (see the module docstring). A day type without any service is left out."""
+    by_date: dict[dt.date, set[str]] = {}
+    for sid, ds in dates.items():
+        for d in ds:
+            by_date.setdefault(d, set()).add(sid)
+    runs = {sid: len(ds) for sid, ds in dates.items()}
+    out: dict[str, ChosenDate] = {}
+    for typ in DAY_TYPES:
+        if requested and typ in requested:
+            day = requested[typ]
+            svc = by_date.get(day, set())
+            if not svc:
+                span = (f"{min(by_date).isoformat()} .. {max(by_date).isoformat()}" if by_date else "none")
+                raise InputError(f"no service of the feed runs on {day.isoformat()} (the feed's dates: {span})",
+                                 where="--date")
+            out[typ] = ChosenDate(typ, day, tuple(sorted(svc)), "--date")
+            continue
+        cand = [d for d in by_date if day_type_of(d) == typ and by_date[d]
+                and d not in major_holidays(d.year)]
+        if not cand:
+            continue
+        counts: dict[frozenset, list[dt.date]] = {}
+        for d in cand:
+            counts.setdefault(frozenset(by_date[d]), []).append(d)
+        best = max(counts.items(), key=lambda kv: (len(kv[1]), sum(runs[s] for s in kv[0]),
+                                                   -min(kv[1]).toordinal()))
+        svc, ds = best
+        out[typ] = ChosenDate(typ, min(ds), tuple(sorted(svc)),
+                              f"representative: the services of {len(ds)} of the feed's {len(cand)} "
+                              f"non-holiday {typ} dates")
+    return out
 
 
 def convert_route(feed_path: str | Path, route: str, line: Any, *,
-                  vehicle: str | None = None, load: str | None = None) -> Conversion:
-    """Convert the trips of one route of a GTFS feed to a :class:`Timetable` on ``line``."""
+                  vehicle: str | None = None, load: str | None = None,
+                  dates: dict[str, dt.date] | None = None) -> Conversion:
+    """Convert the trips of one route of a GTFS feed to a :class:`Timetable` on ``line``;
+    ``dates``: day type -> the date whose services it takes (default: representative)."""
     feed = Feed(feed_path)
     stops = feed.table("stops.txt")
     routes = feed.table("routes.txt")
     trips = feed.table("trips.txt")
     stop_times = feed.table("stop_times.txt")
-    days = service_day_types(feed)
+    sdates = service_dates(feed)
+    chosen = choose_dates(sdates, dates)
+    days = {sid: tuple(t for t in DAY_TYPES if t in chosen and sid in chosen[t].services)
+            for sid in sdates}
     route_ids = set(_select_routes(routes, route, feed.file_label("routes.txt")))
     station_of = match_stations(stops, line)
     chain = {s.code: s.chainage_m for s in line.stations}
@@ -286,7 +377,7 @@ def convert_route(feed_path: str | Path, route: str, line: Any, *,
             stop_objs.append(Stop(code, a, d, i + 1))
         types = days[sid]
         if not types:
-            skip("its service runs on no day")
+            skip("its service does not run on the chosen dates")
             continue
         for day_type in types:
             new_id = tid if len(types) == 1 else f"{tid}_{day_type}"
@@ -299,4 +390,4 @@ def convert_route(feed_path: str | Path, route: str, line: Any, *,
     out.sort(key=lambda t: (DAY_TYPES.index(t.service_id), t.direction, t.first_departure_s, t.trip_id))
     unmatched_on_route = sorted(unmatched)
     return Conversion(Timetable(tuple(out), source=str(feed.path)), sorted(route_ids), skipped,
-                      unmatched_on_route)
+                      unmatched_on_route, chosen)

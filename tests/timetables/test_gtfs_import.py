@@ -25,9 +25,15 @@ def test_convert_directory_and_zip(tmp_path, gtfs_feed, line, capsys, as_zip, fo
     out = tmp_path / "bab.csv"
     assert convert_cli(feed, out) == 0
     msg = capsys.readouterr().out
-    assert "5 trips of route 1" in msg and "skipped 1 trip: calls at fewer than 2" in msg
+    assert "4 trips of route 1" in msg and "skipped 1 trip: calls at fewer than 2" in msg
+    # T5's service runs on one Saturday only (a special): not the representative Saturday
+    assert "skipped 1 trip: its service does not run on the chosen dates" in msg
+    # the chosen dates are reported: the first non-holiday date of each type's usual services
+    assert "weekday: 2022-01-03 (Monday), services WK [representative" in msg
+    assert "saturday: 2022-01-08 (Saturday), services WE" in msg     # 01-01 is New Year's Day
+    assert "sunday: 2022-01-02 (Sunday), services WE" in msg
     tt = load_timetable(out, line)
-    assert [t.trip_id for t in tt.trips] == ["T1", "T2", "T5", "T3_saturday", "T3_sunday"]
+    assert [t.trip_id for t in tt.trips] == ["T1", "T2", "T3_saturday", "T3_sunday"]
 
     t1 = tt.trip("T1")      # Penn Station and stop 99 dropped; Lynbrook matched by name
     assert (t1.service_id, t1.direction) == ("weekday", "eastbound")
@@ -45,7 +51,6 @@ def test_convert_directory_and_zip(tmp_path, gtfs_feed, line, capsys, as_zip, fo
         t3 = tt.trip(f"T3_{day}")
         assert t3.service_id == day and [s.station for s in t3.stops] == ["JAM", "FPT"]
         assert t3.first_departure_s == 25 * 3600 + 600
-    assert tt.trip("T5").service_id == "saturday"         # calendar_dates only: 2022-07-02 is a Saturday
     with pytest.raises(KeyError):
         tt.trip("H1")                                     # other route
 
@@ -61,7 +66,7 @@ def test_dir_and_zip_give_identical_files(tmp_path, gtfs_feed):
 @pytest.mark.parametrize("route", ["1", "BAB", "bab", "babylon branch"])
 def test_route_by_id_or_name(tmp_path, gtfs_feed, line, route):
     conv = convert_route(gtfs_feed(tmp_path), route, line)
-    assert conv.routes == ["1"] and len(conv.timetable) == 5
+    assert conv.routes == ["1"] and len(conv.timetable) == 4
 
 
 def test_other_route(tmp_path, gtfs_feed, line):
@@ -97,8 +102,54 @@ def test_calendar_dates_alone_is_enough(tmp_path, gtfs_feed, line):
     cd = FEED["calendar_dates.txt"] + "WK,20220705,1\nWE,20220709,1\nWE,20220710,1\n"
     conv = convert_route(gtfs_feed(tmp_path, {"calendar.txt": None, "calendar_dates.txt": cd}),
                          "BAB", line)
-    assert sorted(t.trip_id for t in conv.timetable.trips) == ["T1", "T2", "T3_saturday",
-                                                                 "T3_sunday", "T5"]
+    # Saturdays: WE (2 dates) beats the one-date special CD on the tie of one Saturday each
+    assert sorted(t.trip_id for t in conv.timetable.trips) == ["T1", "T2", "T3_saturday", "T3_sunday"]
+    assert conv.chosen["weekday"].date.isoformat() == "2022-07-05"     # 07-04 is a holiday
+
+
+def test_weekend_service_on_holiday_weekdays_stays_out_of_the_weekday(tmp_path, gtfs_feed, line, capsys):
+    # the operator's way: every service dated by calendar_dates.txt alone; the weekend service
+    # also runs on two holiday Mondays (Memorial Day, Independence Day) where WK does not run
+    import datetime as dt
+    rows, d = [], dt.date(2022, 5, 2)
+    while d <= dt.date(2022, 7, 31):
+        sid = "WE" if d.weekday() >= 5 or d in (dt.date(2022, 5, 30), dt.date(2022, 7, 4)) else "WK"
+        rows.append(f"{sid},{d.strftime('%Y%m%d')},1\n")
+        d += dt.timedelta(days=1)
+    cd = "service_id,date,exception_type\nCD,20220702,1\n" + "".join(rows)
+    feed = gtfs_feed(tmp_path, {"calendar.txt": None, "calendar_dates.txt": cd})
+    out = tmp_path / "bab.csv"
+    assert convert_cli(feed, out) == 0
+    msg = capsys.readouterr().out
+    tt = load_timetable(out, line)
+    weekday = sorted(t.trip_id for t in tt.trips if t.service_id == "weekday")
+    assert weekday == ["T1", "T2"]                       # no weekend trip T3 on weekdays
+    assert "weekday: 2022-05-02 (Monday), services WK" in msg
+    assert "saturday: 2022-05-07 (Saturday), services WE" in msg
+    # asking for the holiday gives its (weekend) service as the weekday, and says so
+    assert run(["timetable", "from-gtfs", str(feed), "--route", "BAB", "--line", "babylon",
+                "--out", str(tmp_path / "h.csv"), "--date", "2022-07-04"]) == 0
+    msg = capsys.readouterr().out
+    assert "weekday: 2022-07-04 (Monday), services WE [--date]" in msg
+    tt = load_timetable(tmp_path / "h.csv", line)
+    assert sorted(t.trip_id for t in tt.trips if t.service_id == "weekday") == ["T3_weekday"]
+
+
+def test_a_date_selects_a_special_service(tmp_path, gtfs_feed, line):
+    import datetime as dt
+    conv = convert_route(gtfs_feed(tmp_path), "BAB", line, dates={"saturday": dt.date(2022, 7, 2)})
+    assert conv.chosen["saturday"].services == ("CD", "WE")
+    assert {t.trip_id for t in conv.timetable.trips if t.service_id == "saturday"} == {"T5", "T3_saturday"}
+
+
+@pytest.mark.parametrize("date, msg", [("2022-13-01", "YYYY-MM-DD"), ("holiday=2022-07-04", "day type"),
+                                        ("2030-01-07", "no service of the feed runs on 2030-01-07")])
+def test_bad_dates(tmp_path, gtfs_feed, capsys, date, msg):
+    assert run(["timetable", "from-gtfs", str(gtfs_feed(tmp_path)), "--route", "BAB", "--line", "babylon",
+                "--out", str(tmp_path / "x.csv"), "--date", date]) == 2
+    err = capsys.readouterr().err
+    assert "--date" in err and msg in err
+    assert not (tmp_path / "x.csv").exists()
 
 
 @pytest.mark.parametrize("as_zip", [False, True])
