@@ -322,6 +322,7 @@ __all__ = ["ProfileResult", "run_profile", "flat_out_plan", "flat_out_run", "coa
 # know the flat-out time and about ten more for the coasting point (a few ms in all).
 
 REPLAN_XTOL_M = 10.0         # coasting-point tolerance of a re-plan [m]
+REPLAN_EARLY_TOL_S = 1.0     # a re-plan may arrive this much early [s]
 
 
 def resume_run(state: SegmentRun, plan: DrivingPlan, curves: PathCurves | None = None) -> SegmentRun:
@@ -376,6 +377,9 @@ def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float, *, keep: boo
     (kind "kept"; one run instead of about ten)."""
     flat = DrivingPlan(regen=state.plan.regen, label="flat-out")
     horizon = max(time_left_s, 0.0) * 2.0 + 600.0
+    if keep and _is_flat_out(state.plan):
+        # a disturbance only ever makes a train later, and flat-out is already the fastest
+        return Replan(state.plan, "kept", math.nan, 0)
     if keep:
         t_cur = _rest_time_s(state, state.plan, dt_s, horizon)
         if t_cur is not None and -REPLAN_KEEP_EARLY_S <= t_cur - time_left_s <= REPLAN_KEEP_LATE_S:
@@ -386,24 +390,51 @@ def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float, *, keep: boo
         return Replan(flat, "flat-out", math.nan, n0)
     if time_left_s <= t_flat + 0.5 * dt_s:
         return Replan(flat, "flat-out", t_flat, n0)
-    s0 = state.s
-    times: dict[float, float | None] = {}
+    # the coasting point x in [s, L]: t(x) falls as x moves on (t(L) = t_flat <= time left);
+    # Illinois regula falsi on t(x) - T, stopped once a run arrives no more than
+    # REPLAN_EARLY_TOL_S early (a driver's precision; 3-5 runs) or the bracket is REPLAN_XTOL_M;
+    # a stall counts as late and halves the bracket
+    regen = state.plan.regen
+    mk = lambda x: DrivingPlan(regen=regen, coast_start_m=x, label="re-plan")   # noqa: E731
+    lo, hi = state.s, state.path.length_m
+    n = n0
+    t_lo = _rest_time_s(state, mk(lo), dt_s, horizon)
+    n += 1
+    if t_lo is not None and t_lo <= time_left_s:
+        return Replan(mk(lo), "coasting", t_lo, n)
+    f_hi = t_flat - time_left_s
+    best = (hi, t_flat)
+    f_lo = (t_lo - time_left_s) if t_lo is not None else None
+    side = 0
+    for _ in range(30):
+        if hi - lo <= REPLAN_XTOL_M or time_left_s - best[1] <= REPLAN_EARLY_TOL_S:
+            break
+        if f_lo is None or f_lo == f_hi:
+            x = 0.5 * (lo + hi)
+        else:
+            x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+            x = min(max(x, lo + 0.5 * REPLAN_XTOL_M), hi - 0.5 * REPLAN_XTOL_M)
+        t = _rest_time_s(state, mk(x), dt_s, horizon)
+        n += 1
+        if t is not None and t <= time_left_s:
+            hi, f_hi = x, t - time_left_s
+            best = (x, t)
+            if side == -1 and f_lo is not None:
+                f_lo *= 0.5
+            side = -1
+        else:
+            lo, f_lo = x, (t - time_left_s) if t is not None else None
+            if side == 1:
+                f_hi *= 0.5
+            side = 1
+    x, t = best
+    if x >= state.path.length_m:
+        return Replan(flat, "flat-out", t_flat, n)
+    return Replan(mk(x), "coasting", t, n)
 
-    def attempt(x: float) -> ProfileResult | None:
-        t = _rest_time_s(state, DrivingPlan(regen=state.plan.regen, coast_start_m=x, label="re-plan"),
-                         dt_s, horizon)
-        times[x] = t
-        if t is None:
-            return None
-        return _TimeOnly(t)
-    found = earliest_on_time(attempt, s0, state.path.length_m, time_left_s, xtol=REPLAN_XTOL_M)
-    if found is None:
-        return Replan(flat, "flat-out", t_flat, n0 + len(times))
-    x, r = found
-    return Replan(DrivingPlan(regen=state.plan.regen, coast_start_m=x, label="re-plan"), "coasting",
-                  r.running_time_s, n0 + len(times))
+
+def _is_flat_out(plan: DrivingPlan) -> bool:
+    return (not plan.commands and plan.coast_start_m is None and plan.coast_end_speed_m_per_s is None
+            and plan.coast1_speed_m_per_s is None and plan.cruise and math.isinf(plan.target_speed_m_per_s))
 
 
-@dataclass
-class _TimeOnly:
-    running_time_s: float

@@ -43,6 +43,10 @@ DEFAULT_MIN_DWELL_S = 20.0  # shortest dwell of a late train [s] (assumption)
 DEFAULT_ASPECTS = 3         # three-aspect signals: a train sees two blocks ahead
 LOW_COAST_M_PER_S = 3.0     # a coasting train this slow, far from its stop, re-plans [m/s]
 CURTAIL_REPLAN_S = 10.0     # traction curtailed this long since the last plan: re-plan [s]
+# re-plans predict the rest of the leg at this step (or the tick, if longer) [s]: measured on the
+# Babylon legs, 2-4 times faster than 1 s steps and within 0.4 s of their running time (the
+# kernel ends its steps on events, so a longer step loses little)
+REPLAN_DT_S = 2.0
 
 
 def fmt_hms(t: float | None) -> str:
@@ -384,7 +388,7 @@ class DaySimulation:
                 w0 = _time.perf_counter()
                 curves = self.planner.curves_for(tp, path, tp.max_speed_m_per_s)
                 rp = replan_rest(SegmentRun(tp, path, DrivingPlan(regen=True), curves=curves),
-                                 available, self.opt.tick_s)
+                                 available, max(self.opt.tick_s, REPLAN_DT_S))
                 plan, kind = rp.plan, rp.kind
                 tr.replans += 1
                 self.replan_runs += rp.runs
@@ -627,7 +631,7 @@ class DaySimulation:
         w0 = _time.perf_counter()
         old = tr.run
         left = tr.leg_sched_arr - t
-        rp = replan_rest(old, left, self.opt.tick_s, keep=True)
+        rp = replan_rest(old, left, max(self.opt.tick_s, REPLAN_DT_S), keep=True)
         run = resume_run(old, rp.plan)
         tr.run = run
         tr.ma_key = None
