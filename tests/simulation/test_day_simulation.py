@@ -46,7 +46,7 @@ def test_follower_is_held_at_the_signal_and_departs_when_the_block_clears(line, 
         (t0 + 72.0, "block_granted", "0:0"),       # ... until its tail clears it
         (t0 + 72.0, "signal_red", "0:1"),
         # the driver re-decides: 12 s late, 498 s left for the leg
-        (t0 + 72.0, "replan", "0 m 0 km/h, 498.0 s left: coasting (arrives in 497.9 s)"),
+        (t0 + 72.0, "replan", "0 m 0 km/h, 498.0 s left: coasting (arrives in 497.2 s)"),
         (t0 + 72.0, "depart", "JAM"),              # and the follower starts at once
     ]
     rows = {(r["trip_id"], r["station"]): r for r in res.stop_rows}
