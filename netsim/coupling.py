@@ -118,7 +118,13 @@ class NetworkSupply:
             # a train asking for part power in the low-voltage band is not cut
             snap = self.net.solve(track, chainage_m, power_w, self.soc, dt, rating_w=rating_w)
         except ConvergenceError as e:
-            raise ConvergenceError(f"at {t:.0f} s: {e}") from None
+            err = ConvergenceError(f"at {t:.0f} s: {e}")
+            # what `netsim powerflow` needs to reproduce the failure (the simulation writes it)
+            err.snapshot = {"time_s": t, "dt_s": dt, "network": self.source,
+                            "track": np.array(track), "chainage_m": np.array(chainage_m, float),
+                            "power_w": np.array(power_w, float), "rating_w": np.array(rating_w, float),
+                            "wess_soc": [float(v) for v in self.soc], "diagnosis": str(e)}
+            raise err from None
         self.solves += 1
         self.iterations += snap.iterations
         volt = snap.train_voltage_v

@@ -293,6 +293,7 @@ class SimOptions:
     default_block_length_m: float = 1500.0
     record_series: bool = True
     perturbation: "Any" = None        # netsim.simulation.Perturbation (None: none)
+    failure_dir: str = "."            # where a network failure's snapshot CSV is written
     progress: bool = False
     trace: bool = False
 
@@ -552,8 +553,45 @@ class DaySimulation:
             res = self.supply.solve_tick(track, np.array(xs, float), np.array(ps, float), rating,
                                          aux, restep_ok, t, dt)
         except ConvergenceError as e:
-            raise ConvergenceError(f"{self.service_id} {e}") from None
+            snap = getattr(e, "snapshot", None)
+            if snap is None:
+                raise ConvergenceError(f"{self.service_id} {e}") from None
+            raise self._failure(trains, snap) from None
         return res, xs, ps
+
+    def _failure(self, trains, snap) -> ConvergenceError:
+        """The network could not be solved at a tick: name the time, the trains, their
+        positions and powers, and write the snapshot as a ``netsim powerflow`` trains CSV."""
+        import csv
+        import io
+        import os
+        import tempfile
+        from pathlib import Path
+        t = snap["time_s"]
+        ids = [tr.trip.trip_id for tr in trains]
+        name = f"powerflow_failure_{self.service_id or 'day'}_{fmt_hms(t).replace(':', '')}.csv"
+        path = Path(self.opt.failure_dir) / name
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["train_id", "track", "chainage_m", "power_w", "rating_w"])
+        for k, tid in enumerate(ids):
+            w.writerow([tid, int(snap["track"][k]), repr(float(snap["chainage_m"][k])),
+                        repr(float(snap["power_w"][k])), repr(float(snap["rating_w"][k]))])
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".csv")
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(buf.getvalue())
+        os.replace(tmp, path)
+        who = ", ".join(f"{tid} (track {int(snap['track'][k])}, {snap['chainage_m'][k]:.0f} m, "
+                        f"{snap['power_w'][k] / 1e3:.0f} kW)" for k, tid in enumerate(ids[:8]))
+        more = f" and {len(ids) - 8} more" if len(ids) > 8 else ""
+        soc = (f"; WESS state of charge {snap['wess_soc']} (powerflow starts from the initial one)"
+               if snap["wess_soc"] else "")
+        return ConvergenceError(
+            f"{self.service_id} {fmt_hms(t)} ({t:.0f} s): the network solver did not converge with "
+            f"{len(ids)} trains on the line: {who}{more}. {snap['diagnosis']}. The run stops (no result "
+            f"is written). Snapshot: {path} (reproduce: netsim powerflow {snap['network']} --trains {path} "
+            f"--dt {snap['dt_s']:g}){soc}")
 
     def _step_train(self, tr: TrainOnLine, t: float, dt: float, cap: float | None):
         run = tr.run

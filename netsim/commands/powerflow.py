@@ -1,7 +1,8 @@
 """``netsim powerflow NETWORK --trains TRAINS.csv --out DIR``: one snapshot load flow.
 
 TRAINS.csv columns: ``train_id, track, chainage_m, power_w`` (power at the shoe [W],
-auxiliaries included: + traction drawn, - regeneration offered).  Writes
+auxiliaries included: + traction drawn, - regeneration offered), and optionally ``rating_w``
+(each train's full power [W], on which its current limiter acts; a run's failure snapshot has it).  Writes
 ``DIR/nodes.csv`` (``node, kind, track, chainage_m, voltage_v, current_a, power_w``) and
 ``DIR/summary.json``, and prints a short table.
 """
@@ -23,6 +24,7 @@ from netsim.foundation.paths import resolve_data_file
 from netsim.foundation.schema import read_text
 
 TRAIN_COLUMNS = ("train_id", "track", "chainage_m", "power_w")
+OPTIONAL_COLUMNS = ("rating_w",)     # each train's full power [W] (a run's failure snapshot)
 NODE_COLUMNS = ("node", "kind", "track", "chainage_m", "voltage_v", "current_a", "power_w")
 
 
@@ -49,7 +51,7 @@ def read_trains(path: str | Path, *, tracks: int, line_start_m: float, line_end_
         if col not in header:
             raise InputError(f"missing column {col!r} (expected {', '.join(TRAIN_COLUMNS)})",
                              file=path, where="header")
-    extra = [c for c in header if c not in TRAIN_COLUMNS]
+    extra = [c for c in header if c not in TRAIN_COLUMNS + OPTIONAL_COLUMNS]
     if extra:
         raise InputError(f"unknown column {extra[0]!r} (expected {', '.join(TRAIN_COLUMNS)})",
                          file=path, where="header")
@@ -57,7 +59,7 @@ def read_trains(path: str | Path, *, tracks: int, line_start_m: float, line_end_
         raise InputError("a column appears twice", file=path, where="header")
     idx = {c: header.index(c) for c in TRAIN_COLUMNS}
     ids: list[str] = []
-    track, x, p = [], [], []
+    track, x, p, rating = [], [], [], []
     seen_ids: dict[str, int] = {}
     seen_pos: dict[tuple[int, float], int] = {}
     for k, row in enumerate(rows[1:], start=1):
@@ -84,8 +86,8 @@ def read_trains(path: str | Path, *, tracks: int, line_start_m: float, line_end_
             raise InputError(f"track {t} is not in 0..{tracks - 1}", file=path,
                              where=f"{where}, column track")
         vals = {}
-        for col in ("chainage_m", "power_w"):
-            raw = row[idx[col]].strip()
+        for col in ("chainage_m", "power_w") + tuple(c for c in OPTIONAL_COLUMNS if c in header):
+            raw = row[header.index(col)].strip()
             try:
                 val = float(raw)
             except ValueError:
@@ -107,7 +109,9 @@ def read_trains(path: str | Path, *, tracks: int, line_start_m: float, line_end_
         track.append(t)
         x.append(c)
         p.append(vals["power_w"])
-    return ids, np.array(track, np.int64), np.array(x, float), np.array(p, float)
+        rating.append(vals.get("rating_w"))
+    rating_w = np.array(rating, float) if "rating_w" in header else None
+    return ids, np.array(track, np.int64), np.array(x, float), np.array(p, float), rating_w
 
 
 def _write_nodes_csv(path: Path, records) -> None:
@@ -127,12 +131,12 @@ def _run(args) -> int:
     cfg = power.load_network_with_wess(net_path, args.wess)
     if not args.dt > 0:
         raise InputError(f"must be positive, got {args.dt}", where="--dt")
-    ids, track, x, p = read_trains(args.trains, tracks=cfg.tracks,
-                                   line_start_m=cfg.line_start_m, line_end_m=cfg.line_end_m)
+    ids, track, x, p, rating_w = read_trains(args.trains, tracks=cfg.tracks,
+                                             line_start_m=cfg.line_start_m, line_end_m=cfg.line_end_m)
     out = prepare_out_dir(args.out)
     net = power.build_network(cfg)
     try:
-        res = net.solve(track, x, p, net.initial_state(), dt_s=args.dt)
+        res = net.solve(track, x, p, net.initial_state(), dt_s=args.dt, rating_w=rating_w)
     except ConvergenceError as e:
         print(f"netsim powerflow: no solution: {e}", file=sys.stderr)
         return 1

@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 
 from netsim.foundation.calendar import DAY_TYPES
+from netsim.foundation.errors import ConvergenceError
 from netsim.foundation.io import prepare_out_dir
 from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_VEHICLE
 from netsim.runner import RunConfig, run_timetable, write_run_outputs
@@ -50,7 +51,11 @@ def _run(args) -> int:
                     plan_cache_dir=args.plan_cache, perturb=args.perturb, seed=args.seed)
     print(f"netsim run {args.timetable}: {', '.join(cfg.services)}, {cfg.supply} supply, "
           f"tick {cfg.tick_s:g} s", file=sys.stderr)
-    res = run_timetable(cfg)
+    try:
+        res = run_timetable(cfg)
+    except ConvergenceError as e:           # the network could not carry the timetable
+        print(f"netsim run: error: {e}", file=sys.stderr)
+        return 1
     out = prepare_out_dir(args.out)
     write_run_outputs(res, out)
     print_table(res, out)

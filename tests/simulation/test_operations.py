@@ -225,3 +225,30 @@ def test_replan_from_any_state_stops_at_the_platform_on_time_or_flat_out(line, m
         assert left <= t_flat + 0.5 + 1e-9 or math.isclose(took, t_flat)
     else:
         assert took <= left + 1e-9
+
+
+def test_network_failure_names_trains_and_writes_a_snapshot_powerflow_reproduces(line, m7, tmp_path, capsys):
+    from netsim.cli import run as cli
+    from netsim.foundation.errors import ConvergenceError
+    net = yaml.safe_load(open("data/networks/babylon.yaml"))
+    # two substations 30 km apart: the solver cannot find a state for two trains drawing
+    net["substations"] = [s for s in net["substations"] if s["name"] in ("Jamaica", "Seaford")]
+    p = tmp_path / "too_weak.yaml"
+    p.write_text(yaml.safe_dump(net), encoding="utf-8")
+    with pytest.raises(ConvergenceError) as ei:
+        simulate(line, m7, SIX_ROWS, supply="network", network=str(p), failure_dir=str(tmp_path))
+    msg = str(ei.value)
+    assert msg.startswith("weekday 17:")
+    assert "did not converge with 2 trains on the line: A (track 0" in msg and "B (track 0" in msg
+    assert " kW)" in msg and "no result" in msg
+    (snap,) = tmp_path.glob("powerflow_failure_weekday_*.csv")
+    assert f"--trains {snap}" in msg
+    rows = snap.read_text().splitlines()
+    assert rows[0] == "train_id,track,chainage_m,power_w,rating_w" and len(rows) == 3
+    # the powerflow command meets the same failure on the snapshot
+    rc = cli(["powerflow", str(p), "--trains", str(snap), "--out", str(tmp_path / "pf")])
+    err = capsys.readouterr().err
+    assert rc == 1 and "no solution" in err
+    diag = msg.split("trains on the line: ")[1]
+    solver_part = err.split("no solution: ")[1].strip()
+    assert solver_part.split(": power flow")[1] in diag
