@@ -27,7 +27,7 @@ LAYERS = {
     "netsim.planning": 2,
     "power": 2,
     # 3 simulation and optimisers (independent of each other)
-    "netsim.simulation": 3, "netsim.supply": 3, "netsim.coupling": 3,
+    "netsim.simulation": 3, "netsim.supply": 3, "netsim.coupling": 3, "netsim.headway": 3,
     "optimise": 3,
     # 4 orchestration: the one place that wires planners, supplies and pricing
     "netsim.runner": 4, "netsim.plancache": 4, "netsim.studies": 4, "netsim.report": 4,
@@ -38,7 +38,7 @@ LAYERS = {
 
 # groups of one layer that must not import each other
 SIBLINGS_APART = [
-    ({"netsim.simulation", "netsim.supply", "netsim.coupling"}, {"optimise"}),
+    ({"netsim.simulation", "netsim.supply", "netsim.coupling", "netsim.headway"}, {"optimise"}),
     ({"netsim.vehicle", "netsim.line", "netsim.alignments", "netsim.timetable", "netsim.gtfs",
       "netsim.physics", "netsim.tps", "netsim.driving", "netsim.planning"}, {"power"}),
 ]
