@@ -68,7 +68,8 @@ def print_table(res, out) -> None:
             ("regenerated_energy_kwh", "regenerated [kWh]", "{:,.0f}"),
             ("auxiliary_energy_kwh", "auxiliary [kWh]", "{:,.0f}"),
             ("net_energy_kwh", "net [kWh]", "{:,.0f}"),
-            ("mean_delay_s", "mean delay [s]", "{:,.1f}"), ("max_delay_s", "max delay [s]", "{:,.1f}")]
+            ("mean_delay_s", "mean delay [s]", "{:,.1f}"), ("max_delay_s", "max delay [s]", "{:,.1f}"),
+            ("punctuality_3min", "within 3 min", "{:.1%}"), ("signal_wait_s", "signal waits [s]", "{:,.0f}")]
     cols = list(res.days) + ["year 2022"]
     print(f"{'':20s}" + "".join(f"{c:>14s}" for c in cols))
     for k, label, fmt in keys:

@@ -158,7 +158,7 @@ def small_timetable(n=3):
 
 
 def test_perturbed_runs_with_the_same_seed_are_identical(line, m7):
-    csv = small_timetable()
+    csv = small_timetable(2)
     spec = "initial=0.5:90,dwell=0.5:20"
     a = simulate(line, m7, csv, perturbation=Perturbation.parse(spec, 7), plans="coasting")[1]
     b = simulate(line, m7, csv, perturbation=Perturbation.parse(spec, 7), plans="coasting")[1]
@@ -252,3 +252,21 @@ def test_network_failure_names_trains_and_writes_a_snapshot_powerflow_reproduces
     diag = msg.split("trains on the line: ")[1]
     solver_part = err.split("no solution: ")[1].strip()
     assert solver_part.split(": power flow")[1] in diag
+
+
+def test_cli_perturb_same_seed_same_files_and_bad_spec_is_exit_2(tmp_path, capsys):
+    from netsim.cli import run as cli
+    tt = tmp_path / "six.csv"
+    tt.write_text(SIX_ROWS, encoding="utf-8")
+
+    def go(seed, name):
+        assert cli(["run", str(tt), "--service", "weekday", "--supply", "ideal", "--no-series",
+                    "--perturb", "initial=1:60,dwell=1:20", "--seed", str(seed),
+                    "--out", str(tmp_path / name)]) == 0
+        return (tmp_path / name / "trips.csv").read_bytes()
+    assert go(5, "a") == go(5, "b")
+    assert go(5, "a") != go(6, "c")
+    assert cli(["run", str(tt), "--supply", "ideal", "--perturb", "initial=often", "--out",
+                str(tmp_path / "d")]) == 2
+    assert "--perturb" in capsys.readouterr().err
+    assert not (tmp_path / "d" / "summary.json").exists()
