@@ -102,6 +102,7 @@ def main() -> None:
         ax[0].set_ylabel("wall time of the day [s]")
         ax[1].set_xlabel("weekday trips (x the bundled 2022 timetable)")
         for a in ax:
+            a.set_xticks(factors)
             a.grid(True, alpha=0.3)
             a.legend(fontsize=8)
         fig.suptitle("Dense service on the Babylon line: copies of every weekday trip at +4, +8 min")

@@ -97,3 +97,23 @@ def test_headway_command(capsys, tmp_path):
     assert out.read_text().count("\n") == 3
     assert cli_main(["headway", "babylon", "--vehicle", "m7_10car", "--stops", "RVC,JAM,LYN"]) == 2
     assert "one direction" in capsys.readouterr().err
+
+
+def test_block_layout_from_the_line_file_sets_the_headway(tmp_path, tp, capsys):
+    import yaml
+    spec = yaml.safe_load(open("data/lines/babylon.yaml"))
+    # one long block out of Jamaica (0 - 3,000 m): the follower waits for the leader's tail to
+    # clear 3 km instead of 1.1 km
+    spec["signalling"] = {"block_boundaries_m": [0.0, 3000.0, 4506.2], "aspects": 3}
+    p = tmp_path / "long_block.yaml"
+    p.write_text(yaml.safe_dump(spec), encoding="utf-8")
+    long_line = load_line(p)
+    assert long_line.block_boundaries_m()[:3] == [0.0, 3000.0, 4506.2]
+    (h_long,) = minimum_headways(long_line, tp, ["JAM", "SAB"])
+    (h,) = minimum_headways(load_line("data/lines/babylon.yaml"), tp, ["JAM", "SAB"])
+    assert h_long.critical_exit_m == 3000.0 and h_long.headway_s > h.headway_s + 30.0
+    # a signal off the line is an input error naming the field
+    spec["signalling"] = {"block_boundaries_m": [0.0, 99999.0]}
+    p.write_text(yaml.safe_dump(spec), encoding="utf-8")
+    assert cli_main(["headway", str(p), "--vehicle", "m7_10car"]) == 2
+    assert "block_boundaries_m" in capsys.readouterr().err
