@@ -336,3 +336,132 @@ def kim_chien_plan(control: str, alignment: str, *, v_m: float = 105 * KMH_M_PER
 
 __all__ = ["ProfileResult", "run_profile", "flat_out_plan", "flat_out_run", "coast_for_running_time",
            "scenario_plan", "kim_chien_plan", "earliest_on_time", "DEFAULT_DT_S", "REGIMES"]
+
+
+# --------------------------------------------------------------------------- re-planning
+# The simulation's driver re-decides the rest of a leg after a disturbance (held at a signal,
+# traction curtailed by the network, a late departure): the rest is planned from the train's
+# current position, speed and time. A full optimisation (the DP) from an arbitrary mid-leg
+# state costs seconds; the rule used instead is the coasting family of the kernel (power at
+# full effort, cruise, coast from x, brake), which is the structure of the energy-optimal
+# control on a level line (power - hold - coast - brake, Howlett & Pudney), searched for the
+# most coasting that still meets the time left. It needs one run of the rest of the leg to
+# know the flat-out time and about ten more for the coasting point (a few ms in all).
+
+REPLAN_XTOL_M = 10.0         # coasting-point tolerance of a re-plan [m]
+REPLAN_EARLY_TOL_S = 1.0     # a re-plan may arrive this much early [s]
+
+
+def resume_run(state: SegmentRun, plan: DrivingPlan, curves: PathCurves | None = None) -> SegmentRun:
+    """A new run of ``state``'s path under ``plan`` that continues from ``state``'s position,
+    speed, time and totals (the kernel's snapshot/restore), starting in the powering phase
+    (the driver has just re-decided); no movement authority is set."""
+    run = SegmentRun(state.tp, state.path, plan, curves=curves or state.curves)
+    snap = list(state.snapshot())
+    # snapshot layout (tps.SegmentRun.snapshot): s, v, t, phase, arrived, v_target, held, ...
+    snap[3] = "accelerate"
+    snap[5] = run.v_target
+    snap[6] = False
+    run.restore(tuple(snap))
+    return run
+
+
+def _rest_time_s(state: SegmentRun, plan: DrivingPlan, dt_s: float, max_time_s: float) -> float | None:
+    """Time from ``state`` to the stop under ``plan`` (ideal supply, no signals) [s];
+    None if the train would stall short of the platform or takes longer than max_time_s."""
+    run = resume_run(state, plan)
+    t0 = run.t
+    try:
+        while not run.arrived:
+            run.advance(dt_s)
+            if run.t - t0 > max_time_s:
+                return None
+    except StallError:
+        return None
+    return run.t - t0
+
+
+@dataclass
+class Replan:
+    plan: DrivingPlan
+    kind: str                  # "flat-out" | "coasting"
+    predicted_s: float         # predicted time to the stop [s]
+    runs: int                  # rest-of-leg runs it took
+
+
+REPLAN_KEEP_LATE_S = 5.0     # the current plan is kept if it arrives at most this late [s]
+REPLAN_KEEP_EARLY_S = 10.0   # ... and at most this early [s]
+
+
+def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float, *, keep: bool = False) -> Replan:
+    """Re-plan the rest of ``state``'s leg to arrive within ``time_left_s`` [s]: flat-out
+    when that is not more than the flat-out time left (late: recover as much as possible),
+    otherwise the latest-arriving on-time coasting point (the most coasting); a plan that
+    would coast to a stop short of the platform is never chosen (such runs count as late).
+
+    ``keep``: first try the train's current plan from its state; if it still reaches the
+    platform within [-REPLAN_KEEP_EARLY_S, +REPLAN_KEEP_LATE_S] of the time left, keep it
+    (kind "kept"; one run instead of about ten)."""
+    flat = DrivingPlan(regen=state.plan.regen, label="flat-out")
+    horizon = max(time_left_s, 0.0) * 2.0 + 600.0
+    if keep and _is_flat_out(state.plan):
+        # a disturbance only ever makes a train later, and flat-out is already the fastest
+        return Replan(state.plan, "kept", math.nan, 0)
+    if keep:
+        t_cur = _rest_time_s(state, state.plan, dt_s, horizon)
+        if t_cur is not None and -REPLAN_KEEP_EARLY_S <= t_cur - time_left_s <= REPLAN_KEEP_LATE_S:
+            return Replan(state.plan, "kept", t_cur, 1)
+    t_flat = _rest_time_s(state, flat, dt_s, horizon)
+    n0 = 2 if keep else 1
+    if t_flat is None:         # cannot happen on a sound line; keep the kernel's message
+        return Replan(flat, "flat-out", math.nan, n0)
+    if time_left_s <= t_flat + 0.5 * dt_s:
+        return Replan(flat, "flat-out", t_flat, n0)
+    # the coasting point x in [s, L]: t(x) falls as x moves on (t(L) = t_flat <= time left);
+    # Illinois regula falsi on t(x) - T, stopped once a run arrives no more than
+    # REPLAN_EARLY_TOL_S early (a driver's precision; 3-5 runs) or the bracket is REPLAN_XTOL_M;
+    # a stall counts as late and halves the bracket
+    regen = state.plan.regen
+    mk = lambda x: DrivingPlan(regen=regen, coast_start_m=x, label="re-plan")   # noqa: E731
+    lo, hi = state.s, state.path.length_m
+    n = n0
+    t_lo = _rest_time_s(state, mk(lo), dt_s, horizon)
+    n += 1
+    if t_lo is not None and t_lo <= time_left_s:
+        return Replan(mk(lo), "coasting", t_lo, n)
+    f_hi = t_flat - time_left_s
+    best = (hi, t_flat)
+    f_lo = (t_lo - time_left_s) if t_lo is not None else None
+    side = 0
+    for _ in range(30):
+        if hi - lo <= REPLAN_XTOL_M or time_left_s - best[1] <= REPLAN_EARLY_TOL_S:
+            break
+        if f_lo is None or f_lo == f_hi:
+            x = 0.5 * (lo + hi)
+        else:
+            x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+            x = min(max(x, lo + 0.5 * REPLAN_XTOL_M), hi - 0.5 * REPLAN_XTOL_M)
+        t = _rest_time_s(state, mk(x), dt_s, horizon)
+        n += 1
+        if t is not None and t <= time_left_s:
+            hi, f_hi = x, t - time_left_s
+            best = (x, t)
+            if side == -1 and f_lo is not None:
+                f_lo *= 0.5
+            side = -1
+        else:
+            lo, f_lo = x, (t - time_left_s) if t is not None else None
+            if side == 1:
+                f_hi *= 0.5
+            side = 1
+    x, t = best
+    if x >= state.path.length_m:
+        return Replan(flat, "flat-out", t_flat, n)
+    return Replan(mk(x), "coasting", t, n)
+
+
+def _is_flat_out(plan: DrivingPlan) -> bool:
+    return (not plan.commands and plan.coast_start_m is None and plan.coast_end_speed_m_per_s is None
+            and plan.coast1_speed_m_per_s is None and plan.cruise and math.isinf(plan.target_speed_m_per_s))
+
+

@@ -10,6 +10,7 @@ Library use::
 from __future__ import annotations
 
 import os
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,7 +23,7 @@ from netsim.foundation.io import OutputFolder
 from netsim.foundation.schema import check_tick_s
 from netsim.line import Line, load_line
 from netsim.foundation.paths import DEFAULT_LINE, DEFAULT_NETWORK, DEFAULT_VEHICLE, bundled_dir, resolve_data_file, user_cache_dir
-from netsim.simulation import DayResult, DaySimulation, SimOptions
+from netsim.simulation import DayResult, DaySimulation, Perturbation, SimOptions
 from netsim.supply import IdealSupply
 from netsim.foundation.units import J_PER_KWH
 from netsim.vehicle import TrainParams, load_vehicle, train_params
@@ -52,6 +53,8 @@ class RunConfig:
     plan_receptivity: float | None = None     # None: 1 with the ideal supply, 0.2 with the network
     plan_cache_dir: str | None = None         # None: ~/.cache/netsim/plans
     planner: Any = None
+    perturb: str | None = None                # Perturbation.SPEC (None: no disturbances)
+    seed: int = 0
 
 
 @dataclass
@@ -302,6 +305,9 @@ def run_to_folder(cfg: RunConfig, out: str | Path, *, warn=None) -> tuple[RunRes
 def run_timetable(cfg: RunConfig) -> RunResult:
     line, tt, book = check_run(cfg)          # every input, before simulating
     supply = make_supply(cfg, line)
+    pert = Perturbation.parse(cfg.perturb, cfg.seed) if cfg.perturb else None
+    from netsim.headway import HeadwayBook, headway_warnings
+    headways = HeadwayBook(line, lambda t: book.get(t.vehicle, t.load), dt_s=cfg.tick_s)
     days: dict[str, DayResult] = {}
     planner = cfg.planner or make_planner(cfg, line)
     for service in cfg.services:
@@ -310,10 +316,16 @@ def run_timetable(cfg: RunConfig) -> RunResult:
             continue
         sim = DaySimulation(line, trips, lambda t: book.get(t.vehicle, t.load),
                             SimOptions(tick_s=cfg.tick_s, progress=cfg.progress,
-                                       record_series=cfg.record_series),
+                                       record_series=cfg.record_series, perturbation=pert),
                             supply=supply, planner=planner, service_id=service)
         planner = sim.planner                     # plans are shared between the days
+        warn = headway_warnings(line, trips, headways)
+        for w in warn[:20]:
+            print(f"warning: {service}: {w.message()}", file=sys.stderr)
+        if len(warn) > 20:
+            print(f"warning: {service}: {len(warn) - 20} more headway warnings (summary.json)", file=sys.stderr)
         day = sim.run()
+        day.summary["headway_warnings"] = [w.message() for w in warn]
         day.summary["energy_check_error"] = check_day_balance(day, cfg.tick_s)
         days[service] = day
     if not days:

@@ -31,6 +31,12 @@ def register(sub) -> None:
                         "(default 1 with the ideal supply, 0.2 with the network)")
     p.add_argument("--plan-cache", help="directory for computed plans (default ~/.cache/netsim/plans)")
     p.add_argument("--no-series", action="store_true", help="do not write the per-tick time series")
+    p.add_argument("--perturb", metavar="SPEC",
+                   help="seeded disturbances for delay studies: initial=P:MEAN_S[:exp|fixed] (a trip's "
+                        "first departure is late with probability P, by an exponential delay of mean "
+                        "MEAN_S, or exactly MEAN_S with fixed), dwell=P:MEAN_S[:exp|fixed] (each "
+                        "intermediate dwell is extended likewise); e.g. initial=0.3:120,dwell=0.1:30")
+    p.add_argument("--seed", type=int, default=0, help="seed of --perturb's draws (default 0)")
     p.add_argument("--out", default="out/run",
                    help="output folder (default out/run); replaced in one step when the run ends, "
                         "refused if it holds files netsim did not write")
@@ -43,7 +49,7 @@ def _run(args) -> int:
                     supply=args.supply, network=args.network, wess=args.wess, tariff=args.tariff,
                     tick_s=args.dt_s, progress=True, record_series=not args.no_series,
                     plans=args.plans, plan_receptivity=args.plan_receptivity,
-                    plan_cache_dir=args.plan_cache)
+                    plan_cache_dir=args.plan_cache, perturb=args.perturb, seed=args.seed)
     print(f"netsim run {args.timetable}: {', '.join(cfg.services)}, {cfg.supply} supply, "
           f"tick {cfg.tick_s:g} s", file=sys.stderr)
     res, _, out = run_to_folder(cfg, args.out,
@@ -58,7 +64,8 @@ def print_table(res, out) -> None:
             ("regenerated_energy_kwh", "regenerated [kWh]", "{:,.0f}"),
             ("auxiliary_energy_kwh", "auxiliary [kWh]", "{:,.0f}"),
             ("net_energy_kwh", "net energy [kWh]", "{:,.0f}"),
-            ("mean_delay_s", "mean delay [s]", "{:,.1f}"), ("max_delay_s", "max delay [s]", "{:,.1f}")]
+            ("mean_delay_s", "mean delay [s]", "{:,.1f}"), ("max_delay_s", "max delay [s]", "{:,.1f}"),
+            ("punctuality_3min", "within 3 min", "{:.1%}"), ("signal_wait_s", "signal waits [s]", "{:,.0f}")]
     cols = list(res.days) + ["year 2022"]
     print(f"{'':20s}" + "".join(f"{c:>14s}" for c in cols))
     for k, label, fmt in keys:
