@@ -155,7 +155,8 @@ def blocking_times(line: Line, tp: TrainParams, pattern: list[str], *, dwell_s: 
             for r in res.run.records:
                 gap = r.v * r.v - curve.v2_at(r.s)
                 if gap >= 0.0:
-                    if prev is None or gap <= prev[1]:
+                    # (before the braking curve exists, gap is -inf: no interpolation)
+                    if prev is None or not math.isfinite(prev[1]) or gap <= prev[1]:
                         need = t0 + r.t
                     else:
                         need = prev[0] + (t0 + r.t - prev[0]) * (-prev[1]) / (gap - prev[1])

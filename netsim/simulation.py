@@ -595,7 +595,7 @@ class DaySimulation:
             f"{self.service_id} {fmt_hms(t)} ({t:.0f} s): the network solver did not converge with "
             f"{len(ids)} trains on the line: {who}{more}. {snap['diagnosis']}. The run stops (no result "
             f"is written). Snapshot: {path} (reproduce: netsim powerflow {snap['network']} --trains {path} "
-            f"--dt {snap['dt_s']:g}){soc}")
+            f"--dt-s {snap['dt_s']:g}){soc}")
 
     def _step_train(self, tr: TrainOnLine, t: float, dt: float, cap: float | None):
         run = tr.run

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from netsim.foundation.io import OutputFolder, write_json, write_text
-from netsim.foundation.errors import EnergyBalanceError, InputError
+from netsim.foundation.errors import ConvergenceError, EnergyBalanceError, InputError
 from netsim.foundation.paths import resolve_data_file
 from netsim.foundation.schema import check_tick_s, read_text
 
@@ -138,8 +138,11 @@ def _run(args) -> int:
     ids, track, x, p, rating_w = read_trains(args.trains, tracks=cfg.tracks,
                                              line_start_m=cfg.line_start_m, line_end_m=cfg.line_end_m)
     net = power.build_network(cfg)
-    # a ConvergenceError ends the command with exit code 1 (netsim.cli), nothing written
-    res = net.solve(track, x, p, net.initial_state(), dt_s=args.dt_s, rating_w=rating_w)
+    try:
+        res = net.solve(track, x, p, net.initial_state(), dt_s=args.dt_s, rating_w=rating_w)
+    except ConvergenceError as e:          # exit 1, nothing written, the solver's diagnosis
+        print(f"netsim powerflow: no solution: {e}", file=sys.stderr)
+        return 1
     inv = power.check_invariants(res)
     if not inv.ok(SNAPSHOT_RTOL):
         raise EnergyBalanceError(f"the solved snapshot fails its own checks (rtol {SNAPSHOT_RTOL:g}): "

@@ -142,17 +142,35 @@ def test_killed_cli_sweep_resumes(small_tt, tmp_path):
     assert len(pd.read_csv(tmp_path / "scenarios.csv")) == 3
 
 
-def test_a_scenario_the_trains_cannot_run_is_a_failed_row(small_tt, tmp_path, capsys):
-    """2-min headways: held followers cannot coast to the next station (the kernel says so);
-    that scenario is a failed row with the reason, the others are run and reported."""
+def test_a_scenario_the_model_cannot_run_is_a_failed_row(small_tt, tmp_path, capsys, monkeypatch):
+    """A scenario the model rejects (here the supply cannot carry the 2-min headway: the
+    power-flow solver fails) is a failed row with the reason; the others are run and reported."""
+    import netsim.runner
+    from netsim.foundation.errors import ConvergenceError
+    real = netsim.runner.run_timetable
+
+    def run(cfg):
+        if "peak_headway_min=2" in str(cfg.timetable):
+            raise ConvergenceError("weekday 08:10:00: the network solver did not converge (test)")
+        return real(cfg)
+    monkeypatch.setattr(netsim.runner, "run_timetable", run)
     assert cli(["whatif", "headway", str(small_tt), "--peak-headway-min", "2,10", "--peak", "08:00-08:30",
                 "--plans", "coasting", "--workers", "0", "--no-progress", "--out", str(tmp_path)]) == 0
     tab = pd.read_csv(tmp_path / "scenarios.csv")
     assert list(tab["status"]) == ["failed", "ok"]
-    assert "while coast" in tab.loc[0, "error"] and pd.isna(tab.loc[0, "substation_energy_kwh"])
+    assert "did not converge" in tab.loc[0, "error"] and pd.isna(tab.loc[0, "substation_energy_kwh"])
     assert tab.loc[1, "trips"] == 8
     assert "scenario peak_headway_min=2 failed" in capsys.readouterr().err
     assert (tmp_path / "report.html").exists()
+
+
+def test_two_minute_headways_run_with_held_followers(small_tt, tmp_path):
+    """Before the re-planning driver (issue #11) held followers stalled short of the platform
+    at 2-min headways; now the scenario runs, with signal waits."""
+    assert cli(["whatif", "headway", str(small_tt), "--peak-headway-min", "2", "--peak", "08:00-08:30",
+                "--plans", "coasting", "--workers", "0", "--no-progress", "--out", str(tmp_path)]) == 0
+    tab = pd.read_csv(tmp_path / "scenarios.csv")
+    assert list(tab["status"]) == ["ok"] and tab.loc[0, "signal_wait_train_s"] > 0
 
 
 @pytest.mark.parametrize("argv, message", [
