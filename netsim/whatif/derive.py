@@ -174,18 +174,29 @@ def scheduled_headways(tt: Timetable) -> list[dict[str, Any]]:
     return rows
 
 
-def headway_check(tt: Timetable, line: Any, train_params: Any = None) -> dict[str, Any]:
+def headway_check(tt: Timetable, line: Any, train_for: Any = None) -> dict[str, Any]:
     """THE place where a derived timetable is checked against the signalling's minimum headway.
 
-    Today it returns the derived timetable's own smallest scheduled headway per service,
-    direction and station pair (:func:`scheduled_headways`), the worst of them, and
-    ``signalling_checked: False``. The signalling's minimum headway per direction and station
-    pair (``netsim.headway``, written in parallel) is to be compared here, row by row
-    (``min_scheduled_headway_s`` against it), once both are merged. Until then a scenario is
-    simulated as derived and its punctuality KPIs (delays, signal waits) show what the
-    signalling made of it.
+    Returns the timetable's own smallest scheduled headway per service, direction and station
+    pair (:func:`scheduled_headways`) and the worst of them; with ``train_for`` (trip ->
+    TrainParams) also the trips scheduled closer than the blocking-time minimum headway of
+    :mod:`netsim.headway` (``headway_warnings``: how many; ``warnings``: their messages;
+    ``min_headway_margin_s``: the worst scheduled gap less the headway, negative where the
+    signalling holds the follower). The scenario is simulated either way: the run's delays and
+    signal waits show what the signalling made of it.
     """
     rows = scheduled_headways(tt)
     worst = [r["min_scheduled_headway_s"] for r in rows if r["min_scheduled_headway_s"] is not None]
-    return {"signalling_checked": False, "pairs": rows,
-            "min_scheduled_headway_s": min(worst) if worst else None}
+    out = {"signalling_checked": False, "pairs": rows,
+           "min_scheduled_headway_s": min(worst) if worst else None}
+    if train_for is None:
+        return out
+    from netsim.headway import HeadwayBook, headway_warnings
+    book = HeadwayBook(line, train_for)
+    warns = []
+    for service in sorted({t.service_id for t in tt.trips}):
+        warns += headway_warnings(line, [t for t in tt.trips if t.service_id == service], book)
+    out.update(signalling_checked=True, headway_warnings=len(warns),
+               warnings=[w.message() for w in warns],
+               min_headway_margin_s=min((w.scheduled_gap_s - w.headway_s for w in warns), default=None))
+    return out

@@ -110,10 +110,13 @@ def _load(timetable: str, opts: RunOptions):
 
 def _run_scenario(name: str, params: dict[str, Any], tt, line, opts: RunOptions,
                   derived: dict[str, Any] | None = None) -> Scenario:
+    from netsim.runner import VehicleBook
     from netsim.timetable import timetable_csv
-    chk = headway_check(tt, line)
+    book = VehicleBook(opts.vehicle)
+    chk = headway_check(tt, line, lambda t: book.get(t.vehicle, t.load))
     extra = {"min_scheduled_headway_s": chk["min_scheduled_headway_s"],
-             "signalling_headway_checked": chk["signalling_checked"], **(derived or {})}
+             "signalling_headway_checked": chk["signalling_checked"],
+             "headway_warnings": chk["headway_warnings"], **(derived or {})}
     inputs = {"timetable_csv": timetable_csv(tt), "run": opts.run_kwargs(),
               "kpi_tariff": str(resolve_data_file(opts.tariff, "tariffs")), "derived": extra}
     return Scenario(name, params, "run", inputs, opts.digests())

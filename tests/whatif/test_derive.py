@@ -103,6 +103,16 @@ def test_headway_check_reports_scheduled_headways():
     chk = headway_check(d, LINE)
     assert chk["signalling_checked"] is False
     assert chk["min_scheduled_headway_s"] == 300.0
+    # against the signalling: 5 min apart is clear; 1 min apart is not (netsim.headway)
+    from netsim.vehicle import load_vehicle, train_params
+    from netsim.foundation.paths import resolve_data_file
+    tp = train_params(load_vehicle(resolve_data_file("m7_10car", "vehicles")), "peak")
+    chk = headway_check(d, LINE, lambda t: tp)
+    assert chk["signalling_checked"] is True and chk["headway_warnings"] == 0
+    tight = with_peak_headway(tt_of(small_timetable_csv()), 60.0, [parse_peak("08:00-08:30")])
+    chk = headway_check(tight, LINE, lambda t: tp)
+    assert chk["headway_warnings"] > 0 and chk["min_headway_margin_s"] < 0
+    assert "less than the minimum headway" in chk["warnings"][0]
     rows = scheduled_headways(d)
     jam_lyn = [r for r in rows if r["from"] == "JAM" and r["to"] == "LYN"][0]
     assert jam_lyn["trips"] == 7 and jam_lyn["min_scheduled_headway_s"] == 300.0
