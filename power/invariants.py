@@ -134,16 +134,7 @@ def check_invariants(res, *, v_tol: float = 1e-6, nodal: bool | None = None) -> 
     # carries almost nothing), at least 1 A
     req = float(np.abs(res.requested_w).max(initial=0.0)) / net.cfg.nominal_voltage_v
     scale = max(imax, req, 1.0)
-    line = res.line_loss_w
-    src = res.substation_total_w + res.wess_discharge_w + res.regen_accepted_w
-    bal = res.balance_error_w
-    viol = []
-    over = _regenerating_above_limit(res, v_tol)
-    if over is not None:
-        viol.append(over)
-    diode = ~net.sub_reversible & res.substation_conducting
-    if (res.substation_current_a[diode] < -1e-9 * scale).any():
-        viol.append("a diode substation conducts backwards")
+    line, src, bal, viol = _shared_checks(res, net, v_tol, scale)
     if net.n_wess:
         soc = res.soc
         if (soc < net.wess_soc_min - 1e-12).any() or (soc > net.wess_soc_max + 1e-12).any():
@@ -154,6 +145,23 @@ def check_invariants(res, *, v_tol: float = 1e-6, nodal: bool | None = None) -> 
         kcl_max_a=kcl_max, kcl_rel=kcl_max / scale, line_loss_branches_w=loss,
         line_loss_rel_error=abs(loss - line) / max(abs(line), 1e3),
         balance_error_w=bal, balance_rel=abs(bal) / max(src, 1.0), violations=viol)
+
+
+def _shared_checks(res, net, v_tol, scale):
+    """What both checks share: (line loss [W], sources [W], balance error [W], violations):
+    no regenerating train above its voltage limit, no diode substation conducting backwards
+    (beyond 1e-9 of the current ``scale`` [A])."""
+    line = res.line_loss_w
+    src = res.substation_total_w + res.wess_discharge_w + res.regen_accepted_w
+    bal = res.balance_error_w
+    viol = []
+    over = _regenerating_above_limit(res, v_tol)
+    if over is not None:
+        viol.append(over)
+    diode = ~net.sub_reversible & res.substation_conducting
+    if (res.substation_current_a[diode] < -1e-9 * scale).any():
+        viol.append("a diode substation conducts backwards")
+    return line, src, bal, viol
 
 
 def _regenerating_above_limit(res, v_tol: float) -> str | None:
@@ -286,16 +294,7 @@ def _check_nodal(res, v_tol: float) -> InvariantReport:
         mis = max(mis, float(np.abs(vt - res.train_voltage_v).max()))
     imax = max(float(np.abs(res.substation_current_a).max(initial=0.0)),
                float(np.abs(res.current_a).max(initial=0.0)), 1.0)
-    line = res.line_loss_w
-    src = res.substation_total_w + res.wess_discharge_w + res.regen_accepted_w
-    bal = res.balance_error_w
-    viol = []
-    over = _regenerating_above_limit(res, v_tol)
-    if over is not None:
-        viol.append(over)
-    diode = ~net.sub_reversible & res.substation_conducting
-    if (res.substation_current_a[diode] < -1e-9 * imax).any():
-        viol.append("a diode substation conducts backwards")
+    line, src, bal, viol = _shared_checks(res, net, v_tol, imax)
     return InvariantReport(
         kcl_max_a=kcl_total, kcl_rel=kcl_total / imax, line_loss_branches_w=loss,
         line_loss_rel_error=abs(loss - line) / max(abs(line), 1e3),

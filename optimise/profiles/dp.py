@@ -420,22 +420,7 @@ class _Interp:
         return np.where(ok2 & fin[0] & fin[3] & self.edge, cub, out)
 
     def at(self, J: np.ndarray, i: int) -> float:
-        lo, w = self._lo[i], self._w[i]
-        ja, jb = J[lo], J[lo + 1]
-        fa, fb = math.isfinite(ja), math.isfinite(jb)
-        if fa and fb:
-            if self._edge[i]:
-                jm, jp = J[lo - 1], J[lo + 2]
-                if math.isfinite(jm) and math.isfinite(jp):
-                    w2, w3 = w * w, w * w * w
-                    return 0.5 * ((-w + 2 * w2 - w3) * jm + (2 - 5 * w2 + 3 * w3) * ja
-                                  + (w + 4 * w2 - 3 * w3) * jb + (-w2 + w3) * jp)
-            return (1.0 - w) * ja + w * jb
-        if w < 1e-12 and fa:
-            return ja
-        if w > 1 - 1e-12 and fb:
-            return jb
-        return math.inf
+        return _blend(J, self._lo[i], self._w[i], self._edge[i])
 
 
 def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
@@ -469,10 +454,16 @@ def _value_at(J: np.ndarray, x: float) -> float:
     m = len(J)
     lo = min(max(int(math.floor(x)), 0), m - 2)
     w = min(max(x - lo, 0.0), 1.0)
+    return _blend(J, lo, w, 1 <= lo and lo + 2 <= m - 1)
+
+
+def _blend(J: np.ndarray, lo: int, w: float, inner: bool) -> float:
+    """J between levels lo and lo + 1 at weight w: Catmull-Rom where ``inner`` (both outer
+    neighbours exist) and all four are finite, else linear, else the exact level, else inf."""
     ja, jb = J[lo], J[lo + 1]
     fa, fb = math.isfinite(ja), math.isfinite(jb)
     if fa and fb:
-        if 1 <= lo and lo + 2 <= m - 1:
+        if inner:
             jm, jp = J[lo - 1], J[lo + 2]
             if math.isfinite(jm) and math.isfinite(jp):
                 w2, w3 = w * w, w * w * w

@@ -45,7 +45,7 @@ def test_study_folder(serial):
     assert tab.loc[0, "receptivity"] > tab.loc[1, "receptivity"]
     for c in tab.columns[1:]:
         if c not in ("peak_headway_min", "service_scale", "service_days", "trips", "receptivity",
-                     "on_time_share", "signalling_headway_checked", "status"):
+                     "on_time_share", "signalling_headway_checked", "headway_warnings", "status"):
             assert c.rsplit("_", 1)[-1] in ("kwh", "kw", "km", "s", "v", "year", "error"), c
     for name in tab["scenario"]:
         run = out / "runs" / name
