@@ -27,16 +27,12 @@ SHIFTS_MIN = (4, 8)          # the issue's copies
 def dense_trips(trips, factor: int, window_s: tuple[float, float] | None = None):
     """The trips (those first departing within ``window_s``, if given) with factor - 1
     copies shifted by 4 and 8 minutes; copies' ids get a suffix (+4, +8)."""
-    import dataclasses
     base = [t for t in trips if window_s is None or window_s[0] <= t.first_departure_s < window_s[1]]
     out = list(base)
     for m in SHIFTS_MIN[:factor - 1]:
         d = 60.0 * m
         for t in base:
-            stops = tuple(dataclasses.replace(
-                s, arrival_s=None if s.arrival_s is None else s.arrival_s + d,
-                departure_s=None if s.departure_s is None else s.departure_s + d) for s in t.stops)
-            out.append(dataclasses.replace(t, trip_id=f"{t.trip_id}+{m}", stops=stops))
+            out.append(t.shifted(d, f"{t.trip_id}+{m}"))
     return out
 
 

@@ -31,7 +31,7 @@ import os
 import re
 import tempfile
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Mapping
 
@@ -134,6 +134,13 @@ class Trip:
         """The runs between consecutive stops, with their scheduled running times."""
         return tuple(Leg(a.station, b.station, a.time_out_s, b.time_in_s)
                      for a, b in zip(self.stops, self.stops[1:]))
+
+    def shifted(self, shift_s: float, trip_id: str) -> "Trip":
+        """The same trip ``shift_s`` [s] later (earlier if negative) under a new id."""
+        stops = tuple(replace(st, arrival_s=None if st.arrival_s is None else st.arrival_s + shift_s,
+                              departure_s=None if st.departure_s is None else st.departure_s + shift_s)
+                      for st in self.stops)
+        return replace(self, trip_id=trip_id, stops=stops)
 
     def time_at(self, station: str) -> Stop:
         """The stop of this trip at a station (KeyError if it does not call there)."""

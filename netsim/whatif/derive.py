@@ -19,13 +19,13 @@ signalling's minimum headway; see its docstring.
 from __future__ import annotations
 
 from collections import defaultdict
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Iterable
 
 import numpy as np
 
 from netsim.foundation.errors import InputError
-from netsim.timetable import Stop, Timetable, Trip, format_time, parse_time
+from netsim.timetable import Timetable, Trip, format_time, parse_time
 
 
 @dataclass(frozen=True)
@@ -56,14 +56,6 @@ def parse_peak(text: str) -> PeakWindow:
     if not end > start:
         raise InputError(f"peak window {text!r} ends before it starts", where="--peak")
     return PeakWindow(start, end)
-
-
-def _shifted(trip: Trip, trip_id: str, shift_s: float) -> Trip:
-    stops = tuple(Stop(s.station,
-                       None if s.arrival_s is None else s.arrival_s + shift_s,
-                       None if s.departure_s is None else s.departure_s + shift_s,
-                       s.stop_sequence) for s in trip.stops)
-    return replace(trip, trip_id=trip_id, stops=stops)
 
 
 def _groups(tt: Timetable, services: Iterable[str]) -> dict[tuple[str, str], list[Trip]]:
@@ -121,7 +113,7 @@ def with_peak_headway(tt: Timetable, headway_s: float, peaks: Iterable[PeakWindo
             for k, dep in enumerate(np.arange(d0, w.end_s, headway_s)):
                 dep = float(round(dep))
                 base = _nearest(inside, dep)
-                kept.append(_shifted(base, f"{base.trip_id}.h{k}", dep - base.first_departure_s))
+                kept.append(base.shifted(dep - base.first_departure_s, f"{base.trip_id}.h{k}"))
         kept.extend(rest)
     return _finish(tt, kept, f"{tt.source or 'timetable'} with peak headway {headway_s:g} s")
 
@@ -152,7 +144,7 @@ def with_service_scale(tt: Timetable, scale: float,
         new = np.round(np.interp(idx, np.arange(n), deps))
         for k, dep in enumerate(new):
             base = _nearest(trips, float(dep))
-            kept.append(_shifted(base, f"{base.trip_id}.s{k}", float(dep) - base.first_departure_s))
+            kept.append(base.shifted(float(dep) - base.first_departure_s, f"{base.trip_id}.s{k}"))
     return _finish(tt, kept, f"{tt.source or 'timetable'} x {scale:g} service")
 
 

@@ -2,7 +2,6 @@
 with copies of every trip shifted by +4 and +8 minutes (the issue's 2x and 3x), run with both
 supplies. The full days are in bench/bench_dense.py."""
 
-import dataclasses
 
 import pytest
 
@@ -18,10 +17,7 @@ def dense(trips, factor, window_s):
     for m in (4, 8)[:factor - 1]:
         d = 60.0 * m
         for t in base:
-            stops = tuple(dataclasses.replace(
-                s, arrival_s=None if s.arrival_s is None else s.arrival_s + d,
-                departure_s=None if s.departure_s is None else s.departure_s + d) for s in t.stops)
-            out.append(dataclasses.replace(t, trip_id=f"{t.trip_id}+{m}", stops=stops))
+            out.append(t.shifted(d, f"{t.trip_id}+{m}"))
     return out
 
 
