@@ -191,12 +191,14 @@ class NetworkSupply:
 
     def series(self) -> dict[str, np.ndarray]:
         """Per tick (``time_s`` = tick start [s]): ``substation_power_w`` (ticks x substations,
-        E I [W]), ``wess_soc`` (ticks x WESS); and the regeneration burnt on board as sparse
-        events ``burnt_time_s``, ``burnt_chainage_m``, ``burnt_track``, ``burnt_w``."""
+        E I [W]), ``wess_soc`` (ticks x WESS), ``substation_name`` and ``wess_name``; and the
+        regeneration burnt on board as sparse events ``burnt_time_s``, ``burnt_chainage_m``, ``burnt_track``, ``burnt_w``."""
         return {"time_s": np.asarray(self.t_series),
                 "substation_power_w": np.vstack(self.sub_series) if self.sub_series
                 else np.zeros((0, self._nsub)),
                 "substation_chainage_m": np.array([sb.chainage_m for sb in self.cfg.substations]),
+                "substation_name": np.array([sb.name for sb in self.cfg.substations], dtype=object),
+                "wess_name": np.array([w.name for w in self.cfg.wess], dtype=object),
                 "wess_soc": np.vstack(self.soc_series) if self.soc_series else np.zeros((0, 0)),
                 "burnt_time_s": np.asarray(self.burn_t), "burnt_chainage_m": np.asarray(self.burn_x),
                 "burnt_track": np.asarray(self.burn_track, dtype=np.int64),

@@ -368,13 +368,9 @@ def write_run_outputs(res: RunResult, out: Path) -> dict:
     plot_train_graph(res.days, res.line, out / "train_graph.png")
     files.append("train_graph.png")
     if res.config.supply == "network":
-        import power
-        cfg = res.config
-        net = power.load_network_with_wess(
-            resolve_data_file(cfg.network or DEFAULT_NETWORK, "networks"),
-            resolve_data_file(cfg.wess, "wess") if cfg.wess else None)
-        files += plot_network(res.days, res.line, out, [s.name for s in net.substations],
-                              [w.name for w in net.wess])
+        sup = next(iter(res.days.values())).supply_series     # names as the supply had them
+        files += plot_network(res.days, res.line, out, list(sup["substation_name"]),
+                              list(sup["wess_name"]))
     files += write_run_report(res, out, files)     # report.html: the plots above, embedded
     summary = {
         "timetable": str(res.config.timetable),
