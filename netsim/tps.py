@@ -302,9 +302,10 @@ class SegmentRun:
                 raise ValueError("plan commands must be ordered by start_m")
         law = check_braking_law(plan.braking)
         # the plan's target speed is a cap like a speed limit (cruise = ride the envelope)
-        if curves is None or not curves.serves(law, plan.regen):
-            curves = PathCurves(tp, path, v_cap=self.v_target if curves is None else curves.v_cap,
-                                braking=law, regen=plan.regen)
+        if curves is None:
+            curves = PathCurves(tp, path, v_cap=self.v_target, braking=law, regen=plan.regen)
+        elif not curves.serves(law, plan.regen):
+            curves = curves.for_law(law, plan.regen)
         self.curves = curves
         self.s = 0.0
         self.v = 0.0
@@ -817,6 +818,20 @@ class PathCurves:
                                                  min(lim[i - 1][1], self.v_cap), **law))
         self._signal: dict[float, Curve] = {}
         self._coast: dict[tuple[float, float], CoastCurve] = {}
+        self._siblings: dict[tuple, PathCurves] = {(self.braking, regen): self}
+
+    def for_law(self, braking: str | float, regen: bool) -> "PathCurves":
+        """The curves of the same train, path and cap under another braking law, built once
+        and kept here (re-plans switch law on the same leg many times a day: building the
+        curves anew each time was a third of a network weekday's kernel time)."""
+        key = (braking, regen)
+        c = self._siblings.get(key)
+        if c is None:
+            c = PathCurves(self.tp, self.path, v_cap=self.v_cap, braking=braking, regen=regen)
+            c._siblings = self._siblings       # one family: each member finds the others
+            c._signal = self._signal           # signals' curves are the service brake's in all
+            self._siblings[key] = c
+        return c
 
     def serves(self, braking: str | float, regen: bool) -> bool:
         """Whether these curves are the ones of a plan with this braking law."""
