@@ -79,7 +79,7 @@ class NetworkSupply:
 
     # ------------------------------------------------------------------ per day
     def begin_day(self) -> None:
-        self.soc = self.net.initial_state()
+        self.soc = self._initial_soc()
         self.led = EnergyLedger()
         self.solves = 0
         self.resteps = 0
@@ -97,6 +97,9 @@ class NetworkSupply:
         self.burn_x: list[float] = []
         self.burn_track: list[int] = []
         self.burn_w: list[float] = []
+
+    def _initial_soc(self):
+        return self.net.initial_state()
 
     def precap_w(self, voltage_v: np.ndarray, rating_w: np.ndarray, aux_w: np.ndarray,
                  max_current_a: np.ndarray | None = None,
@@ -127,24 +130,16 @@ class NetworkSupply:
         return np.where(low, np.maximum(0.0, cap - aux_w), np.nan)
 
     def solve_tick(self, track, chainage_m, power_w, rating_w, aux_w, restep_ok,
-                   t: float, dt: float, max_current_a=None, cutout_v=None) -> TickResult:
+                   t: float, dt: float, max_current_a=None, cutout_v=None, route=None) -> TickResult:
         """Solve the network with the trains' tick powers; a train whose traction the network
         cuts by more than CURTAIL_TOL_W (and whose tick ``restep_ok`` allows to re-run; None:
         no re-run is possible) is to be re-run with its traction capped at what it was
-        granted less its auxiliaries."""
+        granted less its auxiliaries. ``route``: the trains' routes (a railway's supply)."""
         try:
             # each train's current limit acts on its rating (full traction + auxiliaries), so
             # a train asking for part power in the low-voltage band is not cut
             kw = dict(rating_w=rating_w, max_current_a=max_current_a, cutout_v=cutout_v)
-            warm = self._warm_start(track, chainage_m, dt)
-            try:
-                snap = self.net.solve(track, chainage_m, power_w, self.soc, dt, warm=warm, **kw)
-            except ConvergenceError:
-                if warm is None:
-                    raise
-                # a warm start is only a start: the cold one decides
-                self.warm_failures += 1
-                snap = self.net.solve(track, chainage_m, power_w, self.soc, dt, **kw)
+            snap = self._snapshot(track, chainage_m, power_w, dt, kw, route)
         except ConvergenceError as e:
             err = ConvergenceError(f"at {t:.0f} s: {e}")
             # what `netsim powerflow` needs to reproduce the failure (the simulation writes it)
@@ -167,6 +162,18 @@ class NetworkSupply:
                 self.resteps += int(cut.sum())
                 cap = np.maximum(0.0, snap.granted_power_w - aux_w)
         return TickResult(volt, cap, restep)
+
+    def _snapshot(self, track, chainage_m, power_w, dt, kw, route):
+        """The solved snapshot of the tick (warm-started where the trains allow)."""
+        warm = self._warm_start(track, chainage_m, dt)
+        try:
+            return self.net.solve(track, chainage_m, power_w, self.soc, dt, warm=warm, **kw)
+        except ConvergenceError:
+            if warm is None:
+                raise
+            # a warm start is only a start: the cold one decides
+            self.warm_failures += 1
+            return self.net.solve(track, chainage_m, power_w, self.soc, dt, **kw)
 
     def _warm_start(self, track, chainage_m, dt):
         """The previous snapshot if it holds the same trains in the same order, else None."""
@@ -215,6 +222,9 @@ class NetworkSupply:
             "wess_soc_end": [float(s) for s in self.soc],
         }
 
+    def _substation_chainage_m(self) -> np.ndarray:
+        return np.array([sb.chainage_m for sb in self.cfg.substations])
+
     def series(self) -> dict[str, np.ndarray]:
         """Per tick (``time_s`` = tick start [s]): ``substation_power_w`` (ticks x substations,
         E I [W]), ``wess_soc`` (ticks x WESS), ``substation_name`` and ``wess_name``; and the
@@ -222,10 +232,142 @@ class NetworkSupply:
         return {"time_s": np.asarray(self.t_series),
                 "substation_power_w": np.vstack(self.sub_series) if self.sub_series
                 else np.zeros((0, self._nsub)),
-                "substation_chainage_m": np.array([sb.chainage_m for sb in self.cfg.substations]),
+                "substation_chainage_m": self._substation_chainage_m(),
                 "substation_name": np.array([sb.name for sb in self.cfg.substations], dtype=object),
-                "wess_name": np.array([w.name for w in self.cfg.wess], dtype=object),
+                "wess_name": np.array([w.name for w in getattr(self.cfg, "wess", ())], dtype=object),
                 "wess_soc": np.vstack(self.soc_series) if self.soc_series else np.zeros((0, 0)),
                 "burnt_time_s": np.asarray(self.burn_t), "burnt_chainage_m": np.asarray(self.burn_x),
                 "burnt_track": np.asarray(self.burn_track, dtype=np.int64),
                 "burnt_w": np.asarray(self.burn_w)}
+
+
+class _MeshTick:
+    """A solved :class:`power.mesh.MeshSnapshot` seen as the ledger and the tick booking see a
+    chain snapshot: named terms (:class:`power.ledger.LedgerTerms`, from the same
+    :func:`power.results.ledger_terms` as the chain's), no WESS, the trains' route positions."""
+
+    __slots__ = ("snap", "net", "chainage_m", "track", "route", "train_voltage_v", "iterations",
+                 "_terms")
+
+    class _NoWess:
+        n_wess = 0
+
+    def __init__(self, snap, chainage_m, track, route) -> None:
+        self.snap = snap
+        self.net = self._NoWess
+        self.chainage_m = np.asarray(chainage_m, float)
+        self.track = np.asarray(track)
+        self.route = route
+        self.train_voltage_v = snap.train_voltage_v
+        self.iterations = snap.iterations
+        self._terms = None
+
+    def terms(self):
+        if self._terms is None:
+            from power.ledger import LedgerTerms
+            from power.results import ledger_terms
+            s, m = self.snap, self.snap.net
+            nsub = len(m.sub_names)
+            empty = np.zeros(0)
+            self._terms = LedgerTerms.from_array(ledger_terms(
+                s.requested_w, s.train_voltage_v, s.train_current_a, len(s.train_voltage_v),
+                None, s.substation_current_a, s.bus_voltage_v, np.arange(nsub), empty, empty,
+                m.sub_r_loss, m.sub_r_feed))
+        return self._terms
+
+    @property
+    def curtailed_w(self):
+        return self.snap.curtailed_w
+
+    @property
+    def granted_power_w(self):
+        return self.snap.granted_power_w
+
+    @property
+    def burnt_w(self):
+        return self.snap.burnt_w
+
+    @property
+    def substation_power_w(self):
+        return self.snap.substation_power_w
+
+    @property
+    def soc(self):
+        return np.zeros(0)
+
+
+class RailwayNetworkSupply(NetworkSupply):
+    """The DC supply of a railway network (:mod:`netsim.network_supply`: the infrastructure
+    graph electrified, solved by the general nodal solve :mod:`power.mesh`) as a
+    :class:`netsim.supply.Supply`: the simulation hands it each train's route with its route
+    chainage and track, so that trains of several routes share the substations, busbars and
+    rails they meet on, and regeneration crosses from one line to another. The tick protocol,
+    the re-steps and the ledger are :class:`NetworkSupply`'s; there is no WESS on a railway
+    supply (yet), and every tick is solved cold."""
+
+    name = "network"
+    railway = True            # DaySimulation: a supply that places trains by route
+
+    def __init__(self, rs, source: str = "") -> None:
+        self.rs = rs
+        mesh = rs.mesh
+        # what NetworkSupply reads of the network: the limiter's band, the substations
+        self.net = mesh
+        self.cfg = rs.cfg
+        self.source = source
+        self.begin_day()
+
+    @classmethod
+    def from_files(cls, supply_file, network) -> "RailwayNetworkSupply":
+        from netsim.network_supply import load_railway_supply
+        return cls(load_railway_supply(supply_file, network), str(supply_file))
+
+    def begin_day(self) -> None:
+        super().begin_day()
+        self.burn_route: list[str] = []
+
+    def _initial_soc(self):
+        return np.zeros(0)
+
+    def _substation_chainage_m(self) -> np.ndarray:
+        return np.full(self._nsub, np.nan)          # the sites are on a graph (substation_site)
+
+    def _snapshot(self, track, chainage_m, power_w, dt, kw, route):
+        if route is None:
+            raise ValueError("a railway's supply needs the trains' routes (DaySimulation(railway=...))")
+        snap = self.rs.solve(route, track, chainage_m, power_w, **kw)
+        return _MeshTick(snap, chainage_m, track, route)
+
+    def _warm_start(self, track, chainage_m, dt):
+        return None
+
+    def solve_tick(self, track, chainage_m, power_w, rating_w, aux_w, restep_ok, t, dt,
+                   max_current_a=None, cutout_v=None, route=None) -> TickResult:
+        try:
+            return super().solve_tick(track, chainage_m, power_w, rating_w, aux_w, restep_ok, t,
+                                      dt, max_current_a, cutout_v, route)
+        except ConvergenceError as e:
+            who = ", ".join(f"{r} track {int(k)} {x:.0f} m {p / 1e3:.0f} kW"
+                            for r, k, x, p in list(zip(route or [], track, chainage_m, power_w))[:8])
+            # no `snapshot`: `netsim powerflow` reproduces a line's network, not a railway's
+            raise ConvergenceError(f"{e} (trains: {who})") from None
+
+    def finish_tick(self) -> None:
+        n0 = len(self.burn_t)
+        super().finish_tick()
+        if len(self.burn_t) > n0:            # where regeneration was burnt: on which route
+            snap = self._last[0]
+            self.burn_route.extend(snap.route[k] for k in np.flatnonzero(snap.burnt_w > 0.0))
+
+    def summary(self) -> dict[str, Any]:
+        out = super().summary()
+        out["railway_supply"] = out.pop("network")
+        return out
+
+    def series(self) -> dict[str, np.ndarray]:
+        out = super().series()
+        out["substation_site"] = np.array([self.rs.site_node[n] for n in self.rs.sub_names],
+                                          dtype=object)
+        out["substation_name"] = np.array(self.rs.sub_names, dtype=object)
+        out["burnt_route"] = np.array(self.burn_route, dtype=object)
+        return out

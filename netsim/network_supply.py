@@ -204,7 +204,8 @@ class RailwaySupply:
             i = min(int(np.searchsorted(cut.points, u, side="right")) - 1, len(cut.esections) - 1)
             sec[k] = cut.esections[i]
             etr[k] = t
-            off[k] = u - cut.points[i]
+            # (clamped: u - start can round past the piece's length, points[i + 1] - points[i])
+            off[k] = min(max(u - cut.points[i], 0.0), cut.points[i + 1] - cut.points[i])
         return sec, etr, off
 
     def solve(self, route, track, chainage_m, power_w, **kw) -> MeshSnapshot:

@@ -82,7 +82,7 @@ def table(rows: list[tuple[str, Any]], title: str = "") -> str:
     return "\n".join(out)
 
 
-def plot_train_graph(days: dict, line, path: Path) -> None:
+def plot_train_graph(days: dict, line, path: Path, title: str = "") -> None:
     """Time-distance diagram of each simulated service day (stations on the y axis)."""
     n = len(days)
     fig, axes = plt.subplots(n, 1, figsize=(14, 3.6 * n), squeeze=False)
@@ -104,22 +104,37 @@ def plot_train_graph(days: dict, line, path: Path) -> None:
         ax.set_yticks(chain, codes, fontsize=7)
         ax.set_ylabel("station")
         ax.grid(alpha=0.3)
-        ax.set_title(f"{service}: {day.trips} trips (red eastbound, blue westbound)", fontsize=9)
+        ax.set_title(f"{title + ', ' if title else ''}{service}: {day.trips} trips "
+                     f"(red eastbound, blue westbound)", fontsize=9)
     axes[-1, 0].set_xlabel("time of the service day [hh:mm]")
     save_figure(fig, path)
 
 
 def plot_network(days: dict, line, out_dir: Path, substation_names: list[str] | None = None,
-                 wess_names: list[str] | None = None) -> list[str]:
-    """Plots of a coupled run: train voltage along the line over the day (heat map),
-    substation power (one named line per substation, gaps where no train runs), WESS state of
-    charge (named stores). Returns the file names written."""
+                 wess_names: list[str] | None = None,
+                 parts: tuple[str, ...] = ("voltage", "substation", "wess"),
+                 heatmap_name: str = "voltage_heatmap.png", title: str = "") -> list[str]:
+    """Plots of a coupled run (``parts``): train voltage along the line over the day (heat map,
+    ``heatmap_name``), substation power (one named line per substation, gaps where no train
+    runs), WESS state of charge (named stores). Returns the file names written."""
+    written = []
+    if "voltage" in parts:
+        written += _plot_voltage_heatmap(days, line, out_dir / heatmap_name, title)
+    if "substation" in parts:
+        written += _plot_substation_power(days, out_dir, substation_names)
+    if "wess" in parts:
+        written += _plot_wess_soc(days, out_dir, wess_names)
+    return written
+
+
+def _plot_voltage_heatmap(days: dict, line, path: Path, title: str = "") -> list[str]:
     written = []
     n = len(days)
     # voltage heat map: lowest train voltage per (5 min, 250 m) cell, per track
     fig, axes = plt.subplots(n, 1, figsize=(14, 3.4 * n), squeeze=False)
+    lo = min(0.0, min(s.chainage_m for s in line.stations))     # a route's chainage may be < 0
     length = max(s.chainage_m for s in line.stations)
-    xb = np.arange(0.0, length + 250.0, 250.0)
+    xb = np.arange(np.floor(lo / 250.0) * 250.0, length + 250.0, 250.0)
     times = [d.series["time_s"] for d in days.values() if len(d.series.get("time_s", []))]
     t_lo = np.floor(min(t.min() for t in times) / 3600.0) * 3600.0 if times else 4 * 3600.0
     t_hi = np.ceil(max(t.max() for t in times) / 3600.0) * 3600.0 if times else 27 * 3600.0
@@ -143,16 +158,23 @@ def plot_network(days: dict, line, out_dir: Path, substation_names: list[str] | 
                              shading="flat")
         ax.set_yticks([s.chainage_m / 1000.0 for s in line.stations], [s.code for s in line.stations],
                       fontsize=7)
-        ax.set_title(f"{service}: lowest train voltage per 5 min x 250 m [V]", fontsize=9)
+        ax.set_title(f"{title + ', ' if title else ''}{service}: lowest train voltage per 5 min "
+                     f"x 250 m [V]", fontsize=9)
         _hhmm(ax, tb / 3600.0)
     if mesh is not None:
         fig.colorbar(mesh, ax=axes[:, 0].tolist(), label="train voltage [V]")
         axes[-1, 0].set_xlabel("time of the service day [hh:mm]")
-        save_figure(fig, out_dir / "voltage_heatmap.png")
-        written.append("voltage_heatmap.png")
+        save_figure(fig, path)
+        written.append(path.name)
     else:
         plt.close(fig)
-    # substation power (1-minute means)
+    return written
+
+
+def _plot_substation_power(days: dict, out_dir: Path, substation_names) -> list[str]:
+    """Substation power (1-minute means)."""
+    written = []
+    n = len(days)
     fig, axes = plt.subplots(n, 1, figsize=(14, 3.2 * n), squeeze=False)
     any_sub = False
     for ax, (service, day) in zip(axes[:, 0], days.items()):
@@ -186,7 +208,12 @@ def plot_network(days: dict, line, out_dir: Path, substation_names: list[str] | 
         written.append("substation_power.png")
     else:
         plt.close(fig)
-    # WESS state of charge
+    return written
+
+
+def _plot_wess_soc(days: dict, out_dir: Path, wess_names) -> list[str]:
+    """WESS state of charge."""
+    written = []
     socs = {s: d.supply_series.get("wess_soc") for s, d in days.items() if d.supply_series}
     socs = {s: v for s, v in socs.items() if v is not None and v.size}
     if socs:

@@ -168,7 +168,9 @@ def write_run_report(res, out: Path, files: Sequence[str] | None = None) -> list
     out = Path(out)
     written = []
     cfg = res.config
-    inputs = {"timetable": cfg.timetable, "line": res.line.name, "vehicle (default)": cfg.vehicle,
+    place = ({"line": res.line.name} if getattr(res, "railway", None) is None else
+             {"railway": res.railway.name, "railway supply": cfg.railway_supply})
+    inputs = {"timetable": cfg.timetable, **place, "vehicle (default)": cfg.vehicle,
               "service days": ", ".join(res.days), "supply": cfg.supply, "network": cfg.network,
               "wess": cfg.wess, "tariff": cfg.tariff, "tick [s]": cfg.tick_s, "plans": cfg.plans}
     days = [{"service day": s, **{k: d.summary.get(k) for k in DAY_KEYS}} for s, d in res.days.items()]
@@ -185,7 +187,11 @@ def write_run_report(res, out: Path, files: Sequence[str] | None = None) -> list
     if plot_speed_distance(res.days, out / "speed_distance.png"):
         secs.append(("Speed-distance", image(out / "speed_distance.png", "speed-distance")))
         written.append("speed_distance.png")
-    for name, title in (("train_graph.png", "Train graph"), ("voltage_heatmap.png", "Voltage heat map"),
+    per_route = [(f, f"{t}, route {f[len(p):-4]}") for p, t in (("train_graph_", "Train graph"),
+                                                              ("voltage_heatmap_", "Voltage heat map"))
+                 for f in (files or []) if f.startswith(p)]
+    for name, title in (("train_graph.png", "Train graph"), *per_route,
+                        ("voltage_heatmap.png", "Voltage heat map"),
                         ("substation_power.png", "Substation power"),
                         ("wess_soc.png", "WESS state of charge")):
         if (out / name).exists() and (files is None or name in files):

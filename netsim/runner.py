@@ -56,15 +56,18 @@ class RunConfig:
     perturb: str | None = None                # Perturbation.SPEC (None: no disturbances)
     seed: int = 0
     failure_dir: str = "."                    # where a network failure's snapshot CSV goes
+    railway: str | None = None                # a railway network (data/railways): trips run on routes
+    railway_supply: str | None = None         # its supply file (None: <railway>_supply beside it)
 
 
 @dataclass
 class RunResult:
     config: RunConfig
-    line: Line
+    line: Line                     # on a railway: its first route's line
     days: dict[str, DayResult]
     annual: dict[str, Any]
     summary: dict[str, Any] = field(default_factory=dict)
+    railway: Any = None            # netsim.infrastructure.Network of a railway run, else None
 
 
 class VehicleBook:
@@ -109,9 +112,12 @@ class VehicleBook:
                                  where=col) from None
 
 
-def make_supply(cfg: RunConfig, line: Line):
+def make_supply(cfg: RunConfig, line: Line, railway=None):
     if cfg.supply == "ideal":
         return IdealSupply()
+    if cfg.supply == "network" and railway is not None:
+        from netsim.coupling import RailwayNetworkSupply
+        return RailwayNetworkSupply.from_files(railway_supply_file(cfg), railway)
     if cfg.supply == "network":
         from netsim.coupling import NetworkSupply
         return NetworkSupply.from_files(cfg.network, cfg.wess, line)
@@ -124,7 +130,7 @@ NETWORK_PLAN_RECEPTIVITY = 0.2
 BUNDLED_PLANS = bundled_dir("plans")
 
 
-def make_planner(cfg: RunConfig, line: Line):
+def make_planner(cfg: RunConfig, line: Line, name: str | None = None):
     from netsim.planning import CoastingPlanner
     from optimise.profiles.plans import OptimalPlanner
     if cfg.plans == "coasting":
@@ -137,7 +143,7 @@ def make_planner(cfg: RunConfig, line: Line):
     if not 0.0 <= rec <= 1.0:
         raise InputError("must be between 0 and 1", where="--plan-receptivity")
     cache = Path(cfg.plan_cache_dir) if cfg.plan_cache_dir else user_cache_dir("plans")
-    return OptimalPlanner(cfg.tick_s, line.name, rec, cache_dir=cache, read_dirs=(BUNDLED_PLANS,),
+    return OptimalPlanner(cfg.tick_s, name or line.name, rec, cache_dir=cache, read_dirs=(BUNDLED_PLANS,),
                           progress=cfg.progress)
 
 
@@ -203,6 +209,16 @@ def option_warnings(cfg: RunConfig) -> list[str]:
         for name, val in (("--network", cfg.network), ("--wess", cfg.wess)):
             if val is not None:
                 out.append(f"{name} has no effect with --supply ideal (every train gets its power)")
+    if cfg.railway is not None:
+        for name, val in (("--line", None if cfg.line == DEFAULT_LINE else cfg.line),
+                          ("--network", cfg.network)):
+            if val is not None:
+                out.append(f"{name} has no effect with --railway (the railway's routes are the lines"
+                           f"{' and --railway-supply its supply' if name == '--network' else ''})")
+    elif cfg.railway_supply is not None:
+        out.append("--railway-supply has no effect without --railway")
+    if cfg.railway is not None and cfg.supply == "ideal" and cfg.railway_supply is not None:
+        out.append("--railway-supply has no effect with --supply ideal (every train gets its power)")
     if cfg.plans == "coasting":
         for name, val in (("--plan-receptivity", cfg.plan_receptivity),
                           ("--plan-cache", cfg.plan_cache_dir)):
@@ -275,17 +291,90 @@ def check_run(cfg: RunConfig):
         if not cfg.record_series:
             raise InputError("pricing needs the per-tick series: drop --no-series or --tariff",
                              where="--no-series")
-    line = load_line(resolve_data_file(cfg.line, "lines"))
-    tt = load_timetable(cfg.timetable, line)
+    railway = None
+    if cfg.railway is not None:
+        if cfg.wess:
+            raise InputError("a railway's supply has no WESS (only a line's network has); "
+                             "drop --wess or run the line", where="--wess")
+        railway = load_railway(cfg.railway)
+        line = next(iter(railway.routes.values())).line
+        tt = load_timetable(cfg.timetable, railway)
+    else:
+        line = load_line(resolve_data_file(cfg.line, "lines"))
+        tt = _load_line_timetable(cfg.timetable, line)
     if not any(t.service_id in cfg.services for t in tt.trips):
         raise InputError(f"no trips for the service days {', '.join(cfg.services)}", file=cfg.timetable)
     book = VehicleBook(cfg.vehicle)
     book.check_trips(tt.trips, cfg.timetable)
-    if cfg.supply == "network":
+    if cfg.supply == "network" and railway is not None:
+        check_railway_supply(cfg, railway, [t for t in tt.trips if t.service_id in cfg.services])
+    elif cfg.supply == "network":
         check_network(cfg, line, [t for t in tt.trips if t.service_id in cfg.services])
     if cfg.plans == "optimal" and cfg.planner is None:
         check_folder_usable(cfg.plan_cache_dir or user_cache_dir("plans"), "--plan-cache")
-    return line, tt, book
+    return line, tt, book, railway
+
+
+def load_railway(name: str):
+    """A railway network by file or bundled name (``lirr_jamaica``); an unknown one is an
+    InputError naming --railway and the bundled ones."""
+    from netsim.infrastructure import load_infrastructure
+    rpath = resolve_data_file(name, "railways")
+    if not rpath.is_file():
+        bundled = sorted(p.stem for p in bundled_dir("railways").glob("*.yaml")
+                         if not p.stem.endswith("_supply"))
+        raise InputError(f"not a file, nor a bundled railway (bundled: {', '.join(bundled)})",
+                         file=name, where="--railway")
+    return load_infrastructure(rpath)
+
+
+def _load_line_timetable(path, line):
+    """The timetable on a plain line; one that names routes is a railway's: the error says how
+    to run it."""
+    from netsim.timetable import load_timetable
+    try:
+        return load_timetable(path, line)
+    except InputError as e:
+        import csv
+        try:
+            with open(path, newline="", encoding="utf-8") as fh:
+                named = any((row.get("route") or "").strip() for row in csv.DictReader(fh))
+        except (OSError, UnicodeDecodeError, csv.Error):
+            named = False
+        if not named:
+            raise
+        raise InputError(f"it names routes, so it is a railway's timetable: run it with --railway "
+                         f"NAME (e.g. --railway lirr_jamaica). Against the line {line.name}: "
+                         f"{e.detail}", file=e.file, where=e.where) from None
+
+
+def railway_supply_file(cfg: RunConfig) -> Path:
+    """The supply file of a railway run: --railway-supply, else ``<railway>_supply.yaml`` beside
+    the railway file (the bundled ``lirr_jamaica`` has ``lirr_jamaica_supply``)."""
+    if cfg.railway_supply is not None:
+        return resolve_data_file(cfg.railway_supply, "railways")
+    rail = resolve_data_file(cfg.railway, "railways")
+    return rail.with_name(f"{rail.stem}_supply{rail.suffix or '.yaml'}")
+
+
+def check_railway_supply(cfg: RunConfig, railway, trips) -> None:
+    """The supply file of a networked railway run loads against the railway, and every route
+    the trips run on has the tracks they use."""
+    from netsim.network_supply import load_railway_supply
+    path = railway_supply_file(cfg)
+    if not path.is_file():
+        if cfg.railway_supply is not None:
+            raise InputError("file not found (nor a bundled railway supply)", file=path,
+                             where="--railway-supply")
+        raise InputError(f"the railway has no supply file beside it (expected {path.name}): give "
+                         "one with --railway-supply, or run --supply ideal", file=cfg.railway,
+                         where="--railway")
+    load_railway_supply(path, railway)
+    for t in trips:
+        tracks = min(rs.tracks for rs in railway.routes[t.route].sections)
+        if t.direction_sign < 0 and tracks < 2:
+            raise InputError(f"trip {t.trip_id} runs {t.direction} on route {t.route}, which has a "
+                             f"single-track section: expected 2 tracks", file=cfg.railway)
 
 
 def run_to_folder(cfg: RunConfig, out: str | Path, *, warn=None) -> tuple[RunResult, dict, Path]:
@@ -309,19 +398,25 @@ def run_to_folder(cfg: RunConfig, out: str | Path, *, warn=None) -> tuple[RunRes
 
 
 def run_timetable(cfg: RunConfig) -> RunResult:
-    line, tt, book = check_run(cfg)          # every input, before simulating
-    supply = make_supply(cfg, line)
+    line, tt, book, railway = check_run(cfg)          # every input, before simulating
+    supply = make_supply(cfg, line, railway)
     pert = Perturbation.parse(cfg.perturb, cfg.seed) if cfg.perturb else None
     from netsim.headway import HeadwayBook, headway_warnings
-    headways = HeadwayBook(line, lambda t: book.get(t.vehicle, t.load), dt_s=cfg.tick_s)
+    def trains_for(t):
+        return book.get(t.vehicle, t.load)
+    # headway warnings per line (on a railway: per route)
+    lines = {None: line} if railway is None else {r: railway.route(r).line for r in railway.routes}
+    headways = {r: HeadwayBook(ln, trains_for, dt_s=cfg.tick_s) for r, ln in lines.items()}
     days: dict[str, DayResult] = {}
-    planner = cfg.planner or make_planner(cfg, line)
+    planner = cfg.planner or make_planner(cfg, line, None if railway is None else railway.name)
     simulated: dict[str, list] = {}           # service day -> its trips, as simulated
     for service in cfg.services:
         trips = list(tt.by_service(service))
         if not trips:
             continue
-        warn = headway_warnings(line, trips, headways)
+        warn = [w for r, ln in lines.items()
+                for w in headway_warnings(ln, [t for t in trips if r is None or t.route == r],
+                                          headways[r])]
         for w in warn[:20]:
             print(f"warning: {service}: {w.message()}", file=sys.stderr)
         if len(warn) > 20:
@@ -336,11 +431,11 @@ def run_timetable(cfg: RunConfig) -> RunResult:
             if cfg.progress:
                 print(f"  {service}: the same trips as {same[0]}, its simulation reused", file=sys.stderr)
         else:
-            sim = DaySimulation(line, trips, lambda t: book.get(t.vehicle, t.load),
+            sim = DaySimulation(None if railway is not None else line, trips, trains_for,
                                 SimOptions(tick_s=cfg.tick_s, progress=cfg.progress,
                                            record_series=cfg.record_series, perturbation=pert,
                                            failure_dir=cfg.failure_dir),
-                                supply=supply, planner=planner, service_id=service)
+                                supply=supply, planner=planner, service_id=service, railway=railway)
             planner = sim.planner                     # plans are shared between the days
             day = sim.run()
             simulated[service] = trips
@@ -355,7 +450,28 @@ def run_timetable(cfg: RunConfig) -> RunResult:
         from optimise.tariffs import load_tariff
         annual["tariff"] = price_run(days, load_tariff(resolve_data_file(cfg.tariff, "tariffs")),
                                      cfg.tick_s, cfg.year)
-    return RunResult(cfg, line, days, annual)
+    return RunResult(cfg, line, days, annual, railway=railway)
+
+
+class _RouteDay:
+    """A service day's trains of one route (what the per-line plots read of a DayResult)."""
+
+    def __init__(self, day: DayResult, route: str) -> None:
+        ids = {r["trip_id"] for r in day.trip_rows if r.get("route") == route}
+        self.trips = len(ids)
+        self.supply_series = day.supply_series
+        ser = day.series
+        if len(ser.get("time_s", [])):
+            keep = np.isin(ser["train"], [k for k, t in enumerate(day.trip_ids) if t in ids])
+            self.series = {k: np.asarray(v)[keep] for k, v in ser.items()}
+        else:
+            self.series = ser
+
+
+def route_views(res: RunResult) -> dict[str, dict[str, _RouteDay]]:
+    """Per route that trips ran on: its service days, with only its trains."""
+    routes = sorted({r["route"] for d in res.days.values() for r in d.trip_rows})
+    return {rid: {s: _RouteDay(d, rid) for s, d in res.days.items()} for rid in routes}
 
 
 def write_run_outputs(res: RunResult, out: Path) -> dict:
@@ -375,6 +491,9 @@ def write_run_outputs(res: RunResult, out: Path) -> dict:
             f = pd.DataFrame(d.series)
             f.insert(0, "service_id", s)
             f.insert(1, "trip_id", pd.Categorical.from_codes(f.pop("train"), d.trip_ids))
+            if res.railway is not None:
+                route_of = {r["trip_id"]: r["route"] for r in d.trip_rows}
+                f.insert(2, "route", f["trip_id"].map(route_of).astype("category"))
             frames.append(f)
     files = ["trips.csv", "trip_energy.csv"]
     if frames:
@@ -384,16 +503,29 @@ def write_run_outputs(res: RunResult, out: Path) -> dict:
             series[c] = series[c].astype("float32")
         write_parquet(out / "train_series.parquet", series)
         files.append("train_series.parquet")
-    plot_train_graph(res.days, res.line, out / "train_graph.png")
-    files.append("train_graph.png")
+    if res.railway is None:
+        plot_train_graph(res.days, res.line, out / "train_graph.png")
+        files.append("train_graph.png")
+    else:                       # a train graph (and voltage map) per route, on its own chainage
+        for rid, rdays in route_views(res).items():
+            name = f"train_graph_{rid}.png"
+            plot_train_graph(rdays, res.railway.route(rid).line, out / name, title=f"route {rid}")
+            files.append(name)
+            if res.config.supply == "network":
+                files += plot_network(rdays, res.railway.route(rid).line, out, parts=("voltage",),
+                                      heatmap_name=f"voltage_heatmap_{rid}.png", title=f"route {rid}")
     if res.config.supply == "network":
         sup = next(iter(res.days.values())).supply_series     # names as the supply had them
         files += plot_network(res.days, res.line, out, list(sup["substation_name"]),
-                              list(sup["wess_name"]))
+                              list(sup["wess_name"]),
+                              parts=("substation", "wess") if res.railway is not None
+                              else ("voltage", "substation", "wess"))
     files += write_run_report(res, out, files)     # report.html: the plots above, embedded
     summary = {
         "timetable": str(res.config.timetable),
-        "line": res.line.name,
+        **({"line": res.line.name} if res.railway is None else
+           {"railway": res.railway.name, "railway_file": str(res.config.railway), "routes": sorted({r["route"] for d in res.days.values()
+                                                           for r in d.trip_rows})}),
         "supply": res.config.supply,
         "tick_s": res.config.tick_s,
         "service_days": {s: d.summary for s, d in res.days.items()},

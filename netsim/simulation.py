@@ -420,9 +420,10 @@ class DaySimulation:
         self.signalling = None
         if railway is not None:
             from netsim.interlocking import NetworkSignalling
-            if not isinstance(supply or IdealSupply(), IdealSupply):
-                raise ValueError("a railway network runs with the ideal supply only (the "
-                                 "network supply of a railway is netsim.network_supply)")
+            if supply is not None and not isinstance(supply, IdealSupply) \
+                    and not getattr(supply, "railway", False):
+                raise ValueError("a railway network runs with the ideal supply or a railway's "
+                                 "supply (netsim.coupling.RailwayNetworkSupply), not a line's")
         self.trips = list(trips)
         self.trains_for = trains_for
         self.opt = options or SimOptions()
@@ -620,7 +621,9 @@ class DaySimulation:
         # the vehicles' electrical limits: line-current limit [A], low-voltage cutout [V]
         limits = {"max_current_a": np.fromiter((tr.tp.max_line_current_a for tr in trains), float, n),
                   "cutout_v": np.fromiter((tr.tp.low_voltage_cutout_v for tr in trains), float, n)}
-        return [track, rating, aux, volt, track.tolist(), [tr.index for tr in trains], limits]
+        # on a railway the supply places the trains by route (route chainage, track of the route)
+        routes = [tr.trip.route for tr in trains] if self.signalling is not None else None
+        return [track, rating, aux, volt, track.tolist(), [tr.index for tr in trains], limits, routes]
 
     def _tick(self, t: float, dt: float) -> None:
         trains = self.on_line
@@ -685,7 +688,8 @@ class DaySimulation:
             snaps = [step(tr, t, dt, None) for tr in trains]
         else:
             snaps = [step(tr, t, dt, None if c != c else c) for tr, c in zip(trains, caps.tolist())]
-        res, xs, ps = self._solve(trains, track, rating, aux, supply.can_restep, t, dt, roster[6])
+        res, xs, ps = self._solve(trains, track, rating, aux, supply.can_restep, t, dt, roster[6],
+                                  roster[7])
         if res.restep is not None:
             # network coupling: trains the supply could not feed re-run the tick with less power
             for rounds_left in (2, 1, 0):
@@ -699,14 +703,15 @@ class DaySimulation:
                     tr.energy.update(snap[1])
                     tr.first_step_pending = snap[2]
                     step(tr, t, dt, cap[k])
-                res, xs, ps = self._solve(trains, track, rating, aux, rounds_left > 0, t, dt, roster[6])
+                res, xs, ps = self._solve(trains, track, rating, aux, rounds_left > 0, t, dt, roster[6],
+                                          roster[7])
                 if res.restep is None:
                     break
         supply.finish_tick()
         volt = roster[3] = res.voltage_v
         return volt.tolist(), xs, ps
 
-    def _solve(self, trains, track, rating, aux, may_restep: bool, t, dt, limits):
+    def _solve(self, trains, track, rating, aux, may_restep: bool, t, dt, limits, routes=None):
         """Ask the supply for the tick; ``may_restep``: another round of re-steps is possible
         (then the trains still running their segment may be asked to re-run the tick).
         Returns the supply's answer and the chainages [m] and powers [W] it was given."""
@@ -717,8 +722,12 @@ class DaySimulation:
         restep_ok = (np.array([tr.run is not None and not tr.run.arrived for tr in trains])
                      if may_restep else None)
         try:
-            res = self.supply.solve_tick(track, np.array(xs, float), np.array(ps, float), rating,
-                                         aux, restep_ok, t, dt, **limits)
+            if routes is None:
+                res = self.supply.solve_tick(track, np.array(xs, float), np.array(ps, float), rating,
+                                             aux, restep_ok, t, dt, **limits)
+            else:
+                res = self.supply.solve_tick(track, np.array(xs, float), np.array(ps, float), rating,
+                                             aux, restep_ok, t, dt, route=routes, **limits)
         except ConvergenceError as e:
             snap = getattr(e, "snapshot", None)
             if snap is None:
@@ -980,7 +989,8 @@ class DaySimulation:
                 })
             e = tr.energy
             trip_rows.append({
-                "trip_id": trip.trip_id, "direction": trip.direction, "vehicle": tr.tp.name,
+                "trip_id": trip.trip_id, **({"route": trip.route} if self.signalling is not None else {}),
+                "direction": trip.direction, "vehicle": tr.tp.name,
                 "load": tr.tp.load, "distance_m": e["distance_m"],
                 "traction_energy_kwh": e["traction_j"] / J_PER_KWH,
                 "regenerated_energy_kwh": e["regen_j"] / J_PER_KWH,

@@ -26,7 +26,10 @@ Powers are tick averages at the shoe, auxiliaries included (``+`` drawn, ``-`` o
 ``rating_w`` is each train's full traction power plus auxiliaries (its current limiter acts
 on it); the optional per-train ``max_current_a`` [A] (line-current limit, inf: none) and
 ``cutout_v`` [V] (low-voltage cutout, nan: the supply's default) come from the vehicle file
-and are passed to ``precap_w`` and ``solve_tick`` as keywords. The energy ledger behind
+and are passed to ``precap_w`` and ``solve_tick`` as keywords. On a railway network
+(``DaySimulation(railway=...)``) chainages are route chainages, and a supply that says
+``railway = True`` (:class:`netsim.coupling.RailwayNetworkSupply`) also gets each train's route
+id as ``solve_tick(..., route=[...])``; a line's supply is refused there. The energy ledger behind
 ``summary()`` is :class:`power.ledger.EnergyLedger`.
 """
 

@@ -12,6 +12,8 @@ def register(sub) -> None:
     p.add_argument("timetable")
     p.add_argument("--line", default=DEFAULT_LINE)
     p.add_argument("--vehicle", default=DEFAULT_VEHICLE)
+    p.add_argument("--railway", help="a railway network (as netsim run --railway): the trips run on "
+                   "its routes")
     p.add_argument("--receptivity", type=float, action="append",
                    help="receptivity the plans assume (repeatable; default: 0.2 and 1, the "
                         "defaults of netsim run with the network and the ideal supply)")
@@ -32,8 +34,15 @@ def _run(args) -> int:
     for r in recs:
         if not 0.0 <= r <= 1.0:
             raise InputError("must be between 0 and 1", where="--receptivity")
-    line = load_line(resolve_data_file(args.line, "lines"))
-    tt = load_timetable(args.timetable, line)
-    n = build(tt, line, VehicleBook(args.vehicle), recs, Path(args.out))
+    railway = None
+    if args.railway:
+        from netsim.runner import load_railway
+        railway = load_railway(args.railway)
+        line = next(iter(railway.routes.values())).line
+        tt = load_timetable(args.timetable, railway)
+    else:
+        line = load_line(resolve_data_file(args.line, "lines"))
+        tt = load_timetable(args.timetable, line)
+    n = build(tt, line, VehicleBook(args.vehicle), recs, Path(args.out), railway=railway)
     print(f"{n} plans computed into {args.out}")
     return 0

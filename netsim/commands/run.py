@@ -20,6 +20,10 @@ def register(sub) -> None:
                    help="network: DC power flow every tick (default); ideal: every train gets its power")
     p.add_argument("--network", help="network YAML (with --supply network)")
     p.add_argument("--wess", help="WESS YAML added to the network")
+    p.add_argument("--railway", help="a railway network (data/railways, e.g. lirr_jamaica): the "
+                   "timetable's trips run on its routes (docs/networks.md)")
+    p.add_argument("--railway-supply", help="the railway's supply file (with --supply network; "
+                   "default: <railway>_supply beside the railway file)")
     p.add_argument("--tariff", help="tariff YAML for energy cost")
     p.add_argument("--dt-s", "--dt", dest="dt_s", type=float, default=1.0,
                    help="tick [s] (default 1; --dt is an old spelling)")
@@ -49,7 +53,8 @@ def _run(args) -> int:
                     supply=args.supply, network=args.network, wess=args.wess, tariff=args.tariff,
                     tick_s=args.dt_s, progress=True, record_series=not args.no_series,
                     plans=args.plans, plan_receptivity=args.plan_receptivity,
-                    plan_cache_dir=args.plan_cache, perturb=args.perturb, seed=args.seed)
+                    plan_cache_dir=args.plan_cache, perturb=args.perturb, seed=args.seed,
+                    railway=args.railway, railway_supply=args.railway_supply)
     print(f"netsim run {args.timetable}: {', '.join(cfg.services)}, {cfg.supply} supply, "
           f"tick {cfg.tick_s:g} s", file=sys.stderr)
     res, _, out = run_to_folder(cfg, args.out,
