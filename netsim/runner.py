@@ -269,8 +269,7 @@ def check_network(cfg: RunConfig, line: Line, trips) -> None:
 
 def check_run(cfg: RunConfig):
     """Every argument and every file of a run, before any simulation: (line, timetable, vehicle
-    book). Problems are InputErrors naming the option, file, row or field."""
-    from netsim.timetable import load_timetable
+    book, railway or None). Problems are InputErrors naming the option, file, row or field."""
     check_tick_s(cfg.tick_s, "--dt-s")
     if cfg.supply not in ("ideal", "network"):
         raise InputError(f"unknown supply '{cfg.supply}' (expected ideal or network)", where="--supply")
@@ -291,17 +290,10 @@ def check_run(cfg: RunConfig):
         if not cfg.record_series:
             raise InputError("pricing needs the per-tick series: drop --no-series or --tariff",
                              where="--no-series")
-    railway = None
-    if cfg.railway is not None:
-        if cfg.wess:
-            raise InputError("a railway's supply has no WESS (only a line's network has); "
-                             "drop --wess or run the line", where="--wess")
-        railway = load_railway(cfg.railway)
-        line = next(iter(railway.routes.values())).line
-        tt = load_timetable(cfg.timetable, railway)
-    else:
-        line = load_line(resolve_data_file(cfg.line, "lines"))
-        tt = _load_line_timetable(cfg.timetable, line)
+    if cfg.railway is not None and cfg.wess:
+        raise InputError("a railway's supply has no WESS (only a line's network has); "
+                         "drop --wess or run the line", where="--wess")
+    line, tt, railway = load_timetable_on(cfg.timetable, cfg.line, cfg.railway)
     if not any(t.service_id in cfg.services for t in tt.trips):
         raise InputError(f"no trips for the service days {', '.join(cfg.services)}", file=cfg.timetable)
     book = VehicleBook(cfg.vehicle)
@@ -313,6 +305,17 @@ def check_run(cfg: RunConfig):
     if cfg.plans == "optimal" and cfg.planner is None:
         check_folder_usable(cfg.plan_cache_dir or user_cache_dir("plans"), "--plan-cache")
     return line, tt, book, railway
+
+
+def load_timetable_on(timetable, line_name: str, railway_name: str | None):
+    """(line, timetable, railway) of a timetable on a line or, with ``railway_name``, on a
+    railway's routes (then ``line`` is its first route's and ``railway`` the Network, else None)."""
+    from netsim.timetable import load_timetable
+    if railway_name is None:
+        line = load_line(resolve_data_file(line_name, "lines"))
+        return line, _load_line_timetable(timetable, line), None
+    railway = load_railway(railway_name)
+    return next(iter(railway.routes.values())).line, load_timetable(timetable, railway), railway
 
 
 def load_railway(name: str):

@@ -25,24 +25,13 @@ def register(sub) -> None:
 
 def _run(args) -> int:
     from netsim.foundation.errors import InputError
-    from netsim.line import load_line
-    from netsim.foundation.paths import resolve_data_file
     from netsim.plancache import build
-    from netsim.runner import NETWORK_PLAN_RECEPTIVITY, VehicleBook
-    from netsim.timetable import load_timetable
+    from netsim.runner import NETWORK_PLAN_RECEPTIVITY, VehicleBook, load_timetable_on
     recs = args.receptivity or [NETWORK_PLAN_RECEPTIVITY, 1.0]
     for r in recs:
         if not 0.0 <= r <= 1.0:
             raise InputError("must be between 0 and 1", where="--receptivity")
-    railway = None
-    if args.railway:
-        from netsim.runner import load_railway
-        railway = load_railway(args.railway)
-        line = next(iter(railway.routes.values())).line
-        tt = load_timetable(args.timetable, railway)
-    else:
-        line = load_line(resolve_data_file(args.line, "lines"))
-        tt = load_timetable(args.timetable, line)
+    line, tt, railway = load_timetable_on(args.timetable, args.line, args.railway)
     n = build(tt, line, VehicleBook(args.vehicle), recs, Path(args.out), railway=railway)
     print(f"{n} plans computed into {args.out}")
     return 0
