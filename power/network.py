@@ -27,6 +27,8 @@ except ImportError:  # pragma: no cover - depends on the environment
 
 _EMPTY_I = np.zeros(0, dtype=np.int64)
 _EMPTY_F = np.zeros(0)
+# shares of the braking trains' offers a failed cold solve is tried again with (Network._solve_spilling)
+SPILL_SCALES = (0.9, 0.75, 0.5)
 
 
 class Network:
@@ -287,7 +289,40 @@ class Network:
             if (track.min() < 0 or track.max() >= self.tracks or x.min() < self.line_start_m
                     or x.max() > self.line_end_m or not np.isfinite(p).all()):
                 raise ValueError(self._bad_input(track, x, p))
-        return self._solve(track, x, p, soc, dt_s, pc, pd, rate, imax, vcut, self._warm(warm, n))
+        w = self._warm(warm, n)
+        try:
+            return self._solve(track, x, p, soc, dt_s, pc, pd, rate, imax, vcut, w)
+        except ConvergenceError as e:
+            if w is not None:
+                raise                 # a warm start is only a start: the caller solves cold
+            return self._solve_spilling(e, track, x, p, soc, dt_s, pc, pd, rate, imax, vcut)
+
+    def _solve_spilling(self, err, track, x, p, soc, dt_s, pc, pd, rate, imax, vcut) -> Snapshot:
+        """A cold solve that failed, tried again with every braking train offering a share
+        ``SPILL_SCALES`` of its power. A solution in which every braking train is clamped at
+        V_max (state 1: it injects less than even the smaller offer and burns the rest) is a
+        solution of the original snapshot too: a clamped train's law holds for any offer at
+        least what it injects, and no other element changed. It is returned with the original
+        requests (so the spill is booked as burnt). Found on an island (every rectifier
+        blocked) where a braking train feeds WESS near their limits: from the cold island start
+        the solver leaves a WESS at its charge limit and cycles (tests/power/
+        test_power_island_wess.py), while the same snapshot at 90 % braking power, whose
+        answer is the same operating point, converges. Otherwise ``err`` is raised."""
+        n = x.shape[0]
+        regen = p < 0.0
+        if not regen.any():
+            raise err
+        for scale in SPILL_SCALES:
+            ps = np.where(regen, p * scale, p)
+            try:
+                snap = self._solve(track, x, ps, soc, dt_s, pc, pd, rate, imax, vcut, None)
+            except ConvergenceError:
+                continue
+            if (snap.state[:n][regen] == 1).all():
+                return Snapshot(self, track, x, p, snap.voltage_v, snap.current_a, snap.state,
+                                snap.bus_voltage_v, snap.substation_current_a,
+                                snap.substation_conducting, soc, dt_s, snap.iterations)
+        raise err
 
     def fits(self, warm: Snapshot, track, chainage_m, max_move_m: float) -> bool:
         """Whether ``warm`` (a snapshot of this network) holds the same trains as ``track``,
