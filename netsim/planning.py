@@ -25,7 +25,8 @@ class CoastingPlanner:
     """Plans by the kernel itself: the most coasting (with regeneration) that meets the
     running time available, flat-out when that is not more than the flat-out time.
 
-    Cached by (train, path, available time rounded to ``resolution_s``)."""
+    Cached by (train, path, available time rounded to ``resolution_s``): by the path itself, not
+    its two stations (on a railway two routes may join the same stations by different tracks)."""
 
     def __init__(self, dt_s: float, resolution_s: float = 1.0) -> None:
         self.dt_s = dt_s
@@ -41,7 +42,7 @@ class CoastingPlanner:
         once: a run given curves of another law would build its own each time (and runs of
         the same leg would not share the simulation's recorded ticks)."""
         law, regen = (SERVICE, True) if plan is None else (check_braking_law(plan.braking), plan.regen)
-        key = (id(tp), path.origin, path.destination, v_cap, law, regen)
+        key = (id(tp), path, v_cap, law, regen)
         c = self.curves.get(key)
         if c is None:
             c = PathCurves(tp, path, v_cap=v_cap, braking=law, regen=regen)
@@ -49,7 +50,7 @@ class CoastingPlanner:
         return c
 
     def flat_out(self, tp: TrainParams, path: Path) -> tuple[float, float]:
-        key = (id(tp), path.origin, path.destination)
+        key = (id(tp), path)
         if key not in self._flat:
             r = run_profile(tp, path, DrivingPlan(regen=True), self.dt_s,
                             curves=self.curves_for(tp, path, tp.max_speed_m_per_s))
@@ -62,7 +63,7 @@ class CoastingPlanner:
         if available_s <= t_flat + 0.5:
             return DrivingPlan(regen=True, label="flat-out"), "flat-out"
         t_key = round(available_s / self.resolution_s) * self.resolution_s
-        key = (id(tp), path.origin, path.destination, t_key)
+        key = (id(tp), path, t_key)
         hit = self._cache.get(key)
         if hit is None:
             res = coast_for_running_time(tp, path, t_key - 0.5 * self.resolution_s, regen=True,

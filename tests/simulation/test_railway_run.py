@@ -137,3 +137,22 @@ def test_plans_built_for_a_railway_are_the_ones_its_run_asks_for(tmp_path, capsy
     assert sorted(p.name for p in cache.rglob("*") if p.is_file()) == before
     trips = pd.read_csv(tmp_path / "out" / "trips.csv")
     assert set(trips.plan.dropna()) == {"optimal"}
+
+
+def test_the_coasting_planner_tells_apart_paths_between_the_same_stations(m7):
+    """On a railway two routes may join the same two stations by different tracks: the
+    planner's caches are keyed by the path, not by its stations."""
+    from dataclasses import replace
+
+    from netsim.line import load_line
+    from netsim.planning import CoastingPlanner
+    tp = train_params(m7, "peak")
+    direct = load_line(ROOT / "data" / "lines" / "babylon.yaml").path("JAM", "SAB")
+    slower = replace(direct, limit_m_per_s=tuple(0.7 * v for v in direct.limit_m_per_s))
+    planner = CoastingPlanner(1.0)
+    t_direct = planner.flat_out(tp, direct)[0]
+    t_slower = planner.flat_out(tp, slower)[0]
+    assert t_slower > t_direct + 10.0
+    assert planner.curves_for(tp, direct, tp.max_speed_m_per_s) is not \
+        planner.curves_for(tp, slower, tp.max_speed_m_per_s)
+    assert planner.plan(tp, slower, t_direct + 5.0)[1] == "flat-out"    # too little for it
