@@ -70,6 +70,15 @@ def _by_trip(err: InputError, text: str, feed: str, route: str) -> InputError:
 def _run(args) -> int:
     out = check_out_file(args.out)
     line = load_line(resolve_data_file(args.line, "lines"))
+    if args.vehicle is not None or args.load is not None:
+        # the columns must name a vehicle and load a run can use (checked here, not at the run)
+        from netsim.foundation.paths import DEFAULT_VEHICLE
+        from netsim.runner import VehicleBook
+        name = args.vehicle or DEFAULT_VEHICLE
+        if not resolve_data_file(name, "vehicles").is_file():
+            raise InputError(f"unknown vehicle {name!r} (not a file, nor a bundled vehicle)",
+                             where="--vehicle")
+        VehicleBook(name).get(name, args.load)
     conv = convert_route(args.feed, args.route, line, vehicle=args.vehicle, load=args.load,
                          dates=parse_dates(args.date))
     tt = conv.timetable

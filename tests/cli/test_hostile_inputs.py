@@ -141,12 +141,17 @@ def test_gtfs_out_error_leaves_no_temp_file(hostile, tmp_path, capsys):
         (feed / k).write_text(v, encoding="utf-8")
     assert run(["timetable", "from-gtfs", str(feed), "--route", "BAB", "--out", str(feed)]) == 2
     assert not list(tmp_path.rglob(".tmp-*"))
-    # a bad --vehicle: the problems name GTFS trips and stops, not lines of a CSV never written
-    assert run(["timetable", "from-gtfs", str(feed), "--route", "BAB", "--vehicle", "bad name",
-                "--out", str(tmp_path / "t.csv")]) == 2
-    err = capsys.readouterr().err
-    assert "trip T1, stop 1 (JAM)" in err and "(converted): line" not in err
-    assert not (tmp_path / "t.csv").exists()
+    # a bad --vehicle or --load: one message naming the option (checked before converting),
+    # not one problem per converted stop; nothing written
+    capsys.readouterr()
+    for opt, val, words in (("--vehicle", "bad name", ["unknown vehicle 'bad name'"]),
+                            ("--load", "heavy", ["unknown load level 'heavy'", "peak"])):
+        assert run(["timetable", "from-gtfs", str(feed), "--route", "BAB", opt, val,
+                    "--out", str(tmp_path / "t.csv")]) == 2
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and opt in err, err
+        assert all(w in err for w in words), err
+        assert not (tmp_path / "t.csv").exists()
 
 
 def test_option_without_effect_warns(tmp_path, capsys):
