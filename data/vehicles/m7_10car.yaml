@@ -49,6 +49,6 @@ auxiliary_power_w: 300000.0
 # 750 V (the M7's own setting was not found; docs/data-sources.md). Below ~750 V the train
 # cannot draw its full rating; a full-power M7 would draw over 10 kA at 750 V.
 max_line_current_a: 11000.0
-# ASSUMPTION: traction cuts out at 500 V, EN 50163 Umin2 for 750 V DC (the M7's relay
+# ASSUMPTION: traction cuts out at 500 V, EN 50163 Umin1 (lowest permanent voltage) for 750 V DC (the M7's relay
 # setting was not found); the network's power ramp from 600 V ends here.
 low_voltage_cutout_v: 500.0
