@@ -28,7 +28,8 @@ import numpy as np
 from netsim.foundation.errors import ConvergenceError, InputError
 from netsim.foundation.paths import DEFAULT_NETWORK, resolve_data_file
 from netsim.supply import TickResult
-from power.ledger import EnergyLedger
+from power.ledger import EnergyLedger, LedgerTerms
+from power.results import ledger_terms
 
 PRECAP = True                 # the limiter acts on the voltage measured last tick (see precap_w)
 CURTAIL_TOL_W = 100.0         # re-step a train whose traction is cut by more than this [W]
@@ -264,8 +265,6 @@ class _MeshTick:
 
     def terms(self):
         if self._terms is None:
-            from power.ledger import LedgerTerms
-            from power.results import ledger_terms
             s, m = self.snap, self.snap.net
             nsub = len(m.sub_names)
             empty = np.zeros(0)
