@@ -31,6 +31,11 @@ from netsim.supply import TickResult
 from power.ledger import EnergyLedger, LedgerTerms
 from power.results import ledger_terms
 
+try:                                   # the chain snapshot's compiled ledger, where numba is
+    from power._kernel import ledger_terms as _ledger_kernel
+except ImportError:                    # (numba missing: power._kernel cannot load)
+    _ledger_kernel = None
+
 PRECAP = True                 # the limiter acts on the voltage measured last tick (see precap_w)
 CURTAIL_TOL_W = 100.0         # re-step a train whose traction is cut by more than this [W]
 # Warm start: a solve starts from the previous solve's voltages, element states and rectifier
@@ -242,6 +247,18 @@ class NetworkSupply:
                 "burnt_w": np.asarray(self.burn_w)}
 
 
+_EMPTY = np.zeros(0)
+_SUB_INDEX: dict[int, np.ndarray] = {}
+
+
+def _sub_index(n: int) -> np.ndarray:
+    """0..n-1: a mesh snapshot's busbar voltages are per substation already."""
+    a = _SUB_INDEX.get(n)
+    if a is None:
+        a = _SUB_INDEX[n] = np.arange(n, dtype=np.int64)
+    return a
+
+
 class _MeshTick:
     """A solved :class:`power.mesh.MeshSnapshot` seen as the ledger and the tick booking see a
     chain snapshot: named terms (:class:`power.ledger.LedgerTerms`, from the same
@@ -266,12 +283,12 @@ class _MeshTick:
     def terms(self):
         if self._terms is None:
             s, m = self.snap, self.snap.net
-            nsub = len(m.sub_names)
-            empty = np.zeros(0)
-            self._terms = LedgerTerms.from_array(ledger_terms(
-                s.requested_w, s.train_voltage_v, s.train_current_a, len(s.train_voltage_v),
-                None, s.substation_current_a, s.bus_voltage_v, np.arange(nsub), empty, empty,
-                m.sub_r_loss, m.sub_r_feed))
+            args = (np.asarray(s.requested_w, float), s.train_voltage_v, s.train_current_a,
+                    len(s.train_voltage_v), m.sub_e, s.substation_current_a, s.bus_voltage_v,
+                    _sub_index(len(m.sub_names)), _EMPTY, _EMPTY, m.sub_r_loss, m.sub_r_feed)
+            kernel = _ledger_kernel if _ledger_kernel is not None and m.backend == "numba" \
+                else ledger_terms
+            self._terms = LedgerTerms.from_array(kernel(*args))
         return self._terms
 
     @property

@@ -156,3 +156,23 @@ def test_the_coasting_planner_tells_apart_paths_between_the_same_stations(m7):
     assert planner.curves_for(tp, direct, tp.max_speed_m_per_s) is not \
         planner.curves_for(tp, slower, tp.max_speed_m_per_s)
     assert planner.plan(tp, slower, t_direct + 5.0)[1] == "flat-out"    # too little for it
+
+
+def test_a_mesh_tick_books_the_same_terms_with_either_ledger_kernel(railway, monkeypatch):
+    """The railway supply books a mesh snapshot with the chain's compiled ledger kernel where
+    numba is, else with its numpy reference: the same terms, and they close (Tellegen)."""
+    import numpy as np
+
+    import netsim.coupling as coupling
+    from netsim.network_supply import load_railway_supply
+    rs = load_railway_supply(ROOT / "data" / "railways" / "lirr_jamaica_supply.yaml", railway)
+    route = ["babylon", "long_beach", "atlantic", "babylon"]
+    snap = rs.solve(route, np.array([0, 1, 1, 1]), np.array([3000.0, 16500.0, -4000.0, 20000.0]),
+                    np.array([4e6, -2.5e6, 3e6, -1.5e6]), rating_w=np.full(4, 8.2e6))
+    compiled = coupling._MeshTick(snap, [0.0] * 4, [0] * 4, route).terms()
+    monkeypatch.setattr(coupling, "_ledger_kernel", None)
+    reference = coupling._MeshTick(snap, [0.0] * 4, [0] * 4, route).terms()
+    np.testing.assert_allclose(np.array(compiled, float), np.array(reference, float), rtol=1e-12,
+                               atol=1e-6)
+    assert abs(reference.balance_error_w) < 1e-6 * reference.substation_w
+    assert reference.regen_offered_w == pytest.approx(4.0e6)
