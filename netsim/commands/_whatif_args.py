@@ -99,6 +99,32 @@ def economics_options(args):
                             resimulate=not args.no_resimulate)
 
 
+ECONOMICS_COLUMNS = ("sites", "n_units", "net_benefit_usd_per_year", "predicted_net_benefit_usd_per_year",
+                     "simulated_net_benefit_usd_per_year", "wess_cost_usd_per_year")
+
+
+def economics_command(name: str, help_text: str, *scenario_args: tuple[str, str, dict]):
+    """The ``register`` of a ``netsim whatif NAME`` economics study (WESS siting re-optimised
+    per scenario, :func:`netsim.whatif.studies.economics_study`): its scenario arguments
+    ``(flag, keyword of economics_study, argparse options)`` (parsed as number lists), then the
+    economics and sweep arguments every such study has."""
+    def register(sub) -> None:
+        p = sub.add_parser(name, help=help_text)
+        for flag, _, opts in scenario_args:
+            p.add_argument(flag, type=number_list, **opts)
+        add_economics_args(p)
+        add_sweep_args(p, f"out/whatif_{name}")
+        p.set_defaults(func=run)
+
+    def run(args) -> int:
+        from netsim.whatif.studies import economics_study
+        kw = {key: getattr(args, flag.lstrip("-").replace("-", "_")) for flag, key, _ in scenario_args}
+        res = economics_study(name, economics_options(args), sweep_options(args), **kw)
+        print_study(res, ECONOMICS_COLUMNS)
+        return 0
+    return register
+
+
 def _cell(v: Any) -> str:
     if v is None:
         return "-"
