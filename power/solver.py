@@ -269,7 +269,17 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
     cold = False            # restarted cold after a stall (see STALL_AFTER)
     best, since = rn, 0     # the best residual since the last halving, iterations since
     det_sign = 1.0          # sign of det(J) of the last Newton step (see LOW_BRANCH)
+    restart = None          # why the pass restarts cold (once) from its no-load voltages
     while True:
+        if restart is not None:
+            cold = True
+            k5 = np.arange(n) * 5
+            x = v0.copy()
+            st = initial_states(v0, vc_tab[k5 + 1], vc_tab[k5 + 3], trac)
+            v, i, di, r, clamped, rn, ssum = ev(x, vref)
+            best, since, n_changes, det_sign = rn, 0, 0, 1.0
+            history.append(f"it {it0 + it}: {restart}, restarted from no load")
+            restart = None
         changed = False
         # fast mode: update every element's state at every iterate; after SAFE_AFTER
         # updates (a cycling active set) only at converged iterates, one element at a time
@@ -290,13 +300,7 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
             if island or cold or det_sign > 0:
                 return x, st, v, i, it, vref
             # converged onto the low-voltage branch (see LOW_BRANCH): restart cold once
-            cold = True
-            k5 = np.arange(n) * 5
-            x = v0.copy()
-            st = initial_states(v0, vc_tab[k5 + 1], vc_tab[k5 + 3], trac)
-            v, i, di, r, clamped, rn, ssum = ev(x, vref)
-            best, since, n_changes, det_sign = rn, 0, 0, 1.0
-            history.append(f"it {it0 + it}: low-voltage branch, restarted from no load")
+            restart = "low-voltage branch"
             continue
         if give_up is not None and it >= give_up:
             raise _NoSolution(x, st, v, i, it, vref)
@@ -320,13 +324,7 @@ def newton(z, v0, x, st, el, *, tol_v, max_iter, it0=0, island=False, vref=0.0, 
             since += 1
         if not island and not cold and since >= STALL_AFTER and rn > tol_v:
             # stuck at a kink off the solution: restart cold (see STALL_AFTER)
-            cold = True
-            k5 = np.arange(n) * 5
-            x = v0.copy()
-            st = initial_states(v0, vc_tab[k5 + 1], vc_tab[k5 + 3], trac)
-            v, i, di, r, clamped, rn, ssum = ev(x, vref)
-            best, since, n_changes, det_sign = rn, 0, 0, 1.0
-            history.append(f"it {it0 + it}: stalled at a kink, restarted from no load")
+            restart = "stalled at a kink"
             continue
         runaway = island and vref > island_band[1] and ssum > 0.0
         if island and not stepped and (runaway or n_changes >= STEP_DOWN_AFTER):
