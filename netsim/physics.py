@@ -95,7 +95,12 @@ def adhesion_mu_array(tp: TrainParams, v: np.ndarray) -> np.ndarray:
 
 def grade_force_n(tp: TrainParams, grade: float) -> float:
     """Grade force m g sin(theta) for a grade tan(theta) = rise/run [N] (000 Eq. 6, 20 G W)."""
-    return tp.mass_kg * G_M_PER_S2 * grade / math.sqrt(1.0 + grade * grade)
+    return grade_force_core(tp.mass_kg, grade)
+
+
+def grade_force_core(mass_kg: float, grade: float) -> float:
+    """:func:`grade_force_n` on plain floats [N]."""
+    return mass_kg * G_M_PER_S2 * grade / math.sqrt(1.0 + grade * grade)
 
 
 def grade_force_n_array(tp: TrainParams, grade: np.ndarray) -> np.ndarray:
@@ -108,10 +113,19 @@ def grade_force_n_array(tp: TrainParams, grade: np.ndarray) -> np.ndarray:
 def running_resistance_n(tp: TrainParams, v: float, curvature_deg: float = 0.0) -> float:
     """Running resistance A + B v + C v_r|v_r| + c_D m D [N], grade excluded
     (000 Eq. 6-7 reduced to a Davis polynomial; v_r = v + wind along the track)."""
-    vr = v + tp.wind_along_m_per_s
-    r = tp.davis_a_n + tp.davis_b * v + tp.davis_c * vr * abs(vr)
+    return resistance_core(tp.davis_a_n, tp.davis_b, tp.davis_c, tp.wind_along_m_per_s,
+                           CURVATURE_N_PER_KG_DEG * tp.mass_kg, v, curvature_deg)
+
+
+def resistance_core(a_n: float, b: float, c: float, wind_m_per_s: float, curve_n_per_deg: float,
+                    v: float, curvature_deg: float) -> float:
+    """:func:`running_resistance_n` on plain floats (Davis A, B, C, wind along the track,
+    curvature resistance per degree c_D m [N/deg]) [N]; compiled as is by the kernel
+    :mod:`netsim._tps_kernel`."""
+    vr = v + wind_m_per_s
+    r = a_n + b * v + c * vr * abs(vr)
     if curvature_deg:
-        r += CURVATURE_N_PER_KG_DEG * tp.mass_kg * curvature_deg
+        r += curve_n_per_deg * curvature_deg
     return r
 
 
@@ -133,14 +147,20 @@ def max_tractive_force_n(tp: TrainParams, v: float, grade: float,
                          power_cap_w: float | None = None) -> float:
     """Highest tractive effort min(eta P / v, mu(v) W cos(theta), F_max, F_curve(v)) [N]
     (000 Eq. 2-3, 5). ``power_cap_w`` [W] lowers P (what the supply can give at the shoe)."""
-    p = _power_w(tp, power_cap_w)
-    f = tp.traction_efficiency * p / v if v > V_STANDSTILL_M_PER_S else math.inf
-    cos_t = 1.0 / math.sqrt(1.0 + grade * grade)
-    f = min(f, max(tp.mu_min, tp.mu0 - tp.mu_slope * v) * tp.mass_kg * G_M_PER_S2 * cos_t,
-            tp.max_tractive_force_n)
+    f = tractive_core(tp.traction_efficiency, _power_w(tp, power_cap_w), tp.mu_min, tp.mu0, tp.mu_slope,
+                      tp.mass_kg, tp.max_tractive_force_n, v, grade)
     if tp.force_curve is not None:
         f = min(f, float(np.interp(v, [q[0] for q in tp.force_curve], [q[1] for q in tp.force_curve])))
     return f
+
+
+def tractive_core(eta: float, power_w: float, mu_min: float, mu0: float, mu_slope: float, mass_kg: float,
+                  max_force_n: float, v: float, grade: float) -> float:
+    """:func:`max_tractive_force_n` on plain floats, the speed-force curve excepted:
+    min(eta P / v, mu(v) W cos(theta), F_max) for a power P [W] already capped [N]."""
+    f = eta * power_w / v if v > V_STANDSTILL_M_PER_S else math.inf
+    cos_t = 1.0 / math.sqrt(1.0 + grade * grade)
+    return min(f, max(mu_min, mu0 - mu_slope * v) * mass_kg * G_M_PER_S2 * cos_t, max_force_n)
 
 
 def max_tractive_force_n_array(tp: TrainParams, v: np.ndarray, grade: float | np.ndarray = 0.0,
@@ -161,14 +181,24 @@ def max_tractive_force_n_array(tp: TrainParams, v: np.ndarray, grade: float | np
 def comfort_traction_limit_n(tp: TrainParams, resistance_n, grade_force_n):
     """Tractive force that gives the comfort acceleration a_max: m_eff a_max + R + F_g [N]
     (000 Eq. 8-9 with Eq. 12). Plain arithmetic: works on floats and arrays alike."""
-    return tp.mass_kg * tp.rotating_mass_factor * tp.max_accel_m_per_s2 + resistance_n + grade_force_n
+    return comfort_core(tp.mass_kg, tp.rotating_mass_factor, tp.max_accel_m_per_s2, resistance_n, grade_force_n)
+
+
+def comfort_core(mass_kg, rotating_mass_factor, max_accel_m_per_s2, resistance_n, grade_force_n):
+    """:func:`comfort_traction_limit_n` on plain numbers [N]."""
+    return mass_kg * rotating_mass_factor * max_accel_m_per_s2 + resistance_n + grade_force_n
 
 
 # -------------------------------------------------------------------------------- braking
 
 def max_braking_force_n(tp: TrainParams, v: float, grade: float) -> float:
     """Adhesion-limited braking force mu(v) W cos(theta) [N] (000 Eq. 5, 10)."""
-    return max(tp.mu_min, tp.mu0 - tp.mu_slope * v) * tp.mass_kg * G_M_PER_S2 / math.sqrt(1.0 + grade * grade)
+    return braking_core(tp.mu_min, tp.mu0, tp.mu_slope, tp.mass_kg, v, grade)
+
+
+def braking_core(mu_min: float, mu0: float, mu_slope: float, mass_kg: float, v: float, grade: float) -> float:
+    """:func:`max_braking_force_n` on plain floats [N]."""
+    return max(mu_min, mu0 - mu_slope * v) * mass_kg * G_M_PER_S2 / math.sqrt(1.0 + grade * grade)
 
 
 def max_braking_force_n_array(tp: TrainParams, v: np.ndarray, grade: float | np.ndarray = 0.0) -> np.ndarray:
@@ -242,12 +272,20 @@ def electric_brake_force_n(tp: TrainParams, v: float, f_brake: float, regen: boo
     without blended braking, F_b if the capacity covers it, else 0.
     P_e,max [W] is the vehicle's limit at the shoe, lowered to ``regen_cap_w`` if given; the
     power returned is F_e v eta_r (001 Eq. 4.19)."""
-    if not regen or tp.regen_max_power_w <= 0 or v < tp.regen_min_speed_m_per_s or f_brake <= 0:
-        return 0.0
     p_el = tp.regen_max_power_w if regen_cap_w is None else min(tp.regen_max_power_w, regen_cap_w)
-    f_pow = p_el / (tp.regen_efficiency * v) if v > V_STANDSTILL_M_PER_S else math.inf
-    fe = min(f_brake, tp.regen_max_force_n, f_pow)
-    if not tp.blended_braking and fe < f_brake:
+    return electric_brake_core(regen, tp.regen_max_power_w, p_el, tp.regen_max_force_n, tp.regen_min_speed_m_per_s,
+                               tp.regen_efficiency, tp.blended_braking, v, f_brake)
+
+
+def electric_brake_core(regen: bool, max_power_w: float, power_w: float, max_force_n: float, min_speed_m_per_s: float,
+                        efficiency: float, blended: bool, v: float, f_brake: float) -> float:
+    """:func:`electric_brake_force_n` on plain numbers: the vehicle's P_e,max ``max_power_w``,
+    the power limit that applies ``power_w`` (P_e,max or lower) [W] [N]."""
+    if not regen or max_power_w <= 0 or v < min_speed_m_per_s or f_brake <= 0:
+        return 0.0
+    f_pow = power_w / (efficiency * v) if v > V_STANDSTILL_M_PER_S else math.inf
+    fe = min(f_brake, max_force_n, f_pow)
+    if not blended and fe < f_brake:
         return 0.0
     return fe
 

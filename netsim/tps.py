@@ -31,15 +31,19 @@ to rounding; electrical energy is traction work / eta and regenerated work x eta
 from __future__ import annotations
 
 import bisect
+import importlib.util
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from netsim.line import Path
 from netsim.physics import (ELECTRIC, SERVICE, braking_deceleration_m_per_s2, check_braking_law,
                             comfort_traction_limit_n, electric_brake_force_n, grade_force_n, max_braking_force_n,
                             max_tractive_force_n, running_resistance_n)
-from netsim.vehicle import TrainParams
+from netsim.vehicle import CURVATURE_N_PER_KG_DEG, TrainParams
 
 GRID_M = 1.0            # resolution of braking curves [m]
 _EPS_V = 1e-9
@@ -48,6 +52,30 @@ _EPS_V = 1e-9
 ACCELERATE, COAST1, CRUISE, COAST, BRAKE, STOPPED = (
     "accelerate", "coast1", "cruise", "coast", "brake", "stopped")
 REGIMES = (ACCELERATE, COAST1, CRUISE, COAST, BRAKE)
+_PHASES = REGIMES + (STOPPED,)                       # the compiled kernel's phase codes
+_PHASE_CODE = {ph: float(i) for i, ph in enumerate(_PHASES)}
+
+# Which kernel steps a SegmentRun (read when the run is made): "compiled" (numba,
+# netsim._tps_kernel; the default where numba is installed and NETSIM_NO_NUMBA is not set)
+# or "python" (the reference, the methods of SegmentRun below). A run that records its
+# steps (record=True) always uses the Python kernel.
+KERNEL = ("python" if os.environ.get("NETSIM_NO_NUMBA", "") not in ("", "0")
+          or importlib.util.find_spec("numba") is None else "compiled")
+_kernel_module = None
+
+
+def _compiled_kernel():
+    """netsim._tps_kernel, imported on first use (numba takes a while to load); None if
+    it cannot be (then the Python kernel steps)."""
+    global _kernel_module, KERNEL
+    if _kernel_module is None:
+        try:
+            from netsim import _tps_kernel
+        except ImportError:          # numba missing or broken: the reference kernel
+            KERNEL = "python"
+            return None
+        _kernel_module = _tps_kernel
+    return _kernel_module
 
 
 class StallError(RuntimeError):
@@ -173,6 +201,14 @@ class Curve:
             vals.append(v2)
         vals.reverse()
         return cls(s0=s_target - (len(vals) - 1) * h, h=h, v2=vals, s_end=s_target)
+
+    def kernel_array(self) -> np.ndarray:
+        """[s0, h, s_end, v2...] for the compiled kernel (built once; a curve is not changed
+        once made)."""
+        a = self.__dict__.get("_kernel_array")
+        if a is None:
+            a = self._kernel_array = np.array([self.s0, self.h, self.s_end, *self.v2], dtype=float)
+        return a
 
     def v2_at(self, s: float) -> float:
         """Squared speed at s; +inf before the curve starts (no constraint there)."""
@@ -319,6 +355,11 @@ class SegmentRun:
         self.coast_curve: CoastCurve | None = None
         if plan.coast_end_speed_m_per_s is not None:
             self.coast_curve = self.curves.coast_curve(plan.coast_end_speed_m_per_s, self.v_target)
+        # the compiled kernel: this run flattened (cached per train and plan on the curves)
+        self._kd = None
+        if KERNEL == "compiled" and not record and _compiled_kernel() is not None:
+            self._kd = self._kernel_data()
+            self._st = np.zeros(_kernel_module.NS)
 
     # -- snapshot / restore (the network coupling re-steps a tick with less power) -------
     def snapshot(self) -> tuple:
@@ -335,7 +376,9 @@ class SegmentRun:
         t = self.totals
         (t.time_s, t.traction_work_j, t.traction_elec_j, t.braking_work_j, t.regen_work_j,
          t.regen_elec_j, t.resistance_work_j, t.grade_work_j, t.aux_j) = sc
-        t.regime_time_s, t.regime_dist_m = rt, rd
+        # copies: stepping adds to the dicts in place, and a tick may be re-run from the same
+        # snapshot more than once (the network's re-step rounds)
+        t.regime_time_s, t.regime_dist_m = dict(rt), dict(rd)
         if self.records is not None:
             del self.records[nrec:]
 
@@ -751,14 +794,62 @@ class SegmentRun:
             # it): that is the arrival; without this the train neither arrived nor stalled
             self.s = self.path.length_m
         if self.v <= 1e-9 and self.s < self.path.length_m - 0.05 and a < 0:
-            raise StallError(f"the train stops at {self.s:.1f} m of {self.path.length_m:.1f} m "
-                             f"({self.path.origin}-{self.path.destination}) while {mode}; "
-                             "start coasting later or from a higher speed")
+            raise self._stall(mode)
         return tau
 
     def advance(self, dt: float, power_cap_w: float | None = None) -> float:
         """Move the train for up to ``dt`` seconds; return the time actually run (less than
-        dt only when it arrives). ``power_cap_w`` caps traction power at the shoe."""
+        dt only when it arrives). ``power_cap_w`` caps traction power at the shoe.
+
+        Stepped by the compiled kernel (:mod:`netsim._tps_kernel`) or, with ``KERNEL =
+        "python"`` or a recording run, by the reference below (:meth:`_advance_python`);
+        both give the same steps (tests/simulation/test_compiled_kernel.py)."""
+        kd = self._kd
+        if kd is None:
+            return self._advance_python(dt, power_cap_w)
+        tt = self.totals
+        rt, rd = tt.regime_time_s, tt.regime_dist_m
+        st = self._st
+        st[:27] = (self.s, self.v, self.t, _PHASE_CODE[self.phase], self.held, self.arrived, self.v_target,
+                   self.v_cap, tt.time_s, tt.traction_work_j, tt.traction_elec_j, tt.braking_work_j,
+                   tt.regen_work_j, tt.regen_elec_j, tt.resistance_work_j, tt.grade_work_j, tt.aux_j,
+                   rt[ACCELERATE], rt[COAST1], rt[CRUISE], rt[COAST], rt[BRAKE],
+                   rd[ACCELERATE], rd[COAST1], rd[CRUISE], rd[COAST], rd[BRAKE])
+        ma = self.ma_curve
+        used = _kernel_module.advance(kd, st, _NO_CURVE if ma is None else ma.kernel_array(), ma is not None,
+                                      dt, power_cap_w is not None, 0.0 if power_cap_w is None else power_cap_w)
+        (self.s, self.v, self.t, ph, held, arrived, self.v_target, _, tt.time_s, tt.traction_work_j,
+         tt.traction_elec_j, tt.braking_work_j, tt.regen_work_j, tt.regen_elec_j, tt.resistance_work_j,
+         tt.grade_work_j, tt.aux_j, rt[ACCELERATE], rt[COAST1], rt[CRUISE], rt[COAST], rt[BRAKE],
+         rd[ACCELERATE], rd[COAST1], rd[CRUISE], rd[COAST], rd[BRAKE], status, mode) = st.tolist()
+        self.phase = _PHASES[int(ph)]
+        self.held = held != 0.0
+        self.arrived = arrived != 0.0
+        if status:
+            if status == 1.0:
+                raise self._stall(_PHASES[int(mode)])
+            raise RuntimeError(f"TPS made no progress at s={self.s} v={self.v}")
+        return used
+
+    def _stall(self, mode: str) -> StallError:
+        return StallError(f"the train stops at {self.s:.1f} m of {self.path.length_m:.1f} m "
+                          f"({self.path.origin}-{self.path.destination}) while {mode}; "
+                          "start coasting later or from a higher speed")
+
+    def _kernel_data(self) -> np.ndarray:
+        """This run flattened for the compiled kernel (layout: netsim._tps_kernel), built once
+        per (train, plan) and kept on the run's curves (which fix the path and braking law)."""
+        cache = self.curves._kernel_data
+        key = (id(self.tp), self.plan)
+        hit = cache.get(key)
+        if hit is None:
+            if len(cache) > 4096:        # re-plans make many plans a day; keep the memory bounded
+                cache.clear()
+            hit = cache[key] = (self.tp, _flatten_run(self))
+        return hit[1]
+
+    def _advance_python(self, dt: float, power_cap_w: float | None = None) -> float:
+        """The reference kernel: :meth:`advance` in Python."""
         left = dt
         guard = 0
         while left > 1e-12 and not self.arrived:
@@ -819,6 +910,7 @@ class PathCurves:
         self._signal: dict[float, Curve] = {}
         self._coast: dict[tuple[float, float], CoastCurve] = {}
         self._siblings: dict[tuple, PathCurves] = {(self.braking, regen): self}
+        self._kernel_data: dict[tuple, tuple] = {}     # SegmentRun._kernel_data
 
     def for_law(self, braking: str | float, regen: bool) -> "PathCurves":
         """The curves of the same train, path and cap under another braking law, built once
@@ -872,3 +964,58 @@ class PathCurves:
             cc = CoastCurve(self.tp, self.path, s_c, v_c, v_top)
             self._coast[key] = cc
         return cc
+
+
+_NO_CURVE = np.zeros(4)
+
+
+def _flatten_run(run: SegmentRun) -> np.ndarray:
+    """A run's train, path, envelope, coasting curve and plan as one float64 array in the
+    layout of :mod:`netsim._tps_kernel` (header of offsets, then the sections)."""
+    k = _kernel_module
+    tp, path, plan, pc = run.tp, run.path, run.plan, run.curves
+    c1, cs = plan.coast1_speed_m_per_s, plan.coast_start_m
+    scal = [0.0] * k.NP
+    for i, x in ((k.P_M, tp.mass_kg), (k.P_RHO, tp.rotating_mass_factor), (k.P_MEFF, run.meff),
+                 (k.P_AMAX, tp.max_accel_m_per_s2), (k.P_BMAX, tp.max_decel_m_per_s2), (k.P_PMAX, tp.max_power_w),
+                 (k.P_ETA, tp.traction_efficiency), (k.P_FMAX, tp.max_tractive_force_n),
+                 (k.P_RPMAX, tp.regen_max_power_w), (k.P_RFMAX, tp.regen_max_force_n),
+                 (k.P_RVMIN, tp.regen_min_speed_m_per_s), (k.P_RETA, tp.regen_efficiency), (k.P_MU0, tp.mu0),
+                 (k.P_MUK, tp.mu_slope), (k.P_MUMIN, tp.mu_min), (k.P_DA, tp.davis_a_n), (k.P_DB, tp.davis_b),
+                 (k.P_DC, tp.davis_c), (k.P_WIND, tp.wind_along_m_per_s), (k.P_AUX, tp.auxiliary_power_w),
+                 (k.P_BLEND, float(tp.blended_braking)), (k.P_CURV, CURVATURE_N_PER_KG_DEG * tp.mass_kg),
+                 (k.P_LEN, path.length_m), (k.P_REGEN, float(plan.regen)), (k.P_CRUISE, float(plan.cruise)),
+                 (k.P_HAS_C1, float(c1 is not None)), (k.P_C1, c1 or 0.0),
+                 (k.P_HAS_CS, float(cs is not None)), (k.P_CS, cs or 0.0)):
+        scal[i] = x
+    head = [0.0] * k.NH
+    body: list[float] = []
+
+    def section(h_off: int, values, h_n: int | None = None, n: int = 0) -> None:
+        head[h_off] = k.NH + len(body)
+        if h_n is not None:
+            head[h_n] = n
+        body.extend(values)
+
+    section(k.H_P, scal)
+    fc = tp.force_curve or ()
+    section(k.H_FC, [q[0] for q in fc] + [q[1] for q in fc], k.H_FC_N, len(fc))
+    section(k.H_G, list(path.grade_s) + list(path.grade), k.H_G_N, len(path.grade_s))
+    section(k.H_C, list(path.curve_s) + list(path.curvature_deg), k.H_C_N, len(path.curve_s))
+    section(k.H_L, list(pc.lim_s) + list(pc.lim_v2), k.H_L_N, len(pc.lim_s))
+    curves = list(pc.curves) + ([run.coast_curve.curve] if run.coast_curve is not None else [])
+    metas = []
+    for c in curves:
+        metas.append(len(body))
+        body.extend([c.s0, c.h, c.s_end, 0.0, float(len(c.v2))])
+    for c, m in zip(curves, metas):
+        body[m + 3] = k.NH + len(body)
+        body.extend(c.v2)
+    head[k.H_CV] = k.NH + metas[0]
+    head[k.H_CV_N] = len(pc.curves)
+    head[k.H_CC] = k.NH + metas[-1] if run.coast_curve is not None else -1.0
+    cmds = plan.commands
+    section(k.H_CMD, [c.start_m for c in cmds] + [float(COMMAND_MODES.index(c.mode)) for c in cmds]
+            + [c.speed_m_per_s for c in cmds] + [c.decel_m_per_s2 for c in cmds]
+            + [float(c.electric_only) for c in cmds], k.H_CMD_N, len(cmds))
+    return np.array(head + body, dtype=float)

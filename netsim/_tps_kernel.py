@@ -1,0 +1,680 @@
+"""The TPS kernel's ``SegmentRun.advance`` compiled with numba (one call per tick).
+
+The same algorithm as the Python kernel in :mod:`netsim.tps`, step for step and in the same
+floating-point order: the phase logic, the envelope (limits, braking curves, the movement
+authority's curve), the events (the bisection of ``tps._first_true``, the Illinois search of
+``SegmentRun._follow_envelope``, the same tolerances), the power cap, the electric brake,
+the totals. The force laws are not written again here: the scalar cores of
+:mod:`netsim.physics` are compiled as they are (``njit(physics.resistance_core)`` ...), so
+both kernels evaluate one source. The Python kernel stays the reference;
+tests/simulation/test_compiled_kernel.py runs both on every bundled case.
+
+A run is flattened once into one float64 array ``D`` (:func:`netsim.tps.kernel_data`):
+a header of offsets, then the train and plan scalars ``P``, the path's grade and curvature
+profiles, the speed limits, the braking curves, the coasting curve and the plan commands.
+The run's mutable state is the array ``st`` (layout ``S_*``). The movement authority's
+braking curve is a separate array ``ma`` = [s0, h, s_end, v2...] (it changes tick by tick).
+
+Status after a call: ``st[S_STATUS]`` 0 ok, 1 stall (``st[S_MODE]`` the phase), 2 no progress.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from netsim import physics
+
+_resistance_core = njit(cache=True)(physics.resistance_core)
+_grade_force_core = njit(cache=True)(physics.grade_force_core)
+_tractive_core = njit(cache=True)(physics.tractive_core)
+_comfort_core = njit(cache=True)(physics.comfort_core)
+_braking_core = njit(cache=True)(physics.braking_core)
+_electric_brake_core = njit(cache=True)(physics.electric_brake_core)
+
+# phases (netsim.tps.ACCELERATE ... STOPPED, in that order)
+ACC, COAST1, CRUISE, COAST, BRAKE, STOPPED = 0, 1, 2, 3, 4, 5
+# command modes (netsim.tps.COMMAND_MODES order)
+CMD_POWER, CMD_COAST, CMD_BRAKE = 0, 1, 2
+
+# header of D: offsets and counts (stored as floats)
+H_P, H_FC_N, H_FC, H_G_N, H_G, H_C_N, H_C, H_L_N, H_L, H_CV_N, H_CV, H_CC, H_CMD_N, H_CMD = range(14)
+NH = 14
+# train and plan scalars in P
+(P_M, P_RHO, P_MEFF, P_AMAX, P_BMAX, P_PMAX, P_ETA, P_FMAX, P_RPMAX, P_RFMAX, P_RVMIN, P_RETA,
+ P_MU0, P_MUK, P_MUMIN, P_DA, P_DB, P_DC, P_WIND, P_AUX, P_BLEND, P_CURV, P_LEN, P_REGEN, P_CRUISE,
+ P_HAS_C1, P_C1, P_HAS_CS, P_CS) = range(29)
+NP = 29
+CURVE_META = 5          # a braking curve's entry: s0, h, s_end, offset of its v2 in D, points
+# state
+(S_S, S_V, S_T, S_PH, S_HELD, S_ARR, S_VT, S_VCAP) = range(8)
+S_TOT = 8               # 9 totals (tps.Totals order)
+S_RT = 17               # regime time, 5
+S_RD = 22               # regime distance, 5
+S_STATUS, S_MODE = 27, 28
+NS = 29
+
+
+@njit(cache=True)
+def _bisect_right(a, lo, n, x):
+    """bisect.bisect_right over a[lo:lo + n], as an index into that slice."""
+    i, j = 0, n
+    while i < j:
+        mid = (i + j) // 2
+        if x < a[lo + mid]:
+            j = mid
+        else:
+            i = mid + 1
+    return i
+
+
+@njit(cache=True)
+def _curve_v2(D, s0, h, s_end, off, n, s):
+    """tps.Curve.v2_at for a curve stored at D[off:off + n]."""
+    if s <= s0:
+        return math.inf if s < s0 - 1e-9 else D[off]
+    if s >= s_end:
+        return D[off + n - 1]
+    x = (s - s0) / h
+    i = int(x)
+    if i >= n - 1:
+        return D[off + n - 1]
+    f = x - i
+    return D[off + i] + f * (D[off + i + 1] - D[off + i])
+
+
+@njit(cache=True)
+def _piece(D, hn, ho, s):
+    """The value of a piecewise-constant profile (breakpoints, values) at s
+    (line.Path.grade_at / curvature_at)."""
+    n = int(D[hn])
+    o = int(D[ho])
+    i = _bisect_right(D, o, n, s) - 1
+    if i < 0:
+        i += n
+    return D[o + n + i]
+
+
+@njit(cache=True)
+def _grade_at(D, s):
+    return _piece(D, H_G_N, H_G, s)
+
+
+@njit(cache=True)
+def _resistance(D, p, s, v):
+    return _resistance_core(D[p + P_DA], D[p + P_DB], D[p + P_DC], D[p + P_WIND], D[p + P_CURV], v,
+                            _piece(D, H_C_N, H_C, s))
+
+
+@njit(cache=True)
+def _power_w(D, p, has_cap, cap):
+    if not has_cap:
+        return D[p + P_PMAX]
+    return min(D[p + P_PMAX], max(0.0, cap))
+
+
+@njit(cache=True)
+def _interp(D, o, n, x):
+    """numpy.interp over the table xs = D[o:o + n], ys = D[o + n:o + 2 n]."""
+    if x <= D[o]:
+        return D[o + n]
+    if x >= D[o + n - 1]:
+        return D[o + 2 * n - 1]
+    j = _bisect_right(D, o, n, x) - 1
+    x0, x1 = D[o + j], D[o + j + 1]
+    y0, y1 = D[o + n + j], D[o + n + j + 1]
+    slope = (y1 - y0) / (x1 - x0)
+    return slope * (x - x0) + y0
+
+
+@njit(cache=True)
+def _max_tractive(D, p, v, g, has_cap, cap):
+    f = _tractive_core(D[p + P_ETA], _power_w(D, p, has_cap, cap), D[p + P_MUMIN], D[p + P_MU0],
+                       D[p + P_MUK], D[p + P_M], D[p + P_FMAX], v, g)
+    n = int(D[H_FC_N])
+    if n > 0:
+        f = min(f, _interp(D, int(D[H_FC]), n, v))
+    return f
+
+
+@njit(cache=True)
+def _max_braking(D, p, v, g):
+    return _braking_core(D[p + P_MUMIN], D[p + P_MU0], D[p + P_MUK], D[p + P_M], v, g)
+
+
+@njit(cache=True)
+def _comfort(D, p, r, fg):
+    return _comfort_core(D[p + P_M], D[p + P_RHO], D[p + P_AMAX], r, fg)
+
+
+@njit(cache=True)
+def _static_v2(D, p, s):
+    """PathCurves.static_v2."""
+    if s >= D[p + P_LEN]:
+        return 0.0
+    nl = int(D[H_L_N])
+    ol = int(D[H_L])
+    i = _bisect_right(D, ol, nl, s) - 1
+    if i < 0:
+        i += nl
+    e = D[ol + nl + i]
+    oc = int(D[H_CV])
+    for k in range(int(D[H_CV_N])):
+        q = oc + k * CURVE_META
+        s0, s_end = D[q], D[q + 2]
+        if s >= s0 - 1e-9 and s <= s_end + 1e-9:
+            x = _curve_v2(D, s0, D[q + 1], s_end, int(D[q + 3]), int(D[q + 4]), s)
+            if x < e:
+                e = x
+    return e
+
+
+@njit(cache=True)
+def _env_v2(D, p, ma, has_ma, s):
+    """SegmentRun.env_v2."""
+    e = _static_v2(D, p, s)
+    if has_ma:
+        x = _curve_v2(ma, ma[0], ma[1], ma[2], 3, ma.shape[0] - 3, s)
+        if x < e:
+            e = x
+    return e
+
+
+@njit(cache=True)
+def _coast_v2(D, s):
+    """CoastCurve.v2_at (the run has a coasting curve)."""
+    q = int(D[H_CC])
+    if s >= D[q + 2]:
+        return 0.0
+    return _curve_v2(D, D[q], D[q + 1], D[q + 2], int(D[q + 3]), int(D[q + 4]), s)
+
+
+@njit(cache=True)
+def _active_command(D, s):
+    """Index of the active plan command (-1: none)."""
+    return _bisect_right(D, int(D[H_CMD]), int(D[H_CMD_N]), s + 1e-9) - 1
+
+
+@njit(cache=True)
+def _cmd(D, i, field):
+    """Field of command i: 0 start_m, 1 mode, 2 speed, 3 decel, 4 electric_only."""
+    n = int(D[H_CMD_N])
+    return D[int(D[H_CMD]) + field * n + i]
+
+
+@njit(cache=True)
+def _next_grade_break(D, s0):
+    n = int(D[H_G_N])
+    o = int(D[H_G])
+    i = _bisect_right(D, o, n, s0 + 1e-9)
+    return D[o + i] if i < n else math.inf
+
+
+@njit(cache=True)
+def _next_break(D, p, s0):
+    """SegmentRun._next_break."""
+    x = _next_grade_break(D, s0)
+    n = int(D[H_CMD_N])
+    if n > 0:
+        o = int(D[H_CMD])
+        i = _bisect_right(D, o, n, s0 + 1e-9)
+        if i < n and D[o + i] < x:
+            x = D[o + i]
+    if D[p + P_HAS_CS] != 0.0:
+        cs = D[p + P_CS]
+        if s0 + 1e-9 < cs and cs < x:
+            x = cs
+    return x
+
+
+@njit(cache=True)
+def _stop_point(D, p, ma, has_ma, s):
+    e = D[p + P_LEN]
+    if has_ma and ma[2] >= s - 1e-6:
+        if ma[2] < e:
+            e = ma[2]
+    return e
+
+
+@njit(cache=True)
+def _update_phase(D, p, st):
+    """SegmentRun._update_phase."""
+    v = st[S_V]
+    ph = int(st[S_PH])
+    cruise = D[p + P_CRUISE] != 0.0
+    if st[S_HELD] != 0.0:
+        if v < st[S_VT] - 1e-9:
+            st[S_PH] = ACC
+            return ACC
+        st[S_HELD] = 0.0
+        if ph == COAST and cruise:
+            ph = CRUISE
+            st[S_PH] = ph
+    if D[H_CMD_N] > 0:
+        i = _active_command(D, st[S_S])
+        if i < 0 or _cmd(D, i, 1) == CMD_COAST:
+            ph = COAST if i >= 0 else ACC
+            st[S_PH] = ph
+            if i < 0:
+                st[S_VT] = st[S_VCAP]
+            return ph
+        st[S_VT] = min(_cmd(D, i, 2), st[S_VCAP])
+        if _cmd(D, i, 1) == CMD_BRAKE:
+            ph = BRAKE if v > st[S_VT] + 1e-9 else CRUISE
+        else:
+            ph = CRUISE if v >= st[S_VT] - 1e-9 else ACC
+        st[S_PH] = ph
+        return ph
+    if ph == COAST:
+        return COAST
+    s = st[S_S]
+    if D[p + P_HAS_CS] != 0.0 and s >= D[p + P_CS] - 1e-9:
+        st[S_PH] = COAST
+        return COAST
+    if D[H_CC] >= 0 and v * v >= _coast_v2(D, s) - 1e-9 \
+            and (ph == CRUISE or ph == COAST1 or ph == ACC) and v > 0.5:
+        st[S_PH] = COAST
+        return COAST
+    if ph == ACC:
+        if v >= st[S_VT] - 1e-9:
+            ph = CRUISE if cruise else COAST
+        elif D[p + P_HAS_C1] != 0.0 and v >= D[p + P_C1] - 1e-9:
+            ph = COAST1
+    elif ph == COAST1 and cruise and v >= st[S_VT] - 1e-9:
+        ph = CRUISE
+    st[S_PH] = ph
+    return ph
+
+
+@njit(cache=True)
+def _capped_force(D, p, v, r, fg, cap_w, dt):
+    """SegmentRun._capped_force."""
+    if cap_w <= 0:
+        return 0.0
+    a2 = dt / (2.0 * D[p + P_MEFF])
+    b = v - (r + fg) * a2
+    c = D[p + P_ETA] * cap_w
+    return (-b + math.sqrt(b * b + 4.0 * a2 * c)) / (2.0 * a2)
+
+
+@njit(cache=True)
+def _power_force(D, p, v, r, fg, has_cap, cap, dt):
+    """SegmentRun._power_force."""
+    pw = _power_w(D, p, has_cap, cap)
+    f = _capped_force(D, p, v, r, fg, pw, dt)
+    if v > 1e-9:
+        f_v = D[p + P_ETA] * pw / v
+        if f_v < f:
+            f = f_v
+    return f
+
+
+@njit(cache=True)
+def _brake_command_forces(D, p, s, v, r, fg, g, dt):
+    """SegmentRun._brake_command_forces."""
+    meff = D[p + P_MEFF]
+    i = _active_command(D, s)
+    rate = D[p + P_BMAX]
+    dec = _cmd(D, i, 3)
+    if dec > 0 and dec < rate:
+        rate = dec
+    if dt != 0.0:
+        vm = v - 0.5 * dt * rate
+        r = _resistance(D, p, s, vm if vm > 0.0 else 0.0)
+    passive = r + fg
+    need = meff * rate - passive
+    if need <= 0:
+        return 0.0, 0.0, r, fg, g
+    fb = min(need, _max_braking(D, p, v, g))
+    if _cmd(D, i, 4) != 0.0:
+        if D[p + P_REGEN] == 0.0 or D[p + P_RPMAX] <= 0 or v < D[p + P_RVMIN]:
+            return 0.0, 0.0, r, fg, g
+        p_m = D[p + P_RPMAX] / D[p + P_RETA]
+        f_p = p_m / v if v > 1e-9 else math.inf
+        if dt != 0.0 and v > 1e-9:
+            a2 = dt / (2.0 * meff)
+            b = v - passive * a2
+            disc = b * b - 4.0 * a2 * p_m
+            if disc > 0.0 and b > 0.0:
+                f_p = 2.0 * p_m / (b + math.sqrt(disc))
+        fb = min(fb, D[p + P_RFMAX], f_p)
+    return 0.0, fb, r, fg, g
+
+
+@njit(cache=True)
+def _forces_for(D, p, mode, s, v, has_cap, cap, dt):
+    """SegmentRun._forces_for: (F_t, F_b, R, F_g, grade)."""
+    meff = D[p + P_MEFF]
+    g = _grade_at(D, s)
+    r = _resistance(D, p, s, v)
+    fg = _grade_force_core(D[p + P_M], g)
+    if mode == ACC:
+        ft = min(_max_tractive(D, p, v, g, has_cap, cap), _comfort(D, p, r, fg))
+        if dt != 0.0:
+            vm = v + 0.5 * dt * (max(ft, 0.0) - r - fg) / meff
+            vm = vm if vm > 0.0 else 0.0
+            r = _resistance(D, p, s, vm)
+            ft = min(_max_tractive(D, p, vm, g, has_cap, cap), _comfort(D, p, r, fg),
+                     _power_force(D, p, v, r, fg, has_cap, cap, dt))
+        return max(ft, 0.0), 0.0, r, fg, g
+    if mode == CRUISE:
+        need = r + fg
+        if need >= 0:
+            return min(need, _max_tractive(D, p, v, g, has_cap, cap)), 0.0, r, fg, g
+        return 0.0, min(-need, _max_braking(D, p, v, g)), r, fg, g
+    if mode == BRAKE:
+        return _brake_command_forces(D, p, s, v, r, fg, g, dt)
+    if dt != 0.0:
+        vm = v - 0.5 * dt * (r + fg) / meff
+        r = _resistance(D, p, s, vm if vm > 0.0 else 0.0)
+    return 0.0, 0.0, r, fg, g
+
+
+@njit(cache=True)
+def _commit(D, p, st, dt, a, ft, fb, r, fg, regime, has_v_end, v_end, has_ds, ds):
+    """SegmentRun._commit (no records)."""
+    v0 = st[S_V]
+    v1 = v_end if has_v_end else v0 + a * dt
+    if v1 < 0:
+        v1 = 0.0
+    if not has_ds:
+        ds = 0.5 * (v0 + v1) * dt
+    fe = 0.0
+    ds_e = ds
+    vmin = D[p + P_RVMIN]
+    if fb > 0.0 and D[p + P_REGEN] != 0.0 and v0 >= vmin:
+        v_lo = v1
+        if v1 < vmin and v0 > v1:
+            ds_e = ds * (v0 * v0 - vmin * vmin) / (v0 * v0 - v1 * v1)
+            v_lo = vmin
+        fe = _electric_brake_core(True, D[p + P_RPMAX], D[p + P_RPMAX], D[p + P_RFMAX], vmin, D[p + P_RETA],
+                                  D[p + P_BLEND] != 0.0, 0.5 * (v0 + v_lo), fb)
+    st[S_TOT] += dt
+    st[S_TOT + 1] += ft * ds
+    st[S_TOT + 2] += ft * ds / D[p + P_ETA]
+    st[S_TOT + 3] += fb * ds
+    st[S_TOT + 4] += fe * ds_e
+    st[S_TOT + 5] += fe * ds_e * D[p + P_RETA]
+    st[S_TOT + 6] += r * ds
+    st[S_TOT + 7] += fg * ds
+    st[S_TOT + 8] += D[p + P_AUX] * dt
+    if regime < STOPPED:
+        st[S_RT + regime] += dt
+        st[S_RD + regime] += ds
+    st[S_T] += dt
+    st[S_S] += ds
+    st[S_V] = v1
+
+
+@njit(cache=True)
+def _apply_envelope_step(D, p, st, dt, a, ds, v1, has_cap, cap):
+    """SegmentRun._apply_envelope_step."""
+    s, v = st[S_S], st[S_V]
+    g = _grade_at(D, s)
+    r = _resistance(D, p, s, 0.5 * (v + v1))
+    fg = _grade_force_core(D[p + P_M], g)
+    net = D[p + P_MEFF] * a + r + fg
+    ph = int(st[S_PH])
+    if net >= 0:
+        if ph == COAST or ph == COAST1 or ph == BRAKE or \
+                net > _max_tractive(D, p, v, g, has_cap, cap) + 1e-6 or \
+                net * ds > D[p + P_ETA] * D[p + P_PMAX] * dt * (1.0 + 1e-12) or \
+                (has_cap and net * ds > D[p + P_ETA] * max(cap, 0.0) * dt):
+            return False
+        ft, fb = net, 0.0
+        regime = CRUISE
+    else:
+        ft, fb = 0.0, -net
+        regime = BRAKE if a < -1e-9 else CRUISE
+    _commit(D, p, st, dt, a, ft, fb, r, fg, regime, True, v1, True, ds)
+    return True
+
+
+@njit(cache=True)
+def _f_env(D, p, ma, has_ma, s0, v0, dt, x):
+    return x - 0.5 * (v0 + math.sqrt(max(_env_v2(D, p, ma, has_ma, s0 + x), 0.0))) * dt
+
+
+@njit(cache=True)
+def _follow_envelope(D, p, st, ma, has_ma, dt, has_cap, cap):
+    """SegmentRun._follow_envelope; -1.0 for None."""
+    s0, v0 = st[S_S], st[S_V]
+    s_stop = _stop_point(D, p, ma, has_ma, s0)
+    ds_max = max(0.0, s_stop - s0)
+    f_hi = _f_env(D, p, ma, has_ma, s0, v0, dt, ds_max)
+    if f_hi <= 1e-12:
+        tau = 2.0 * ds_max / v0 if v0 > 1e-9 else 0.0
+        if tau > 0.0:
+            _apply_envelope_step(D, p, st, tau, -v0 / tau, ds_max, 0.0, has_cap, cap)
+        st[S_S] = s_stop
+        st[S_V] = 0.0
+        return max(tau, 1e-12) if tau > 0 else dt
+    e0 = _env_v2(D, p, ma, has_ma, s0)
+    if _env_v2(D, p, ma, has_ma, s0 + 0.01) >= e0 - 1e-9 and \
+            _env_v2(D, p, ma, has_ma, s0 + min(v0 * dt, ds_max)) < e0 - 1e-9:
+        # tps._first_true(lambda m: env(m) < e0 - 1e-9, s0 + min(v0 dt, ds_max), 1e-9, lo=s0)[0]
+        lo, hi = s0, s0 + min(v0 * dt, ds_max)
+        while hi - lo >= 1e-9:
+            mid = 0.5 * (lo + hi)
+            if _env_v2(D, p, ma, has_ma, mid) < e0 - 1e-9:
+                hi = mid
+            else:
+                lo = mid
+        xk = min(lo, _next_break(D, p, s0))
+        if xk - s0 > 1e-9:
+            tau = (xk - s0) / v0
+            if not _apply_envelope_step(D, p, st, tau, 0.0, xk - s0, v0, has_cap, cap):
+                return -1.0
+            st[S_S] = xk
+            return tau
+    lo, hi, f_lo = 0.0, ds_max, _f_env(D, p, ma, has_ma, s0, v0, dt, 0.0)
+    ds, side = hi, 0
+    for _ in range(60):
+        ds = (lo * f_hi - hi * f_lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
+        fm = _f_env(D, p, ma, has_ma, s0, v0, dt, ds)
+        if abs(fm) < 1e-10 or hi - lo < 1e-10:
+            break
+        if fm > 0:
+            hi, f_hi = ds, fm
+            if side == -1:
+                f_lo *= 0.5
+            side = -1
+        else:
+            lo, f_lo = ds, fm
+            if side == 1:
+                f_hi *= 0.5
+            side = 1
+    xb = _next_break(D, p, s0)
+    if s0 + ds > xb:
+        ds = xb - s0
+        v1 = math.sqrt(max(_env_v2(D, p, ma, has_ma, xb), 0.0))
+        if v1 > v0 + 1e-9:
+            v1 = v0
+        dt = 2.0 * ds / (v0 + v1) if v0 + v1 > 0 else dt
+        a = (v1 - v0) / dt
+        if not _apply_envelope_step(D, p, st, dt, a, ds, v1, has_cap, cap):
+            return -1.0
+        st[S_S] = xb
+        return dt
+    v1 = math.sqrt(max(_env_v2(D, p, ma, has_ma, s0 + ds), 0.0))
+    if v1 > v0 + 1e-9 and v1 > math.sqrt(_env_v2(D, p, ma, has_ma, s0)) + 1e-9:
+        v1 = v0
+    ds = 0.5 * (v0 + v1) * dt
+    a = (v1 - v0) / dt
+    return dt if _apply_envelope_step(D, p, st, dt, a, ds, v1, has_cap, cap) else -1.0
+
+
+@njit(cache=True)
+def _over_env(D, p, ma, has_ma, s0, v0, a, x):
+    v1 = v0 + a * x
+    s1 = s0 + 0.5 * (v0 + v1) * x
+    return v1 > math.sqrt(max(_env_v2(D, p, ma, has_ma, s1), 0.0)) + 1e-9
+
+
+@njit(cache=True)
+def _over_coast(D, s0, v0, a, x):
+    v1 = v0 + a * x
+    s1 = s0 + 0.5 * (v0 + v1) * x
+    return v1 > 0.5 and v1 * v1 > _coast_v2(D, s1)
+
+
+@njit(cache=True)
+def _events(D, p, st, ma, has_ma, mode, drifting, s0, v0, a, dt):
+    """The events closure of SegmentRun._free_step: (tau, has v_end, v_end, has snap, snap)."""
+    vt = st[S_VT]
+    tau = dt
+    has_v_end, v_end = False, 0.0
+    has_snap, snap = False, 0.0
+    if (drifting or mode == BRAKE) and a < -1e-12 and v0 + a * tau < vt:
+        tau = (vt - v0) / a
+        has_v_end, v_end = True, vt
+    if a > 1e-12:
+        for k in range(2):
+            if k == 0:
+                v_t = vt
+            elif mode == ACC and D[p + P_HAS_C1] != 0.0:
+                v_t = D[p + P_C1]
+            else:
+                break
+            if v0 < v_t - 1e-9 and v0 + a * tau > v_t:
+                tau = (v_t - v0) / a
+                has_v_end, v_end = True, v_t
+    # points in the Python kernel's order: grade change, coasting point, next command
+    for k in range(3):
+        if k == 0:
+            xp = _next_grade_break(D, s0)
+        elif k == 1:
+            if not (D[p + P_HAS_CS] != 0.0 and mode != COAST and s0 < D[p + P_CS]):
+                continue
+            xp = D[p + P_CS]
+        else:
+            n = int(D[H_CMD_N])
+            if n == 0:
+                continue
+            o = int(D[H_CMD])
+            i = _bisect_right(D, o, n, s0 + 1e-9)
+            if i >= n:
+                continue
+            xp = D[o + i]
+        sp = xp - s0
+        if sp > 0 and v0 * tau + 0.5 * a * tau * tau > sp:
+            if abs(a) > 1e-12:
+                disc = v0 * v0 + 2 * a * sp
+                x = (-v0 + math.sqrt(max(disc, 0.0))) / a
+            else:
+                x = sp / v0
+            if 0 < x < tau:
+                tau, has_v_end, has_snap, snap = x, False, True, xp
+    if _over_env(D, p, ma, has_ma, s0, v0, a, tau):
+        lo, hi = 0.0, tau
+        while hi - lo >= 1e-7:
+            mid = 0.5 * (lo + hi)
+            if _over_env(D, p, ma, has_ma, s0, v0, a, mid):
+                hi = mid
+            else:
+                lo = mid
+        tau, has_v_end, has_snap = lo, False, False
+    if D[H_CC] >= 0 and (mode == CRUISE or mode == ACC or mode == COAST1):
+        if _over_coast(D, s0, v0, a, tau) and not _over_coast(D, s0, v0, a, 0.0):
+            lo, hi = 0.0, tau
+            while hi - lo >= 1e-7:
+                mid = 0.5 * (lo + hi)
+                if _over_coast(D, s0, v0, a, mid):
+                    hi = mid
+                else:
+                    lo = mid
+            tau, has_v_end, has_snap = hi, False, False
+    return tau, has_v_end, v_end, has_snap, snap
+
+
+@njit(cache=True)
+def _free_step(D, p, st, ma, has_ma, dt, has_cap, cap):
+    """SegmentRun._free_step; a stall sets st[S_STATUS] = 1."""
+    mode = _update_phase(D, p, st)
+    meff = D[p + P_MEFF]
+    s0, v0 = st[S_S], st[S_V]
+    ft, fb, r, fg, g = _forces_for(D, p, mode, s0, v0, has_cap, cap, dt)
+    a = (ft - fb - r - fg) / meff
+    drifting = False
+    if mode == CRUISE and v0 > st[S_VT] + 1e-6 and D[H_CMD_N] > 0 and r + fg > 0.0:
+        ft, fb = 0.0, 0.0
+        a = -(r + fg) / meff
+        drifting = True
+    if mode == CRUISE and v0 < st[S_VT] - 1e-6:
+        ft, fb, r, fg, g = _forces_for(D, p, ACC, s0, v0, has_cap, cap, dt)
+        a = (ft - fb - r - fg) / meff
+    tau, has_v_end, v_end, has_snap, snap = _events(D, p, st, ma, has_ma, mode, drifting, s0, v0, a, dt)
+    if mode == BRAKE and tau < dt - 1e-12 and fb > 0.0 and v0 > 1e-9:
+        i = _active_command(D, st[S_S])
+        if i >= 0 and _cmd(D, i, 4) != 0.0:
+            f_safe = D[p + P_RPMAX] / (D[p + P_RETA] * v0)
+            if fb > f_safe:
+                fb = f_safe
+                a = (ft - fb - r - fg) / meff
+                tau, has_v_end, v_end, has_snap, snap = _events(D, p, st, ma, has_ma, mode, drifting,
+                                                                s0, v0, a, dt)
+    if tau <= 1e-12:
+        return 0.0
+    regime = mode
+    if mode == CRUISE and a > 1e-9 and ft > 0:
+        regime = ACC
+    elif drifting:
+        regime = COAST
+    _commit(D, p, st, tau, a, ft, fb, r, fg, regime, has_v_end, v_end, False, 0.0)
+    if has_snap:
+        st[S_S] = snap
+    L = D[p + P_LEN]
+    if st[S_V] <= 1e-9 and a < 0 and L - 0.05 <= st[S_S] and st[S_S] < L:
+        st[S_S] = L
+    if st[S_V] <= 1e-9 and st[S_S] < L - 0.05 and a < 0:
+        st[S_STATUS] = 1.0
+        st[S_MODE] = mode
+    return tau
+
+
+@njit(cache=True)
+def advance(D, st, ma, has_ma, dt, has_cap, cap):
+    """SegmentRun.advance(dt, cap) on the flattened run; returns the time run [s]; status in
+    st[S_STATUS] (0 ok, 1 stall, 2 no progress)."""
+    p = int(D[H_P])
+    L = D[p + P_LEN]
+    st[S_STATUS] = 0.0
+    left = dt
+    guard = 0
+    while left > 1e-12 and st[S_ARR] == 0.0:
+        guard += 1
+        if guard > 10000:
+            st[S_STATUS] = 2.0
+            return dt - left
+        if st[S_S] >= L - 1e-6 and st[S_V] <= 1e-6:
+            st[S_ARR] = 1.0
+            break
+        stop = _stop_point(D, p, ma, has_ma, st[S_S])
+        if st[S_V] <= 1e-9 and stop - st[S_S] <= 1e-6:
+            _commit(D, p, st, left, 0.0, 0.0, 0.0, 0.0, 0.0, STOPPED, True, 0.0, True, 0.0)
+            st[S_HELD] = 1.0
+            left = 0.0
+            break
+        _update_phase(D, p, st)
+        v_env = math.sqrt(max(_env_v2(D, p, ma, has_ma, st[S_S]), 0.0))
+        used = -1.0
+        if st[S_V] > 0 and st[S_V] >= v_env - 1e-5:
+            used = _follow_envelope(D, p, st, ma, has_ma, left, has_cap, cap)
+        if used < 0.0:
+            used = _free_step(D, p, st, ma, has_ma, left, has_cap, cap)
+            if st[S_STATUS] != 0.0:
+                return dt - left
+            if used == 0.0:
+                used = _free_step(D, p, st, ma, has_ma, left, has_cap, cap)
+                if st[S_STATUS] != 0.0:
+                    return dt - left
+                if used == 0.0 and st[S_V] > 0:
+                    used = _follow_envelope(D, p, st, ma, has_ma, left, has_cap, cap)
+                    if used < 0.0:
+                        used = 0.0
+        left -= used
+        if st[S_S] >= L - 1e-6 and st[S_V] <= 1e-6:
+            st[S_S] = L
+            st[S_ARR] = 1.0
+    return dt - left
