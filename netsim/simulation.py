@@ -865,10 +865,7 @@ class DaySimulation:
         hit = node.get(None if ma is None else id(ma))
         if hit is not None:
             state, used, tr.replay = hit
-            run.restore(state)
-            tt = run.totals            # the recorded regime dicts stay the recording's
-            tt.regime_time_s = dict(tt.regime_time_s)
-            tt.regime_dist_m = dict(tt.regime_dist_m)
+            run.restore(state)         # (copies the regime dicts: the recording's stay as they are)
             self.replayed_ticks += 1
             return used
         used = run.advance(dt, None)

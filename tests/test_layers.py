@@ -23,7 +23,7 @@ LAYERS = {
     "netsim.foundation": 1,
     # 2 model and physics (train side and supply side, independent of each other)
     "netsim.vehicle": 2, "netsim.line": 2, "netsim.alignments": 2, "netsim.timetable": 2,
-    "netsim.gtfs": 2, "netsim.physics": 2, "netsim.tps": 2, "netsim.driving": 2,
+    "netsim.gtfs": 2, "netsim.physics": 2, "netsim.tps": 2, "netsim._tps_kernel": 2, "netsim.driving": 2,
     "netsim.planning": 2, "netsim.infrastructure": 2,
     "power": 2,
     # 3 simulation and optimisers (independent of each other)
@@ -43,12 +43,12 @@ SIBLINGS_APART = [
     ({"netsim.simulation", "netsim.supply", "netsim.coupling", "netsim.headway",
       "netsim.network_supply", "netsim.interlocking"}, {"optimise"}),
     ({"netsim.vehicle", "netsim.line", "netsim.alignments", "netsim.timetable", "netsim.gtfs",
-      "netsim.physics", "netsim.tps", "netsim.driving", "netsim.planning",
+      "netsim.physics", "netsim.tps", "netsim._tps_kernel", "netsim.driving", "netsim.planning",
       "netsim.infrastructure"}, {"power"}),
 ]
 
 # the train kernel stays free of the simulation engine and of data-frame / plotting libraries
-KERNEL = ("netsim.physics", "netsim.tps")
+KERNEL = ("netsim.physics", "netsim.tps", "netsim._tps_kernel")
 KERNEL_FORBIDDEN = ("simpy", "pandas", "matplotlib")
 
 
