@@ -62,19 +62,30 @@ _PHASE_CODE = {ph: float(i) for i, ph in enumerate(_PHASES)}
 KERNEL = ("python" if os.environ.get("NETSIM_NO_NUMBA", "") not in ("", "0")
           or importlib.util.find_spec("numba") is None else "compiled")
 _kernel_module = None
+_kernel_advance = None
+_ADVANCE_SIGNATURE = "float64(float64[::1], float64[::1], float64[::1], boolean, float64, boolean, float64)"
 
 
 def _compiled_kernel():
     """netsim._tps_kernel, imported on first use (numba takes a while to load); None if
     it cannot be (then the Python kernel steps)."""
-    global _kernel_module, KERNEL
+    global _kernel_module, _kernel_advance, KERNEL
     if _kernel_module is None:
         try:
             from netsim import _tps_kernel
         except ImportError:          # numba missing or broken: the reference kernel
             KERNEL = "python"
             return None
-        _kernel_module = _tps_kernel
+        adv = _tps_kernel.advance
+        try:
+            # compiled (or loaded from numba's cache) for the one signature it is called
+            # with; its entry point skips the dispatcher's type resolution (half a
+            # microsecond of a tick's few)
+            adv.compile(_ADVANCE_SIGNATURE)
+            adv = adv.overloads[adv.signatures[0]].entry_point
+        except (AttributeError, KeyError, IndexError, TypeError):
+            pass                     # another numba: the dispatcher
+        _kernel_module, _kernel_advance = _tps_kernel, adv
     return _kernel_module
 
 
@@ -360,6 +371,9 @@ class SegmentRun:
         if KERNEL == "compiled" and not record and _compiled_kernel() is not None:
             self._kd = self._kernel_data()
             self._st = np.zeros(_kernel_module.NS)
+        # whether _st holds the state the attributes hold (set by the compiled advance, cleared
+        # by restore: nothing else writes a run's state)
+        self._synced = False
 
     # -- snapshot / restore (the network coupling re-steps a tick with less power) -------
     def snapshot(self) -> tuple:
@@ -373,6 +387,7 @@ class SegmentRun:
     def restore(self, snap: tuple) -> None:
         (self.s, self.v, self.t, self.phase, self.arrived, self.v_target, self.held, sc, rt, rd,
          nrec) = snap
+        self._synced = False
         t = self.totals
         (t.time_s, t.traction_work_j, t.traction_elec_j, t.braking_work_j, t.regen_work_j,
          t.regen_elec_j, t.resistance_work_j, t.grade_work_j, t.aux_j) = sc
@@ -810,14 +825,16 @@ class SegmentRun:
         tt = self.totals
         rt, rd = tt.regime_time_s, tt.regime_dist_m
         st = self._st
-        st[:27] = (self.s, self.v, self.t, _PHASE_CODE[self.phase], self.held, self.arrived, self.v_target,
-                   self.v_cap, tt.time_s, tt.traction_work_j, tt.traction_elec_j, tt.braking_work_j,
-                   tt.regen_work_j, tt.regen_elec_j, tt.resistance_work_j, tt.grade_work_j, tt.aux_j,
-                   rt[ACCELERATE], rt[COAST1], rt[CRUISE], rt[COAST], rt[BRAKE],
-                   rd[ACCELERATE], rd[COAST1], rd[CRUISE], rd[COAST], rd[BRAKE])
+        if not self._synced:         # (after a call the state array holds what the attributes do)
+            st[:27] = (self.s, self.v, self.t, _PHASE_CODE[self.phase], self.held, self.arrived,
+                       self.v_target, self.v_cap, tt.time_s, tt.traction_work_j, tt.traction_elec_j,
+                       tt.braking_work_j, tt.regen_work_j, tt.regen_elec_j, tt.resistance_work_j,
+                       tt.grade_work_j, tt.aux_j, rt[ACCELERATE], rt[COAST1], rt[CRUISE], rt[COAST],
+                       rt[BRAKE], rd[ACCELERATE], rd[COAST1], rd[CRUISE], rd[COAST], rd[BRAKE])
+            self._synced = True
         ma = self.ma_curve
-        used = _kernel_module.advance(kd, st, _NO_CURVE if ma is None else ma.kernel_array(), ma is not None,
-                                      dt, power_cap_w is not None, 0.0 if power_cap_w is None else power_cap_w)
+        used = _kernel_advance(kd, st, _NO_CURVE if ma is None else ma.kernel_array(), ma is not None,
+                               dt, power_cap_w is not None, 0.0 if power_cap_w is None else power_cap_w)
         (self.s, self.v, self.t, ph, held, arrived, self.v_target, _, tt.time_s, tt.traction_work_j,
          tt.traction_elec_j, tt.braking_work_j, tt.regen_work_j, tt.regen_elec_j, tt.resistance_work_j,
          tt.grade_work_j, tt.aux_j, rt[ACCELERATE], rt[COAST1], rt[CRUISE], rt[COAST], rt[BRAKE],
@@ -837,16 +854,13 @@ class SegmentRun:
                           "start coasting later or from a higher speed")
 
     def _kernel_data(self) -> np.ndarray:
-        """This run flattened for the compiled kernel (layout: netsim._tps_kernel), built once
-        per (train, plan) and kept on the run's curves (which fix the path and braking law)."""
-        cache = self.curves._kernel_data
-        key = (id(self.tp), self.plan)
-        hit = cache.get(key)
+        """This run flattened for the compiled kernel (layout: netsim._tps_kernel): the part
+        of its train, path and curves is built once and kept on the curves, the plan's part
+        (scalars, coasting curve, commands) added per run."""
+        hit = self.curves._kernel_data.get(id(self.tp))
         if hit is None:
-            if len(cache) > 4096:        # re-plans make many plans a day; keep the memory bounded
-                cache.clear()
-            hit = cache[key] = (self.tp, _flatten_run(self))
-        return hit[1]
+            hit = self.curves._kernel_data[id(self.tp)] = (self.tp, _flatten_base(self.tp, self.path, self.curves))
+        return _with_plan(hit[1], self)
 
     def _advance_python(self, dt: float, power_cap_w: float | None = None) -> float:
         """The reference kernel: :meth:`advance` in Python."""
@@ -969,14 +983,13 @@ class PathCurves:
 _NO_CURVE = np.zeros(4)
 
 
-def _flatten_run(run: SegmentRun) -> np.ndarray:
-    """A run's train, path, envelope, coasting curve and plan as one float64 array in the
-    layout of :mod:`netsim._tps_kernel` (header of offsets, then the sections)."""
+def _flatten_base(tp: TrainParams, path: Path, pc: PathCurves) -> np.ndarray:
+    """A train, path and its braking envelope as one float64 array in the layout of
+    :mod:`netsim._tps_kernel` (a header of offsets, then the sections); the plan's scalars
+    are zero and its sections absent (:func:`_with_plan` adds them)."""
     k = _kernel_module
-    tp, path, plan, pc = run.tp, run.path, run.plan, run.curves
-    c1, cs = plan.coast1_speed_m_per_s, plan.coast_start_m
     scal = [0.0] * k.NP
-    for i, x in ((k.P_M, tp.mass_kg), (k.P_RHO, tp.rotating_mass_factor), (k.P_MEFF, run.meff),
+    for i, x in ((k.P_M, tp.mass_kg), (k.P_RHO, tp.rotating_mass_factor), (k.P_MEFF, tp.effective_mass_kg),
                  (k.P_AMAX, tp.max_accel_m_per_s2), (k.P_BMAX, tp.max_decel_m_per_s2), (k.P_PMAX, tp.max_power_w),
                  (k.P_ETA, tp.traction_efficiency), (k.P_FMAX, tp.max_tractive_force_n),
                  (k.P_RPMAX, tp.regen_max_power_w), (k.P_RFMAX, tp.regen_max_force_n),
@@ -984,38 +997,63 @@ def _flatten_run(run: SegmentRun) -> np.ndarray:
                  (k.P_MUK, tp.mu_slope), (k.P_MUMIN, tp.mu_min), (k.P_DA, tp.davis_a_n), (k.P_DB, tp.davis_b),
                  (k.P_DC, tp.davis_c), (k.P_WIND, tp.wind_along_m_per_s), (k.P_AUX, tp.auxiliary_power_w),
                  (k.P_BLEND, float(tp.blended_braking)), (k.P_CURV, CURVATURE_N_PER_KG_DEG * tp.mass_kg),
-                 (k.P_LEN, path.length_m), (k.P_REGEN, float(plan.regen)), (k.P_CRUISE, float(plan.cruise)),
-                 (k.P_HAS_C1, float(c1 is not None)), (k.P_C1, c1 or 0.0),
-                 (k.P_HAS_CS, float(cs is not None)), (k.P_CS, cs or 0.0)):
+                 (k.P_LEN, path.length_m)):
         scal[i] = x
     head = [0.0] * k.NH
     body: list[float] = []
 
-    def section(h_off: int, values, h_n: int | None = None, n: int = 0) -> None:
+    def section(h_off: int, values, h_n: int, n: int) -> None:
         head[h_off] = k.NH + len(body)
-        if h_n is not None:
-            head[h_n] = n
+        head[h_n] = n
         body.extend(values)
 
-    section(k.H_P, scal)
+    head[k.H_P] = k.NH
+    body.extend(scal)
     fc = tp.force_curve or ()
     section(k.H_FC, [q[0] for q in fc] + [q[1] for q in fc], k.H_FC_N, len(fc))
     section(k.H_G, list(path.grade_s) + list(path.grade), k.H_G_N, len(path.grade_s))
     section(k.H_C, list(path.curve_s) + list(path.curvature_deg), k.H_C_N, len(path.curve_s))
     section(k.H_L, list(pc.lim_s) + list(pc.lim_v2), k.H_L_N, len(pc.lim_s))
-    curves = list(pc.curves) + ([run.coast_curve.curve] if run.coast_curve is not None else [])
+    head[k.H_CV] = k.NH + len(body)
+    head[k.H_CV_N] = len(pc.curves)
     metas = []
-    for c in curves:
+    for c in pc.curves:
         metas.append(len(body))
         body.extend([c.s0, c.h, c.s_end, 0.0, float(len(c.v2))])
-    for c, m in zip(curves, metas):
+    for c, m in zip(pc.curves, metas):
         body[m + 3] = k.NH + len(body)
         body.extend(c.v2)
-    head[k.H_CV] = k.NH + metas[0]
-    head[k.H_CV_N] = len(pc.curves)
-    head[k.H_CC] = k.NH + metas[-1] if run.coast_curve is not None else -1.0
-    cmds = plan.commands
-    section(k.H_CMD, [c.start_m for c in cmds] + [float(COMMAND_MODES.index(c.mode)) for c in cmds]
-            + [c.speed_m_per_s for c in cmds] + [c.decel_m_per_s2 for c in cmds]
-            + [float(c.electric_only) for c in cmds], k.H_CMD_N, len(cmds))
+    head[k.H_CC] = -1.0
     return np.array(head + body, dtype=float)
+
+
+def _with_plan(base: np.ndarray, run: SegmentRun) -> np.ndarray:
+    """``base`` (:func:`_flatten_base`) with the run's plan: its scalars, its coasting curve
+    and its commands appended."""
+    k = _kernel_module
+    plan = run.plan
+    c1, cs = plan.coast1_speed_m_per_s, plan.coast_start_m
+    n0 = base.shape[0]
+    extra: list[float] = []
+    cc = run.coast_curve.curve if run.coast_curve is not None else None
+    if cc is not None:
+        extra.extend([cc.s0, cc.h, cc.s_end, n0 + 5.0, float(len(cc.v2))])
+        extra.extend(cc.v2)
+    cmds = plan.commands
+    n_cmd = n0 + len(extra)
+    for c in cmds:
+        extra.append(c.start_m)
+    extra.extend([float(COMMAND_MODES.index(c.mode)) for c in cmds] + [c.speed_m_per_s for c in cmds]
+                 + [c.decel_m_per_s2 for c in cmds] + [float(c.electric_only) for c in cmds])
+    d = np.concatenate((base, extra)) if extra else base.copy()
+    p = int(d[k.H_P])
+    d[p + k.P_REGEN] = float(plan.regen)
+    d[p + k.P_CRUISE] = float(plan.cruise)
+    d[p + k.P_HAS_C1] = float(c1 is not None)
+    d[p + k.P_C1] = c1 or 0.0
+    d[p + k.P_HAS_CS] = float(cs is not None)
+    d[p + k.P_CS] = cs or 0.0
+    d[k.H_CC] = n0 if cc is not None else -1.0
+    d[k.H_CMD] = n_cmd
+    d[k.H_CMD_N] = len(cmds)
+    return d
