@@ -15,7 +15,8 @@ profiles, the speed limits, the braking curves, the coasting curve and the plan 
 The run's mutable state is the array ``st`` (layout ``S_*``). The movement authority's
 braking curve is a separate array ``ma`` = [s0, h, s_end, v2...] (it changes tick by tick).
 
-Status after a call: ``st[S_STATUS]`` 0 ok, 1 stall (``st[S_MODE]`` the phase), 2 no progress.
+Status after a call: ``st[S_STATUS]`` 0 ok, 1 stall (``st[S_MODE]`` the phase), 2 no progress,
+3 (:func:`run_to_arrival`) not arrived within ``st[S_LIMIT]`` seconds.
 """
 
 from __future__ import annotations
@@ -53,7 +54,8 @@ S_TOT = 8               # 9 totals (tps.Totals order)
 S_RT = 17               # regime time, 5
 S_RD = 22               # regime distance, 5
 S_STATUS, S_MODE = 27, 28
-NS = 29
+S_LIMIT = 29            # run_to_arrival: the most time it may run [s]
+NS = 30
 
 
 @njit(cache=True)
@@ -678,3 +680,19 @@ def advance(D, st, ma, has_ma, dt, has_cap, cap):
             st[S_S] = L
             st[S_ARR] = 1.0
     return dt - left
+
+
+@njit(cache=True)
+def run_to_arrival(D, st, ma, has_ma, dt, has_cap, cap):
+    """Ticks of dt (:func:`advance`) until the run arrives, as the loop ``while not
+    run.arrived: run.advance(dt)`` does, stopping with status 3 once more than st[S_LIMIT]
+    seconds have passed; returns the time run [s]."""
+    t0 = st[S_T]
+    while st[S_ARR] == 0.0:
+        advance(D, st, ma, has_ma, dt, has_cap, cap)
+        if st[S_STATUS] != 0.0:
+            break
+        if st[S_T] - t0 > st[S_LIMIT]:
+            st[S_STATUS] = 3.0
+            break
+    return st[S_T] - t0

@@ -372,10 +372,8 @@ def _rest_time_s(state: SegmentRun, plan: DrivingPlan, dt_s: float, max_time_s: 
     run = resume_run(state, plan)
     t0 = run.t
     try:
-        while not run.arrived:
-            run.advance(dt_s)
-            if run.t - t0 > max_time_s:
-                return None
+        if not run.run_to_arrival(dt_s, max_time_s):      # (one compiled call for the rest)
+            return None
     except StallError:
         return None
     return run.t - t0

@@ -62,31 +62,35 @@ _PHASE_CODE = {ph: float(i) for i, ph in enumerate(_PHASES)}
 KERNEL = ("python" if os.environ.get("NETSIM_NO_NUMBA", "") not in ("", "0")
           or importlib.util.find_spec("numba") is None else "compiled")
 _kernel_module = None
-_kernel_advance = None
+_kernel_advance = _kernel_run = None
 _ADVANCE_SIGNATURE = "float64(float64[::1], float64[::1], float64[::1], boolean, float64, boolean, float64)"
 
 
 def _compiled_kernel():
     """netsim._tps_kernel, imported on first use (numba takes a while to load); None if
     it cannot be (then the Python kernel steps)."""
-    global _kernel_module, _kernel_advance, KERNEL
+    global _kernel_module, _kernel_advance, _kernel_run, KERNEL
     if _kernel_module is None:
         try:
             from netsim import _tps_kernel
         except ImportError:          # numba missing or broken: the reference kernel
             KERNEL = "python"
             return None
-        adv = _tps_kernel.advance
-        try:
-            # compiled (or loaded from numba's cache) for the one signature it is called
-            # with; its entry point skips the dispatcher's type resolution (half a
-            # microsecond of a tick's few)
-            adv.compile(_ADVANCE_SIGNATURE)
-            adv = adv.overloads[adv.signatures[0]].entry_point
-        except (AttributeError, KeyError, IndexError, TypeError):
-            pass                     # another numba: the dispatcher
-        _kernel_module, _kernel_advance = _tps_kernel, adv
+        _kernel_advance = _entry_point(_tps_kernel.advance)
+        _kernel_run = _entry_point(_tps_kernel.run_to_arrival)
+        _kernel_module = _tps_kernel
     return _kernel_module
+
+
+def _entry_point(fn):
+    """A kernel function compiled (or loaded from numba's cache) for the one signature it is
+    called with, as its entry point: that skips the dispatcher's type resolution (half a
+    microsecond of a tick's two or three)."""
+    try:
+        fn.compile(_ADVANCE_SIGNATURE)
+        return fn.overloads[fn.signatures[0]].entry_point
+    except (AttributeError, KeyError, IndexError, TypeError):
+        return fn                    # another numba: the dispatcher
 
 
 class StallError(RuntimeError):
@@ -819,9 +823,27 @@ class SegmentRun:
         Stepped by the compiled kernel (:mod:`netsim._tps_kernel`) or, with ``KERNEL =
         "python"`` or a recording run, by the reference below (:meth:`_advance_python`);
         both give the same steps (tests/simulation/test_compiled_kernel.py)."""
-        kd = self._kd
-        if kd is None:
+        if self._kd is None:
             return self._advance_python(dt, power_cap_w)
+        return self._compiled(_kernel_advance, dt, power_cap_w)
+
+    def run_to_arrival(self, dt: float, max_time_s: float = math.inf) -> bool:
+        """Ticks of ``dt`` seconds (:meth:`advance`, no power cap) until the train arrives;
+        False if more than ``max_time_s`` pass first (then it stops there). A stall raises
+        :class:`StallError` as :meth:`advance` does. Compiled, one call for the whole run."""
+        if self._kd is None:
+            t0 = self.t
+            while not self.arrived:
+                self.advance(dt)
+                if self.t - t0 > max_time_s:
+                    return False
+            return True
+        self._st[_kernel_module.S_LIMIT] = max_time_s
+        self._compiled(_kernel_run, dt, None)
+        return bool(self._st[_kernel_module.S_STATUS] != 3.0)
+
+    def _compiled(self, fn, dt: float, power_cap_w: float | None) -> float:
+        """Call the compiled kernel's ``fn`` on this run's state."""
         tt = self.totals
         rt, rd = tt.regime_time_s, tt.regime_dist_m
         st = self._st
@@ -833,18 +855,18 @@ class SegmentRun:
                        rt[BRAKE], rd[ACCELERATE], rd[COAST1], rd[CRUISE], rd[COAST], rd[BRAKE])
             self._synced = True
         ma = self.ma_curve
-        used = _kernel_advance(kd, st, _NO_CURVE if ma is None else ma.kernel_array(), ma is not None,
-                               dt, power_cap_w is not None, 0.0 if power_cap_w is None else power_cap_w)
+        used = fn(self._kd, st, _NO_CURVE if ma is None else ma.kernel_array(), ma is not None,
+                  dt, power_cap_w is not None, 0.0 if power_cap_w is None else power_cap_w)
         (self.s, self.v, self.t, ph, held, arrived, self.v_target, _, tt.time_s, tt.traction_work_j,
          tt.traction_elec_j, tt.braking_work_j, tt.regen_work_j, tt.regen_elec_j, tt.resistance_work_j,
          tt.grade_work_j, tt.aux_j, rt[ACCELERATE], rt[COAST1], rt[CRUISE], rt[COAST], rt[BRAKE],
-         rd[ACCELERATE], rd[COAST1], rd[CRUISE], rd[COAST], rd[BRAKE], status, mode) = st.tolist()
+         rd[ACCELERATE], rd[COAST1], rd[CRUISE], rd[COAST], rd[BRAKE], status, mode, _) = st.tolist()
         self.phase = _PHASES[int(ph)]
         self.held = held != 0.0
         self.arrived = arrived != 0.0
-        if status:
-            if status == 1.0:
-                raise self._stall(_PHASES[int(mode)])
+        if status == 1.0:
+            raise self._stall(_PHASES[int(mode)])
+        if status == 2.0:
             raise RuntimeError(f"TPS made no progress at s={self.s} v={self.v}")
         return used
 

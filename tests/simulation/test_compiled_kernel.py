@@ -233,3 +233,27 @@ def test_morning_peak_on_the_network(tmp_path):
             assert close(got.summary[k], v) if isinstance(v, float) else got.summary[k] == v, k
     for k in ref.series:
         np.testing.assert_allclose(got.series[k], ref.series[k], rtol=REL, atol=0)
+
+
+def test_run_to_arrival_is_the_tick_loop():
+    """SegmentRun.run_to_arrival (one compiled call; a re-plan's trial runs) ends where the
+    loop of advance calls ends: arrived, stalled or out of time, same state and totals."""
+    lyn = resolve(("m7_10car", "peak"), ("babylon", "LYN", "RVC"))
+    sab = resolve(("m7_10car", "peak"), ("babylon", "JAM", "SAB"))
+    stall = DrivingPlan(coast1_speed_m_per_s=9.0, target_speed_m_per_s=30.0, cruise=False)
+    kinds = []
+    for (tp, path), plan, limit in ((lyn, PLANS[0], math.inf), (lyn, PLANS[1], 60.0),
+                                    (lyn, PLANS[2], math.inf), (sab, stall, math.inf)):
+        outs = []
+        for name in ("python", "compiled"):
+            with kernel(name):
+                run = SegmentRun(tp, path, plan)
+            run.advance(1.0)
+            try:
+                ok = run.run_to_arrival(0.5, limit)
+            except StallError as e:
+                ok = str(e)
+            outs.append((ok, run.s, run.v, run.t, run.phase, run.arrived, list(vars(run.totals).values())))
+        assert outs[0] == outs[1], plan.label
+        kinds.append(outs[0][0] if isinstance(outs[0][0], bool) else "stall")
+    assert kinds == [True, False, True, "stall"]
