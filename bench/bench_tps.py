@@ -1,5 +1,7 @@
-"""Benchmark of the TPS kernel (issue #2): steps per second and one Jamaica - East New York
-profile at the default tick and at 0.01 s.  Run: python bench/bench_tps.py"""
+"""Benchmark of the TPS kernel (issues #2, #15): steps per second of the compiled kernel and of
+the Python reference (netsim.tps.KERNEL), the first call's cost (numba's cache or a compile),
+and one Jamaica - East New York profile at the default tick and at 0.01 s.
+Run: python bench/bench_tps.py"""
 
 from __future__ import annotations
 
@@ -9,6 +11,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import netsim.tps as tps  # noqa: E402
 from netsim.driving import DEFAULT_DT_S, run_profile  # noqa: E402
 from netsim.line import load_line  # noqa: E402
 from netsim.tps import DrivingPlan, PathCurves, SegmentRun  # noqa: E402
@@ -31,17 +34,23 @@ def main() -> None:
     plan = DrivingPlan(regen=True)
     t_curves, curves = best_of(lambda: PathCurves(tp, path, v_cap=tp.max_speed_m_per_s))
     print(f"braking envelope of the path (one-off, cacheable): {t_curves * 1e3:.2f} ms")
-    for dt in (DEFAULT_DT_S, 1.0, 0.01):
-        def one():
-            run = SegmentRun(tp, path, plan, curves=curves)
-            n = 0
-            while not run.arrived:
-                run.advance(dt)
-                n += 1
-            return run, n
-        t, (run, n) = best_of(one, 3 if dt < 0.1 else 7)
-        print(f"JAM-ENY at dt={dt:5.2f} s: {t * 1e3:8.2f} ms for {n:6d} ticks "
-              f"({n / t:,.0f} ticks/s, {t / n * 1e6:.1f} us/tick), running time {run.t:.2f} s")
+    t0 = time.perf_counter()
+    SegmentRun(tp, path, plan, curves=curves).advance(1.0)
+    print(f"first compiled run (numba import and its cache, or a compile): {time.perf_counter() - t0:.2f} s")
+    for kernel in ("compiled", "python"):
+        tps.KERNEL = kernel
+        for dt in (DEFAULT_DT_S, 1.0, 0.01):
+            def one():
+                run = SegmentRun(tp, path, plan, curves=curves)
+                n = 0
+                while not run.arrived:
+                    run.advance(dt)
+                    n += 1
+                return run, n
+            t, (run, n) = best_of(one, 3 if dt < 0.1 else 7)
+            print(f"{kernel:8s} JAM-ENY at dt={dt:5.2f} s: {t * 1e3:8.2f} ms for {n:6d} ticks "
+                  f"({n / t:,.0f} ticks/s, {t / n * 1e6:.1f} us/tick), running time {run.t:.2f} s")
+    tps.KERNEL = "compiled"
     t, res = best_of(lambda: run_profile(tp, path, plan, DEFAULT_DT_S), 5)
     print(f"run_profile (recorded, envelope included) at {DEFAULT_DT_S} s: {t * 1e3:.2f} ms")
     # fidelity (issue #13): the peak power over any step against the rating, and the tick error
