@@ -103,9 +103,30 @@ def _residual(v, st, regen, i_cl, live, p, rate, imax, vcut, vcl, vmax, z, v0, i
 
 @njit(cache=True)
 def mesh_newton(z, v0, p, rate, imax, vcut, regen, live, icomp, ni, st, v, i_cl, vref,
-                vmax, vcl, tol_v, max_iter, diode, dg, de):
-    """Returns ``(status, V, I, V_ref, iterations, states)`` (see the module doc)."""
+                vmax, vcl, tol_v, max_iter, diode, dg, de, ntr, zloc, gorder, gstart, gphi, gnphi,
+                group, uq, yp, fptr, fidx):
+    """Returns ``(status, V, I, V_ref, iterations, states)`` (see the module doc).
+
+    ``yp`` non-empty (with ``ntr`` trains' ``zloc``, the elements' blocks of
+    ``woodbury_blocks``, the fill pattern ``fptr``/``fidx``):
+    the Newton steps of a system without islands are solved by ``_woodbury_step``; else (or
+    where that fails) by the dense LU of the active block."""
     n = v.shape[0]
+    structured = yp.shape[0] > 0 and ni == 0
+    nk = yp.shape[0]
+    kmat = np.zeros((nk, nk))
+    kb = np.empty(nk)
+    scale = np.empty(nk)
+    for r in range(nk):
+        scale[r] = abs(yp[r, r])
+    nw = n if structured else 0
+    maxphi = uq.shape[1]
+    ws_blk = np.empty((nw, nw))
+    ws_rhs = np.empty((nw, 1 + maxphi))
+    ws_q = np.empty((nw, maxphi))
+    ws_y = np.empty(nw)
+    ws_mem = np.empty(nw, dtype=np.int64)
+    isact = np.zeros(n, dtype=np.bool_)
     st = st.copy()
     v = v.copy()
     i_cl = i_cl.copy()
@@ -115,13 +136,17 @@ def mesh_newton(z, v0, p, rate, imax, vcut, regen, live, icomp, ni, st, v, i_cl,
     changes = 0
     max_changes = 4 * n + 20
     hist = np.zeros((1, n), dtype=np.int64)     # grown at the first active-set change
-    m = n + ni
+    vv, ii, di, res, kcl, rn = _residual(v, st, regen, i_cl, live, p, rate, imax, vcut, vcl,
+                                         vmax, z, v0, icomp, vref, ni, diode, dg, de)
+    have = True         # (vv, ii, di, res, kcl, rn) are those of the iterate (the line search's)
     while True:
         converged = False
         for _ in range(max_iter):
-            vv, ii, di, res, kcl, rn = _residual(v, st, regen, i_cl, live, p, rate, imax, vcut,
-                                                 vcl, vmax, z, v0, icomp, vref, ni, diode, dg,
-                                                 de)
+            if not have:
+                vv, ii, di, res, kcl, rn = _residual(v, st, regen, i_cl, live, p, rate, imax,
+                                                     vcut, vcl, vmax, z, v0, icomp, vref, ni,
+                                                     diode, dg, de)
+            have = False
             if fast < FAST_DIODE_MOVES and it > 0:
                 # the rectifiers' states follow every iterate at first (their law is
                 # piecewise linear; waiting for convergence costs a Newton run per change)
@@ -156,44 +181,50 @@ def mesh_newton(z, v0, p, rate, imax, vcut, regen, live, icomp, ni, st, v, i_cl,
             act = np.zeros(n, dtype=np.int64)
             na = 0
             for j in range(n):
+                isact[j] = False
                 if live[j]:
                     c[j] = 1.0 if (regen[j] and st[j] == 1) else di[j]
                 if c[j] != 0.0 or (regen[j] and st[j] == 1):
                     act[na] = j
+                    isact[j] = True
                     na += 1
             ma = na + ni
-            jac = np.zeros((ma, ma))
-            rhs = np.zeros(ma)
-            for a in range(na):
-                k = act[a]
-                rhs[a] = res[k]
-                for b in range(na):
-                    jac[a, b] = z[k, act[b]] * c[act[b]]
-                if not (regen[k] and st[k] == 1):
-                    jac[a, a] += 1.0
-                if icomp[k] >= 0:
-                    jac[a, na + icomp[k]] = -1.0
-                    jac[na + icomp[k], a] = c[k]
-            for cc in range(ni):
-                rhs[na + cc] = kcl[cc]
-            # a singular Jacobian: an element with no path to a source
-            for a in range(ma):
-                s = 0.0
-                for b in range(ma):
-                    s += abs(jac[a, b])
-                if s == 0.0:
+            dxa = np.empty(ma)
+            if not (structured and _woodbury_step(na, act, isact, c, res, regen, st, ntr, zloc,
+                                                  gorder, gstart, gphi, gnphi, group, uq, yp,
+                                                  fptr, fidx, kmat, kb, scale, ws_blk, ws_rhs,
+                                                  ws_q, ws_y, ws_mem, dxa)):
+                jac = np.zeros((ma, ma))
+                rhs = np.zeros(ma)
+                for a in range(na):
+                    k = act[a]
+                    rhs[a] = res[k]
+                    for b in range(na):
+                        jac[a, b] = z[k, act[b]] * c[act[b]]
+                    if not (regen[k] and st[k] == 1):
+                        jac[a, a] += 1.0
+                    if icomp[k] >= 0:
+                        jac[a, na + icomp[k]] = -1.0
+                        jac[na + icomp[k], a] = c[k]
+                for cc in range(ni):
+                    rhs[na + cc] = kcl[cc]
+                # a singular Jacobian: an element with no path to a source
+                for a in range(ma):
+                    s = 0.0
+                    for b in range(ma):
+                        s += abs(jac[a, b])
+                    if s == 0.0:
+                        return 2, v, ii, vref, it, st
+                # (the chain kernel's elimination; a non-finite pivot or step is a failed
+                # solve)
+                if not np.isfinite(jac).all():
                     return 2, v, ii, vref, it, st
-            # (the chain kernel's elimination; a non-finite pivot or step is a failed solve)
-            if not np.isfinite(jac).all():
-                return 2, v, ii, vref, it, st
-            dxa, info, _sign = _lu_solve(jac, rhs)
-            if info != 0 or not np.isfinite(dxa).all():
-                return 2, v, ii, vref, it, st
+                dxa, info, _sign = _lu_solve(jac, rhs)
+                if info != 0 or not np.isfinite(dxa).all():
+                    return 2, v, ii, vref, it, st
             dx = np.zeros(n + ni)
-            isact = np.zeros(n, dtype=np.bool_)
             for a in range(na):
                 dx[act[a]] = dxa[a]
-                isact[act[a]] = True
             for cc in range(ni):
                 dx[n + cc] = dxa[na + cc]
             for k in range(n):
@@ -220,14 +251,17 @@ def mesh_newton(z, v0, p, rate, imax, vcut, regen, live, icomp, ni, st, v, i_cl,
                         it_cl[k] = i_cl[k]
                 for c in range(ni):
                     vrt[c] = vref[c] - step * dx[n + c]
-                _, _, _, _, _, mt = _residual(vt, st, regen, it_cl, live, p, rate, imax, vcut,
-                                              vcl, vmax, z, v0, icomp, vrt, ni, diode, dg, de)
+                vvt, iit, dit, rest, kclt, mt = _residual(vt, st, regen, it_cl, live, p, rate,
+                                                          imax, vcut, vcl, vmax, z, v0, icomp,
+                                                          vrt, ni, diode, dg, de)
                 if mt < rn:
                     break
                 step *= 0.5
             v[:] = vt
             i_cl[:] = it_cl
             vref[:] = vrt
+            vv, ii, di, res, kcl, rn = vvt, iit, dit, rest, kclt, mt
+            have = True
         if not converged:
             return 1, v, ii, vref, it, st
         # the regenerating trains' active set
@@ -402,13 +436,32 @@ def static_potentials(wi, wv, i_t, dio_p, dio_r, j, zs, u0s):
 
 
 @njit(cache=True)
-def compiled_snapshot(wi, wv, zloc, p, rate, imax, vcut, live, zs, u0s, zat, zbb, v0b, dio_p,
-                      dio_r, dio_g, dio_e, vmax, vcl, tol_v, max_iter):
-    """One snapshot of the compiled path in one call: the reduced system over trains then
-    diodes, the Newton, the static potentials. Returns ``(status, V, I, states, u, its)``
-    over the trains (``u``: static potentials [V])."""
+def compiled_snapshot(section, track, off, p, rate, imax, vcut, sec_tracks, sec_len, sec_comp,
+                      fed, lane_of, lane_a, lane_b, lane_res, lane_len, zs, u0s, zat, zbb, v0b,
+                      dio, sub_p, sub_rn, sub_g, sub_e, sub_comp, dofpos, yp, fptr, fidx, maxphi,
+                      vmax, vcl, tol_v, max_iter):
+    """One snapshot of the compiled path in one call: the trains' lanes and weights, the
+    reduced system over trains then diodes, the Newton (its steps by ``_woodbury_step``), the
+    static potentials and the substations. Returns ``(status, V, I, states, u, its, vbus,
+    isub, conducting, wi, wv, zloc)`` over the trains (``u``: static potentials [V]);
+    status 0 solved, 1-3 as ``mesh_newton``, 5 a bad input (``its``: the train), 6 an island
+    left floating (the caller solves it by the outer-pass algorithm)."""
     n = p.shape[0]
-    m = dio_g.shape[0]
+    m = dio.shape[0]
+    ns_sub = sub_p.shape[0]
+    bad = first_bad_input(section, track, off, p, sec_tracks, sec_len)
+    lp = np.empty(n, dtype=np.int64)
+    lr = np.empty(n, dtype=np.int64)
+    live = np.empty(n, dtype=np.bool_)
+    for k in range(n if bad < 0 else 0):
+        lp[k] = lane_of[section[k], 0, track[k]]
+        lr[k] = lane_of[section[k], 1, track[k]]
+        live[k] = fed[sec_comp[section[k]]]
+    if bad >= 0:
+        return (5, np.zeros(n), np.zeros(n), np.zeros(n, dtype=np.int64), u0s, bad,
+                np.zeros(ns_sub), np.zeros(ns_sub), np.ones(ns_sub, dtype=np.bool_),
+                np.zeros((n, 4), dtype=np.int64), np.zeros((n, 4)), np.zeros((n, n)), live)
+    wi, wv, zloc = point_weights(lp, lr, off, lane_a, lane_b, lane_res, lane_len)
     z, v0 = reduced_system(wi, wv, zs, u0s, zat, zbb, v0b, zloc)
     pe = np.zeros(n + m)
     re = np.zeros(n + m)
@@ -419,23 +472,57 @@ def compiled_snapshot(wi, wv, zloc, p, rate, imax, vcut, live, zs, u0s, zat, zbb
     di = np.zeros(n + m, dtype=np.bool_)
     dg = np.zeros(n + m)
     de = np.zeros(n + m)
+    # Woodbury blocks: a train's key is its return lane, a diode is a block of its own
+    ekey = np.empty(n + m, dtype=np.int64)
+    ewp = np.full((n + m, 4), -1, dtype=np.int64)
+    ewv = np.zeros((n + m, 4))
     for k in range(n):
         pe[k], re[k], ie[k], ve[k] = p[k], rate[k], imax[k], vcut[k]
         rg[k] = p[k] < 0.0
         lv[k] = live[k]
+        ekey[k] = lr[k]
+        for q in range(4):
+            ewp[k, q] = dofpos[wi[k, q]]
+            ewv[k, q] = wv[k, q]
+    nl = lane_a.shape[0]
     for a in range(m):
         di[n + a] = True
-        dg[n + a] = dio_g[a]
-        de[n + a] = dio_e[a]
+        dg[n + a] = sub_g[dio[a]]
+        de[n + a] = sub_e[dio[a]]
+        ekey[n + a] = nl + a
+        ewp[n + a, 0] = dofpos[sub_p[dio[a]]]
+        ewp[n + a, 1] = dofpos[sub_rn[dio[a]]]
+        ewv[n + a, 0] = 1.0
+        ewv[n + a, 1] = -1.0
     x0 = np.empty(n + m)
     for k in range(n + m):
         x0[k] = max(v0[k], V_FLOOR)
     status, v, i, _, its, st = mesh_newton(
         z, v0, pe, re, ie, ve, rg, lv, np.full(n + m, -1, dtype=np.int64), 0,
         np.zeros(n + m, dtype=np.int64), x0, np.zeros(n + m), np.zeros(0), vmax, vcl, tol_v,
-        max_iter, di, dg, de)
-    u = static_potentials(wi, wv, i[:n], dio_p, dio_r, i[n:], zs, u0s)
-    return status, v, i, st, u, its
+        max_iter, di, dg, de, n, zloc, *woodbury_blocks(ekey, ewp, ewv, maxphi), yp, fptr, fidx)
+    it_ = i[:n].copy()
+    u = static_potentials(wi, wv, it_, sub_p[dio], sub_rn[dio], i[n:], zs, u0s)
+    vbus = np.empty(ns_sub)
+    isub = np.zeros(ns_sub)
+    conducting = np.ones(ns_sub, dtype=np.bool_)
+    for a in range(m):
+        conducting[dio[a]] = st[n + a] == 0
+    comp_on = np.zeros(fed.shape[0], dtype=np.bool_)
+    for b in range(ns_sub):
+        vbus[b] = u[sub_p[b]] - u[sub_rn[b]]
+        if conducting[b]:
+            isub[b] = sub_g[b] * (sub_e[b] - vbus[b])
+            comp_on[sub_comp[b]] = True
+    if status == 0:
+        for cc in range(fed.shape[0]):
+            if fed[cc] and not comp_on[cc]:
+                # a floating island: in this formulation its level is fixed only through the
+                # cancelled base conductances (ill-conditioned); the outer-pass algorithm
+                # solves it with its own unknown V_ref and KCL
+                status = 6
+    return (status, v[:n].copy(), it_, st[:n].copy(), u, its, vbus, isub, conducting, wi, wv,
+            zloc, live)
 
 
 @njit(cache=True)
@@ -449,3 +536,184 @@ def first_bad_input(section, track, off, p, section_tracks, section_length):
         if not (off[k] >= 0.0 and off[k] <= section_length[s]) or not np.isfinite(p[k]):
             return k
     return -1
+
+
+@njit(cache=True)
+def _lu_cols(a, b, g, ncol):
+    """Solve the leading ``g x g`` block of ``a`` for the first ``ncol`` columns of ``b`` in
+    place (partial pivoting); returns 0, or the failing column + 1 (a zero pivot)."""
+    for c in range(g):
+        piv = c
+        best = abs(a[c, c])
+        for r in range(c + 1, g):
+            if abs(a[r, c]) > best:
+                best = abs(a[r, c])
+                piv = r
+        if best == 0.0:
+            return c + 1
+        if piv != c:
+            for k in range(c, g):
+                t = a[c, k]
+                a[c, k] = a[piv, k]
+                a[piv, k] = t
+            for k in range(ncol):
+                t = b[c, k]
+                b[c, k] = b[piv, k]
+                b[piv, k] = t
+        d = 1.0 / a[c, c]
+        for r in range(c + 1, g):
+            f = a[r, c] * d
+            if f != 0.0:
+                for k in range(c + 1, g):
+                    a[r, k] -= f * a[c, k]
+                for k in range(ncol):
+                    b[r, k] -= f * b[c, k]
+    for r in range(g - 1, -1, -1):
+        d = 1.0 / a[r, r]
+        for k in range(ncol):
+            acc = b[r, k]
+            for q in range(r + 1, g):
+                acc -= a[r, q] * b[q, k]
+            b[r, k] = acc * d
+    return 0
+
+
+@njit(cache=True)
+def sparse_lu_solve(k, b, fptr, fidx, scale):
+    """Solve ``k x = b`` in place by LU without pivoting over a fixed fill pattern (column
+    ``c``'s later rows/columns ``fidx[fptr[c]:fptr[c + 1]]``, a symmetric pattern in
+    elimination order, see ``power.mesh.elimination_plan``). False where a pivot falls below
+    ``1e-10 scale[c]`` (the caller then solves densely with pivoting)."""
+    nk = b.shape[0]
+    for c in range(nk):
+        piv = k[c, c]
+        if not abs(piv) > 1e-10 * scale[c]:
+            return False
+        inv = 1.0 / piv
+        for t in range(fptr[c], fptr[c + 1]):
+            r = fidx[t]
+            f = k[r, c] * inv
+            if f != 0.0:
+                k[r, c] = f
+                for t2 in range(fptr[c], fptr[c + 1]):
+                    q = fidx[t2]
+                    k[r, q] -= f * k[c, q]
+                b[r] -= f * b[c]
+    for c in range(nk - 1, -1, -1):
+        acc = b[c]
+        for t in range(fptr[c], fptr[c + 1]):
+            acc -= k[c, fidx[t]] * b[fidx[t]]
+        b[c] = acc / k[c, c]
+        if not np.isfinite(b[c]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def woodbury_blocks(ekey, ewp, ewv, maxphi):
+    """The blocks of ``_woodbury_step`` for one snapshot's elements (fixed while the active
+    set changes): ``(gorder, gstart, gphi, gnphi, group, uq)``, elements in block order,
+    block starts, each block's static nodes (positions in elimination order) and their
+    count, every element's block and its ``W`` row on its block's nodes."""
+    ne = ekey.shape[0]
+    gorder = np.argsort(ekey, kind="mergesort")
+    gstart = np.empty(ne + 1, dtype=np.int64)
+    gphi = np.full((ne, maxphi), -1, dtype=np.int64)
+    gnphi = np.zeros(ne, dtype=np.int64)
+    group = np.empty(ne, dtype=np.int64)
+    uq = np.zeros((ne, maxphi))
+    ng = 0
+    for t in range(ne):
+        k = gorder[t]
+        if t == 0 or ekey[k] != ekey[gorder[t - 1]]:
+            gstart[ng] = t
+            ng += 1
+        g = ng - 1
+        group[k] = g
+        for q in range(4):
+            d = ewp[k, q]
+            if d < 0 or ewv[k, q] == 0.0:
+                continue
+            f = 0
+            while f < gnphi[g] and gphi[g, f] != d:
+                f += 1
+            if f == gnphi[g]:
+                gphi[g, f] = d
+                gnphi[g] += 1
+            uq[k, f] += ewv[k, q]
+    gstart[ng] = ne
+    return gorder, gstart[:ng + 1], gphi[:ng], gnphi[:ng], group, uq
+
+
+@njit(cache=True)
+def _woodbury_step(na, act, isact, c, res, regen, st, ntr, zloc, gorder, gstart, gphi, gnphi,
+                   group, uq, yp, fptr, fidx, kmat, kb, scale, ws_blk, ws_rhs, ws_q, ws_y,
+                   ws_mem, dxa):
+    """The Newton step over the active elements ``J_aa dx = res_a`` without forming J.
+
+    ``J = D + Z C`` with ``Z = W Z_S W^T + Z_loc`` (trains then diodes, ``W`` their rows of
+    the static potentials) is ``A + W Z_S W^T C`` with ``A = D + Z_loc C`` block diagonal:
+    elements that share a return lane (and so their conductor lanes too) form a block
+    (``woodbury_blocks``). Woodbury (as ``power._kernel._structured_solve`` over the chain's
+    busbars): ``dx = y - Q K^-1 W^T C y`` with ``y = A^-1 res``, ``Q = A^-1 W`` and
+    ``K = Y_S + W^T C Q``, the static network's admittance matrix (sparse, ``yp`` in
+    elimination order) plus every block's coupling of the few static nodes it touches; ``K``
+    keeps the fill pattern precomputed for the network, so the step costs the blocks plus
+    a sparse LU instead of a dense ``na x na`` one. ``ws_*``: work arrays. Fills
+    ``dxa[:na]``; False where a block or a pivot of ``K`` is singular (the caller then
+    solves the dense system)."""
+    nk = yp.shape[0]
+    # K = Y_S on its fill pattern (the LU never touches entries outside it)
+    for r in range(nk):
+        kb[r] = 0.0
+        kmat[r, r] = yp[r, r]
+        for t in range(fptr[r], fptr[r + 1]):
+            q = fidx[t]
+            kmat[r, q] = yp[r, q]
+            kmat[q, r] = yp[q, r]
+    for g in range(gstart.shape[0] - 1):
+        gg = 0
+        for t in range(gstart[g], gstart[g + 1]):
+            k = gorder[t]
+            if isact[k]:
+                ws_mem[gg] = k
+                gg += 1
+        if gg == 0:
+            continue
+        nphi = gnphi[g]
+        for a in range(gg):
+            k = ws_mem[a]
+            for b in range(gg):
+                j = ws_mem[b]
+                ws_blk[a, b] = zloc[k, j] * c[j] if (k < ntr and j < ntr) else 0.0
+            if not (regen[k] and st[k] == 1):
+                ws_blk[a, a] += 1.0
+            ws_rhs[a, 0] = res[k]
+            for f in range(nphi):
+                ws_rhs[a, 1 + f] = uq[k, f]
+        if _lu_cols(ws_blk, ws_rhs, gg, 1 + nphi) != 0:
+            return False
+        for f in range(nphi):
+            kf = gphi[g, f]
+            for a in range(gg):
+                k = ws_mem[a]
+                ck = c[k] * uq[k, f]
+                if ck != 0.0:
+                    kb[kf] += ck * ws_rhs[a, 0]
+                    for h in range(nphi):
+                        kmat[kf, gphi[g, h]] += ck * ws_rhs[a, 1 + h]
+        for a in range(gg):
+            k = ws_mem[a]
+            ws_y[k] = ws_rhs[a, 0]
+            for f in range(nphi):
+                ws_q[k, f] = ws_rhs[a, 1 + f]
+    if not sparse_lu_solve(kmat, kb, fptr, fidx, scale):
+        return False
+    for a in range(na):
+        k = act[a]
+        g = group[k]
+        acc = ws_y[k]
+        for f in range(gnphi[g]):
+            acc -= ws_q[k, f] * kb[gphi[g, f]]
+        dxa[a] = acc
+    return True

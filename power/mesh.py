@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from functools import cached_property
 
 import networkx as nx
 import numpy as np
@@ -69,6 +70,10 @@ try:  # the compiled Newton (same algorithm); numpy is the fallback and the refe
 except ImportError:  # pragma: no cover - depends on the environment
     compiled_snapshot = first_bad_input = mesh_newton = point_weights = None
 
+# mesh_newton's Woodbury arguments when its steps are dense (the outer-pass algorithm)
+_NO_BLOCKS = (np.zeros(0, np.int64), np.zeros(1, np.int64), np.zeros((0, 1), np.int64),
+              np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 1)), np.zeros((0, 0)),
+              np.zeros(1, np.int64), np.zeros(0, np.int64))
 V_FLOOR = 1.0          # [V] voltages kept above this inside the iteration (p/V)
 MERGE_M = 1e-3         # [m] points closer than this on one chain are one electrical node
 
@@ -118,6 +123,36 @@ class _Pattern:
     v0: np.ndarray          # (n,) no-load terminal voltages [V]
     z: np.ndarray           # (n, n) transfer resistances [Ohm]
     island_comp: np.ndarray  # component ids that float
+
+
+def elimination_plan(pattern: np.ndarray):
+    """A greedy minimum-degree elimination order of a symmetric sparsity pattern (bool,
+    ``k x k``) and the fill pattern of its LU in that order: ``(order, fptr, fidx)``, column
+    ``c``'s later rows (= row ``c``'s later columns) ``fidx[fptr[c]:fptr[c + 1]]``, positions
+    in elimination order. Built once per network (the static network's nodes and every
+    block's nodes, see ``power._mesh_kernel._woodbury_step``)."""
+    k = pattern.shape[0]
+    adj = [set(np.flatnonzero(pattern[r]).tolist()) - {r} for r in range(k)]
+    alive = set(range(k))
+    order, later = [], []
+    while alive:
+        v = min(alive, key=lambda r: (len(adj[r]), r))
+        nb = adj[v]
+        for a in nb:
+            adj[a] |= nb
+            adj[a].discard(a)
+            adj[a].discard(v)
+        order.append(v)
+        later.append(nb)
+        alive.remove(v)
+    pos = np.empty(k, dtype=np.int64)
+    pos[order] = np.arange(k)
+    fptr, fidx = [0], []
+    for nb in later:
+        fidx += sorted(int(pos[a]) for a in nb)
+        fptr.append(len(fidx))
+    return (np.array(order, dtype=np.int64), np.array(fptr, dtype=np.int64),
+            np.array(fidx, dtype=np.int64))
 
 
 class MeshNetwork:
@@ -283,17 +318,43 @@ class MeshNetwork:
         self._static_cache: dict[bytes, tuple] = {}
         self._fills: dict = {}
         # the compiled path's base: every rectifier conducting, the diodes as elements at their
-        # busbars (A: their busbars' conductor-minus-return rows)
+        # busbars (A: their busbars' conductor-minus-return rows); the Newton steps by
+        # Woodbury over the static network's admittance matrix, in a fill-reducing order
         self._fast = None
         if self.backend == "numba" and rectifiers:
-            zs, u0s, _, _ = self.static_pattern(np.ones(len(rectifiers), bool))
+            zs, u0s, _, grounded = self.static_pattern(np.ones(len(rectifiers), bool))
             dio = np.flatnonzero(~self.sub_reversible)
             a = np.zeros((dio.size, ns))
             a[np.arange(dio.size), self.sub_p[dio]] += 1.0
             a[np.arange(dio.size), self.sub_rn[dio]] -= 1.0
             zat = np.ascontiguousarray(zs @ a.T)
-            self._fast = (dio, self.sub_p[dio], self.sub_rn[dio], self.sub_g[dio],
-                          self.sub_e[dio], zat, a @ zat, a @ u0s, zs, u0s)
+            yb = self._y_static.copy()
+            np.add.at(yb, (self.sub_p, self.sub_p), self.sub_g)
+            np.add.at(yb, (self.sub_rn, self.sub_rn), self.sub_g)
+            np.add.at(yb, (self.sub_p, self.sub_rn), -self.sub_g)
+            np.add.at(yb, (self.sub_rn, self.sub_p), -self.sub_g)
+            pattern = yb != 0.0
+            for li, ln in enumerate(self.lanes):     # a block's coupling of its static nodes
+                if ln.layer != 1:
+                    continue
+                ds = [ln.dof_a, ln.dof_b]
+                for t in ln.tracks:
+                    lp = self._lane_of[ln.section, 0, t]
+                    ds += [self.lane_a[lp], self.lane_b[lp]]
+                pattern[np.ix_(ds, ds)] = True
+            keep = np.ones(ns, bool)
+            keep[grounded] = False
+            kk = np.flatnonzero(keep)
+            order, fptr, fidx = elimination_plan(pattern[np.ix_(kk, kk)])
+            dofpos = np.full(ns, -1, dtype=np.int64)
+            dofpos[kk[order]] = np.arange(kk.size)
+            yp = np.ascontiguousarray(yb[np.ix_(kk[order], kk[order])])
+            self._fast = (self.section_tracks, self.section_length_m, self.section_component,
+                          self.fed_component, self._lane_of, self.lane_a, self.lane_b,
+                          self.lane_r, self.lane_len, zs, u0s, zat, a @ zat, a @ u0s, dio,
+                          self.sub_p, self.sub_rn, self.sub_g, self.sub_e, self.sub_comp,
+                          dofpos, yp, fptr, fidx, 2 + 2 * mt, self.v_max, self.v_cl,
+                          self.tol_v, self.max_iter)
 
     def static_pattern(self, conducting: np.ndarray):
         """``(Z_S [Ohm], u0_S [V], floating components, grounded DOFs)`` of the static
@@ -409,27 +470,6 @@ class MeshNetwork:
         n = p.shape[0]
         if not (section.shape == track.shape == off.shape == p.shape and p.ndim == 1):
             raise ValueError("section, track, offset_m and power_w must be 1-D of one length")
-        ns = len(self.section_names)
-        if first_bad_input is not None:
-            kb = first_bad_input(section, track, off, p, self.section_tracks, self.section_length_m)
-            bad_k = [] if kb < 0 else [kb]
-        else:
-            sc = np.clip(section, 0, max(ns - 1, 0))
-            bad = ((section < 0) | (section >= ns) | (track < 0)
-                   | (track >= self.section_tracks[sc]) | ~(off >= 0.0)
-                   | ~(off <= self.section_length_m[sc]) | ~np.isfinite(p))
-            bad_k = np.flatnonzero(bad)[:1]
-        for k in bad_k:
-            s = int(section[k])
-            if not 0 <= s < ns:
-                raise ValueError(f"train {k}: section {s} is not in 0..{ns - 1}")
-            if not 0 <= track[k] < self.section_tracks[s]:
-                raise ValueError(f"train {k}: track {track[k]} is not on section "
-                                 f"{self.section_names[s]!r} ({self.section_tracks[s]} tracks)")
-            if not 0.0 <= off[k] <= self.section_length_m[s]:
-                raise ValueError(f"train {k}: offset_m {off[k]} is outside section "
-                                 f"{self.section_names[s]!r} [0, {self.section_length_m[s]}]")
-            raise ValueError(f"train {k}: power_w {p[k]} is not finite")
         rate = p if rating_w is None else np.maximum(np.asarray(rating_w, float), p)
         if max_current_a is None:
             imax = self._fill(n, np.inf)
@@ -444,25 +484,65 @@ class MeshNetwork:
             vcut = np.where(np.isnan(vcut), self.v_min, vcut)
             if n and not ((vcut >= 0).all() and (vcut < self.v_cl).all()):
                 raise ValueError("cutout_v must be in [0, current_limit_start_v)")
+        if self._fast is not None:
+            # the compiled path: one kernel call (positions checked there)
+            (status, v, i, st, u, its, vbus, isub, conducting, wi, wv, zloc,
+             live) = compiled_snapshot(section, track, off, p, rate, imax, vcut, *self._fast)
+            if status == 5:
+                self._bad_input(its, section, track, off, p)
+            sol = _Solve(self, section, track, off, p, rate, imax, vcut,
+                         kernel=(wi, wv, zloc, live))
+            if status == 0:
+                return MeshSnapshot(sol, v, i, st, u, vbus, isub, conducting, its, {}, None)
+            # it did not settle, or left an island floating: the outer-pass algorithm (the
+            # numpy reference's, with its island unknown and start)
+            return sol._run_outer()
+        ns = len(self.section_names)
+        if first_bad_input is not None:
+            kb = first_bad_input(section, track, off, p, self.section_tracks, self.section_length_m)
+            bad_k = [] if kb < 0 else [kb]
+        else:
+            sc = np.clip(section, 0, max(ns - 1, 0))
+            bad = ((section < 0) | (section >= ns) | (track < 0)
+                   | (track >= self.section_tracks[sc]) | ~(off >= 0.0)
+                   | ~(off <= self.section_length_m[sc]) | ~np.isfinite(p))
+            bad_k = np.flatnonzero(bad)[:1]
+        for k in bad_k:
+            self._bad_input(int(k), section, track, off, p)
         return _Solve(self, section, track, off, p, rate, imax, vcut).run()
+
+    def _bad_input(self, k: int, section, track, off, p):
+        """Raise the ValueError naming train ``k``'s impossible position or power."""
+        ns = len(self.section_names)
+        s = int(section[k])
+        if not 0 <= s < ns:
+            raise ValueError(f"train {k}: section {s} is not in 0..{ns - 1}")
+        if not 0 <= track[k] < self.section_tracks[s]:
+            raise ValueError(f"train {k}: track {track[k]} is not on section "
+                             f"{self.section_names[s]!r} ({self.section_tracks[s]} tracks)")
+        if not 0.0 <= off[k] <= self.section_length_m[s]:
+            raise ValueError(f"train {k}: offset_m {off[k]} is outside section "
+                             f"{self.section_names[s]!r} [0, {self.section_length_m[s]}]")
+        raise ValueError(f"train {k}: power_w {p[k]} is not finite")
 
 
 class _Solve:
     """One snapshot's solve (the assembled network, the active sets, the Newton iteration)."""
 
-    def __init__(self, net: MeshNetwork, section, track, off, p, rate, imax, vcut):
+    def __init__(self, net: MeshNetwork, section, track, off, p, rate, imax, vcut, kernel=None):
         self.net = net
         self.section, self.track, self.off, self.p = section, track, off, p
         self.rate, self.imax, self.vcut = rate, imax, vcut
         n = p.shape[0]
         self.n = n
         ns = net.n_static
-        self.comp_train = net.section_component[section] if n else np.zeros(0, np.int64)
-        self.live = net.fed_component[self.comp_train] if n else np.zeros(0, bool)
         # W: a train's terminal voltage from the static potentials (linear interpolation along
         # its conductor lane, minus along its return lane); Z_loc: the lanes' own Green's
         # function r u_min (L - u_max) / L between trains on one lane (both lanes add)
         self._patterns: dict[bytes, _Pattern] = {}
+        if kernel is not None:           # (wi, wv, zloc, live) from compiled_snapshot
+            self.wi, self.wv, self.zloc, self.live = kernel
+            return
         if net.backend == "numba":
             # sparse W (four static DOFs per train); the dense one only if the outer-pass
             # algorithm runs (see the w property)
@@ -487,6 +567,16 @@ class _Solve:
         self._w = w
         self.zloc = zloc
         self._patterns: dict[bytes, _Pattern] = {}
+
+    @cached_property
+    def comp_train(self) -> np.ndarray:
+        """The component (island) of every train."""
+        return self.net.section_component[self.section] if self.n else np.zeros(0, np.int64)
+
+    @cached_property
+    def live(self) -> np.ndarray:
+        """Trains in a component with a substation."""
+        return self.net.fed_component[self.comp_train] if self.n else np.zeros(0, bool)
 
     @property
     def w(self) -> np.ndarray:
@@ -528,48 +618,8 @@ class _Solve:
         return pw / vs, (dp - pw / vs) / vs
 
     def run(self) -> "MeshSnapshot":
-        if self.net._fast is not None:
-            snap = self._run_compiled()
-            if snap is not None:
-                return snap
+        """The outer-pass algorithm (the compiled path is ``MeshNetwork.solve``'s one call)."""
         return self._run_outer()
-
-    def _run_compiled(self) -> "MeshSnapshot | None":
-        """One compiled Newton over trains and diodes together (the numba backend).
-
-        Base: every rectifier conducting. A diode rectifier is an element at its busbar: blocked,
-        it draws ``g (E - V)`` (cancelling the base's Norton current, so the substation's is
-        0); conducting, nothing. Its state is one more entry of the kernel's active set
-        (block where V > E, conduct again where V < E), so there are no outer passes and no
-        reduced system per conduction pattern; a component whose diodes all block is the
-        state where all its elements are active, but ill-conditioned there. None if it does not
-        settle or leaves an island floating (the caller then runs the outer-pass algorithm, the
-        numpy reference's, with its island unknown and start)."""
-        net, n = self.net, self.n
-        dio, dio_p, dio_r, dio_g, dio_e, zat, zbb, v0b, zs, u0s = net._fast
-        try:
-            status, v, i, st, u, its = compiled_snapshot(
-                self.wi, self.wv, self.zloc, self.p, self.rate, self.imax, self.vcut, self.live,
-                zs, u0s, zat, zbb, v0b, dio_p, dio_r, dio_g, dio_e, net.v_max, net.v_cl,
-                net.tol_v, net.max_iter)
-        except np.linalg.LinAlgError:     # a singular step (a floating island's first guess)
-            return None
-        if status:
-            return None
-        it_ = i[:n]
-        vbus = u[net.sub_p] - u[net.sub_rn]
-        conducting = np.ones(len(net.rectifiers), bool)
-        conducting[dio] = st[n:] == 0
-        isub = np.where(conducting, net.sub_g * (net.sub_e - vbus), 0.0)
-        if not conducting.all():
-            comp_on = np.zeros(net.n_components, bool)
-            comp_on[net.sub_comp[conducting]] = True
-            if (net.fed_component & ~comp_on).any():
-                # a floating island: in this formulation its level is fixed only through the
-                # cancelled base conductances (ill-conditioned); the outer-pass algorithm
-                # solves it with its own unknown V_ref and KCL
-                return None
-        return MeshSnapshot(self, v[:n], it_, st[:n], u, vbus, isub, conducting, its, {}, None)
 
     def _run_outer(self) -> "MeshSnapshot":
         net, n = self.net, self.n
@@ -649,7 +699,8 @@ class _Solve:
             status, vlin, ii, vref, it, st = mesh_newton(
                 z, v0, self.p, self.rate, self.imax, self.vcut, regen, live, icomp, ni,
                 st.astype(np.int64), v.astype(float), i_cl, vref, vmax, net.v_cl, net.tol_v,
-                net.max_iter, np.zeros(n, np.bool_), np.zeros(n), np.zeros(n))
+                net.max_iter, np.zeros(n, np.bool_), np.zeros(n), np.zeros(n), n, self.zloc,
+                *_NO_BLOCKS)
             if status:
                 raise ConvergenceError({
                     1: f"mesh power flow did not converge in {it} iterations",
