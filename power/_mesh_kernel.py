@@ -22,15 +22,16 @@ FAST_DIODE_MOVES = 8    # rectifier state moves at unconverged iterates, before 
 
 @njit(cache=True)
 def _matvec(a, x):
-    """``a @ x`` without BLAS (small systems: a threaded BLAS call costs more than it saves
-    on a loaded machine)."""
-    n, m = a.shape
+    """``a @ x`` for a symmetric ``a``, without BLAS (small systems: a threaded BLAS call
+    costs more than it saves on a loaded machine): the rows of the nonzero entries of ``x``
+    summed (a conducting rectifier's, an idle or dead train's current is 0)."""
+    n = a.shape[0]
     out = np.zeros(n)
-    for r in range(n):
-        s = 0.0
-        for c in range(m):
-            s += a[r, c] * x[c]
-        out[r] = s
+    for c in range(n):
+        xc = x[c]
+        if xc != 0.0:
+            for r in range(n):
+                out[r] += a[c, r] * xc
     return out
 
 
@@ -435,32 +436,67 @@ def static_potentials(wi, wv, i_t, dio_p, dio_r, j, zs, u0s):
     return u
 
 
+def pack(arrays, dtype):
+    """1-D arrays (or scalars) as one array of ``dtype`` behind a header of offsets (see
+    ``_part``): one kernel argument instead of many (each costs its unboxing per call)."""
+    parts = [np.atleast_1d(np.asarray(a, dtype=dtype)) for a in arrays]
+    head = len(parts) + 1
+    off = np.cumsum([head] + [a.size for a in parts])
+    return np.concatenate([off.astype(dtype)] + parts)
+
+
 @njit(cache=True)
-def compiled_snapshot(section, track, off, p, rate, imax, vcut, sec_tracks, sec_len, sec_comp,
-                      fed, lane_of, lane_a, lane_b, lane_res, lane_len, zs, u0s, zat, zbb, v0b,
-                      dio, sub_p, sub_rn, sub_g, sub_e, sub_comp, dofpos, yp, fptr, fidx, maxphi,
-                      vmax, vcl, tol_v, max_iter):
+def _part(packed, j):
+    """The ``j``-th array of ``pack``."""
+    return packed[int(packed[j]):int(packed[j + 1])]
+
+
+@njit(cache=True)
+def compiled_snapshot(section, track, off, p, rate, imax, vcut, out_f, out_i, out_b, ipk, fpk,
+                      lane_of, zs, zat, zbb, yp):
+    """``_snapshot`` with the network's 1-D arrays packed: ``ipk`` (int64: the sections'
+    tracks and components, fed components, lane ends, diodes, substation nodes and
+    components, static-node positions, fill pattern, ``maxphi``, ``max_iter``) and ``fpk``
+    (float: section and lane lengths, lane resistances, ``u0_S``, ``v0_B``, substation
+    conductances and no-load voltages, ``V_max``, ``V_cl``, ``tol_v``), see
+    ``power.mesh.MeshNetwork``."""
+    return _snapshot(section, track, off, p, rate, imax, vcut, out_f, out_i, out_b,
+                     _part(ipk, 0), _part(fpk, 0), _part(ipk, 1), _part(ipk, 2), lane_of,
+                     _part(ipk, 3), _part(ipk, 4), _part(fpk, 1), _part(fpk, 2), zs,
+                     _part(fpk, 3), zat, zbb, _part(fpk, 4), _part(ipk, 5), _part(ipk, 6),
+                     _part(ipk, 7), _part(fpk, 5), _part(fpk, 6), _part(ipk, 8), _part(ipk, 9),
+                     yp, _part(ipk, 10), _part(ipk, 11), ipk[int(ipk[12])],
+                     fpk[int(fpk[7])], fpk[int(fpk[8])], fpk[int(fpk[9])],
+                     ipk[int(ipk[13])])
+
+
+@njit(cache=True)
+def _snapshot(section, track, off, p, rate, imax, vcut, out_f, out_i, out_b, sec_tracks,
+              sec_len, sec_comp, fed, lane_of, lane_a, lane_b, lane_res, lane_len, zs, u0s, zat,
+              zbb, v0b, dio, sub_p, sub_rn, sub_g, sub_e, sub_comp, dofpos, yp, fptr, fidx,
+              maxphi, vmax, vcl, tol_v, max_iter):
     """One snapshot of the compiled path in one call: the trains' lanes and weights, the
     reduced system over trains then diodes, the Newton (its steps by ``_woodbury_step``), the
-    static potentials and the substations. Returns ``(status, V, I, states, u, its, vbus,
-    isub, conducting, wi, wv, zloc)`` over the trains (``u``: static potentials [V]);
-    status 0 solved, 1-3 as ``mesh_newton``, 5 a bad input (``its``: the train), 6 an island
-    left floating (the caller solves it by the outer-pass algorithm)."""
+    static potentials and the substations. Returns ``(status, its)``; status 0 solved, 1-3 as
+    ``mesh_newton``, 5 a bad input (``its``: the train), 6 an island left floating (the
+    caller solves it by the outer-pass algorithm). Fills ``out_f`` with the trains' ``V``
+    [V] and ``I`` [A], the static potentials ``u`` [V], the substations' busbar voltages [V]
+    and currents [A]; ``out_i`` with the trains' states; ``out_b`` with the substations'
+    conduction and the trains' ``live`` (the output arrays cost no boxing on return)."""
     n = p.shape[0]
     m = dio.shape[0]
     ns_sub = sub_p.shape[0]
+    nst = u0s.shape[0]
     bad = first_bad_input(section, track, off, p, sec_tracks, sec_len)
+    if bad >= 0:
+        return 5, bad
     lp = np.empty(n, dtype=np.int64)
     lr = np.empty(n, dtype=np.int64)
-    live = np.empty(n, dtype=np.bool_)
-    for k in range(n if bad < 0 else 0):
+    live = out_b[ns_sub:]
+    for k in range(n):
         lp[k] = lane_of[section[k], 0, track[k]]
         lr[k] = lane_of[section[k], 1, track[k]]
-        live[k] = fed[sec_comp[section[k]]]
-    if bad >= 0:
-        return (5, np.zeros(n), np.zeros(n), np.zeros(n, dtype=np.int64), u0s, bad,
-                np.zeros(ns_sub), np.zeros(ns_sub), np.ones(ns_sub, dtype=np.bool_),
-                np.zeros((n, 4), dtype=np.int64), np.zeros((n, 4)), np.zeros((n, n)), live)
+        live[k] = fed[sec_comp[section[k]]] != 0
     wi, wv, zloc = point_weights(lp, lr, off, lane_a, lane_b, lane_res, lane_len)
     z, v0 = reduced_system(wi, wv, zs, u0s, zat, zbb, v0b, zloc)
     pe = np.zeros(n + m)
@@ -501,28 +537,35 @@ def compiled_snapshot(section, track, off, p, rate, imax, vcut, sec_tracks, sec_
         z, v0, pe, re, ie, ve, rg, lv, np.full(n + m, -1, dtype=np.int64), 0,
         np.zeros(n + m, dtype=np.int64), x0, np.zeros(n + m), np.zeros(0), vmax, vcl, tol_v,
         max_iter, di, dg, de, n, zloc, *woodbury_blocks(ekey, ewp, ewv, maxphi), yp, fptr, fidx)
-    it_ = i[:n].copy()
-    u = static_potentials(wi, wv, it_, sub_p[dio], sub_rn[dio], i[n:], zs, u0s)
-    vbus = np.empty(ns_sub)
-    isub = np.zeros(ns_sub)
-    conducting = np.ones(ns_sub, dtype=np.bool_)
+    u = static_potentials(wi, wv, i[:n], sub_p[dio], sub_rn[dio], i[n:], zs, u0s)
+    for k in range(n):
+        out_f[k] = v[k]
+        out_f[n + k] = i[k]
+        out_i[k] = st[k]
+    for d in range(nst):
+        out_f[2 * n + d] = u[d]
+    o = 2 * n + nst
+    conducting = out_b[:ns_sub]
+    for b in range(ns_sub):
+        conducting[b] = True
     for a in range(m):
         conducting[dio[a]] = st[n + a] == 0
     comp_on = np.zeros(fed.shape[0], dtype=np.bool_)
     for b in range(ns_sub):
-        vbus[b] = u[sub_p[b]] - u[sub_rn[b]]
+        vb = u[sub_p[b]] - u[sub_rn[b]]
+        out_f[o + b] = vb
+        out_f[o + ns_sub + b] = 0.0
         if conducting[b]:
-            isub[b] = sub_g[b] * (sub_e[b] - vbus[b])
+            out_f[o + ns_sub + b] = sub_g[b] * (sub_e[b] - vb)
             comp_on[sub_comp[b]] = True
     if status == 0:
         for cc in range(fed.shape[0]):
-            if fed[cc] and not comp_on[cc]:
+            if fed[cc] != 0 and not comp_on[cc]:
                 # a floating island: in this formulation its level is fixed only through the
                 # cancelled base conductances (ill-conditioned); the outer-pass algorithm
                 # solves it with its own unknown V_ref and KCL
                 status = 6
-    return (status, v[:n].copy(), it_, st[:n].copy(), u, its, vbus, isub, conducting, wi, wv,
-            zloc, live)
+    return status, its
 
 
 @njit(cache=True)

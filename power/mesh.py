@@ -65,10 +65,10 @@ from power.network import _next_conducting
 try:  # the compiled Newton (same algorithm); numpy is the fallback and the reference
     if os.environ.get("NETSIM_NO_NUMBA"):
         raise ImportError("disabled by NETSIM_NO_NUMBA")
-    from power._mesh_kernel import (compiled_snapshot, first_bad_input, mesh_newton,
+    from power._mesh_kernel import (compiled_snapshot, first_bad_input, mesh_newton, pack,
                                     point_weights)
 except ImportError:  # pragma: no cover - depends on the environment
-    compiled_snapshot = first_bad_input = mesh_newton = point_weights = None
+    compiled_snapshot = first_bad_input = mesh_newton = pack = point_weights = None
 
 # mesh_newton's Woodbury arguments when its steps are dense (the outer-pass algorithm)
 _NO_BLOCKS = (np.zeros(0, np.int64), np.zeros(1, np.int64), np.zeros((0, 1), np.int64),
@@ -349,12 +349,12 @@ class MeshNetwork:
             dofpos = np.full(ns, -1, dtype=np.int64)
             dofpos[kk[order]] = np.arange(kk.size)
             yp = np.ascontiguousarray(yb[np.ix_(kk[order], kk[order])])
-            self._fast = (self.section_tracks, self.section_length_m, self.section_component,
-                          self.fed_component, self._lane_of, self.lane_a, self.lane_b,
-                          self.lane_r, self.lane_len, zs, u0s, zat, a @ zat, a @ u0s, dio,
-                          self.sub_p, self.sub_rn, self.sub_g, self.sub_e, self.sub_comp,
-                          dofpos, yp, fptr, fidx, 2 + 2 * mt, self.v_max, self.v_cl,
-                          self.tol_v, self.max_iter)
+            ipk = pack([self.section_tracks, self.section_component, self.fed_component,
+                        self.lane_a, self.lane_b, dio, self.sub_p, self.sub_rn, self.sub_comp,
+                        dofpos, fptr, fidx, 2 + 2 * mt, self.max_iter], np.int64)
+            fpk = pack([self.section_length_m, self.lane_r, self.lane_len, u0s, a @ u0s,
+                        self.sub_g, self.sub_e, self.v_max, self.v_cl, self.tol_v], float)
+            self._fast = (ipk, fpk, self._lane_of, zs, zat, np.ascontiguousarray(a @ zat), yp)
 
     def static_pattern(self, conducting: np.ndarray):
         """``(Z_S [Ohm], u0_S [V], floating components, grounded DOFs)`` of the static
@@ -485,18 +485,26 @@ class MeshNetwork:
             if n and not ((vcut >= 0).all() and (vcut < self.v_cl).all()):
                 raise ValueError("cutout_v must be in [0, current_limit_start_v)")
         if self._fast is not None:
-            # the compiled path: one kernel call (positions checked there)
-            (status, v, i, st, u, its, vbus, isub, conducting, wi, wv, zloc,
-             live) = compiled_snapshot(section, track, off, p, rate, imax, vcut, *self._fast)
+            # the compiled path: one kernel call (positions checked there) filling views of
+            # three buffers
+            nst, nsub = self.n_static, len(self.rectifiers)
+            out_f = np.empty(2 * n + nst + 2 * nsub)
+            out_i = np.empty(n, np.int64)
+            out_b = np.empty(nsub + n, np.bool_)
+            status, its = compiled_snapshot(section, track, off, p, rate, imax, vcut, out_f,
+                                            out_i, out_b, *self._fast)
             if status == 5:
                 self._bad_input(its, section, track, off, p)
-            sol = _Solve(self, section, track, off, p, rate, imax, vcut,
-                         kernel=(wi, wv, zloc, live))
+            o = 2 * n + nst
             if status == 0:
-                return MeshSnapshot(sol, v, i, st, u, vbus, isub, conducting, its, {}, None)
+                sol = _Solve(self, section, track, off, p, rate, imax, vcut,
+                             live=out_b[nsub:])
+                return MeshSnapshot(sol, out_f[:n], out_f[n:2 * n], out_i, out_f[2 * n:o],
+                                    out_f[o:o + nsub], out_f[o + nsub:], out_b[:nsub], its, {},
+                                    None)
             # it did not settle, or left an island floating: the outer-pass algorithm (the
             # numpy reference's, with its island unknown and start)
-            return sol._run_outer()
+            return _Solve(self, section, track, off, p, rate, imax, vcut)._run_outer()
         ns = len(self.section_names)
         if first_bad_input is not None:
             kb = first_bad_input(section, track, off, p, self.section_tracks, self.section_length_m)
@@ -529,7 +537,7 @@ class MeshNetwork:
 class _Solve:
     """One snapshot's solve (the assembled network, the active sets, the Newton iteration)."""
 
-    def __init__(self, net: MeshNetwork, section, track, off, p, rate, imax, vcut, kernel=None):
+    def __init__(self, net: MeshNetwork, section, track, off, p, rate, imax, vcut, live=None):
         self.net = net
         self.section, self.track, self.off, self.p = section, track, off, p
         self.rate, self.imax, self.vcut = rate, imax, vcut
@@ -540,8 +548,8 @@ class _Solve:
         # its conductor lane, minus along its return lane); Z_loc: the lanes' own Green's
         # function r u_min (L - u_max) / L between trains on one lane (both lanes add)
         self._patterns: dict[bytes, _Pattern] = {}
-        if kernel is not None:           # (wi, wv, zloc, live) from compiled_snapshot
-            self.wi, self.wv, self.zloc, self.live = kernel
+        if live is not None:             # solved by compiled_snapshot
+            self.live = live
             return
         if net.backend == "numba":
             # sparse W (four static DOFs per train); the dense one only if the outer-pass
