@@ -3,7 +3,7 @@ Jamaica - East New York, data/railways) by the general nodal solve (power.mesh),
 today's chain solver (power.network, Babylon) with the same trains (issue 16 target: within
 2x).
 
-    python bench/bench_networks.py [--trains 30] [--snapshots 100] [--repeat 20]
+    python bench/bench_networks.py [--trains 30] [--snapshots 100] [--repeat 20] [--ticks 200]
 
 The same trains: each snapshot draws trains on the network's routes (60 % Babylon, 25 % Long
 Beach, 15 % Atlantic; 2/3 motoring 0.3-6 MW, 1/3 braking 0.3-4 MW); the chain solver gets the
@@ -11,6 +11,11 @@ same powers and tracks at the same distances from Jamaica along the Babylon line
 the mesh solve of the Babylon chain itself (same topology as the chain solver: the cost of the
 general method alone), and the numpy reference backend. Each time is the best of three runs;
 prints the machine load (uptime).
+
+A day solves a sequence: ``--ticks`` one-second ticks of the same trains moving (5-30 m/s)
+with drifting powers, each tick solved cold and warm-started from the last tick's snapshot,
+by the mesh solve on the branched network and by the chain solver on Babylon (median per
+tick, and the Newton iterations).
 """
 
 from __future__ import annotations
@@ -62,6 +67,7 @@ def main() -> None:
     ap.add_argument("--trains", type=int, default=30)
     ap.add_argument("--snapshots", type=int, default=100)
     ap.add_argument("--repeat", type=int, default=20)
+    ap.add_argument("--ticks", type=int, default=200)
     a = ap.parse_args()
     print("load:", os.popen("uptime").read().strip())
     net = load_infrastructure(ROOT / "data/railways/lirr_jamaica.yaml")
@@ -98,6 +104,42 @@ def main() -> None:
     print(f"  branched network, mesh solve (numpy)   {med['ref']:8.1f} us   (first 10)")
     print(f"  ratio branched mesh / chain solver     {med['mesh'] / med['chain']:8.2f}  "
           "(target <= 2)")
+    sequence(net, sup, cfg, chain, a)
+
+
+def sequence(net, sup, cfg, chain, a) -> None:
+    """Ticks of the same trains: cold against warm-started solves, mesh and chain."""
+    rng = np.random.default_rng(1616)
+    rr, tr, x, p = draw(rng, net, a.trains)
+    lo = np.array([net.route(r).sections[0].start_m for r in rr])
+    hi = np.array([net.route(r).sections[-1].end_m for r in rr])
+    speed = rng.uniform(5.0, 30.0, a.trains) * np.where(tr == 0, 1.0, -1.0)
+    t = {k: [] for k in ("mc", "mw", "cc", "cw")}
+    its = {k: [] for k in t}
+    prev_m = prev_c = None
+    reps = max(2, a.repeat // 4)
+    for _ in range(a.ticks):
+        x = np.clip(x + speed, lo, hi)
+        p = np.clip(p + rng.normal(0.0, 2e5, a.trains), -4e6, 6e6)
+        sec, etr, off = sup.locate(rr, tr, x)
+        xc = np.clip(np.abs(x), cfg.line_start_m, cfg.line_end_m)
+        runs = {"mc": lambda: sup.mesh.solve(sec, etr, off, p),
+                "mw": lambda: sup.mesh.solve(sec, etr, off, p, warm=prev_m),
+                "cc": lambda: chain.solve(tr, xc, p),
+                "cw": lambda: chain.solve(tr, xc, p, warm=prev_c)}
+        for k, fn in runs.items():
+            t[k].append(timed(fn, reps))
+            its[k].append(fn().iterations)
+        prev_m, prev_c = runs["mw"](), runs["cw"]()
+    med = {k: statistics.median(v) * 1e6 for k, v in t.items()}
+    mit = {k: statistics.mean(v) for k, v in its.items()}
+    print(f"{a.ticks} one-second ticks of the same {a.trains} trains (median per tick, "
+          "mean Newton iterations):")
+    print(f"  branched network, mesh solve, cold     {med['mc']:8.1f} us   ({mit['mc']:.1f})")
+    print(f"  branched network, mesh solve, warm     {med['mw']:8.1f} us   ({mit['mw']:.1f})")
+    print(f"  Babylon chain, chain solver, cold      {med['cc']:8.1f} us   ({mit['cc']:.1f})")
+    print(f"  Babylon chain, chain solver, warm      {med['cw']:8.1f} us   ({mit['cw']:.1f})")
+    print(f"  ratio warm mesh / warm chain solver    {med['mw'] / med['cw']:8.2f}")
 
 
 if __name__ == "__main__":

@@ -204,7 +204,9 @@ class RailwaySupply:
             i = min(int(np.searchsorted(cut.points, u, side="right")) - 1, len(cut.esections) - 1)
             sec[k] = cut.esections[i]
             etr[k] = t
-            off[k] = u - cut.points[i]
+            # within the piece: route chainages and section lengths may differ by rounding
+            # (a train at a route's end was placed 1e-12 m beyond its last section)
+            off[k] = min(max(u - cut.points[i], 0.0), cut.points[i + 1] - cut.points[i])
         return sec, etr, off
 
     def solve(self, route, track, chainage_m, power_w, **kw) -> MeshSnapshot:

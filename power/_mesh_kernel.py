@@ -452,16 +452,16 @@ def _part(packed, j):
 
 
 @njit(cache=True)
-def compiled_snapshot(section, track, off, p, rate, imax, vcut, out_f, out_i, out_b, ipk, fpk,
-                      lane_of, zs, zat, zbb, yp):
+def compiled_snapshot(section, track, off, p, rate, imax, vcut, out_f, out_i, out_b, warm_f,
+                      warm_i, warm_b, ipk, fpk, lane_of, zs, zat, zbb, yp):
     """``_snapshot`` with the network's 1-D arrays packed: ``ipk`` (int64: the sections'
     tracks and components, fed components, lane ends, diodes, substation nodes and
     components, static-node positions, fill pattern, ``maxphi``, ``max_iter``) and ``fpk``
     (float: section and lane lengths, lane resistances, ``u0_S``, ``v0_B``, substation
     conductances and no-load voltages, ``V_max``, ``V_cl``, ``tol_v``), see
     ``power.mesh.MeshNetwork``."""
-    return _snapshot(section, track, off, p, rate, imax, vcut, out_f, out_i, out_b,
-                     _part(ipk, 0), _part(fpk, 0), _part(ipk, 1), _part(ipk, 2), lane_of,
+    return _snapshot(section, track, off, p, rate, imax, vcut, out_f, out_i, out_b, warm_f,
+                     warm_i, warm_b, _part(ipk, 0), _part(fpk, 0), _part(ipk, 1), _part(ipk, 2), lane_of,
                      _part(ipk, 3), _part(ipk, 4), _part(fpk, 1), _part(fpk, 2), zs,
                      _part(fpk, 3), zat, zbb, _part(fpk, 4), _part(ipk, 5), _part(ipk, 6),
                      _part(ipk, 7), _part(fpk, 5), _part(fpk, 6), _part(ipk, 8), _part(ipk, 9),
@@ -471,7 +471,8 @@ def compiled_snapshot(section, track, off, p, rate, imax, vcut, out_f, out_i, ou
 
 
 @njit(cache=True)
-def _snapshot(section, track, off, p, rate, imax, vcut, out_f, out_i, out_b, sec_tracks,
+def _snapshot(section, track, off, p, rate, imax, vcut, out_f, out_i, out_b, warm_f, warm_i,
+              warm_b, sec_tracks,
               sec_len, sec_comp, fed, lane_of, lane_a, lane_b, lane_res, lane_len, zs, u0s, zat,
               zbb, v0b, dio, sub_p, sub_rn, sub_g, sub_e, sub_comp, dofpos, yp, fptr, fidx,
               maxphi, vmax, vcl, tol_v, max_iter):
@@ -482,7 +483,10 @@ def _snapshot(section, track, off, p, rate, imax, vcut, out_f, out_i, out_b, sec
     caller solves it by the outer-pass algorithm). Fills ``out_f`` with the trains' ``V``
     [V] and ``I`` [A], the static potentials ``u`` [V], the substations' busbar voltages [V]
     and currents [A]; ``out_i`` with the trains' states; ``out_b`` with the substations'
-    conduction and the trains' ``live`` (the output arrays cost no boxing on return)."""
+    conduction and the trains' ``live`` (the output arrays cost no boxing on return).
+    ``warm_f``, ``warm_i``, ``warm_b``: those buffers of a previous snapshot of the same
+    trains, the Newton's start (empty: the cold start, every rectifier conducting at the
+    no-load voltages; a warm start that fails is followed by the cold one)."""
     n = p.shape[0]
     m = dio.shape[0]
     ns_sub = sub_p.shape[0]
@@ -530,13 +534,41 @@ def _snapshot(section, track, off, p, rate, imax, vcut, out_f, out_i, out_b, sec
         ewp[n + a, 1] = dofpos[sub_rn[dio[a]]]
         ewv[n + a, 0] = 1.0
         ewv[n + a, 1] = -1.0
+    blocks = woodbury_blocks(ekey, ewp, ewv, maxphi)
     x0 = np.empty(n + m)
-    for k in range(n + m):
-        x0[k] = max(v0[k], V_FLOOR)
+    st0 = np.zeros(n + m, dtype=np.int64)
+    icl0 = np.zeros(n + m)
+    warm = warm_f.shape[0] > 0
+    if warm:
+        # the previous snapshot of these trains: its voltages, clamp currents and states,
+        # its rectifiers' busbar voltages and conduction
+        o = 2 * n + nst
+        for k in range(n):
+            x0[k] = max(warm_f[k], V_FLOOR)
+            if rg[k] and lv[k]:
+                st0[k] = warm_i[k]
+                if st0[k] == 1:
+                    icl0[k] = warm_f[n + k]
+        for a in range(m):
+            x0[n + a] = max(warm_f[o + dio[a]], V_FLOOR)
+            st0[n + a] = 0 if warm_b[dio[a]] else 1
+    else:
+        for k in range(n + m):
+            x0[k] = max(v0[k], V_FLOOR)
+    icomp = np.full(n + m, -1, dtype=np.int64)
     status, v, i, _, its, st = mesh_newton(
-        z, v0, pe, re, ie, ve, rg, lv, np.full(n + m, -1, dtype=np.int64), 0,
-        np.zeros(n + m, dtype=np.int64), x0, np.zeros(n + m), np.zeros(0), vmax, vcl, tol_v,
-        max_iter, di, dg, de, n, zloc, *woodbury_blocks(ekey, ewp, ewv, maxphi), yp, fptr, fidx)
+        z, v0, pe, re, ie, ve, rg, lv, icomp, 0, st0, x0, icl0, np.zeros(0), vmax, vcl, tol_v,
+        max_iter, di, dg, de, n, zloc, *blocks, yp, fptr, fidx)
+    if status != 0 and warm:
+        # a warm start that does not settle: the cold start
+        for k in range(n + m):
+            x0[k] = max(v0[k], V_FLOOR)
+            st0[k] = 0
+            icl0[k] = 0.0
+        status, v, i, _, its2, st = mesh_newton(
+            z, v0, pe, re, ie, ve, rg, lv, icomp, 0, st0, x0, icl0, np.zeros(0), vmax, vcl,
+            tol_v, max_iter, di, dg, de, n, zloc, *blocks, yp, fptr, fidx)
+        its += its2
     u = static_potentials(wi, wv, i[:n], sub_p[dio], sub_rn[dio], i[n:], zs, u0s)
     for k in range(n):
         out_f[k] = v[k]

@@ -321,6 +321,7 @@ class MeshNetwork:
         # busbars (A: their busbars' conductor-minus-return rows); the Newton steps by
         # Woodbury over the static network's admittance matrix, in a fill-reducing order
         self._fast = None
+        self._cold = (np.zeros(0), np.zeros(0, np.int64), np.zeros(0, np.bool_))
         if self.backend == "numba" and rectifiers:
             zs, u0s, _, grounded = self.static_pattern(np.ones(len(rectifiers), bool))
             dio = np.flatnonzero(~self.sub_reversible)
@@ -452,7 +453,7 @@ class MeshNetwork:
 
     # ------------------------------------------------------------------ solve
     def solve(self, section, track, offset_m, power_w, rating_w=None, max_current_a=None,
-              cutout_v=None) -> "MeshSnapshot":
+              cutout_v=None, warm: "MeshSnapshot | None" = None) -> "MeshSnapshot":
         """Solve one snapshot.
 
         ``section`` (n,) section index (see :meth:`section_index`), ``track`` (n,) track of the
@@ -461,6 +462,13 @@ class MeshNetwork:
         rating (None: the request), ``max_current_a`` (n,) [A] line-current limits (None:
         none), ``cutout_v`` (n,) [V] low-voltage cutouts (None/nan: ``min_voltage_v``).
         Semantics as :meth:`power.network.Network.solve`.
+
+        ``warm``: a previous snapshot of this network with the same trains in the same order
+        (the last tick's): the compiled Newton starts from its voltages, clamps and
+        rectifier states instead of the no-load voltages with every rectifier conducting
+        (fewer iterations, the same solution to ``tol_v``; a warm start that does not settle
+        is followed by the cold one). Ignored where it does not fit (another network, other
+        trains, a snapshot of the outer-pass algorithm) and by the numpy backend.
         """
         # copies: the snapshot keeps them, and the caller may reuse its arrays
         section = np.array(section, dtype=np.int64)
@@ -491,8 +499,10 @@ class MeshNetwork:
             out_f = np.empty(2 * n + nst + 2 * nsub)
             out_i = np.empty(n, np.int64)
             out_b = np.empty(nsub + n, np.bool_)
+            wb = warm._buffers if (warm is not None and warm.solve.net is self
+                                   and warm.solve.n == n) else None
             status, its = compiled_snapshot(section, track, off, p, rate, imax, vcut, out_f,
-                                            out_i, out_b, *self._fast)
+                                            out_i, out_b, *(wb or self._cold), *self._fast)
             if status == 5:
                 self._bad_input(its, section, track, off, p)
             o = 2 * n + nst
@@ -501,7 +511,7 @@ class MeshNetwork:
                              live=out_b[nsub:])
                 return MeshSnapshot(sol, out_f[:n], out_f[n:2 * n], out_i, out_f[2 * n:o],
                                     out_f[o:o + nsub], out_f[o + nsub:], out_b[:nsub], its, {},
-                                    None)
+                                    None, (out_f, out_i, out_b))
             # it did not settle, or left an island floating: the outer-pass algorithm (the
             # numpy reference's, with its island unknown and start)
             return _Solve(self, section, track, off, p, rate, imax, vcut)._run_outer()
@@ -833,6 +843,7 @@ class MeshSnapshot:
     iterations: int
     island_reference_v: dict            # floating component -> its conductor's V_ref [V]
     _pattern: object                    # the outer-pass reduction (None: compiled path)
+    _buffers: tuple | None = None       # the compiled path's output buffers (a warm start)
 
     @property
     def net(self) -> MeshNetwork:

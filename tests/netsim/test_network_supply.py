@@ -60,6 +60,52 @@ def test_generated_snapshots_of_the_branched_network_converge_and_close(supply):
         assert (snap.substation_current_a >= -1e-9).all()
 
 
+def test_warm_start_from_the_last_tick_gives_the_cold_solution_in_fewer_iterations(supply):
+    """30 trains moving for 40 one-second ticks, their powers drifting (some braking trains
+    clamped, some rectifiers blocked): each snapshot warm-started from the last one is the
+    cold solve's, in fewer Newton iterations; a warm start from other trains is ignored, and
+    one from the same trains with every power reversed still ends at the cold solution."""
+    net, sup = supply
+    rng = np.random.default_rng(16)
+    n = 30
+    routes = list(net.routes)
+    rr = [routes[i] for i in rng.choice(len(routes), n, p=[0.6, 0.25, 0.15])]
+    lo = np.array([net.route(r).sections[0].start_m for r in rr])
+    hi = np.array([net.route(r).sections[-1].end_m for r in rr])
+    x = rng.uniform(lo, hi)
+    tr = rng.integers(0, 2, n)
+    speed = rng.uniform(5.0, 30.0, n) * np.where(tr == 0, 1.0, -1.0)
+    p = np.where(rng.random(n) < 1 / 3, -rng.uniform(0.3e6, 4e6, n), rng.uniform(0.3e6, 6e6, n))
+    prev, its_cold, its_warm, clamped, blocked = None, 0, 0, 0, 0
+    for _ in range(40):
+        x = np.clip(x + speed, lo, hi)
+        p = np.clip(p + rng.normal(0.0, 2e5, n), -4e6, 6e6)
+        cold = sup.solve(rr, tr, x, p)
+        warm = sup.solve(rr, tr, x, p, warm=prev)
+        warm.assert_ok()
+        np.testing.assert_allclose(warm.train_voltage_v, cold.train_voltage_v, rtol=0,
+                                   atol=1e-7)
+        np.testing.assert_allclose(warm.substation_current_a, cold.substation_current_a,
+                                   rtol=0, atol=1e-6)
+        np.testing.assert_array_equal(warm.substation_conducting, cold.substation_conducting)
+        np.testing.assert_array_equal(warm.regen_clamped, cold.regen_clamped)
+        its_cold += cold.iterations
+        its_warm += warm.iterations
+        clamped += int(cold.regen_clamped.sum())
+        blocked += int((~cold.substation_conducting).sum())
+        prev = warm
+    assert clamped > 0 and blocked > 0          # the active sets are exercised
+    assert its_warm < 0.7 * its_cold
+    other = sup.solve(rr[:5], tr[:5], x[:5], p[:5])
+    again = sup.solve(rr, tr, x, p, warm=other)
+    assert again.iterations == cold.iterations
+    reversed_ = sup.solve(rr, tr, x, -p)
+    hostile = sup.solve(rr, tr, x, p, warm=reversed_)
+    hostile.assert_ok()
+    np.testing.assert_allclose(hostile.train_voltage_v, cold.train_voltage_v, rtol=0, atol=1e-7)
+    np.testing.assert_array_equal(hostile.substation_conducting, cold.substation_conducting)
+
+
 @pytest.mark.parametrize("mutate,expect", [
     (lambda d: d["substations"][0].update(node="NOWHERE"), "node 'NOWHERE'"),
     (lambda d: d["substations"][1].update(offset_m=99999.0), "beyond the section"),
