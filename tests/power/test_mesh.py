@@ -275,3 +275,34 @@ def test_backends_agree_on_generated_branched_snapshots():
         sa, sb = a.solve(rr, tr, x, p), b.solve(rr, tr, x, p)
         np.testing.assert_allclose(sa.train_voltage_v, sb.train_voltage_v, atol=1e-7)
         np.testing.assert_array_equal(sa.substation_conducting, sb.substation_conducting)
+
+
+def test_backends_agree_with_braking_trains_next_to_nodes():
+    """Trains 1 mm - 1 m from busbars and junctions, most of them braking (clamped next to a
+    busbar: a near-singular block of the compiled step's Woodbury form, which then falls back
+    to the dense step): the compiled path and the numpy reference give the same snapshot."""
+    from netsim.infrastructure import load_infrastructure
+    from netsim.network_supply import load_railway_supply
+    net = load_infrastructure("data/railways/lirr_jamaica.yaml")
+    a = load_railway_supply("data/railways/lirr_jamaica_supply.yaml", net).mesh
+    b = MeshNetwork(a.graph, a.rectifiers, a.limits, edge_order=a.section_ends,
+                    backend="numpy")
+    rng = np.random.default_rng(5)
+    ns = len(a.section_names)
+    clamped = 0
+    for _ in range(40):
+        n = int(rng.integers(1, 40))
+        sec, tr = rng.integers(0, ns, n), rng.integers(0, 2, n)
+        length = a.section_length_m[sec]
+        near = 10.0 ** rng.uniform(-3.0, 0.0, n)
+        off = np.where(rng.random(n) < 0.5, np.where(rng.random(n) < 0.5, near, length - near),
+                       rng.uniform(0.0, 1.0, n) * length)
+        p = np.where(rng.random(n) < 0.6, -rng.uniform(1e6, 8e6, n), rng.uniform(0.1e6, 8e6, n))
+        sa, sb = a.solve(sec, tr, off, p), b.solve(sec, tr, off, p)
+        np.testing.assert_allclose(sa.train_voltage_v, sb.train_voltage_v, rtol=0, atol=1e-7)
+        np.testing.assert_array_equal(sa.substation_conducting, sb.substation_conducting)
+        # (a train exactly at V_max injecting all it offers is "clamped" in one and "free" in
+        # the other: the same voltage and current)
+        np.testing.assert_allclose(sa.granted_power_w, sb.granted_power_w, rtol=1e-7, atol=1e-3)
+        clamped += int(sa.regen_clamped.sum())
+    assert clamped > 20
