@@ -18,6 +18,7 @@ track ``tracks - 1 - t``, so two routes over one section load the same rails.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -33,6 +34,54 @@ from power.config import ConductorConfig, TrainLimitsConfig
 from power.mesh import Limits, MeshNetwork, MeshSnapshot, Rectifier
 
 SITE_MERGE_M = 1e-3     # [m] sites closer than this to a node or to each other are one busbar
+
+
+def _locate_on_routes(rid, track, x, rs_first, rs_count, g_start, g_end, g_fwd, g_tracks,
+                     g_pts, g_esec, g_np):
+    """Trains at route chainages ``x`` [m] on routes ``rid`` (track ``track`` of the route)
+    to ``(bad, section, track, offset [m])`` of the mesh: each route's sections are rows
+    ``rs_first[r] .. + rs_count[r]`` of the ``g_*`` table (route chainage ``g_start`` -
+    ``g_end``, run forward or not, its section's tracks, its cut points ``g_pts`` padded
+    with inf, their mesh sections ``g_esec``, ``g_np`` pieces); ``bad``: the first train
+    off its route (-1: none). Compiled with numba where it is available (see ``locate``)."""
+    n = x.shape[0]
+    sec = np.zeros(n, dtype=np.int64)
+    etr = np.zeros(n, dtype=np.int64)
+    off = np.zeros(n)
+    for k in range(n):
+        r = rid[k]
+        a = rs_first[r]
+        b = a + rs_count[r]
+        xk = x[k]
+        if not (xk >= g_start[a] - 1e-9):
+            return k, sec, etr, off
+        j = a + np.searchsorted(g_end[a:b], xk - 1e-9)
+        if j >= b:
+            return k, sec, etr, off
+        length = g_end[j] - g_start[j]
+        u = min(max(xk - g_start[j], 0.0), length)
+        if g_fwd[j]:
+            etr[k] = track[k]
+        else:
+            u = length - u
+            etr[k] = g_tracks[j] - 1 - track[k]
+        i = 0
+        while i + 1 < g_np[j] and g_pts[j, i + 1] <= u:
+            i += 1
+        sec[k] = g_esec[j, i]
+        # within the piece: route chainages and section lengths may differ by rounding (a
+        # train at a route's end was placed 1e-12 m beyond its last section)
+        off[k] = min(max(u - g_pts[j, i], 0.0), g_pts[j, i + 1] - g_pts[j, i])
+    return -1, sec, etr, off
+
+
+try:  # one compiled call per locate; the same function in Python without numba
+    if os.environ.get("NETSIM_NO_NUMBA"):
+        raise ImportError("disabled by NETSIM_NO_NUMBA")
+    from numba import njit
+    locate_on_routes = njit(cache=True)(_locate_on_routes)
+except ImportError:  # pragma: no cover - depends on the environment
+    locate_on_routes = _locate_on_routes
 
 
 class Site(Strict):
@@ -175,38 +224,59 @@ class RailwaySupply:
             raise InputError(str(e), file=file) from None
         self.sub_names = self.mesh.sub_names
         self.site_node = site_node
-        # per route: arrays of its sections for a vectorised locate
-        self._route_arrays = {}
-        for rid, r in network.routes.items():
-            self._route_arrays[rid] = (np.array([rs.start_m for rs in r.sections]),
-                                       np.array([rs.end_m for rs in r.sections]), r.sections)
+        # every route's sections in one table (route order), each with its cut points
+        # (padded with inf) and electrical sections, for a vectorised locate
+        self.route_names = list(network.routes)
+        self._route_ix = {rid: k for k, rid in enumerate(self.route_names)}
+        rows, self._rs_first = [], []
+        for r in network.routes.values():
+            self._rs_first.append(len(rows))
+            rows += r.sections
+        self._rs_ends = [np.array([rs.end_m for rs in r.sections]) for r in network.routes.values()]
+        self._rs_start0 = np.array([r.sections[0].start_m for r in network.routes.values()])
+        mp = max(len(self._cuts[rs.section].esections) for rs in rows)
+        self._g_start = np.array([rs.start_m for rs in rows])
+        self._g_end = np.array([rs.end_m for rs in rows])
+        self._g_fwd = np.array([rs.forward for rs in rows])
+        self._g_tracks = np.array([rs.tracks for rs in rows], dtype=np.int64)
+        self._g_pts = np.full((len(rows), mp + 1), np.inf)
+        self._g_esec = np.zeros((len(rows), mp), dtype=np.int64)
+        self._g_np = np.array([len(self._cuts[rs.section].esections) for rs in rows], np.int64)
+        for q, rs in enumerate(rows):
+            cut = self._cuts[rs.section]
+            self._g_pts[q, :len(cut.points)] = cut.points
+            self._g_esec[q, :len(cut.esections)] = cut.esections
+        self._table = (np.array(self._rs_first, np.int64),
+                       np.array([len(r.sections) for r in network.routes.values()], np.int64),
+                       self._g_start, self._g_end, self._g_fwd, self._g_tracks, self._g_pts,
+                       self._g_esec, self._g_np)
 
     # -------------------------------------------------------------- positions
-    def locate(self, route: list[str] | np.ndarray, track, chainage_m):
-        """(mesh section, mesh track, offset [m]) arrays of trains given by route positions."""
-        n = len(route)
-        track = np.asarray(track, dtype=np.int64)
+    def route_index(self, route: str) -> int:
+        """The index of a route (``locate`` takes indices as well as names)."""
+        try:
+            return self._route_ix[route]
+        except KeyError:
+            raise ValueError(f"no route {route!r} (routes: {', '.join(self.route_names)})") \
+                from None
+
+    def locate(self, route, track, chainage_m):
+        """(mesh section, mesh track, offset [m]) arrays of trains given by route positions
+        (``route``: names, or an integer array of ``route_index``), in one compiled call."""
+        if isinstance(route, np.ndarray) and route.dtype.kind in "iu":
+            rid = route.astype(np.int64)
+            if rid.size and not (0 <= rid.min() and rid.max() < len(self.route_names)):
+                raise ValueError(f"route indices must be in 0..{len(self.route_names) - 1}")
+        else:
+            rid = np.array([self.route_index(r) for r in route], dtype=np.int64)
         x = np.asarray(chainage_m, dtype=float)
-        sec = np.zeros(n, np.int64)
-        etr = np.zeros(n, np.int64)
-        off = np.zeros(n)
-        for k in range(n):
-            starts, ends, rsecs = self._route_arrays[route[k]]
-            j = int(np.searchsorted(ends, x[k] - 1e-9))
-            if j >= len(rsecs) or x[k] < starts[0] - 1e-9:
-                raise ValueError(f"train {k}: chainage {x[k]} m is off route {route[k]}")
-            rs = rsecs[j]
-            length = rs.end_m - rs.start_m
-            u = min(max(x[k] - rs.start_m, 0.0), length)
-            u = u if rs.forward else length - u
-            t = int(track[k]) if rs.forward else rs.tracks - 1 - int(track[k])
-            cut = self._cuts[rs.section]
-            i = min(int(np.searchsorted(cut.points, u, side="right")) - 1, len(cut.esections) - 1)
-            sec[k] = cut.esections[i]
-            etr[k] = t
-            # within the piece: route chainages and section lengths may differ by rounding
-            # (a train at a route's end was placed 1e-12 m beyond its last section)
-            off[k] = min(max(u - cut.points[i], 0.0), cut.points[i + 1] - cut.points[i])
+        track = np.asarray(track, dtype=np.int64)
+        if not rid.shape == track.shape == x.shape:
+            raise ValueError("route, track and chainage_m must be of one length")
+        bad, sec, etr, off = locate_on_routes(rid, track, x, *self._table)
+        if bad >= 0:
+            raise ValueError(f"train {bad}: chainage {x[bad]} m is off route "
+                             f"{self.route_names[rid[bad]]}")
         return sec, etr, off
 
     def solve(self, route, track, chainage_m, power_w, **kw) -> MeshSnapshot:

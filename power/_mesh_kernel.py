@@ -792,3 +792,4 @@ def _woodbury_step(na, act, isact, c, res, regen, st, ntr, zloc, gorder, gstart,
             acc -= ws_q[k, f] * kb[gphi[g, f]]
         dxa[a] = acc
     return True
+

@@ -42,6 +42,38 @@ def test_route_placement_maps_backward_sections_to_the_other_track(supply):
     assert names[0] == "JAM-ENY#0" and off[0] == pytest.approx(1000.0)
 
 
+def test_locate_compiled_matches_its_python_form_at_boundaries_and_route_ends(supply):
+    """The compiled locate against the same function in Python, trains also exactly on
+    section ends and at the routes' ends; names and route indices alike; every offset inside
+    its section; a train off its route named."""
+    from netsim.network_supply import _locate_on_routes
+    net, sup = supply
+    rng = np.random.default_rng(11)
+    routes = list(net.routes)
+    for _ in range(30):
+        n = int(rng.integers(1, 40))
+        rr = [routes[i] for i in rng.integers(0, len(routes), n)]
+        x = np.array([rng.uniform(net.route(r).sections[0].start_m,
+                                  net.route(r).sections[-1].end_m) for r in rr])
+        for k in np.flatnonzero(rng.random(n) < 0.4):
+            secs = net.route(rr[k]).sections
+            s = secs[int(rng.integers(len(secs)))]
+            x[k] = s.start_m if rng.random() < 0.5 else s.end_m
+        tr = rng.integers(0, 2, n)
+        a = sup.locate(rr, tr, x)
+        ri = np.array([sup.route_index(r) for r in rr])
+        b = sup.locate(ri, tr, x)
+        c = _locate_on_routes(ri, tr, x, *sup._table)[1:]
+        for u, v, w in zip(a, b, c):
+            np.testing.assert_array_equal(u, v)
+            np.testing.assert_array_equal(u, w)
+        assert (a[2] >= 0).all() and (a[2] <= sup.mesh.section_length_m[a[0]]).all()
+    with pytest.raises(ValueError, match="train 1: chainage .* off route babylon"):
+        sup.locate(["atlantic", "babylon"], [0, 0], [-10.0, 1e7])
+    with pytest.raises(ValueError, match="no route 'nowhere'"):
+        sup.locate(["nowhere"], [0], [0.0])
+
+
 def test_generated_snapshots_of_the_branched_network_converge_and_close(supply):
     net, sup = supply
     rng = np.random.default_rng(2026)
