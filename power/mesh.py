@@ -39,9 +39,12 @@ all block (regeneration surplus) floats: its conductor layer gets an unknown pot
 Rectifier diodes are an outer active set on the busbar voltages (block where
 ``V_bus > E``, unblock where ``V_bus < E``; one at a time once a pattern repeats): the
 *outer-pass* algorithm, the numpy reference. The compiled path (numba, ``backend="auto"``)
-solves a snapshot in one kernel call instead: the diodes are elements of the kernel's active
-set over an all-conducting base (see ``_Solve._run_compiled``), falling back to the outer-pass
-algorithm where that does not settle or leaves an island floating.
+solves a snapshot in one kernel call instead (``MeshNetwork.solve``,
+``power._mesh_kernel.compiled_snapshot``): the diodes are elements of the kernel's active set
+over an all-conducting base, the Newton steps solved by Woodbury over the static network's
+sparse admittance matrix (``_woodbury_step``, its fill pattern fixed per network by
+``elimination_plan``), optionally warm-started from the last tick's snapshot; it falls back
+to the outer-pass algorithm where that does not settle or leaves an island floating.
 
 Every snapshot carries its own checks (:meth:`MeshSnapshot.residuals`): KCL at every node
 of the full (unreduced) network and the power balance (Tellegen), with the line loss summed
