@@ -379,7 +379,7 @@ def point_weights(lane_p, lane_r, off, lane_a, lane_b, lane_res, lane_len):
 @njit(cache=True)
 def reduced_system(wi, wv, zs, u0s, zat, zbb, v0b, zloc):
     """The compiled path's system over trains then diodes: ``Z`` and ``V0`` (see
-    ``power.mesh._Solve._run_compiled``), from the sparse ``W``."""
+    ``_snapshot``), from the sparse ``W``."""
     n = wi.shape[0]
     m = zbb.shape[0]
     ns = zs.shape[0]
