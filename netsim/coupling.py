@@ -33,8 +33,19 @@ from power.results import ledger_terms
 
 try:                                   # the chain snapshot's compiled ledger, where numba is
     from power._kernel import ledger_terms as _ledger_kernel
+    from power._kernel import same_trains as _same_trains
 except ImportError:                    # (numba missing: power._kernel cannot load)
-    _ledger_kernel = None
+    _ledger_kernel = _same_trains = None
+
+
+def same_positions(track0, x0, track, x, max_move_m: float) -> bool:
+    """As many trains, on the same tracks, none moved more than ``max_move_m`` [m]."""
+    track = np.asarray(track, np.int64)
+    x = np.asarray(x, float)
+    if _same_trains is not None:
+        return bool(_same_trains(track0, x0, track, x, float(max_move_m)))
+    return (len(x0) == len(x) and np.array_equal(track0, track)
+            and bool((np.abs(x0 - x) <= max_move_m).all()))
 
 PRECAP = True                 # the limiter acts on the voltage measured last tick (see precap_w)
 CURTAIL_TOL_W = 100.0         # re-step a train whose traction is cut by more than this [W]
@@ -274,7 +285,7 @@ class _MeshTick:
         self.snap = snap
         self.net = self._NoWess
         self.chainage_m = np.asarray(chainage_m, float)
-        self.track = np.asarray(track)
+        self.track = np.asarray(track, np.int64)
         self.route = route
         self.train_voltage_v = snap.train_voltage_v
         self.iterations = snap.iterations
@@ -318,8 +329,8 @@ class RailwayNetworkSupply(NetworkSupply):
     :class:`netsim.supply.Supply`: the simulation hands it each train's route with its route
     chainage and track, so that trains of several routes share the substations, busbars and
     rails they meet on, and regeneration crosses from one line to another. The tick protocol,
-    the re-steps and the ledger are :class:`NetworkSupply`'s; there is no WESS on a railway
-    supply (yet), and every tick is solved cold."""
+    the re-steps, the warm start (from the last tick's snapshot of the same trains) and the
+    ledger are :class:`NetworkSupply`'s; there is no WESS on a railway supply (yet)."""
 
     name = "network"
     railway = True            # DaySimulation: a supply that places trains by route
@@ -341,6 +352,8 @@ class RailwayNetworkSupply(NetworkSupply):
     def begin_day(self) -> None:
         super().begin_day()
         self.burn_route: list[str] = []
+        self._routes = None                 # the route list last seen, and its indices
+        self._route_ix = None
 
     def _initial_soc(self):
         return np.zeros(0)
@@ -351,11 +364,26 @@ class RailwayNetworkSupply(NetworkSupply):
     def _snapshot(self, track, chainage_m, power_w, dt, kw, route):
         if route is None:
             raise ValueError("a railway's supply needs the trains' routes (DaySimulation(railway=...))")
-        snap = self.rs.solve(route, track, chainage_m, power_w, **kw)
+        warm = self._warm_start_routes(route, track, chainage_m, dt)
+        if route is not self._routes:      # the simulation's list, rebuilt when trains join/leave
+            self._routes = route
+            self._route_ix = np.array([self.rs.route_index(r) for r in route], dtype=np.int64)
+        # (a warm start that does not settle is followed by the cold one inside the solve)
+        snap = self.rs.solve(self._route_ix, track, chainage_m, power_w, warm=warm, **kw)
         return _MeshTick(snap, chainage_m, track, route)
 
-    def _warm_start(self, track, chainage_m, dt):
-        return None
+    def _warm_start_routes(self, route, track, chainage_m, dt):
+        """The last mesh snapshot if it holds the same trains in the same order (as many, on
+        the same routes and tracks, none moved more than WARM_MAX_MOVE_M per second), else
+        None."""
+        prev = self._prev
+        if (not WARM or prev is None or len(prev.route) != len(route) or not len(route)
+                or prev.route != route
+                or not same_positions(prev.track, prev.chainage_m, track, chainage_m,
+                                      WARM_MAX_MOVE_M * max(dt, 1.0))):
+            return None
+        self.warm_starts += 1
+        return prev.snap
 
     def solve_tick(self, track, chainage_m, power_w, rating_w, aux_w, restep_ok, t, dt,
                    max_current_a=None, cutout_v=None, route=None) -> TickResult:

@@ -176,3 +176,26 @@ def test_a_mesh_tick_books_the_same_terms_with_either_ledger_kernel(railway, mon
                                atol=1e-6)
     assert abs(reference.balance_error_w) < 1e-6 * reference.substation_w
     assert reference.regen_offered_w == pytest.approx(4.0e6)
+
+
+def test_the_railway_supply_warm_starts_and_agrees_with_cold_solves(railway, m7, monkeypatch):
+    import netsim.coupling as coupling
+    tt = parse_timetable(HEAD + BRANCH_BRAKING + MAIN_STARTING, railway)
+    out = {}
+    for warm in (True, False):
+        monkeypatch.setattr(coupling, "WARM", warm)
+        sup = RailwayNetworkSupply.from_files(
+            ROOT / "data" / "railways" / "lirr_jamaica_supply.yaml", railway)
+        res = DaySimulation(None, list(tt.trips), lambda t: train_params(m7, "peak"), SimOptions(),
+                            supply=sup, service_id="weekday", railway=railway).run()
+        out[warm] = (res.summary, sup.warm_starts)
+    (warm_s, n_warm), (cold_s, n_cold) = out[True], out[False]
+    assert n_cold == 0 and n_warm > 0.9 * warm_s["network_solves"]
+    assert warm_s["mean_solver_iterations"] < cold_s["mean_solver_iterations"]
+    # each solve agrees to the solver's tolerance, but a re-stepped train's cap is what it was
+    # granted, so the runs part at 1e-13 W and a later re-step (100 W threshold) can go either
+    # way: here substation energy and line loss agree to 0.1 %, the (small) regeneration
+    # reused to 0.2 %
+    for k, rel in (("substation_energy_kwh", 1e-3), ("line_loss_kwh", 2e-3),
+                   ("regen_reused_by_trains_kwh", 5e-3)):
+        assert warm_s[k] == pytest.approx(cold_s[k], rel=rel)
