@@ -65,6 +65,8 @@ from scipy.sparse.linalg import splu
 from netsim.foundation.errors import ConvergenceError
 from power.network import _next_conducting
 
+NODE_SPREAD_M = 1e-3    # [m] see MeshNetwork.solve (two clamped trains at one node)
+
 try:  # the compiled Newton (same algorithm); numpy is the fallback and the reference
     if os.environ.get("NETSIM_NO_NUMBA"):
         raise ImportError("disabled by NETSIM_NO_NUMBA")
@@ -457,6 +459,45 @@ class MeshNetwork:
     # ------------------------------------------------------------------ solve
     def solve(self, section, track, offset_m, power_w, rating_w=None, max_current_a=None,
               cutout_v=None, warm: "MeshSnapshot | None" = None) -> "MeshSnapshot":
+        """Solve one snapshot (:meth:`_solve_snapshot`). Two braking trains clamped at V_max at
+        one electrical node (both tracks at a busbar, where a day's trains arrive in the same
+        tick) share the clamp indeterminately: the Jacobian is singular. Such a snapshot is
+        solved again with the trains within 1 mm of a node moved 1 mm (+ 0.1 mm per train)
+        into their sections, a regularisation of ~1e-8 Ohm of rail (the chain solver's is a
+        1 uOhm clamp droop)."""
+        try:
+            return self._solve_snapshot(section, track, offset_m, power_w, rating_w,
+                                        max_current_a, cutout_v, warm)
+        except ConvergenceError as e:
+            if "singular" not in str(e):
+                raise
+            off = self._spread_from_nodes(section, offset_m)
+            if off is None:
+                raise
+            return self._solve_snapshot(section, track, off, power_w, rating_w, max_current_a,
+                                        cutout_v, None)
+
+    def _spread_from_nodes(self, section, offset_m) -> np.ndarray | None:
+        """Offsets with every train within NODE_SPREAD_M of a section end moved NODE_SPREAD_M
+        (+ a tenth of it per such train, so no two meet) into its section; None if none is."""
+        sec = np.asarray(section, np.int64)
+        off = np.array(offset_m, dtype=float)
+        if not off.size or sec.min() < 0 or sec.max() >= len(self.section_names):
+            return None
+        length = self.section_length_m[sec]
+        at_start = off <= NODE_SPREAD_M
+        at_end = ~at_start & (off >= length - NODE_SPREAD_M)
+        near = np.flatnonzero(at_start | at_end)
+        if not near.size:
+            return None
+        shift = NODE_SPREAD_M * (1.0 + 0.1 * np.arange(1, near.size + 1))
+        shift = np.minimum(shift, 0.25 * length[near])
+        off[near] = np.where(at_start[near], shift, length[near] - shift)
+        return off
+
+    def _solve_snapshot(self, section, track, offset_m, power_w, rating_w=None,
+                        max_current_a=None, cutout_v=None,
+                        warm: "MeshSnapshot | None" = None) -> "MeshSnapshot":
         """Solve one snapshot.
 
         ``section`` (n,) section index (see :meth:`section_index`), ``track`` (n,) track of the

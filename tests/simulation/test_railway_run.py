@@ -199,3 +199,25 @@ def test_the_railway_supply_warm_starts_and_agrees_with_cold_solves(railway, m7,
     for k, rel in (("substation_energy_kwh", 1e-3), ("line_loss_kwh", 2e-3),
                    ("regen_reused_by_trains_kwh", 5e-3)):
         assert warm_s[k] == pytest.approx(cold_s[k], rel=rel)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_two_trains_braking_into_one_busbar_in_the_same_tick(railway, backend):
+    """Both tracks at Rockville Centre (a substation busbar): two braking trains clamped at
+    V_max at one electrical node made the Jacobian singular (a day on the railway could stop
+    there). They are now solved as if 1.1 and 1.2 mm into their sections."""
+    import numpy as np
+
+    from netsim.network_supply import load_railway_supply
+    rs = load_railway_supply(ROOT / "data" / "railways" / "lirr_jamaica_supply.yaml", railway)
+    rs.mesh.backend = backend
+    x = railway.route("babylon").line.station("RVC").chainage_m
+    snap = rs.solve(["babylon"] * 3, np.array([0, 1, 0]), np.array([x, x, 2000.0]),
+                    np.array([-6e6, -2e6, 1e5]), rating_w=np.full(3, 8e6))
+    assert list(snap.state[:2]) == [1, 1]                       # both clamped ...
+    assert snap.train_voltage_v[:2] == pytest.approx([900.0, 900.0], abs=1e-6)
+    # ... sharing the one train's load (the rest burnt), and the snapshot balances
+    assert -snap.granted_power_w[:2].sum() == pytest.approx(snap.granted_power_w[2]
+                                                            + snap.line_loss_w, rel=1e-6)
+    r = snap.residuals()
+    assert r["kcl_a"] < 1e-4 and r["balance_w"] < 1e-3
