@@ -38,6 +38,42 @@ except ImportError:                    # (numba missing: power._kernel cannot lo
     _ledger_kernel = _same_trains = None
 
 
+def _precap(voltage_v, rating_w, aux_w, max_current_a, has_imax, cutout_v, v_cl, v_min, out):
+    """The caps of :meth:`NetworkSupply.precap_w` into ``out`` (nan: none); returns whether
+    any train is capped. Compiled with numba where it is (the numpy form cost ~15 us a tick
+    in small-array calls)."""
+    anyl = False
+    for k in range(voltage_v.shape[0]):
+        v = voltage_v[k]
+        ilim = has_imax and max_current_a[k] * v < rating_w[k]
+        if v < v_cl or ilim:                   # (nan compares False)
+            anyl = True
+            c = cutout_v[k]
+            vmin = v_min if c != c else c
+            f = (v - vmin) / (v_cl - vmin)
+            f = 0.0 if f < 0.0 else (1.0 if f > 1.0 else f)
+            cap = rating_w[k] * f
+            if has_imax:
+                ci = max_current_a[k] * v
+                if ci < cap:
+                    cap = ci
+            cap -= aux_w[k]
+            out[k] = cap if cap > 0.0 else 0.0
+        else:
+            out[k] = np.nan
+    return anyl
+
+
+try:                                   # (as the chain solver's kernel: numba where it is)
+    import os as _os
+    if _os.environ.get("NETSIM_NO_NUMBA"):
+        raise ImportError("disabled by NETSIM_NO_NUMBA")
+    from numba import njit as _njit
+    precap_kernel = _njit(cache=True)(_precap)
+except ImportError:
+    precap_kernel = _precap
+
+
 def same_positions(track0, x0, track, x, max_move_m: float) -> bool:
     """As many trains, on the same tracks, none moved more than ``max_move_m`` [m]."""
     track = np.asarray(track, np.int64)
@@ -132,19 +168,14 @@ class NetworkSupply:
         net = self.net
         if voltage_v is self._above_v:          # last tick's answer, no train limited
             return None
-        low = voltage_v < net.v_cl              # nan compares False
-        ilim = None
-        if max_current_a is not None:
-            ilim = max_current_a * voltage_v < rating_w
-            low = low | ilim
-        if not low.any():
+        n = voltage_v.shape[0]
+        out = np.empty(n)
+        imax = _EMPTY if max_current_a is None else max_current_a
+        cut = np.full(n, np.nan) if cutout_v is None else cutout_v
+        if not precap_kernel(voltage_v, rating_w, aux_w, imax, max_current_a is not None, cut,
+                             float(net.v_cl), float(net.v_min), out):
             return None
-        vmin = net.v_min if cutout_v is None else np.where(np.isnan(cutout_v), net.v_min, cutout_v)
-        f = np.clip((voltage_v - vmin) / (net.v_cl - vmin), 0.0, 1.0)
-        cap = rating_w * f
-        if ilim is not None:
-            cap = np.minimum(cap, max_current_a * voltage_v)
-        return np.where(low, np.maximum(0.0, cap - aux_w), np.nan)
+        return out
 
     def solve_tick(self, track, chainage_m, power_w, rating_w, aux_w, restep_ok,
                    t: float, dt: float, max_current_a=None, cutout_v=None, route=None) -> TickResult:
@@ -204,8 +235,9 @@ class NetworkSupply:
     def finish_tick(self) -> None:
         """Book the tick's last solved snapshot in the ledger."""
         snap, t, dt, p, volt = self._last
-        # what the trains' own kernels drew (traction + aux: the positive requests)
-        terms = self.led.add(snap, dt, drawn_w=float(p[p > 0].sum()))
+        # what the trains' own kernels drew (traction + aux): the positive requests, the
+        # snapshot's traction_requested_w
+        terms = self.led.add(snap, dt)
         # no train below the current-limit band and none current-limited: the next precap_w
         # need not look (nan: none)
         self._above_v = (volt if not terms.min_train_voltage_v < self.net.v_cl
