@@ -695,7 +695,7 @@ class DaySimulation:
                     if snap is None:
                         continue
                     tr = trains[k]
-                    tr.run.restore(snap[0])
+                    tr.run.rewind(snap[0])
                     tr.energy.update(snap[1])
                     tr.first_step_pending = snap[2]
                     step(tr, t, dt, cap[k])
@@ -777,7 +777,7 @@ class DaySimulation:
                                 and run.path.length_m - run.s > 20.0
                                 and run.v * run.v < run.env_v2(run.s) - 1.0):
             run = self._replan(tr, t)
-        snap = ((run.snapshot(), dict(en), tr.first_step_pending)
+        snap = ((run.mark(), dict(en), tr.first_step_pending)
                 if self.supply.can_restep else None)
         tt = run.totals
         e_tr0, e_rg0, s0 = tt.traction_elec_j, tt.regen_elec_j, run.s

@@ -844,31 +844,59 @@ class SegmentRun:
 
     def _compiled(self, fn, dt: float, power_cap_w: float | None) -> float:
         """Call the compiled kernel's ``fn`` on this run's state."""
-        tt = self.totals
-        rt, rd = tt.regime_time_s, tt.regime_dist_m
-        st = self._st
         if not self._synced:         # (after a call the state array holds what the attributes do)
-            st[:27] = (self.s, self.v, self.t, _PHASE_CODE[self.phase], self.held, self.arrived,
-                       self.v_target, self.v_cap, tt.time_s, tt.traction_work_j, tt.traction_elec_j,
-                       tt.braking_work_j, tt.regen_work_j, tt.regen_elec_j, tt.resistance_work_j,
-                       tt.grade_work_j, tt.aux_j, rt[ACCELERATE], rt[COAST1], rt[CRUISE], rt[COAST],
-                       rt[BRAKE], rd[ACCELERATE], rd[COAST1], rd[CRUISE], rd[COAST], rd[BRAKE])
-            self._synced = True
+            self._pack()
         ma = self.ma_curve
-        used = fn(self._kd, st, _NO_CURVE if ma is None else ma.kernel_array(), ma is not None,
+        used = fn(self._kd, self._st, _NO_CURVE if ma is None else ma.kernel_array(), ma is not None,
                   dt, power_cap_w is not None, 0.0 if power_cap_w is None else power_cap_w)
-        (self.s, self.v, self.t, ph, held, arrived, self.v_target, _, tt.time_s, tt.traction_work_j,
-         tt.traction_elec_j, tt.braking_work_j, tt.regen_work_j, tt.regen_elec_j, tt.resistance_work_j,
-         tt.grade_work_j, tt.aux_j, rt[ACCELERATE], rt[COAST1], rt[CRUISE], rt[COAST], rt[BRAKE],
-         rd[ACCELERATE], rd[COAST1], rd[CRUISE], rd[COAST], rd[BRAKE], status, mode, _) = st.tolist()
-        self.phase = _PHASES[int(ph)]
-        self.held = held != 0.0
-        self.arrived = arrived != 0.0
+        status, mode = self._unpack()
         if status == 1.0:
             raise self._stall(_PHASES[int(mode)])
         if status == 2.0:
             raise RuntimeError(f"TPS made no progress at s={self.s} v={self.v}")
         return used
+
+    def _pack(self) -> None:
+        """The attributes into the compiled kernel's state array."""
+        tt = self.totals
+        rt, rd = tt.regime_time_s, tt.regime_dist_m
+        self._st[:27] = (self.s, self.v, self.t, _PHASE_CODE[self.phase], self.held, self.arrived,
+                         self.v_target, self.v_cap, tt.time_s, tt.traction_work_j, tt.traction_elec_j,
+                         tt.braking_work_j, tt.regen_work_j, tt.regen_elec_j, tt.resistance_work_j,
+                         tt.grade_work_j, tt.aux_j, rt[ACCELERATE], rt[COAST1], rt[CRUISE], rt[COAST],
+                         rt[BRAKE], rd[ACCELERATE], rd[COAST1], rd[CRUISE], rd[COAST], rd[BRAKE])
+        self._synced = True
+
+    def _unpack(self) -> tuple[float, float]:
+        """The compiled kernel's state array into the attributes; returns its (status, mode)."""
+        tt = self.totals
+        rt, rd = tt.regime_time_s, tt.regime_dist_m
+        (self.s, self.v, self.t, ph, held, arrived, self.v_target, _, tt.time_s, tt.traction_work_j,
+         tt.traction_elec_j, tt.braking_work_j, tt.regen_work_j, tt.regen_elec_j, tt.resistance_work_j,
+         tt.grade_work_j, tt.aux_j, rt[ACCELERATE], rt[COAST1], rt[CRUISE], rt[COAST], rt[BRAKE],
+         rd[ACCELERATE], rd[COAST1], rd[CRUISE], rd[COAST], rd[BRAKE], status, mode, _) = self._st.tolist()
+        self.phase = _PHASES[int(ph)]
+        self.held = held != 0.0
+        self.arrived = arrived != 0.0
+        return status, mode
+
+    def mark(self):
+        """The run's state now, for :meth:`rewind` (the network re-runs a tick from it):
+        :meth:`snapshot`'s content, cheaper for a compiled run (a copy of its state array)."""
+        if self._kd is None:
+            return self.snapshot()
+        if not self._synced:
+            self._pack()
+        return self._st.copy()
+
+    def rewind(self, mark) -> None:
+        """Back to the state of :meth:`mark` (of this run)."""
+        if self._kd is None:
+            self.restore(mark)
+            return
+        self._st[:] = mark
+        self._unpack()
+        self._synced = True
 
     def _stall(self, mode: str) -> StallError:
         return StallError(f"the train stops at {self.s:.1f} m of {self.path.length_m:.1f} m "

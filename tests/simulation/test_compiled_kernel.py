@@ -44,7 +44,7 @@ def trace(name, tp, path, plan, dt=1.0, caps=(), signal=None, resteps=False, max
     """Run a segment with one kernel: per tick (time used, s, v, t, phase, held, v_target);
     ``caps`` cycles power caps [W] (None: none); ``signal`` = (from tick, to tick, s of the
     signal): a movement authority ending there meanwhile; ``resteps``: every third tick is
-    first run uncapped, restored and re-run at half power (the network's re-step)."""
+    first run uncapped, rewound and re-run at half power (the network's re-step)."""
     with kernel(name):
         run = SegmentRun(tp, path, plan)
     assert (run._kd is not None) == (name == "compiled")
@@ -59,9 +59,10 @@ def trace(name, tp, path, plan, dt=1.0, caps=(), signal=None, resteps=False, max
                     run.set_movement_authority(None)
             cap = caps[k % len(caps)] if caps else None
             if resteps and k % 3 == 1:
-                snap = run.snapshot()
+                # as the network's re-steps (mark/rewind) and the replay (snapshot/restore)
+                snap = run.mark() if k % 2 else run.snapshot()
                 run.advance(dt, cap)
-                run.restore(snap)
+                run.rewind(snap) if k % 2 else run.restore(snap)
                 cap = 0.5 * tp.max_power_w if cap is None else 0.5 * cap
             used = run.advance(dt, cap)
             out.append((used, run.s, run.v, run.t, run.phase, run.held, run.v_target))
