@@ -212,8 +212,14 @@ def _offgrid_moves(tp: TrainParams, v: np.ndarray, h: float, sin_grade: float, c
         v2e = v2 + h * d1
         ve = np.sqrt(np.maximum(v2e, 0.0))
         good = (v2m > 0) & (v2e > 1e-6) & (v <= v_lim + 1e-9) & (ve <= v_lim + 1e-9)
-        if mode != "full":
+        if mode == "brake":
             good &= v > 1e-9
+        elif mode == "coast":
+            # from standstill only where the train rolls away by itself (a falling grade): the
+            # kernel releases the brakes and coasts; without it the DP had to push off on a
+            # -36 permille start (generated seed 1164: 4.7 m/s of traction on the first stage,
+            # 6 % dearer than the grid twice as fine)
+            good &= (v > 1e-9) | (d0 > 0)
         with np.errstate(divide="ignore", invalid="ignore"):
             # Simpson in 1/v over the stage (v at start, mid, end); constant-acceleration
             # form 2h/(v0+v1) from standstill
@@ -278,7 +284,8 @@ def _offgrid_scalar(tp: TrainParams, v: float, mode: str, params: tuple) -> tupl
     d1, f1 = accel2(vmid)
     v2e = v * v + h * d1
     ve = math.sqrt(max(v2e, 0.0))
-    if not (v2m > 0 and v2e > 1e-6 and v <= v_lim + 1e-9 and ve <= v_lim + 1e-9) or (mode != "full" and v <= 1e-9):
+    if not (v2m > 0 and v2e > 1e-6 and v <= v_lim + 1e-9 and ve <= v_lim + 1e-9) or (mode == "brake" and v <= 1e-9) \
+            or (mode == "coast" and v <= 1e-9 and not d0 > 0):
         return math.nan, _INF, _INF
     tt = (h / 6.0 * (1.0 / max(v, 1e-12) + 4.0 / max(vmid, 1e-12) + 1.0 / max(ve, 1e-12)) if v > 1e-9
           else 2.0 * h / max(ve, 1e-12))
@@ -783,6 +790,7 @@ def _is_cruise(group: list[list], v: np.ndarray, regime: list[str]) -> bool:
 
 
 def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_stages: int = 3,
+                       keep_pulses: bool = False,
                        dv_m_per_s: float = DEFAULT_DV_M_PER_S,
                        label: str = "optimal (DP)", braking: str = SERVICE,
                        coast_accel=None) -> DrivingPlan:
@@ -859,7 +867,15 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
                 changed = True
                 break
             r = runs[idx]
-            if r[2] - r[1] < min_run_stages and idx < len(runs) - 1:
+            # a short run joins the run before it, unless it is a coast after powering that
+            # loses more than the band: a real coast (e.g. into a speed restriction), which
+            # the kernel would otherwise drive as a hold and a brake (generated seed 1104)
+            real_coast = r[0] == "C" and runs[idx - 1][0] == "P" and v[r[1]] - v[r[2]] > band
+            # a short traction pulse in a coast (the speed still falling, more slowly than
+            # coasting) is kept: on a steep up-grade the DP's coast to the stop needs it
+            # (generated seed 1124: without it the kernel's coast stalls short of the stop)
+            pulse = r[0] == "P" and runs[idx - 1][0] == "C" and keep_pulses
+            if r[2] - r[1] < min_run_stages and idx < len(runs) - 1 and not (real_coast or pulse):
                 runs[idx - 1][2] = r[2]
                 del runs[idx]
                 changed = True
@@ -868,8 +884,8 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
     for c, a, b in runs:
         start = float(s[a])
         if c == "P":
-            vt = float(np.max(v_eff[a:b + 1]))
-            cmds.append(PlanCommand(start, "power", min(vt, v_cap)))
+            for k0, vt in _power_steps(v_eff, a, b, band, min_run_stages):
+                cmds.append(PlanCommand(float(s[k0]), "power", min(vt, v_cap)))
         elif c == "H":
             # braking down a grade with the speed held or rising: coast up to the run's
             # time-mean speed (so the run takes the DP's time), then hold it (the kernel's
@@ -891,10 +907,41 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
             cmds.append(PlanCommand(start, "coast"))
     # a coast after a coast (a down-grade run that coasts first) says nothing new
     cmds = [c for i, c in enumerate(cmds) if not (i > 0 and c.mode == "coast" and cmds[i - 1].mode == "coast")]
-    if cmds and cmds[0].mode != "power":
-        cmds.insert(0, PlanCommand(0.0, "power", float(np.max(v))))
+    if cmds and cmds[0].mode != "power" and not (cmds[0].start_m == 0.0 and sol.regime[0] == "coast"):
+        cmds.insert(0, PlanCommand(0.0, "power", float(np.max(v))))     # (a coast from standstill rolls away)
     return DrivingPlan(target_speed_m_per_s=v_cap, regen=regen, commands=tuple(cmds), label=label,
                        braking=braking)
+
+
+def _power_steps(v: np.ndarray, a: int, b: int, band: float, min_plateau: int) -> list[tuple[int, float]]:
+    """The power commands of a powering run over stages [a, b): (start stage, target speed).
+
+    One command to the run's highest speed makes the kernel drive at full effort up to it
+    from the run's start; where the DP holds a speed (or lets it fall) for ``min_plateau``
+    stages or more and then accelerates again, that is a staircase: power to the first
+    speed, hold it, and at the start of the rise power to the next (generated seeds 1104 and
+    1124: a hold at 16.2 m/s for 1.9 km, then a rise to 17.4 m/s before the coast, driven as
+    17.4 m/s from the start and slowed down to meet T, 5.5 % dearer than the DP's path).
+    Steps whose targets lie within ``band`` of the step before are one step (grid chatter)."""
+    steps: list[list] = [[a, float(v[a])]]
+    u, stall = float(v[a]), 0
+    for k in range(a + 1, b + 1):
+        vk = float(v[k])
+        if vk > u + 1e-9:
+            if stall >= min_plateau:
+                steps.append([k - 1, vk])     # the rise starts at the stage before
+            else:
+                steps[-1][1] = max(steps[-1][1], vk)
+            u, stall = vk, 0
+        else:
+            stall += 1
+    merged: list[list] = []
+    for st in steps:
+        if merged and st[1] <= merged[-1][1] + band:
+            merged[-1][1] = max(merged[-1][1], st[1])
+        else:
+            merged.append(st)
+    return [(k, vt) for k, vt in merged]
 
 
 def _coast_accel(tp: TrainParams, path: Path, s: float, v: float) -> float:
@@ -904,8 +951,14 @@ def _coast_accel(tp: TrainParams, path: Path, s: float, v: float) -> float:
     return -(running_resistance_n(tp, v, path.curvature_at(s)) + grade_force_n(tp, g)) / tp.effective_mass_kg
 
 
+def _coast_knobs(plan: DrivingPlan) -> list[int]:
+    """The coasting commands that can move (a coast from standstill at the start, rolling
+    away down a grade, is not a coasting point: moved, the train would start flat out)."""
+    return [i for i, c in enumerate(plan.commands) if c.mode == "coast" and not (i == 0 and c.start_m <= 0.0)]
+
+
 def _last_coast(plan: DrivingPlan) -> int | None:
-    return max((i for i, c in enumerate(plan.commands) if c.mode == "coast"), default=None)
+    return max(_coast_knobs(plan), default=None)
 
 
 def _scaled(plan: DrivingPlan, factor: float, coast_m: float | None, v_cap: float,
@@ -1134,7 +1187,7 @@ def _fit_coasting_point(kern: _Kernel, plan: DrivingPlan, T: float, tol: float,
     """The time knob: the last coasting command if moving it can reach T, else an earlier one
     (latest first). Returns the fitted run (None if none can) and the knob's command index."""
     knob = _last_coast(plan)
-    coasts = [i for i, c in enumerate(plan.commands) if c.mode == "coast"]
+    coasts = _coast_knobs(plan)
     for k in reversed(coasts):
         e = _fit_coast_at_scale(kern, plan, 1.0, T, tol, v_cap, k)
         if e is not None:
@@ -1347,13 +1400,23 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         if slow is not None and running_time_s - sol.time_s > GAP_S:
             cands.append(slow)
         for cand in cands:
-            plan_c = plan_from_solution(cand, regen=regen, v_cap=v_cap, braking=law,
-                                        dv_m_per_s=grid["actual_dv_m_per_s"],
-                                        coast_accel=lambda x, v: _coast_accel(tp, path, x, v))
-            ev_c, fit_c = fit_plan_to_time(kern, plan_c, running_time_s, cand.lam, tol=time_tol_s,
-                                           polish=False, v_cap=v_cap)
-            late = not (ev_c.time_s <= running_time_s + 1e-9)
-            tried.append((late, ev_c.energy_j, len(tried), cand, plan_c, ev_c, fit_c, law, grid))
+            # the DP's short traction pulses in a coast are grid noise where a later coasting
+            # point does the same cheaper (generated seed 1164), but on a steep up-grade to the
+            # stop the plan may need them: there the coasting point alone cannot meet T (the
+            # coast stalls, or a limit makes the time jump past T: seed 1124, 123.8 kWh
+            # against 115.5 with the pulses), and the plan with them is fitted too
+            for keep in (False, True):
+                plan_c = plan_from_solution(cand, regen=regen, v_cap=v_cap, braking=law,
+                                            dv_m_per_s=grid["actual_dv_m_per_s"], keep_pulses=keep,
+                                            coast_accel=lambda x, v: _coast_accel(tp, path, x, v))
+                if keep and plan_c == tried[-1][4]:
+                    break
+                ev_c, fit_c = fit_plan_to_time(kern, plan_c, running_time_s, cand.lam, tol=time_tol_s,
+                                               polish=False, v_cap=v_cap)
+                late = not (ev_c.time_s <= running_time_s + 1e-9)
+                tried.append((late, ev_c.energy_j, len(tried), cand, plan_c, ev_c, fit_c, law, grid))
+                if not late and "speed_scale_for_time" not in fit_c:
+                    break
     floor_time = min(floor_times, default=None)
     tried.sort(key=lambda x: x[:3])
     _, _, _, sol, plan, ev, fit_info, law, grid = tried[0]
