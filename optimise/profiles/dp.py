@@ -66,6 +66,8 @@ from netsim.vehicle import TrainParams
 
 DEFAULT_STEP_M = 20.0         # stage length [m]
 DEFAULT_DV_M_PER_S = 0.1      # speed grid [m/s]
+POLISH_BOTH_REL = 5e-3       # a second export form within this of the best is polished too
+RETARGET_S = 1.0             # kernel time of the DP's plan - DP time above which the DP is re-solved [s]
 GAP_S = 1.0                   # T - DP time above which the slow-side DP solution is tried too [s]
 JUMP_TOL_S = 0.5              # accepted across a discontinuity of the kernel's time [s]
 DEFAULT_TIME_TOL_S = 0.05     # the kernel run ends within [T - tol, T] (issue: 0.5 s)
@@ -157,7 +159,8 @@ def _pair_costs(tp: TrainParams, vi: np.ndarray, vj: np.ndarray, h: float, sin_g
         # speed is allowed only near that rate (or into a standstill), holding a speed at any force
         slow = (~trac) & (vj < vi - 1e-9)
         ok &= ~slow | _near_law_rate(tp, -a, vm, grade, force - meff * a, law, regen,
-                                     brake_min_fraction) | (vj <= 1e-9)
+                                     brake_min_fraction) | ((vj <= 1e-9) & _into_stop_ok(tp, vi, h, grade,
+                                                                                         force - meff * a, law, regen))
     fb = np.where(trac, 0.0, -force)
     ok &= fb <= max_braking_force_n_array(tp, vm, grade) + 1e-6
     fe = electric_brake_force_n_array(tp, vm, fb, regen)
@@ -180,6 +183,30 @@ def _near_law_rate(tp: TrainParams, decel, vm, grade: float, passive_n, law: str
     rate = (braking_deceleration_m_per_s2_array(tp, vm, grade, passive_n, law, regen) if isinstance(vm, np.ndarray)
             else braking_deceleration_m_per_s2(tp, vm, grade, passive_n, law, regen))
     return (decel >= fraction * rate) & (decel <= rate * (1.0 + 1e-9))
+
+
+def _into_stop_ok(tp: TrainParams, vi, h: float, grade: float, passive_n, law: str, regen: bool):
+    """Whether braking from ``vi`` [m/s] into standstill over a stage of length h [m] is one the
+    kernel can drive: under the service law at any rate up to the comfort limit (checked by the
+    caller; the kernel's stop is at the comfort rate), under the electric law only if the
+    electric stopping curve from vi fits into h: its distance, the integral of u du / rate(u)
+    from 0 to vi (the electric brake's rate, the comfort rate below its minimum speed), is at
+    most h. The DP's last stage braked into the stop at up to the comfort rate where the
+    kernel's electric curve is much gentler (generated seed 1127: the electric brake's force
+    limit gives 0.4 m/s^2, the DP stopped at 0.74; its plan took 141.6 s in the kernel for the
+    DP's 135.5)."""
+    if law == SERVICE:
+        return np.ones(np.shape(vi), dtype=bool) if isinstance(vi, np.ndarray) else True
+    vi_a = np.atleast_1d(np.asarray(vi, dtype=float))
+    p_a = np.broadcast_to(np.asarray(passive_n, dtype=float), vi_a.shape)
+    x = (np.arange(16) + 0.5) / 16.0                      # midpoint rule in u = x vi
+    u = vi_a[:, None] * x[None, :]
+    rate = braking_deceleration_m_per_s2_array(tp, u.ravel(), grade, np.repeat(p_a, 16), law,
+                                               regen).reshape(u.shape)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dist = np.sum(u / np.maximum(rate, 1e-9), axis=1) * vi_a / 16.0
+    ok = dist <= h * (1.0 + 1e-6)
+    return ok if isinstance(vi, np.ndarray) else bool(ok[0])
 
 
 def _offgrid_moves(tp: TrainParams, v: np.ndarray, h: float, sin_grade: float, curv: float,
@@ -212,14 +239,8 @@ def _offgrid_moves(tp: TrainParams, v: np.ndarray, h: float, sin_grade: float, c
         v2e = v2 + h * d1
         ve = np.sqrt(np.maximum(v2e, 0.0))
         good = (v2m > 0) & (v2e > 1e-6) & (v <= v_lim + 1e-9) & (ve <= v_lim + 1e-9)
-        if mode == "brake":
+        if mode != "full":
             good &= v > 1e-9
-        elif mode == "coast":
-            # from standstill only where the train rolls away by itself (a falling grade): the
-            # kernel releases the brakes and coasts; without it the DP had to push off on a
-            # -36 permille start (generated seed 1164: 4.7 m/s of traction on the first stage,
-            # 6 % dearer than the grid twice as fine)
-            good &= (v > 1e-9) | (d0 > 0)
         with np.errstate(divide="ignore", invalid="ignore"):
             # Simpson in 1/v over the stage (v at start, mid, end); constant-acceleration
             # form 2h/(v0+v1) from standstill
@@ -251,8 +272,9 @@ def _pair_cost_scalar(tp: TrainParams, vi: float, vj: float, params: tuple) -> t
         return force * h / tp.traction_efficiency, t, force
     if -a > tp.max_decel_m_per_s2 + 1e-9 and force < 0:
         return _INF, _INF, force
-    if bmf > 0 and vj < vi - 1e-9 and vj > 1e-9 and not _near_law_rate(
-            tp, -a, vm, grade, force - meff * a, law, regen, bmf):
+    if bmf > 0 and vj < vi - 1e-9 and not (
+            _near_law_rate(tp, -a, vm, grade, force - meff * a, law, regen, bmf)
+            or (vj <= 1e-9 and _into_stop_ok(tp, vi, h, grade, force - meff * a, law, regen))):
         return _INF, _INF, force
     fb = -force
     if fb > max_braking_force_n(tp, vm, grade) + 1e-6:
@@ -284,8 +306,7 @@ def _offgrid_scalar(tp: TrainParams, v: float, mode: str, params: tuple) -> tupl
     d1, f1 = accel2(vmid)
     v2e = v * v + h * d1
     ve = math.sqrt(max(v2e, 0.0))
-    if not (v2m > 0 and v2e > 1e-6 and v <= v_lim + 1e-9 and ve <= v_lim + 1e-9) or (mode == "brake" and v <= 1e-9) \
-            or (mode == "coast" and v <= 1e-9 and not d0 > 0):
+    if not (v2m > 0 and v2e > 1e-6 and v <= v_lim + 1e-9 and ve <= v_lim + 1e-9) or (mode != "full" and v <= 1e-9):
         return math.nan, _INF, _INF
     tt = (h / 6.0 * (1.0 / max(v, 1e-12) + 4.0 / max(vmid, 1e-12) + 1.0 / max(ve, 1e-12)) if v > 1e-9
           else 2.0 * h / max(ve, 1e-12))
@@ -790,7 +811,7 @@ def _is_cruise(group: list[list], v: np.ndarray, regime: list[str]) -> bool:
 
 
 def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_stages: int = 3,
-                       keep_pulses: bool = False,
+                       keep_pulses: bool = False, staircase: bool = True,
                        dv_m_per_s: float = DEFAULT_DV_M_PER_S,
                        label: str = "optimal (DP)", braking: str = SERVICE,
                        coast_accel=None) -> DrivingPlan:
@@ -875,6 +896,11 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
             # coasting) is kept: on a steep up-grade the DP's coast to the stop needs it
             # (generated seed 1124: without it the kernel's coast stalls short of the stop)
             pulse = r[0] == "P" and runs[idx - 1][0] == "C" and keep_pulses
+            # a short powering run that gains more than the band is a real acceleration (out
+            # of a speed restriction: generated seed 1127, absorbed into the coast around it
+            # the kernel coasted on at the restriction's speed and arrived 12.6 s late)
+            real_power = r[0] == "P" and float(np.max(v[r[1]:r[2] + 1])) - v[r[1]] > band
+            pulse = pulse or real_power
             if r[2] - r[1] < min_run_stages and idx < len(runs) - 1 and not (real_coast or pulse):
                 runs[idx - 1][2] = r[2]
                 del runs[idx]
@@ -884,7 +910,9 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
     for c, a, b in runs:
         start = float(s[a])
         if c == "P":
-            for k0, vt in _power_steps(v_eff, a, b, band, min_run_stages):
+            steps = (_power_steps(v_eff, a, b, band, min_run_stages) if staircase
+                     else [(a, float(np.max(v_eff[a:b + 1])))])
+            for k0, vt in steps:
                 cmds.append(PlanCommand(float(s[k0]), "power", min(vt, v_cap)))
         elif c == "H":
             # braking down a grade with the speed held or rising: coast up to the run's
@@ -907,8 +935,8 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
             cmds.append(PlanCommand(start, "coast"))
     # a coast after a coast (a down-grade run that coasts first) says nothing new
     cmds = [c for i, c in enumerate(cmds) if not (i > 0 and c.mode == "coast" and cmds[i - 1].mode == "coast")]
-    if cmds and cmds[0].mode != "power" and not (cmds[0].start_m == 0.0 and sol.regime[0] == "coast"):
-        cmds.insert(0, PlanCommand(0.0, "power", float(np.max(v))))     # (a coast from standstill rolls away)
+    if cmds and cmds[0].mode != "power":
+        cmds.insert(0, PlanCommand(0.0, "power", float(np.max(v))))
     return DrivingPlan(target_speed_m_per_s=v_cap, regen=regen, commands=tuple(cmds), label=label,
                        braking=braking)
 
@@ -1388,41 +1416,78 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         t_lam = _time.perf_counter()
         sol, hist_l, slow = solve_for_time(prob, running_time_s, lambda_guess=lam_guess)
         lam_guess = sol.lam if sol.time_s <= running_time_s else None
-        lambda_search_s += _time.perf_counter() - t_lam
-        del prob
-        hist += [{**h, "braking": law} for h in hist_l]
-        # the DP's least-energy path at the smallest lambda searched (T generous if under T)
-        floor_times += [h["dp_time_s"] for h in hist_l if h["lambda_j_per_s"] <= LAMBDA_MIN_J_PER_S]
         # the DP optimum on the fast side of T and, when the lambda search left a gap of more
         # than GAP_S, also the one on the slow side (its structure may be the better one for T);
         # each is fitted to T in the kernel and the lower energy wins
         cands = [sol]
         if slow is not None and running_time_s - sol.time_s > GAP_S:
             cands.append(slow)
+        # the kernel's time of the exported plan is not the DP's time of its path (the DP
+        # brakes into the stop from grid levels, a little earlier and gentler than the kernel's
+        # braking curve; generated seed 1092: DP 171.1 s, kernel 166.5 s): where they differ
+        # by more than RETARGET_S the DP is solved again for T minus that offset, so that its
+        # multiplier prices the time the kernel will take, not the grid's
+        t_raw = kern(plan_from_solution(sol, regen=regen, v_cap=v_cap, braking=law,
+                                        dv_m_per_s=grid["actual_dv_m_per_s"],
+                                        coast_accel=lambda x, v: _coast_accel(tp, path, x, v))).time_s
+        offset = t_raw - sol.time_s
+        if sol.time_s <= running_time_s and math.isfinite(offset) and abs(offset) > RETARGET_S:
+            sol_r, hist_r, _ = solve_for_time(prob, running_time_s - offset, lambda_guess=sol.lam)
+            hist_l = hist_l + [{**h, "retarget_offset_s": offset} for h in hist_r]
+            if abs(math.log(sol_r.lam / sol.lam)) > 1e-3:
+                cands.append(sol_r)
+        lambda_search_s += _time.perf_counter() - t_lam
+        del prob
+        hist += [{**h, "braking": law} for h in hist_l]
+        # the DP's least-energy path at the smallest lambda searched (T generous if under T)
+        floor_times += [h["dp_time_s"] for h in hist_l
+                        if h["lambda_j_per_s"] <= LAMBDA_MIN_J_PER_S and "retarget_offset_s" not in h]
         for cand in cands:
             # the DP's short traction pulses in a coast are grid noise where a later coasting
             # point does the same cheaper (generated seed 1164), but on a steep up-grade to the
             # stop the plan may need them: there the coasting point alone cannot meet T (the
             # coast stalls, or a limit makes the time jump past T: seed 1124, 123.8 kWh
             # against 115.5 with the pulses), and the plan with them is fitted too
-            for keep in (False, True):
+            # a powering run's staircase (hold, then power again) is the DP's path where it
+            # holds long and then rises (seeds 1104, 1124), but a rise just before a coast
+            # can be grid noise (level track: +0.9 m/s before the coast, 0.002 % dearer than
+            # one target); both are fitted when they differ, the cheaper in the kernel kept
+            seen: list[DrivingPlan] = []
+            for keep, stair in ((False, True), (False, False), (True, True)):
                 plan_c = plan_from_solution(cand, regen=regen, v_cap=v_cap, braking=law,
                                             dv_m_per_s=grid["actual_dv_m_per_s"], keep_pulses=keep,
+                                            staircase=stair,
                                             coast_accel=lambda x, v: _coast_accel(tp, path, x, v))
-                if keep and plan_c == tried[-1][4]:
-                    break
+                if plan_c in seen:
+                    continue
+                if keep and seen and all(t[0] is False and "speed_scale_for_time" not in t[6]
+                                         for t in tried[-len(seen):]):
+                    break         # the pulses only where the coasting point alone did not fit
+                seen.append(plan_c)
                 ev_c, fit_c = fit_plan_to_time(kern, plan_c, running_time_s, cand.lam, tol=time_tol_s,
                                                polish=False, v_cap=v_cap)
                 late = not (ev_c.time_s <= running_time_s + 1e-9)
+                fit_c["export"] = "pulses" if keep else "staircase" if stair else "one target per run"
                 tried.append((late, ev_c.energy_j, len(tried), cand, plan_c, ev_c, fit_c, law, grid))
-                if not late and "speed_scale_for_time" not in fit_c:
-                    break
     floor_time = min(floor_times, default=None)
     tried.sort(key=lambda x: x[:3])
     _, _, _, sol, plan, ev, fit_info, law, grid = tried[0]
-    if polish:              # only the better candidate is polished (kernel runs are memoised)
+    if polish:
+        # the best candidate is polished, and the best of another export form if its fitted
+        # energy is within POLISH_BOTH_REL of it (the polish can reorder near-ties; kernel runs
+        # are memoised)
+        export = fit_info["export"]
         ev, fit_info = fit_plan_to_time(kern, plan, running_time_s, sol.lam, tol=time_tol_s,
                                         polish=True, v_cap=v_cap)
+        fit_info["export"] = export
+        other = next((t for t in tried[1:] if not t[0] and t[6]["export"] != export
+                      and t[1] - tried[0][1] <= POLISH_BOTH_REL * max(abs(tried[0][1]), 1.0)), None)
+        if other is not None and not tried[0][0]:
+            ev2, fit2 = fit_plan_to_time(kern, other[4], running_time_s, other[3].lam, tol=time_tol_s,
+                                         polish=True, v_cap=v_cap)
+            if ev2.time_s <= running_time_s + 1e-9 and ev2.energy_j < ev.energy_j:
+                _, _, _, sol, plan, _, _, law, grid = other
+                ev, fit_info = ev2, {**fit2, "export": other[6]["export"]}
     fit_info["dp_candidates"] = [{"braking": lw, "lambda_j_per_s": c.lam, "dp_time_s": c.time_s,
                                   "kernel_energy_kwh": e.energy_j / J_PER_KWH, "kernel_time_s": e.time_s}
                                  for _, _, _, c, _, e, _, lw, _ in sorted(tried, key=lambda x: x[2])]
