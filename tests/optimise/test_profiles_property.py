@@ -80,3 +80,69 @@ def test_electric_braking_plan_meets_its_time():
     o = optimise_dp(c.tp, c.path, 106.58565046208771, 1.0, braking="electric")
     assert o.ok, o.problem
     assert o.net_energy_kwh < 18.0
+
+
+# ---- former sweep failures of the export (bench/bench_profiles_property.py 200 1000): the
+# kernel's run of the exported plan was far from the DP's own path
+
+def _dp_and_kernel(seed: int, factor: float, rec: float, braking: str = "auto"):
+    from netsim.driving import flat_out_run
+    from optimise.profiles.dp import optimise_dp
+    c = random_case(seed, (800.0, 5000.0))
+    regen = rec > 0 and c.tp.regen_max_power_w > 0
+    T = factor * flat_out_run(c.tp, c.path, regen=regen).running_time_s
+    return T, optimise_dp(c.tp, c.path, T, rec, braking=braking)
+
+
+def test_power_steps_split_a_hold_then_a_rise_and_merge_chatter():
+    """A powering run that holds 16 m/s and later rises to 17.4 is two power commands (the
+    second where the rise starts); rises within the band after a hold are one step."""
+    import numpy as np
+    from optimise.profiles.dp import _power_steps
+    v = np.array([0.0, 8.0, 14.0, 16.0] + [16.0] * 10 + [16.5, 17.0, 17.4])
+    assert _power_steps(v, 0, len(v) - 1, 0.25, 3) == [(0, 16.0), (13, 17.4)]
+    chatter = np.array([0.0, 8.0, 16.0] + [16.0, 16.1] * 8)
+    assert _power_steps(chatter, 0, len(chatter) - 1, 0.25, 3) == [(0, 16.1)]
+
+
+def test_hold_then_rise_before_a_restriction_is_exported_as_a_staircase():
+    """Seed 1104 (rec 0): power to 14.6 m/s, coast 40 m into a 47 km/h restriction, hold
+    12.99 m/s through it, then power to 17.8 m/s. One power command to the run's top speed
+    (18.75 m/s) drove through the restriction by braking: 63.5 kWh in the kernel for the DP's
+    59.6 (5.5 % from the grid twice as fine); now within 0.5 % of the DP's estimate."""
+    T, o = _dp_and_kernel(1104, 1.236509065991014, 0.0)
+    assert o.ok, o.problem
+    assert o.net_energy_kwh <= 1.005 * o.info["dp_energy_kwh"], (o.net_energy_kwh, o.info["dp_energy_kwh"])
+
+
+def test_traction_pulses_kept_where_the_coast_to_the_stop_would_stall():
+    """Seed 1124 (rec 0, +21.7 permille throughout, 41.7 km/h before the stop): the DP coasts
+    to the stop with short traction pulses; without them the kernel's coast stalls or, with a
+    later coasting point, meets the limit and arrives early, so the coasting point could not
+    meet T and a common speed scale did it: 121.8 kWh, 4.7 % dearer than the coasting plan
+    (116.1); the plan with the pulses is fitted too and kept."""
+    T, o = _dp_and_kernel(1124, 1.198408707322427, 0.0)
+    assert o.ok, o.problem
+    assert o.net_energy_kwh <= 116.0 and o.net_energy_kwh <= 1.005 * o.info["dp_energy_kwh"]
+
+
+def test_electric_plan_runs_in_the_kernel_at_the_dps_time():
+    """Seed 1127 (rec 0.5, a 18 m long 40 km/h restriction, an electric brake whose force limit
+    gives 0.4 m/s^2 at low speed): the DP's electric-law plan took 148.1 s in the kernel for
+    the DP's 135.5 s, for two causes: the 2-stage acceleration out of the restriction was
+    absorbed into the coast around it (the kernel coasted on at 11.2 m/s), and the DP braked
+    into the stop at up to the comfort rate where the kernel's electric stopping curve is
+    gentler. Now the kernel is not later than the DP (it is 2.2 s earlier: the DP still brakes
+    into the stop from grid levels a little early, see docs/optimiser.md)."""
+    from netsim.driving import flat_out_run
+    from optimise.profiles.dp import (Resolution, _Kernel, build_problem, plan_from_solution,
+                                      solve_for_time)
+    c = random_case(1127, (800.0, 5000.0))
+    T = 1.164820719000035 * flat_out_run(c.tp, c.path, regen=True).running_time_s
+    prob = build_problem(c.tp, c.path, 0.5, Resolution(), braking="electric")
+    sol, _, _ = solve_for_time(prob, T)
+    v_cap = min(c.tp.max_speed_m_per_s, max(c.path.limit_m_per_s))
+    plan = plan_from_solution(sol, regen=True, v_cap=v_cap, braking="electric",
+                              dv_m_per_s=float(prob.v[1] - prob.v[0]))
+    t_kernel = _Kernel(c.tp, c.path, 0.5, 0.5)(plan).time_s
+    assert -3.0 < t_kernel - sol.time_s < 0.5, (t_kernel, sol.time_s)
