@@ -66,8 +66,7 @@ from netsim.vehicle import TrainParams
 
 DEFAULT_STEP_M = 20.0         # stage length [m]
 DEFAULT_DV_M_PER_S = 0.1      # speed grid [m/s]
-POLISH_BOTH_REL = 5e-3       # a second export form within this of the best is polished too
-RETARGET_S = 1.0             # kernel time of the DP's plan - DP time above which the DP is re-solved [s]
+TIE_REL = 1e-3               # relative energy gap of the fitted candidates counted as a tie
 GAP_S = 1.0                   # T - DP time above which the slow-side DP solution is tried too [s]
 JUMP_TOL_S = 0.5              # accepted across a discontinuity of the kernel's time [s]
 DEFAULT_TIME_TOL_S = 0.05     # the kernel run ends within [T - tol, T] (issue: 0.5 s)
@@ -1422,26 +1421,11 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         cands = [sol]
         if slow is not None and running_time_s - sol.time_s > GAP_S:
             cands.append(slow)
-        # the kernel's time of the exported plan is not the DP's time of its path (the DP
-        # brakes into the stop from grid levels, a little earlier and gentler than the kernel's
-        # braking curve; generated seed 1092: DP 171.1 s, kernel 166.5 s): where they differ
-        # by more than RETARGET_S the DP is solved again for T minus that offset, so that its
-        # multiplier prices the time the kernel will take, not the grid's
-        t_raw = kern(plan_from_solution(sol, regen=regen, v_cap=v_cap, braking=law,
-                                        dv_m_per_s=grid["actual_dv_m_per_s"],
-                                        coast_accel=lambda x, v: _coast_accel(tp, path, x, v))).time_s
-        offset = t_raw - sol.time_s
-        if sol.time_s <= running_time_s and math.isfinite(offset) and abs(offset) > RETARGET_S:
-            sol_r, hist_r, _ = solve_for_time(prob, running_time_s - offset, lambda_guess=sol.lam)
-            hist_l = hist_l + [{**h, "retarget_offset_s": offset} for h in hist_r]
-            if abs(math.log(sol_r.lam / sol.lam)) > 1e-3:
-                cands.append(sol_r)
         lambda_search_s += _time.perf_counter() - t_lam
         del prob
         hist += [{**h, "braking": law} for h in hist_l]
         # the DP's least-energy path at the smallest lambda searched (T generous if under T)
-        floor_times += [h["dp_time_s"] for h in hist_l
-                        if h["lambda_j_per_s"] <= LAMBDA_MIN_J_PER_S and "retarget_offset_s" not in h]
+        floor_times += [h["dp_time_s"] for h in hist_l if h["lambda_j_per_s"] <= LAMBDA_MIN_J_PER_S]
         for cand in cands:
             # the DP's short traction pulses in a coast are grid noise where a later coasting
             # point does the same cheaper (generated seed 1164), but on a steep up-grade to the
@@ -1471,23 +1455,20 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
                 tried.append((late, ev_c.energy_j, len(tried), cand, plan_c, ev_c, fit_c, law, grid))
     floor_time = min(floor_times, default=None)
     tried.sort(key=lambda x: x[:3])
+    # near-ties (within TIE_REL, the kernel tick's noise) go to the plan with the fewest
+    # commands: a staircase step just before the coast on level track was 0.05 % cheaper
+    # before the polish and 0.002 % dearer after it than one target (the flat-track test)
+    if not tried[0][0]:
+        ties = [t for t in tried if not t[0] and t[1] - tried[0][1] <= TIE_REL * max(abs(tried[0][1]), 1.0)]
+        pick = min(ties, key=lambda t: (len(t[4].commands), t[1]))
+        tried.remove(pick)
+        tried.insert(0, pick)
     _, _, _, sol, plan, ev, fit_info, law, grid = tried[0]
-    if polish:
-        # the best candidate is polished, and the best of another export form if its fitted
-        # energy is within POLISH_BOTH_REL of it (the polish can reorder near-ties; kernel runs
-        # are memoised)
+    if polish:              # only the better candidate is polished (kernel runs are memoised)
         export = fit_info["export"]
         ev, fit_info = fit_plan_to_time(kern, plan, running_time_s, sol.lam, tol=time_tol_s,
                                         polish=True, v_cap=v_cap)
         fit_info["export"] = export
-        other = next((t for t in tried[1:] if not t[0] and t[6]["export"] != export
-                      and t[1] - tried[0][1] <= POLISH_BOTH_REL * max(abs(tried[0][1]), 1.0)), None)
-        if other is not None and not tried[0][0]:
-            ev2, fit2 = fit_plan_to_time(kern, other[4], running_time_s, other[3].lam, tol=time_tol_s,
-                                         polish=True, v_cap=v_cap)
-            if ev2.time_s <= running_time_s + 1e-9 and ev2.energy_j < ev.energy_j:
-                _, _, _, sol, plan, _, _, law, grid = other
-                ev, fit_info = ev2, {**fit2, "export": other[6]["export"]}
     fit_info["dp_candidates"] = [{"braking": lw, "lambda_j_per_s": c.lam, "dp_time_s": c.time_s,
                                   "kernel_energy_kwh": e.energy_j / J_PER_KWH, "kernel_time_s": e.time_s}
                                  for _, _, _, c, _, e, _, lw, _ in sorted(tried, key=lambda x: x[2])]
