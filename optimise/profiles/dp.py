@@ -895,10 +895,12 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
             # coasting) is kept: on a steep up-grade the DP's coast to the stop needs it
             # (generated seed 1124: without it the kernel's coast stalls short of the stop)
             pulse = r[0] == "P" and runs[idx - 1][0] == "C" and keep_pulses
-            # a short powering run that gains more than the band is a real acceleration (out
+            # a short powering run that gains much more than the band is a real acceleration (out
             # of a speed restriction: generated seed 1127, absorbed into the coast around it
             # the kernel coasted on at the restriction's speed and arrived 12.6 s late)
-            real_power = r[0] == "P" and float(np.max(v[r[1]:r[2] + 1])) - v[r[1]] > band
+            # (more than 4 bands: a one-stage pulse snapping the speed back up a few levels in
+            # a coast is grid noise, kept it cost seed 1139 1.6 %)
+            real_power = r[0] == "P" and float(np.max(v[r[1]:r[2] + 1])) - v[r[1]] > 4.0 * band
             pulse = pulse or real_power
             if r[2] - r[1] < min_run_stages and idx < len(runs) - 1 and not (real_coast or pulse):
                 runs[idx - 1][2] = r[2]
