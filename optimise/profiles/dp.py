@@ -66,6 +66,7 @@ from netsim.vehicle import TrainParams
 
 DEFAULT_STEP_M = 20.0         # stage length [m]
 DEFAULT_DV_M_PER_S = 0.1      # speed grid [m/s]
+TIE_REL = 1e-3               # relative energy gap of the fitted candidates counted as a tie
 GAP_S = 1.0                   # T - DP time above which the slow-side DP solution is tried too [s]
 JUMP_TOL_S = 0.5              # accepted across a discontinuity of the kernel's time [s]
 DEFAULT_TIME_TOL_S = 0.05     # the kernel run ends within [T - tol, T] (issue: 0.5 s)
@@ -157,7 +158,8 @@ def _pair_costs(tp: TrainParams, vi: np.ndarray, vj: np.ndarray, h: float, sin_g
         # speed is allowed only near that rate (or into a standstill), holding a speed at any force
         slow = (~trac) & (vj < vi - 1e-9)
         ok &= ~slow | _near_law_rate(tp, -a, vm, grade, force - meff * a, law, regen,
-                                     brake_min_fraction) | (vj <= 1e-9)
+                                     brake_min_fraction) | ((vj <= 1e-9) & _into_stop_ok(tp, vi, h, grade,
+                                                                                         force - meff * a, law, regen))
     fb = np.where(trac, 0.0, -force)
     ok &= fb <= max_braking_force_n_array(tp, vm, grade) + 1e-6
     fe = electric_brake_force_n_array(tp, vm, fb, regen)
@@ -180,6 +182,30 @@ def _near_law_rate(tp: TrainParams, decel, vm, grade: float, passive_n, law: str
     rate = (braking_deceleration_m_per_s2_array(tp, vm, grade, passive_n, law, regen) if isinstance(vm, np.ndarray)
             else braking_deceleration_m_per_s2(tp, vm, grade, passive_n, law, regen))
     return (decel >= fraction * rate) & (decel <= rate * (1.0 + 1e-9))
+
+
+def _into_stop_ok(tp: TrainParams, vi, h: float, grade: float, passive_n, law: str, regen: bool):
+    """Whether braking from ``vi`` [m/s] into standstill over a stage of length h [m] is one the
+    kernel can drive: under the service law at any rate up to the comfort limit (checked by the
+    caller; the kernel's stop is at the comfort rate), under the electric law only if the
+    electric stopping curve from vi fits into h: its distance, the integral of u du / rate(u)
+    from 0 to vi (the electric brake's rate, the comfort rate below its minimum speed), is at
+    most h. The DP's last stage braked into the stop at up to the comfort rate where the
+    kernel's electric curve is much gentler (generated seed 1127: the electric brake's force
+    limit gives 0.4 m/s^2, the DP stopped at 0.74; its plan took 141.6 s in the kernel for the
+    DP's 135.5)."""
+    if law == SERVICE:
+        return np.ones(np.shape(vi), dtype=bool) if isinstance(vi, np.ndarray) else True
+    vi_a = np.atleast_1d(np.asarray(vi, dtype=float))
+    p_a = np.broadcast_to(np.asarray(passive_n, dtype=float), vi_a.shape)
+    x = (np.arange(16) + 0.5) / 16.0                      # midpoint rule in u = x vi
+    u = vi_a[:, None] * x[None, :]
+    rate = braking_deceleration_m_per_s2_array(tp, u.ravel(), grade, np.repeat(p_a, 16), law,
+                                               regen).reshape(u.shape)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dist = np.sum(u / np.maximum(rate, 1e-9), axis=1) * vi_a / 16.0
+    ok = dist <= h * (1.0 + 1e-6)
+    return ok if isinstance(vi, np.ndarray) else bool(ok[0])
 
 
 def _offgrid_moves(tp: TrainParams, v: np.ndarray, h: float, sin_grade: float, curv: float,
@@ -245,8 +271,9 @@ def _pair_cost_scalar(tp: TrainParams, vi: float, vj: float, params: tuple) -> t
         return force * h / tp.traction_efficiency, t, force
     if -a > tp.max_decel_m_per_s2 + 1e-9 and force < 0:
         return _INF, _INF, force
-    if bmf > 0 and vj < vi - 1e-9 and vj > 1e-9 and not _near_law_rate(
-            tp, -a, vm, grade, force - meff * a, law, regen, bmf):
+    if bmf > 0 and vj < vi - 1e-9 and not (
+            _near_law_rate(tp, -a, vm, grade, force - meff * a, law, regen, bmf)
+            or (vj <= 1e-9 and _into_stop_ok(tp, vi, h, grade, force - meff * a, law, regen))):
         return _INF, _INF, force
     fb = -force
     if fb > max_braking_force_n(tp, vm, grade) + 1e-6:
@@ -783,6 +810,7 @@ def _is_cruise(group: list[list], v: np.ndarray, regime: list[str]) -> bool:
 
 
 def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_stages: int = 3,
+                       keep_pulses: bool = False, staircase: bool = True,
                        dv_m_per_s: float = DEFAULT_DV_M_PER_S,
                        label: str = "optimal (DP)", braking: str = SERVICE,
                        coast_accel=None) -> DrivingPlan:
@@ -859,7 +887,22 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
                 changed = True
                 break
             r = runs[idx]
-            if r[2] - r[1] < min_run_stages and idx < len(runs) - 1:
+            # a short run joins the run before it, unless it is a coast after powering that
+            # loses more than the band: a real coast (e.g. into a speed restriction), which
+            # the kernel would otherwise drive as a hold and a brake (generated seed 1104)
+            real_coast = r[0] == "C" and runs[idx - 1][0] == "P" and v[r[1]] - v[r[2]] > band
+            # a short traction pulse in a coast (the speed still falling, more slowly than
+            # coasting) is kept: on a steep up-grade the DP's coast to the stop needs it
+            # (generated seed 1124: without it the kernel's coast stalls short of the stop)
+            pulse = r[0] == "P" and runs[idx - 1][0] == "C" and keep_pulses
+            # a short powering run that gains much more than the band is a real acceleration (out
+            # of a speed restriction: generated seed 1127, absorbed into the coast around it
+            # the kernel coasted on at the restriction's speed and arrived 12.6 s late)
+            # (more than 4 bands: a one-stage pulse snapping the speed back up a few levels in
+            # a coast is grid noise, kept it cost seed 1139 1.6 %)
+            real_power = r[0] == "P" and float(np.max(v[r[1]:r[2] + 1])) - v[r[1]] > 4.0 * band
+            pulse = pulse or real_power
+            if r[2] - r[1] < min_run_stages and idx < len(runs) - 1 and not (real_coast or pulse):
                 runs[idx - 1][2] = r[2]
                 del runs[idx]
                 changed = True
@@ -868,8 +911,10 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
     for c, a, b in runs:
         start = float(s[a])
         if c == "P":
-            vt = float(np.max(v_eff[a:b + 1]))
-            cmds.append(PlanCommand(start, "power", min(vt, v_cap)))
+            steps = (_power_steps(v_eff, a, b, band, min_run_stages) if staircase
+                     else [(a, float(np.max(v_eff[a:b + 1])))])
+            for k0, vt in steps:
+                cmds.append(PlanCommand(float(s[k0]), "power", min(vt, v_cap)))
         elif c == "H":
             # braking down a grade with the speed held or rising: coast up to the run's
             # time-mean speed (so the run takes the DP's time), then hold it (the kernel's
@@ -897,6 +942,37 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
                        braking=braking)
 
 
+def _power_steps(v: np.ndarray, a: int, b: int, band: float, min_plateau: int) -> list[tuple[int, float]]:
+    """The power commands of a powering run over stages [a, b): (start stage, target speed).
+
+    One command to the run's highest speed makes the kernel drive at full effort up to it
+    from the run's start; where the DP holds a speed (or lets it fall) for ``min_plateau``
+    stages or more and then accelerates again, that is a staircase: power to the first
+    speed, hold it, and at the start of the rise power to the next (generated seeds 1104 and
+    1124: a hold at 16.2 m/s for 1.9 km, then a rise to 17.4 m/s before the coast, driven as
+    17.4 m/s from the start and slowed down to meet T, 5.5 % dearer than the DP's path).
+    Steps whose targets lie within ``band`` of the step before are one step (grid chatter)."""
+    steps: list[list] = [[a, float(v[a])]]
+    u, stall = float(v[a]), 0
+    for k in range(a + 1, b + 1):
+        vk = float(v[k])
+        if vk > u + 1e-9:
+            if stall >= min_plateau:
+                steps.append([k - 1, vk])     # the rise starts at the stage before
+            else:
+                steps[-1][1] = max(steps[-1][1], vk)
+            u, stall = vk, 0
+        else:
+            stall += 1
+    merged: list[list] = []
+    for st in steps:
+        if merged and st[1] <= merged[-1][1] + band:
+            merged[-1][1] = max(merged[-1][1], st[1])
+        else:
+            merged.append(st)
+    return [(k, vt) for k, vt in merged]
+
+
 def _coast_accel(tp: TrainParams, path: Path, s: float, v: float) -> float:
     """Acceleration when coasting at path position s and speed v [m/s^2]:
     -(R(v) + F_g) / m_eff (000 Eq. 8-9)."""
@@ -904,8 +980,14 @@ def _coast_accel(tp: TrainParams, path: Path, s: float, v: float) -> float:
     return -(running_resistance_n(tp, v, path.curvature_at(s)) + grade_force_n(tp, g)) / tp.effective_mass_kg
 
 
+def _coast_knobs(plan: DrivingPlan) -> list[int]:
+    """The coasting commands that can move (a coast from standstill at the start, rolling
+    away down a grade, is not a coasting point: moved, the train would start flat out)."""
+    return [i for i, c in enumerate(plan.commands) if c.mode == "coast" and not (i == 0 and c.start_m <= 0.0)]
+
+
 def _last_coast(plan: DrivingPlan) -> int | None:
-    return max((i for i, c in enumerate(plan.commands) if c.mode == "coast"), default=None)
+    return max(_coast_knobs(plan), default=None)
 
 
 def _scaled(plan: DrivingPlan, factor: float, coast_m: float | None, v_cap: float,
@@ -1134,7 +1216,7 @@ def _fit_coasting_point(kern: _Kernel, plan: DrivingPlan, T: float, tol: float,
     """The time knob: the last coasting command if moving it can reach T, else an earlier one
     (latest first). Returns the fitted run (None if none can) and the knob's command index."""
     knob = _last_coast(plan)
-    coasts = [i for i, c in enumerate(plan.commands) if c.mode == "coast"]
+    coasts = _coast_knobs(plan)
     for k in reversed(coasts):
         e = _fit_coast_at_scale(kern, plan, 1.0, T, tol, v_cap, k)
         if e is not None:
@@ -1335,31 +1417,60 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         t_lam = _time.perf_counter()
         sol, hist_l, slow = solve_for_time(prob, running_time_s, lambda_guess=lam_guess)
         lam_guess = sol.lam if sol.time_s <= running_time_s else None
-        lambda_search_s += _time.perf_counter() - t_lam
-        del prob
-        hist += [{**h, "braking": law} for h in hist_l]
-        # the DP's least-energy path at the smallest lambda searched (T generous if under T)
-        floor_times += [h["dp_time_s"] for h in hist_l if h["lambda_j_per_s"] <= LAMBDA_MIN_J_PER_S]
         # the DP optimum on the fast side of T and, when the lambda search left a gap of more
         # than GAP_S, also the one on the slow side (its structure may be the better one for T);
         # each is fitted to T in the kernel and the lower energy wins
         cands = [sol]
         if slow is not None and running_time_s - sol.time_s > GAP_S:
             cands.append(slow)
+        lambda_search_s += _time.perf_counter() - t_lam
+        del prob
+        hist += [{**h, "braking": law} for h in hist_l]
+        # the DP's least-energy path at the smallest lambda searched (T generous if under T)
+        floor_times += [h["dp_time_s"] for h in hist_l if h["lambda_j_per_s"] <= LAMBDA_MIN_J_PER_S]
         for cand in cands:
-            plan_c = plan_from_solution(cand, regen=regen, v_cap=v_cap, braking=law,
-                                        dv_m_per_s=grid["actual_dv_m_per_s"],
-                                        coast_accel=lambda x, v: _coast_accel(tp, path, x, v))
-            ev_c, fit_c = fit_plan_to_time(kern, plan_c, running_time_s, cand.lam, tol=time_tol_s,
-                                           polish=False, v_cap=v_cap)
-            late = not (ev_c.time_s <= running_time_s + 1e-9)
-            tried.append((late, ev_c.energy_j, len(tried), cand, plan_c, ev_c, fit_c, law, grid))
+            # the DP's short traction pulses in a coast are grid noise where a later coasting
+            # point does the same cheaper (generated seed 1164), but on a steep up-grade to the
+            # stop the plan may need them: there the coasting point alone cannot meet T (the
+            # coast stalls, or a limit makes the time jump past T: seed 1124, 123.8 kWh
+            # against 115.5 with the pulses), and the plan with them is fitted too
+            # a powering run's staircase (hold, then power again) is the DP's path where it
+            # holds long and then rises (seeds 1104, 1124), but a rise just before a coast
+            # can be grid noise (level track: +0.9 m/s before the coast, 0.002 % dearer than
+            # one target); both are fitted when they differ, the cheaper in the kernel kept
+            seen: list[DrivingPlan] = []
+            for keep, stair in ((False, True), (False, False), (True, True)):
+                plan_c = plan_from_solution(cand, regen=regen, v_cap=v_cap, braking=law,
+                                            dv_m_per_s=grid["actual_dv_m_per_s"], keep_pulses=keep,
+                                            staircase=stair,
+                                            coast_accel=lambda x, v: _coast_accel(tp, path, x, v))
+                if plan_c in seen:
+                    continue
+                if keep and seen and all(t[0] is False and "speed_scale_for_time" not in t[6]
+                                         for t in tried[-len(seen):]):
+                    break         # the pulses only where the coasting point alone did not fit
+                seen.append(plan_c)
+                ev_c, fit_c = fit_plan_to_time(kern, plan_c, running_time_s, cand.lam, tol=time_tol_s,
+                                               polish=False, v_cap=v_cap)
+                late = not (ev_c.time_s <= running_time_s + 1e-9)
+                fit_c["export"] = "pulses" if keep else "staircase" if stair else "one target per run"
+                tried.append((late, ev_c.energy_j, len(tried), cand, plan_c, ev_c, fit_c, law, grid))
     floor_time = min(floor_times, default=None)
     tried.sort(key=lambda x: x[:3])
+    # near-ties (within TIE_REL, the kernel tick's noise) go to the plan with the fewest
+    # commands: a staircase step just before the coast on level track was 0.05 % cheaper
+    # before the polish and 0.002 % dearer after it than one target (the flat-track test)
+    if not tried[0][0]:
+        ties = [t for t in tried if not t[0] and t[1] - tried[0][1] <= TIE_REL * max(abs(tried[0][1]), 1.0)]
+        pick = min(ties, key=lambda t: (len(t[4].commands), t[1]))
+        tried.remove(pick)
+        tried.insert(0, pick)
     _, _, _, sol, plan, ev, fit_info, law, grid = tried[0]
     if polish:              # only the better candidate is polished (kernel runs are memoised)
+        export = fit_info["export"]
         ev, fit_info = fit_plan_to_time(kern, plan, running_time_s, sol.lam, tol=time_tol_s,
                                         polish=True, v_cap=v_cap)
+        fit_info["export"] = export
     fit_info["dp_candidates"] = [{"braking": lw, "lambda_j_per_s": c.lam, "dp_time_s": c.time_s,
                                   "kernel_energy_kwh": e.energy_j / J_PER_KWH, "kernel_time_s": e.time_s}
                                  for _, _, _, c, _, e, _, lw, _ in sorted(tried, key=lambda x: x[2])]
