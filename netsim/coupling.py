@@ -137,7 +137,10 @@ class NetworkSupply:
         self.solves = 0
         self.resteps = 0
         self.iterations = 0
-        self.sub_series: list[np.ndarray] = []
+        # per tick: the substations' currents [A] and busbar voltages [V] (their power is
+        # computed for the whole day in series(): a numpy expression per tick cost ~3 us)
+        self.sub_i: list[np.ndarray] = []
+        self.sub_v: list[np.ndarray] = []
         self.soc_series: list[np.ndarray] = []
         self.t_series: list[float] = []
         self._nsub = len(self.cfg.substations)
@@ -244,7 +247,9 @@ class NetworkSupply:
                          and not terms.traction_curtailed_w > 0.0 else None)
         self.soc = snap.soc
         self.t_series.append(t)
-        self.sub_series.append(snap.substation_power_w.astype(np.float32))
+        i, vb = self._substation_rows(snap)
+        self.sub_i.append(i)
+        self.sub_v.append(vb)
         if terms.regen_burnt_w > 0.0:        # where regeneration was burnt (WESS siting input)
             b = snap.burnt_w
             for k in np.flatnonzero(b > 0.0):
@@ -274,13 +279,27 @@ class NetworkSupply:
     def _substation_chainage_m(self) -> np.ndarray:
         return np.array([sb.chainage_m for sb in self.cfg.substations])
 
+    def _substation_rows(self, snap):
+        """(currents [A], voltages [V] at their busbars) of a solved snapshot's substations
+        (the chain snapshot's own arrays: nothing else holds or changes them)."""
+        return snap.substation_current_a, snap.bus_voltage_v[self.net.sub_bus]
+
+    def _substation_power_w(self) -> np.ndarray:
+        """Power from the supply per tick and substation [W] (float32): V_bus I +
+        (R_loss + R_feed) I^2, as ``Snapshot.substation_power_w``."""
+        if not self.sub_i:
+            return np.zeros((0, self._nsub), dtype=np.float32)
+        i = np.vstack(self.sub_i)
+        vb = np.vstack(self.sub_v)
+        r = self.net.sub_r_loss + self.net.sub_r_feed
+        return ((vb + r * i) * i).astype(np.float32)
+
     def series(self) -> dict[str, np.ndarray]:
         """Per tick (``time_s`` = tick start [s]): ``substation_power_w`` (ticks x substations,
         E I [W]), ``wess_soc`` (ticks x WESS), ``substation_name`` and ``wess_name``; and the
         regeneration burnt on board as sparse events ``burnt_time_s``, ``burnt_chainage_m``, ``burnt_track``, ``burnt_w``."""
         return {"time_s": np.asarray(self.t_series),
-                "substation_power_w": np.vstack(self.sub_series) if self.sub_series
-                else np.zeros((0, self._nsub)),
+                "substation_power_w": self._substation_power_w(),
                 "substation_chainage_m": self._substation_chainage_m(),
                 "substation_name": np.array([sb.name for sb in self.cfg.substations], dtype=object),
                 "wess_name": np.array([w.name for w in getattr(self.cfg, "wess", ())], dtype=object),
@@ -392,6 +411,10 @@ class RailwayNetworkSupply(NetworkSupply):
 
     def _substation_chainage_m(self) -> np.ndarray:
         return np.full(self._nsub, np.nan)          # the sites are on a graph (substation_site)
+
+    def _substation_rows(self, snap):
+        s = snap.snap             # (copies: a mesh snapshot's arrays are views of one buffer)
+        return np.array(s.substation_current_a), np.array(s.bus_voltage_v)
 
     def _snapshot(self, track, chainage_m, power_w, dt, kw, route):
         if route is None:
