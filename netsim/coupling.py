@@ -139,8 +139,8 @@ class NetworkSupply:
         self.iterations = 0
         # per tick: the substations' currents [A] and busbar voltages [V] (their power is
         # computed for the whole day in series(): a numpy expression per tick cost ~3 us)
-        self.sub_i: list[np.ndarray] = []
-        self.sub_v: list[np.ndarray] = []
+        self._sub_rows = np.zeros((0, 2, self._nsub_rows()))    # (tick, [I, V], substation)
+        self._n_rows = 0
         self.soc_series: list[np.ndarray] = []
         self.t_series: list[float] = []
         self._nsub = len(self.cfg.substations)
@@ -247,9 +247,12 @@ class NetworkSupply:
                          and not terms.traction_curtailed_w > 0.0 else None)
         self.soc = snap.soc
         self.t_series.append(t)
-        i, vb = self._substation_rows(snap)
-        self.sub_i.append(i)
-        self.sub_v.append(vb)
+        k = self._n_rows
+        if k == self._sub_rows.shape[0]:           # grown by doubling: one row copy per tick
+            self._sub_rows = np.concatenate([self._sub_rows, np.empty((max(k, 1024),) +
+                                                                      self._sub_rows.shape[1:])])
+        self._substation_rows(snap, self._sub_rows[k])
+        self._n_rows = k + 1
         if terms.regen_burnt_w > 0.0:        # where regeneration was burnt (WESS siting input)
             b = snap.burnt_w
             for k in np.flatnonzero(b > 0.0):
@@ -279,18 +282,19 @@ class NetworkSupply:
     def _substation_chainage_m(self) -> np.ndarray:
         return np.array([sb.chainage_m for sb in self.cfg.substations])
 
-    def _substation_rows(self, snap):
-        """(currents [A], voltages [V] at their busbars) of a solved snapshot's substations
-        (the chain snapshot's own arrays: nothing else holds or changes them)."""
-        return snap.substation_current_a, snap.bus_voltage_v[self.net.sub_bus]
+    def _nsub_rows(self) -> int:
+        return len(self.cfg.substations)
+
+    def _substation_rows(self, snap, out) -> None:
+        """``out[0]``: the substations' currents [A], ``out[1]``: their busbar voltages [V]."""
+        out[0] = snap.substation_current_a
+        out[1] = snap.bus_voltage_v[self.net.sub_bus]
 
     def _substation_power_w(self) -> np.ndarray:
         """Power from the supply per tick and substation [W] (float32): V_bus I +
         (R_loss + R_feed) I^2, as ``Snapshot.substation_power_w``."""
-        if not self.sub_i:
-            return np.zeros((0, self._nsub), dtype=np.float32)
-        i = np.vstack(self.sub_i)
-        vb = np.vstack(self.sub_v)
+        rows = self._sub_rows[:self._n_rows]
+        i, vb = rows[:, 0], rows[:, 1]
         r = self.net.sub_r_loss + self.net.sub_r_feed
         return ((vb + r * i) * i).astype(np.float32)
 
@@ -412,9 +416,9 @@ class RailwayNetworkSupply(NetworkSupply):
     def _substation_chainage_m(self) -> np.ndarray:
         return np.full(self._nsub, np.nan)          # the sites are on a graph (substation_site)
 
-    def _substation_rows(self, snap):
-        s = snap.snap             # (copies: a mesh snapshot's arrays are views of one buffer)
-        return np.array(s.substation_current_a), np.array(s.bus_voltage_v)
+    def _substation_rows(self, snap, out) -> None:
+        out[0] = snap.snap.substation_current_a
+        out[1] = snap.snap.bus_voltage_v               # (per substation already)
 
     def _snapshot(self, track, chainage_m, power_w, dt, kw, route):
         if route is None:
