@@ -64,6 +64,7 @@ from scipy.sparse.linalg import splu
 
 from netsim.foundation.errors import ConvergenceError
 from power.network import _next_conducting
+from power.results import SubstationPowers
 
 NODE_SPREAD_M = 1e-3    # [m] see MeshNetwork.solve (two clamped trains at one node)
 
@@ -872,7 +873,7 @@ class _Solve:
 
 
 @dataclass
-class MeshSnapshot:
+class MeshSnapshot(SubstationPowers):
     """One solved snapshot of a :class:`MeshNetwork` (powers in W, signs as
     :mod:`power.results`: ``granted_power_w`` + traction delivered, - regeneration accepted)."""
 
@@ -921,21 +922,10 @@ class MeshSnapshot:
         return self.solve.comp_train
 
     @property
-    def substation_power_w(self) -> np.ndarray:
-        """From the supply per substation [W]: V_bus I + (R_loss + R_feed) I^2."""
-        i = self.substation_current_a
-        net = self.net
-        return (self.bus_voltage_v + (net.sub_r_loss + net.sub_r_feed) * i) * i
-
-    @property
-    def substation_loss_w(self) -> np.ndarray:
-        i = self.substation_current_a
-        return self.net.sub_r_loss * i * i
-
-    @property
-    def feeder_loss_w(self) -> np.ndarray:
-        i = self.substation_current_a
-        return self.net.sub_r_feed * i * i
+    def substation_voltage_v(self) -> np.ndarray:
+        """Busbar voltage at each substation [V] (substation_power_w and the losses:
+        :class:`power.results.SubstationPowers`)."""
+        return self.bus_voltage_v
 
     @property
     def line_loss_w(self) -> float:

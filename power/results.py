@@ -70,7 +70,34 @@ def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r_loss,
     return out
 
 
-class Snapshot:
+class SubstationPowers:
+    """The per-substation powers of a solved snapshot, chain (:class:`Snapshot`) or mesh
+    (:class:`power.mesh.MeshSnapshot`): from ``substation_current_a`` [A], the busbar voltage
+    at each substation ``substation_voltage_v`` [V] and the network's ``sub_r_loss`` /
+    ``sub_r_feed`` [Ohm]."""
+
+    __slots__ = ()
+
+    @property
+    def substation_power_w(self) -> np.ndarray:
+        """Power from the supply per substation [W]: V_bus I + (R_loss + R_feed) I^2."""
+        i = self.substation_current_a
+        return (self.substation_voltage_v + (self.net.sub_r_loss + self.net.sub_r_feed) * i) * i
+
+    @property
+    def substation_loss_w(self) -> np.ndarray:
+        """R_loss I^2 per substation [W] >= 0: the rectifier's dissipated loss."""
+        i = self.substation_current_a
+        return self.net.sub_r_loss * i * i
+
+    @property
+    def feeder_loss_w(self) -> np.ndarray:
+        """R_feed I^2 per substation [W] >= 0: loss in its feeder cable."""
+        i = self.substation_current_a
+        return self.net.sub_r_feed * i * i
+
+
+class Snapshot(SubstationPowers):
     """One solved snapshot (arrays in input order; see the module doc for signs)."""
 
     __slots__ = ("net", "track", "chainage_m", "requested_w", "voltage_v", "current_a",
@@ -155,26 +182,8 @@ class Snapshot:
         return self.bus_voltage_v[self.net.sub_bus]
 
     @property
-    def substation_power_w(self) -> np.ndarray:
-        """Power from the supply per substation [W]: V_bus I + (R_loss + R_feed) I^2."""
-        i = self.substation_current_a
-        return (self.substation_voltage_v + (self.net.sub_r_loss + self.net.sub_r_feed) * i) * i
-
-    @property
     def substation_busbar_power_w(self) -> np.ndarray:
         return self.substation_voltage_v * self.substation_current_a
-
-    @property
-    def substation_loss_w(self) -> np.ndarray:
-        """R_loss I^2 per substation [W] >= 0: the rectifier's dissipated loss."""
-        i = self.substation_current_a
-        return self.net.sub_r_loss * i * i
-
-    @property
-    def feeder_loss_w(self) -> np.ndarray:
-        """R_feed I^2 per substation [W] >= 0: loss in its feeder cable."""
-        i = self.substation_current_a
-        return self.net.sub_r_feed * i * i
 
     @property
     def rectifier_voltage_v(self) -> np.ndarray:
