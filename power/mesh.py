@@ -64,7 +64,7 @@ from scipy.sparse.linalg import splu
 
 from netsim.foundation.errors import ConvergenceError
 from power.network import _next_conducting
-from power.results import SubstationPowers
+from power.results import SnapshotPowers
 
 NODE_SPREAD_M = 1e-3    # [m] see MeshNetwork.solve (two clamped trains at one node)
 
@@ -873,7 +873,7 @@ class _Solve:
 
 
 @dataclass
-class MeshSnapshot(SubstationPowers):
+class MeshSnapshot(SnapshotPowers):
     """One solved snapshot of a :class:`MeshNetwork` (powers in W, signs as
     :mod:`power.results`: ``granted_power_w`` + traction delivered, - regeneration accepted)."""
 
@@ -903,16 +903,6 @@ class MeshSnapshot(SubstationPowers):
         return self.train_voltage_v * self.train_current_a
 
     @property
-    def burnt_w(self) -> np.ndarray:
-        req = self.requested_w
-        return np.where(req < 0, np.maximum(self.granted_power_w - req, 0.0), 0.0)
-
-    @property
-    def curtailed_w(self) -> np.ndarray:
-        req = self.requested_w
-        return np.where(req > 0, np.maximum(req - self.granted_power_w, 0.0), 0.0)
-
-    @property
     def regen_clamped(self) -> np.ndarray:
         return (self.requested_w < 0) & (self.state == 1)
 
@@ -924,7 +914,7 @@ class MeshSnapshot(SubstationPowers):
     @property
     def substation_voltage_v(self) -> np.ndarray:
         """Busbar voltage at each substation [V] (substation_power_w and the losses:
-        :class:`power.results.SubstationPowers`)."""
+        :class:`power.results.SnapshotPowers`)."""
         return self.bus_voltage_v
 
     @property

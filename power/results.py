@@ -70,13 +70,26 @@ def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r_loss,
     return out
 
 
-class SubstationPowers:
-    """The per-substation powers of a solved snapshot, chain (:class:`Snapshot`) or mesh
-    (:class:`power.mesh.MeshSnapshot`): from ``substation_current_a`` [A], the busbar voltage
-    at each substation ``substation_voltage_v`` [V] and the network's ``sub_r_loss`` /
-    ``sub_r_feed`` [Ohm]."""
+class SnapshotPowers:
+    """Powers derived from a solved snapshot, chain (:class:`Snapshot`) or mesh
+    (:class:`power.mesh.MeshSnapshot`): per train from ``requested_w`` and
+    ``granted_power_w`` [W]; per substation from ``substation_current_a`` [A], the busbar
+    voltage at each substation ``substation_voltage_v`` [V] and the network's
+    ``sub_r_loss`` / ``sub_r_feed`` [Ohm]."""
 
     __slots__ = ()
+
+    @property
+    def burnt_w(self) -> np.ndarray:
+        """Per train [W] >= 0: regeneration offered but not accepted."""
+        req = self.requested_w
+        return np.where(req < 0, np.maximum(self.granted_power_w - req, 0.0), 0.0)
+
+    @property
+    def curtailed_w(self) -> np.ndarray:
+        """Per train [W] >= 0: traction requested but not delivered."""
+        req = self.requested_w
+        return np.where(req > 0, np.maximum(req - self.granted_power_w, 0.0), 0.0)
 
     @property
     def substation_power_w(self) -> np.ndarray:
@@ -97,7 +110,7 @@ class SubstationPowers:
         return self.net.sub_r_feed * i * i
 
 
-class Snapshot(SubstationPowers):
+class Snapshot(SnapshotPowers):
     """One solved snapshot (arrays in input order; see the module doc for signs)."""
 
     __slots__ = ("net", "track", "chainage_m", "requested_w", "voltage_v", "current_a",
@@ -158,18 +171,11 @@ class Snapshot(SubstationPowers):
 
     @property
     def burnt_w(self) -> np.ndarray:
-        """Per train [W] >= 0: regeneration offered but not accepted."""
+        """Per train [W] >= 0: regeneration offered but not accepted (computed once)."""
         c = self._cache
         if "burnt" not in c:
-            req = self.requested_w
-            c["burnt"] = np.where(req < 0, np.maximum(self.granted_power_w - req, 0.0), 0.0)
+            c["burnt"] = SnapshotPowers.burnt_w.fget(self)
         return c["burnt"]
-
-    @property
-    def curtailed_w(self) -> np.ndarray:
-        """Per train [W] >= 0: traction requested but not delivered."""
-        req = self.requested_w
-        return np.where(req > 0, np.maximum(req - self.granted_power_w, 0.0), 0.0)
 
     @property
     def regen_clamped(self) -> np.ndarray:
