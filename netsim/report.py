@@ -9,6 +9,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 import numpy as np  # noqa: E402
 
 from netsim.foundation.io import save_figure  # noqa: E402,F401
@@ -98,8 +99,14 @@ def plot_train_graph(days: dict, line, path: Path, title: str = "") -> None:
             order = np.lexsort((t, tr))
             t, x, tr, trk = t[order], x[order], tr[order], ser["track"][order]
             cut = np.flatnonzero(np.diff(tr)) + 1
+            # one collection per track colour, not one Line2D per train (a day has 200+)
+            paths = {0: [], 1: []}
             for ts, xs, ks in zip(np.split(t, cut), np.split(x, cut), np.split(trk, cut)):
-                ax.plot(ts, xs, lw=0.7, color="tab:red" if ks[0] == 0 else "tab:blue")
+                paths[0 if ks[0] == 0 else 1].append(np.column_stack([ts, xs]))
+            for k, colour in ((0, "tab:red"), (1, "tab:blue")):
+                if paths[k]:
+                    ax.add_collection(LineCollection(paths[k], lw=0.7, color=colour))
+            ax.autoscale_view(scalex=False)
             _hhmm(ax, t)
         ax.set_yticks(chain, codes, fontsize=7)
         ax.set_ylabel("station")
