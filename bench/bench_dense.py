@@ -36,13 +36,13 @@ def dense_trips(trips, factor: int, window_s: tuple[float, float] | None = None)
     return out
 
 
-def run_day(line, trips, supply: str, planner=None, tick_s: float = 1.0, replay: bool = True):
+def run_day(line, trips, supply: str, planner=None, tick_s: float = 1.0, batch: bool = True):
     cfg = RunConfig(timetable="-", supply=supply, tick_s=tick_s, plans="optimal",
                     plan_cache_dir=tempfile.mkdtemp())
     book = VehicleBook("data/vehicles/m7_10car.yaml")
     planner = planner or make_planner(cfg, line)
     sim = DaySimulation(line, trips, lambda t: book.get(t.vehicle, t.load),
-                        SimOptions(tick_s=tick_s, record_series=True, replay=replay),
+                        SimOptions(tick_s=tick_s, record_series=True, batch=batch),
                         supply=make_supply(cfg, line), planner=planner, service_id="weekday")
     t0, c0 = time.perf_counter(), time.process_time()
     day = sim.run()
@@ -57,8 +57,8 @@ def main() -> None:
     ap.add_argument("--supply", default="both", choices=("ideal", "network", "both"))
     ap.add_argument("--factors", default="1,2,3")
     ap.add_argument("--plot", help="write the benchmark figure (wall time and delays by density)")
-    ap.add_argument("--no-replay", action="store_true",
-                    help="step every tick with the kernel (SimOptions.replay=False, the reference)")
+    ap.add_argument("--no-batch", action="store_true",
+                    help="step the trains one at a time (SimOptions.batch=False, the reference)")
     args = ap.parse_args()
     line = load_line("data/lines/babylon.yaml")
     trips = list(load_timetable("timetables/babylon_2022.csv", line).by_service("weekday"))
@@ -68,11 +68,11 @@ def main() -> None:
     for supply in supplies:
         for f in factors:
             tr = dense_trips(trips, f)
-            day, wall, err, sim = run_day(line, tr, supply, replay=not args.no_replay)
+            day, wall, err, sim = run_day(line, tr, supply, batch=not args.no_batch)
             s = day.summary
             table[(supply, f)] = (wall, s, sim.cpu_s)
             print(f"{supply:8s} {f}x: {len(tr):4d} trips, wall {wall:6.1f} s, CPU {sim.cpu_s:6.1f} s "
-                  f"({sim.replayed_ticks:,} ticks replayed), ledger error {err:.1e}, "
+                  f"({sim.ticks:,} ticks), ledger error {err:.1e}, "
                   f"signal waits {s['signal_wait_s'] / 60:7.1f} min ({s['signal_stops']} stops), "
                   f"mean delay {s['mean_delay_s']:5.1f} s, max {s['max_delay_s']:6.1f} s, "
                   f"\n{'':14s}punctual 1/3/5 min {s['punctuality_1min']:.3f}/{s['punctuality_3min']:.3f}/"

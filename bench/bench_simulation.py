@@ -60,8 +60,8 @@ def main() -> None:
     ap.add_argument("--tick", type=float, default=1.0)
     ap.add_argument("--repeat", type=int, default=2, help="warm runs (the best is reported)")
     ap.add_argument("--profile", action="store_true", help="one more run under cProfile: time by part")
-    ap.add_argument("--no-replay", action="store_true",
-                    help="step every tick with the kernel (SimOptions.replay=False, the reference)")
+    ap.add_argument("--no-batch", action="store_true",
+                    help="step the trains one at a time (SimOptions.batch=False, the reference)")
     ap.add_argument("--plans", default="optimal", choices=("optimal", "coasting"),
                     help="optimal: the DP plans (bundled cache in data/plans); coasting: the kernel's")
     args = ap.parse_args()
@@ -75,7 +75,7 @@ def main() -> None:
 
     def once(planner, series=True):
         sim = DaySimulation(line, trips, lambda t: book.get(t.vehicle, t.load),
-                            SimOptions(tick_s=args.tick, record_series=series, replay=not args.no_replay),
+                            SimOptions(tick_s=args.tick, record_series=series, batch=not args.no_batch),
                             supply=make_supply(cfg, line), planner=planner, service_id=args.service)
         t0, c0 = time.perf_counter(), time.process_time()
         res = sim.run()
@@ -93,10 +93,11 @@ def main() -> None:
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     train_ticks = len(res.series["time_s"])
+    s_replans = res.summary["replans"]
     print(f"{args.service}, {args.supply} supply, tick {args.tick:g} s: {len(trips)} trips, "
           f"{sim.ticks} clock ticks, {train_ticks:,} train-ticks")
-    print(f"  replayed ticks (identical segment runs, SimOptions.replay): {sim.replayed_ticks:,} "
-          f"of {train_ticks:,} train-ticks; {sim._replay_states:,} states recorded")
+    print(f"  {'one compiled call per tick for all trains' if sim._batching else 'one train at a time'}"
+          f" (SimOptions.batch); {s_replans} re-plans")
     print(f"  cold ({args.plans} plans, {n_plans} computed, the rest from data/plans): {cold[0]:.2f} s wall")
     print(f"  warm (plans cached, best of {len(runs)}): {warm:.2f} s wall, {warm_cpu:.2f} s CPU "
           f"({warm_cpu / max(train_ticks, 1) * 1e6:.1f} us CPU per train-tick)")

@@ -696,3 +696,170 @@ def run_to_arrival(D, st, ma, has_ma, dt, has_cap, cap):
             st[S_STATUS] = 3.0
             break
     return st[S_T] - t0
+
+
+# --------------------------------------------------------------------------- the day's batch step
+# The day simulation (netsim.simulation) steps every train on the line in one call: each train
+# has a slot, a row of the arrays below (D in DP, its movement authority's curve in MP, its
+# kernel state in ST, its energy counters in EN and its fields in FS). The Python reference of
+# step_trains is DaySimulation._step_train (one train, the Python kernel); the two give the
+# same day (tests/simulation/test_batch_step.py).
+
+from netsim.tps import (E_AUX, E_CURTAILED, E_CURTAILED_S, E_DIST, E_ONBOARD, E_REGEN,  # noqa: E402
+                        E_REPLAN_DUE, E_RESTRICTED, E_STOPS, E_TRACTION, E_WAIT_S, E_WAITING, F_ARR_T,
+                        F_AUX, F_CURT_AT, F_DIR, F_EXIT, F_FSP, F_HAS_MA, F_HAS_RUN, F_INDEX, F_JUNCTION,
+                        F_LEN, F_MA_LEN, F_ON, F_ORIGIN, F_POWER, F_READY, F_RUNNING, F_SIGNAL, F_SNAP_FSP,
+                        F_SNAPPED, F_STALE, F_TRACK, FL_CURTAILED, FL_DEPART, FL_ERROR, FL_REPLAN,
+                        FL_SIGNAL_STOP, NS_STATE, O_EVENT, O_POWER, O_RESTEP_OK, O_SPEED, O_TIME, O_TRACK,
+                        O_TRAIN, O_X)
+
+assert NS == NS_STATE
+
+
+@njit(cache=True)
+def step_trains(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col, FL, t, dt, check,
+                snapshot, rewind, low_coast_v, curtail_replan_s):
+    """Step the trains ``idx[sel]`` (slots) over (t, t + dt] as DaySimulation._step_train
+    does one: joined during the interval (no power), dwelling (auxiliaries), or running
+    (:func:`advance`, with the cap ``caps[j]``, nan: none). ``check``: a train whose re-plan
+    is due (or that coasts too slowly far from its stop) is not stepped but flagged
+    FL_REPLAN (the caller re-plans and steps it with check off); ``snapshot``: keep the
+    state before the step (SNAP_*) for ``rewind``, which first restores it (the network's
+    re-step; a train without one is left as it is). Writes the trains' columns of OUT (col + j, j: the train's position in idx) and
+    FL; returns how many trains are flagged (a stall or a kernel without progress stops the
+    call: FL_ERROR) and how many of the tick's trains have an event (OUT's O_EVENT)."""
+    nflag = 0
+    for q in range(sel.shape[0]):
+        j = sel[q]
+        i = idx[j]
+        f = FS[i]
+        en = EN[i]
+        st = ST[i]
+        FL[j] = 0
+        fl = 0
+        if rewind:
+            if f[F_SNAPPED] == 0.0:                  # not stepped this tick: nothing to re-run
+                continue
+            st[:] = SNAP_ST[i]
+            en[:] = SNAP_EN[i]
+            f[F_FSP] = f[F_SNAP_FSP]
+        else:
+            f[F_SNAPPED] = 0.0
+        if t < f[F_ON] - 1e-9:                       # joined the line during this interval
+            f[F_POWER] = 0.0
+        elif f[F_RUNNING] == 0.0 or st[S_ARR] != 0.0 or f[F_READY] > t + 1e-9:
+            en[E_AUX] += f[F_AUX] * dt               # dwelling (or waiting to depart)
+            f[F_POWER] = f[F_AUX]
+        else:
+            D = DP[i]
+            p = int(D[H_P])
+            has_ma = f[F_HAS_MA] != 0.0
+            ma = MP[i, :int(f[F_MA_LEN])]
+            if check:
+                ph = int(st[S_PH])
+                v = st[S_V]
+                s = st[S_S]
+                if en[E_REPLAN_DUE] != 0.0 or ((ph == COAST or ph == COAST1) and v < low_coast_v
+                                               and D[p + P_LEN] - s > 20.0
+                                               and v * v < _env_v2(D, p, ma, has_ma, s) - 1.0):
+                    FL[j] = FL_REPLAN
+                    nflag += 1
+                    continue
+            if snapshot:
+                SNAP_ST[i, :] = st
+                SNAP_EN[i, :] = en
+                f[F_SNAP_FSP] = f[F_FSP]
+                f[F_SNAPPED] = 1.0
+            e_tr0, e_rg0, s0 = st[S_TOT + 2], st[S_TOT + 5], st[S_S]
+            cap = caps[j]
+            has_cap = cap == cap
+            used = advance(D, st, ma, has_ma, dt, has_cap, cap if has_cap else 0.0)
+            f[F_STALE] = 1.0
+            if st[S_STATUS] != 0.0:
+                FL[j] = FL_ERROR
+                return nflag + 1, 0
+            v = st[S_V]
+            s = st[S_S]
+            arrived = st[S_ARR] != 0.0
+            # the driver's view of this tick: waiting at a signal, slowed by one, curtailed
+            if v <= 1e-9 and s == s0 and not arrived:
+                en[E_WAIT_S] += dt
+                if en[E_WAITING] == 0.0:
+                    en[E_STOPS] += 1.0
+                    en[E_WAITING] = 1.0
+                    fl |= FL_SIGNAL_STOP
+                en[E_RESTRICTED] = 1.0
+            else:
+                en[E_WAITING] = 0.0
+                if has_ma and v * v >= _curve_v2(ma, ma[0], ma[1], ma[2], 3, ma.shape[0] - 3, s) - 0.05:
+                    en[E_RESTRICTED] = 1.0
+            if f[F_FSP] != 0.0 and s > s0:
+                f[F_FSP] = 0.0
+                fl |= FL_DEPART
+            if arrived:
+                f[F_ARR_T] = t + used
+            aux = f[F_AUX]
+            d_tr = st[S_TOT + 2] - e_tr0
+            d_rg = st[S_TOT + 5] - e_rg0
+            en[E_TRACTION] += d_tr
+            en[E_REGEN] += d_rg
+            en[E_AUX] += aux * dt
+            en[E_DIST] += s - s0
+            f[F_POWER] = (d_tr - d_rg) / dt + aux
+            if has_cap and d_tr > 0.0 and d_tr >= 0.999 * cap * used:
+                if en[E_CURTAILED] == 0.0 and f[F_CURT_AT] != t:
+                    f[F_CURT_AT] = t
+                    fl |= FL_CURTAILED
+                en[E_CURTAILED] = 1.0
+                en[E_CURTAILED_S] += used
+            elif en[E_CURTAILED] != 0.0 and not arrived:
+                en[E_CURTAILED] = 0.0
+                if en[E_CURTAILED_S] >= curtail_replan_s:
+                    en[E_REPLAN_DUE] = 1.0
+            if d_rg > 0.0:
+                en[E_ONBOARD] += min(d_rg, d_tr + aux * dt)
+        if fl != 0:
+            FL[j] = fl
+            nflag += 1
+        has_run = f[F_HAS_RUN] != 0.0
+        x = f[F_ORIGIN] + f[F_DIR] * st[S_S] if has_run else f[F_ORIGIN]
+        arr = has_run and st[S_ARR] != 0.0
+        c = col + j
+        OUT[O_TIME, c] = t + dt
+        OUT[O_TRAIN, c] = f[F_INDEX]
+        OUT[O_X, c] = x
+        OUT[O_SPEED, c] = 0.0 if (arr or not has_run) else st[S_V]
+        OUT[O_POWER, c] = f[F_POWER]
+        OUT[O_TRACK, c] = f[F_TRACK]
+        OUT[O_RESTEP_OK, c] = 1.0 if (has_run and not arr) else 0.0
+        # the tests of TrainOnLine.release_cleared_blocks, in its arithmetic (nan: no such test)
+        d = f[F_DIR]
+        tail = x - d * f[F_LEN]
+        passed = (x - f[F_SIGNAL]) * d > 1e-6 or (tail - f[F_JUNCTION]) * d > 1e-6 \
+            or (tail - f[F_EXIT]) * d > 1e-6
+        OUT[O_EVENT, c] = (2.0 if (arr and f[F_RUNNING] != 0.0) else 0.0) + (1.0 if passed else 0.0)
+    nev = 0
+    for c in range(col, col + idx.shape[0]):
+        if OUT[O_EVENT, c] != 0.0:
+            nev += 1
+    return nflag, nev
+
+
+@njit(cache=True)
+def step_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col, FL, now, dt, t_stop,
+               max_ticks, low_coast_v, curtail_replan_s):
+    """Ticks of a supply that feeds every train (no caps, no re-steps): :func:`step_trains` for
+    the tick ending at ``now``, then for the next ones (now + dt, ... as a clock adds them up)
+    while no train is flagged or has an event, the next tick ends before ``t_stop`` (the
+    next other event of the day's simulation) and fewer than ``max_ticks`` are done; tick k's
+    columns start at col + k len(idx). Returns (flagged, events, ticks done, the last tick's
+    end time)."""
+    m = idx.shape[0]
+    k = 0
+    while True:
+        nflag, nev = step_trains(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col + k * m,
+                                 FL, now - dt, dt, True, False, False, low_coast_v, curtail_replan_s)
+        k += 1
+        if nflag != 0 or nev != 0 or k >= max_ticks or not now + dt < t_stop:
+            return nflag, nev, k, now
+        now = now + dt

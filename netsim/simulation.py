@@ -13,10 +13,15 @@
   voltages, re-step caps and mask out): with the ideal supply every train gets what it
   asks; with the network supply the power flow is solved with the trains' tick-average
   powers and the voltages limit the next tick's traction (see :mod:`netsim.coupling`).
-* Replayed ticks: most runs of a day repeat another's (the same leg, train, plan and signal
-  curves tick by tick); a run's tick that an identical run has already taken restores that
-  run's recorded next state instead of stepping the kernel (exact, ``SimOptions.replay``;
-  :meth:`DaySimulation._replay_step`).
+* The batch step: each train on the line has a slot, a row of the day's arrays (its kernel
+  state, energy counters, movement authority's curve and flat fields: netsim.tps F_*, E_*),
+  and one compiled call (:func:`netsim._tps_kernel.step_trains`) steps every train of a tick
+  and returns what the supply and the Python side need (chainages, powers, speeds, the
+  re-step mask, arrivals, and flags for the few trains with an event: a signal stop, a
+  departure, a curtailment, a re-plan due). Python per tick is then constant in the number
+  of trains but for those events; the network's re-steps are one more call each round.
+  :meth:`DaySimulation._step_train` (one train, any kernel) is the reference
+  (``SimOptions.batch=False``, and always without numba); the two give the same day.
 
 Deterministic: no randomness, and SimPy orders simultaneous events by (time, priority, id).
 """
@@ -25,7 +30,6 @@ from __future__ import annotations
 
 import math
 import sys
-from array import array
 import time as _time
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -38,7 +42,13 @@ from netsim.line import Line, Path
 from netsim.driving import replan_rest, resume_run
 from netsim.planning import CoastingPlanner, Planner
 from netsim.supply import IdealSupply, Supply
-from netsim.tps import DrivingPlan, SegmentRun, StallError
+from netsim import tps
+from netsim.tps import (ENERGY_KEYS, F_ARR_T, F_AUX, F_CURT_AT, F_DIR, F_FSP, F_HAS_MA, F_HAS_RUN,
+                        F_EXIT, F_INDEX, F_JUNCTION, F_LEN, F_MA_LEN, F_ON, F_ORIGIN, F_POWER, F_READY,
+                        F_RUNNING, F_SIGNAL,
+                        F_STALE, F_TRACK, FL_CURTAILED, FL_DEPART, FL_ERROR, FL_REPLAN,
+                        FL_SIGNAL_STOP, NE, NF, NO, O_EVENT, O_POWER, O_RESTEP_OK, O_VOLT, O_X,
+                        DrivingPlan, SegmentRun, StallError)
 from netsim.foundation.units import J_PER_KWH
 from netsim.vehicle import TrainParams
 
@@ -52,10 +62,6 @@ CURTAIL_REPLAN_S = 10.0     # traction curtailed this long since the last plan: 
 # Babylon legs, 2-4 times faster than 1 s steps and within 0.4 s of their running time (the
 # kernel ends its steps on events, so a longer step loses little)
 REPLAN_DT_S = 2.0
-# recorded kernel states a day may hold for replays (about 0.9 kB each, so at most ~45 MiB;
-# the Babylon weekday records 10,352 with the ideal supply and replays 172k of its 210k
-# train-ticks; past the limit new branches step with the kernel)
-REPLAY_MAX_STATES = 50_000
 
 
 def fmt_hms(t: float | None) -> str:
@@ -111,8 +117,80 @@ class StopRecord:
     net_energy_kwh: float = 0.0
 
 
+_E = {k: i for i, k in enumerate(ENERGY_KEYS)}
+
+
+class _Energy:
+    """A train's energy counters and driver state by name (tps.ENERGY_KEYS) over its row of
+    the day's energy array (a row of its own off the line)."""
+
+    __slots__ = ("row",)
+
+    def __init__(self, row: np.ndarray) -> None:
+        self.row = row
+
+    def __getitem__(self, k: str) -> float:
+        return self.row[_E[k]]
+
+    def __setitem__(self, k: str, v: float) -> None:
+        self.row[_E[k]] = v
+
+    def copy(self) -> "_Energy":
+        return _Energy(self.row.copy())
+
+    def update(self, other: "_Energy") -> None:
+        self.row[:] = other.row
+
+    def as_dict(self) -> dict[str, float]:
+        return dict(zip(ENERGY_KEYS, self.row.tolist()))
+
+
+def _slot_field(k: int, doc: str) -> property:
+    """A TrainOnLine attribute kept in its row of the day's field array (FS[slot, k])."""
+    def get(self):
+        return float(self._f[k])
+
+    def put(self, value) -> None:
+        self._f[k] = value
+    return property(get, put, doc=doc)
+
+
 class TrainOnLine:
-    """A trip's train while it is on the line (from first departure to last arrival)."""
+    """A trip's train while it is on the line (from first departure to last arrival).
+
+    The fields the batch step reads or writes live in the train's row of the day's arrays
+    (``_f``: tps.F_*, ``energy``: tps.E_*), a row of its own while it is off the line."""
+
+    tick_power_w = _slot_field(F_POWER, "tick-average electrical power [W] (+ draw, - regen)")
+    curtail_traced_at = _slot_field(F_CURT_AT, "the tick a curtailment was last traced [s]")
+    arrival_time = _slot_field(F_ARR_T, "arrival at the end of the current leg [s]")
+    on_line_since = _slot_field(F_ON, "when it joined the line [s]")
+    ready_at = _slot_field(F_READY, "when the current leg may start [s]")
+    seg_origin_m = _slot_field(F_ORIGIN, "chainage of the current leg's origin [m]")
+
+    @property
+    def first_step_pending(self) -> bool:
+        return self._f[F_FSP] != 0.0
+
+    @first_step_pending.setter
+    def first_step_pending(self, value: bool) -> None:
+        self._f[F_FSP] = 1.0 if value else 0.0
+
+    @property
+    def run(self) -> SegmentRun | None:
+        """The current leg's run (its attributes brought up to date after a batch step)."""
+        r = self._run
+        if r is not None and self._f[F_STALE] != 0.0:
+            self._f[F_STALE] = 0.0
+            r.pull()
+        return r
+
+    @run.setter
+    def run(self, r: SegmentRun) -> None:
+        self._run = r
+        self._f[F_STALE] = 0.0
+        self._f[F_HAS_RUN] = 1.0
+        self.sim._bind_run(self, r)
 
     def __init__(self, sim: "DaySimulation", trip, tp: TrainParams) -> None:
         self.sim = sim
@@ -135,8 +213,15 @@ class TrainOnLine:
         # where the head passes each route block's signal (its entry) [m chainage]
         self._entry_m = [b.start_m if self.direction > 0 else b.end_m for b in self.route]
         self.length_m = tp.length_m
-        self.release_at = -math.inf       # see note_release_at
+        self.slot = -1                   # its row of the day's arrays while on the line
+        self._f = np.zeros(NF)
+        self._f[F_DIR] = self.direction
+        self._f[F_TRACK] = self.track
+        self._f[F_ARR_T] = math.nan
+        self._run: SegmentRun | None = None
+        self._f[F_LEN] = self.length_m
         self.aux_w = tp.auxiliary_power_w
+        self._f[F_AUX] = self.aux_w
         self.granted: list[tuple[Block, Any]] = []     # held blocks, in route order
         # signals passed along the route (-1: standing before the first one); with n-aspect
         # signals the driver reads n - 1 blocks beyond the last signal passed (docs/signalling.md)
@@ -147,28 +232,17 @@ class TrainOnLine:
         self.leg_sched_arr = 0.0         # scheduled arrival at the end of the current leg [s]
         self.replans = 0
         self.curtail_traced_at = -1.0
-        self.run: SegmentRun | None = None
         self.seg = -1
         self.seg_origin_m = self.chain[0]
         self.arrived_event = None
         self.ma_key: float | None = None
         self.voltage_v = float("nan")
-        self.tick_power_w = 0.0          # tick-average electrical power (+ draw, - regen)
-        # per-train accumulators a re-run tick rolls back (the tick loop restores this dict);
-        # the driver's state is kept here too so a re-run tick re-decides the same way
-        self.energy = {"traction_j": 0.0, "regen_j": 0.0, "aux_j": 0.0, "distance_m": 0.0,
-                       "regen_on_board_j": 0.0, "signal_wait_s": 0.0, "signal_stops": 0.0,
-                       "waiting": 0.0, "restricted": 0.0, "curtailed": 0.0, "curtailed_s": 0.0,
-                       "replan_due": 0.0}
-        self.first_step_pending = False
-        # the run's node in the tree of recorded ticks while it has followed it (no power cap,
-        # no re-plan since it started; DaySimulation._replay_step); None: the kernel steps it
-        self.replay: dict | None = None
+        # per-train accumulators a re-run tick rolls back (the tick restores them); the
+        # driver's state is kept here too so a re-run tick re-decides the same way
+        self.energy = _Energy(np.zeros(NE))
         self.done = False
         self.index = -1
-        self.on_line_since = 0.0
-        self.ready_at = 0.0
-        self.arrival_time = None
+        self.note_release_at()
 
     # position of the head [m chainage]
     @property
@@ -202,10 +276,13 @@ class TrainOnLine:
         if s_ma >= run.path.length_m - 1e-6:
             if self.ma_key is not None:
                 run.set_movement_authority(None)
+                self.sim._set_ma(self, None)
                 self.ma_key = None
             return
         if self.ma_key != s_ma:
-            run.set_movement_authority(run.curves.signal_curve(max(s_ma, 0.0)))
+            curve = run.curves.signal_curve(max(s_ma, 0.0))
+            run.set_movement_authority(curve)
+            self.sim._set_ma(self, curve)
             self.ma_key = s_ma
 
     def release_cleared_blocks(self, head: float | None = None) -> None:
@@ -244,14 +321,26 @@ class TrainOnLine:
     def note_release_at(self) -> None:
         """Where (head x direction [m]) the next call of :meth:`release_cleared_blocks` can
         change anything: the next signal or the tail clearing the first block held, less a
-        metre (a conservative filter for the tick, whose exact tests are the method's)."""
+        metre (a conservative filter for the one-by-one tick, whose exact tests are the
+        method's); and for the batch step, which makes those exact tests, the chainages they
+        test against (the next signal, the first junction and the far end of the first block
+        held; nan: none)."""
         d = self.direction
+        f = self._f
         k = self.last_signal + 1
-        at = self._entry_m[k] * d if k < len(self._entry_m) else math.inf
+        if k < len(self._entry_m):
+            f[F_SIGNAL] = self._entry_m[k]
+            at = self._entry_m[k] * d
+        else:
+            f[F_SIGNAL] = math.nan
+            at = math.inf
+        f[F_EXIT] = f[F_JUNCTION] = math.nan
         if self.granted:
-            at = min(at, self.granted[0][0].exit_m[self.track] * d + self.length_m)
+            f[F_EXIT] = e = self.granted[0][0].exit_m[self.track]
+            at = min(at, e * d + self.length_m)
         if self.junctions:                 # (the tail clearing the first junction held)
-            at = min(at, self.junctions[0][2] * d + self.length_m)
+            f[F_JUNCTION] = jc = self.junctions[0][2]
+            at = min(at, jc * d + self.length_m)
         self.release_at = at - 1.0
 
     def release_all(self) -> None:
@@ -262,6 +351,107 @@ class TrainOnLine:
             jn.res.release(req)
         self.junctions.clear()
         self.note_release_at()
+
+
+# --------------------------------------------------------------------------- the day's arrays
+
+# the per-tick series (the first rows of the batch step's output, tps.O_*); train and track
+# are int64 in the result
+SERIES = ("time_s", "train", "chainage_m", "speed_m_per_s", "power_w", "voltage_v", "track")
+
+
+def _new_output(n: int, old: np.ndarray | None = None) -> np.ndarray:
+    """A buffer of the batch step's output rows (tps.O_*) for ``n`` train-ticks, ``old``'s
+    columns first; voltages nan until a supply gives them."""
+    out = np.empty((NO, n))
+    out[O_VOLT] = math.nan
+    if old is not None:
+        out[:, :old.shape[1]] = old
+    return out
+
+
+class _Environment(simpy.Environment):
+    """SimPy's environment, and :meth:`skip`: the clock moves on by one tick without a round
+    through the event queue when nothing is scheduled before that tick (DaySimulation._clock)."""
+
+    def skip(self, dt: float) -> bool:
+        """Advance the time by ``dt`` if no event is due until then (the time then is what
+        scheduling the tick would give: now + dt); whether it did."""
+        t = self._now + dt
+        if self.peek() > t:
+            self._now = t
+            return True
+        return False
+
+    def skip_to(self, t: float) -> None:
+        """The clock is at ``t`` (the end of ticks the batch step ran at once, with no event due
+        until then)."""
+        assert self.peek() > t >= self._now
+        self._now = t
+
+
+def _widened(a: np.ndarray, n: int) -> np.ndarray:
+    """``a`` with at least ``n`` columns (at least twice as many), its values kept."""
+    b = np.zeros((a.shape[0], max(n, 2 * a.shape[1])))
+    b[:, :a.shape[1]] = a
+    return b
+
+
+class _Slots:
+    """The rows of the trains on the line, as the batch step reads and writes them
+    (netsim._tps_kernel.step_trains): kernel data (DP), movement authority's curve (MP),
+    kernel state (ST), energy counters (EN), fields (FS), and the state before the tick's
+    step (SNAP_*: the network's re-steps rewind to it). A train keeps its slot while it is on
+    the line; the arrays grow by doubling (the rows of the trains are then bound anew)."""
+
+    def __init__(self, n: int = 16) -> None:
+        self.n = 0
+        self.free: list[int] = []
+        self.DP = np.zeros((0, 1024))
+        self.MP = np.zeros((0, 256))
+        self.ST = np.zeros((0, tps.NS_STATE))
+        self.EN = np.zeros((0, NE))
+        self.FS = np.zeros((0, NF))
+        self.SNAP_ST = np.zeros((0, tps.NS_STATE))
+        self.SNAP_EN = np.zeros((0, NE))
+        self.grow([], n)
+
+    def grow(self, trains: list[TrainOnLine], n: int | None = None) -> None:
+        old = self.n
+        n = n or 2 * old
+        for name in ("DP", "MP", "ST", "EN", "FS", "SNAP_ST", "SNAP_EN"):
+            a = getattr(self, name)
+            b = np.zeros((n, a.shape[1]))
+            b[:old] = a
+            setattr(self, name, b)
+        self.n = n
+        self.free.extend(range(n - 1, old - 1, -1))     # (the lowest first)
+        for tr in trains:                               # their rows are in the new arrays
+            k = tr.slot
+            tr._f, tr.energy.row = self.FS[k], self.EN[k]
+            run = tr._run
+            if run is not None and run._kd is not None:
+                run._st = self.ST[k]
+
+
+_kernels: list = []
+
+
+def _batch_kernel():
+    """(netsim._tps_kernel.step_trains, step_ticks), compiled for the one signature the day
+    calls them with (their entry points, as tps does), or None where the compiled kernel is
+    not used."""
+    if tps.KERNEL != "compiled" or tps._compiled_kernel() is None:
+        return None
+    if not _kernels:
+        k = tps._kernel_module
+        f2, i1, b = "float64[:, ::1]", "int64[::1]", "boolean"
+        a = (f2,) * 7 + (i1, i1, "float64[::1]", f2, "int64", i1)
+        _kernels.append(tps._entry_point(
+            k.step_trains, f"UniTuple(int64, 2)({', '.join(a + ('float64',) * 2 + (b,) * 3 + ('float64',) * 2)})"))
+        _kernels.append(tps._entry_point(
+            k.step_ticks, f"Tuple((int64, int64, int64, float64))({', '.join(a + ('float64',) * 3 + ('int64',) + ('float64',) * 2)})"))
+    return _kernels
 
 
 # --------------------------------------------------------------------------- perturbations
@@ -344,10 +534,9 @@ class SimOptions:
     failure_dir: str = "."            # where a network failure's snapshot CSV is written
     progress: bool = False
     trace: bool = False
-    # reuse the recorded ticks of identical segment runs (same train, leg, plan and curves, the
-    # same signal curves tick by tick, never capped): exact, see DaySimulation._replay_step;
-    # False: the kernel steps every tick (the reference)
-    replay: bool = True
+    # step every train of a tick in one compiled call (netsim._tps_kernel.step_trains);
+    # False, or without numba: one train at a time (DaySimulation._step_train, the reference)
+    batch: bool = True
 
 
 @dataclass
@@ -431,7 +620,7 @@ class DaySimulation:
         self._feeds_every_train = bool(getattr(self.supply, "feeds_every_train", False))
         self.planner = planner or CoastingPlanner(self.opt.tick_s)
         self.service_id = service_id
-        self.env = simpy.Environment()
+        self.env = _Environment()
         self.blocks = build_blocks(self.env, line, max(2, line.spec.tracks), self.opt.default_block_length_m)
         if railway is not None:
             self.signalling = NetworkSignalling(self.env, railway, self.opt.default_block_length_m)
@@ -441,27 +630,82 @@ class DaySimulation:
         self.on_line: list[TrainOnLine] = []
         self.events: list[tuple[float, str, str, str]] = []
         self._wake = self.env.event()
-        # the per-tick series, one entry per train and tick, as typed arrays (8 bytes a value,
-        # not a Python float's 32): float64, and int64 for the train index and the track
-        self._series: dict[str, array] = {k: array("q" if k in ("train", "track") else "d")
-                                          for k in ("time_s", "train", "chainage_m", "speed_m_per_s",
-                                                    "power_w", "voltage_v", "track")}
+        # the per-tick series, one column per train and tick: the batch step's output (its
+        # first rows are SERIES) is written in place, the columns after the last tick's;
+        # grown by doubling (without series, every tick's output is the first columns)
+        self._series = _new_output(4096)
+        self._n_series = 0
+        self._booked = 0                 # the series columns whose powers are booked (_book_powers)
         self.trip_index: dict[str, int] = {}
-        self._roster = None              # (track, rating, aux arrays, voltages) of on_line
+        self._roster = None              # (track, rating, aux arrays, voltages ...) of on_line
+        self._roster_dirty = True        # a train joined or left since it was built
         self.ticks = 0
         self._perturb: dict[str, tuple[float, list[float]]] = {}
         self.mech_residual_j = 0.0
         self.mech_scale_j = 0.0
-        # recorded ticks of segment runs (_replay_step): (train, leg, plan, curves) -> (the root
-        # of their tree, the objects, so that their ids stay theirs); how many ticks were replayed
-        self._replays: dict[tuple, tuple[dict, tuple]] = {}
-        self._replay_states = 0
-        self.replayed_ticks = 0
+        self._defer: list | None = None  # trace events held back (a re-plan in a batch step)
+        self._batching = self.opt.batch and _batch_kernel() is not None
+        self._slots = _Slots()
+
+    # ------------------------------------------------------------------ slots
+    def _join(self, tr: TrainOnLine) -> None:
+        """The train joins the line: it gets a slot (its rows of the day's arrays)."""
+        sl = self._slots
+        if not sl.free:
+            sl.grow(self.on_line)
+        k = tr.slot = sl.free.pop()
+        sl.FS[k] = tr._f
+        sl.EN[k] = tr.energy.row
+        tr._f, tr.energy.row = sl.FS[k], sl.EN[k]
+        tr._f[F_INDEX] = tr.index
+        self.on_line.append(tr)
+        self._roster_dirty = True
+
+    def _leave(self, tr: TrainOnLine) -> None:
+        """The train has left the line: its rows become its own and its slot is free."""
+        run = tr.run                       # (its attributes up to date)
+        if run is not None and run._kd is not None:
+            run._st = run._st.copy()
+        tr._f, tr.energy.row = tr._f.copy(), tr.energy.row.copy()
+        self._slots.free.append(tr.slot)
+        tr.slot = -1
+        self.on_line.remove(tr)
+        self._roster_dirty = True
+
+    def _bind_run(self, tr: TrainOnLine, run: SegmentRun) -> None:
+        """A new run of a train on the line: a compiled one keeps its state in the train's
+        row of the state array and its data in the train's row of DP."""
+        if run._kd is None or tr.slot < 0:
+            return
+        sl = self._slots
+        n = run._kd.shape[0]
+        if n > sl.DP.shape[1]:
+            sl.DP = _widened(sl.DP, n)
+        sl.DP[tr.slot, :n] = run._kd
+        run.bind_state(sl.ST[tr.slot])
+        self._set_ma(tr, run.ma_curve)
+
+    def _set_ma(self, tr: TrainOnLine, curve) -> None:
+        """The train's movement authority's braking curve (None: none) into its row of MP."""
+        if tr.slot < 0:
+            return
+        if curve is None:
+            tr._f[F_HAS_MA] = 0.0
+            return
+        sl = self._slots
+        a = curve.kernel_array()
+        n = a.shape[0]
+        if n > sl.MP.shape[1]:
+            sl.MP = _widened(sl.MP, n)
+        sl.MP[tr.slot, :n] = a
+        tr._f[F_MA_LEN] = n
+        tr._f[F_HAS_MA] = 1.0
 
     # ------------------------------------------------------------------ tracing
     def trace(self, trip_id: str, what: str, where: str = "", at: float | None = None) -> None:
         if self.opt.trace:
-            self.events.append((round(self.env.now if at is None else at, 6), trip_id, what, where))
+            ev = (round(self.env.now if at is None else at, 6), trip_id, what, where)
+            (self.events if self._defer is None else self._defer).append(ev)
 
     # ------------------------------------------------------------------ processes
     def _trip_process(self, trip, tp: TrainParams):
@@ -479,8 +723,7 @@ class DaySimulation:
             yield env.timeout(first_dep - env.now)
         env.process(self._block_process(tr))
         tr.on_line_since = env.now
-        self.on_line.append(tr)
-        self._roster = None
+        self._join(tr)
         self._kick()
         for i in range(len(trip.stops) - 1):
             rec = tr.records[i]
@@ -519,21 +762,21 @@ class DaySimulation:
             curves = self.planner.curves_for(tp, path, min(plan.target_speed_m_per_s, tp.max_speed_m_per_s), plan)
             tr.seg = i
             tr.seg_origin_m = tr.chain[i]
-            tr.run = SegmentRun(tp, path, plan, curves=curves)
-            tr.replay = self._replay_cursor(tr.run) if self.opt.replay and late <= 0.5 else None
             tr.ready_at = env.now
+            tr.run = SegmentRun(tp, path, plan, curves=curves)
             tr.ma_key = None
             tr.update_ma()
             tr.first_step_pending = True
             tr.arrived_event = env.event()
+            tr._f[F_RUNNING] = 1.0
             self.trace(trip.trip_id, "ready", f"{trip.stops[i].station} {kind}")
             rec.plan = kind
             tr.energy["curtailed_s"] = 0.0
-            e0, n0 = dict(tr.energy), tr.replans
+            e0, n0 = tr.energy.as_dict(), tr.replans
             yield tr.arrived_event
             nxt = tr.records[i + 1]
             nxt.arr = tr.arrival_time
-            e1 = tr.energy
+            e1 = tr.energy.as_dict()
             nxt.signal_wait_s = e1["signal_wait_s"] - e0["signal_wait_s"]
             nxt.signal_stops = int(round(e1["signal_stops"] - e0["signal_stops"]))
             nxt.replans = tr.replans - n0
@@ -550,8 +793,7 @@ class DaySimulation:
             self.trace(trip.trip_id, "arrive", trip.stops[i + 1].station)
         tr.done = True
         tr.release_all()
-        self.on_line.remove(tr)
-        self._roster = None
+        self._leave(tr)
         self._finished.append(tr)
 
     def _block_process(self, tr: TrainOnLine):
@@ -606,12 +848,21 @@ class DaySimulation:
             # the tick at t steps every train over (t - dt, t], after all other events at t
             yield _LateTimeout(env, dt)
             self._tick(env.now - dt, dt)
+            # the next ticks, as long as nothing else is due before them (nothing else would
+            # happen in between: SimPy would take the tick next)
+            while self.on_line and env.skip(dt):
+                self._tick(env.now - dt, dt)
 
     # ------------------------------------------------------------------ the tick
     def _roster_arrays(self, trains: list[TrainOnLine]):
-        """(track, rating [W], auxiliaries [W], voltages [V] measured last tick, and the track
-        and train-index lists of the series) of the trains on the line: rebuilt only when a
-        train joins or leaves."""
+        """(track, rating [W], auxiliaries [W], voltages [V] measured last tick, the track and
+        train-index lists of the series, the vehicles' limits, the routes, and for the batch
+        step the slots, the flags, all positions and no caps) of the trains on the line:
+        rebuilt only when a train joins or leaves."""
+        old = self._roster
+        if old is not None:               # the voltages the trains measured last tick
+            for tr, v in zip(old[12], old[3].tolist()):
+                tr.voltage_v = v
         n = len(trains)
         track = np.fromiter((tr.track for tr in trains), np.int64, n)
         aux = np.fromiter((tr.tp.auxiliary_power_w for tr in trains), float, n)
@@ -623,20 +874,185 @@ class DaySimulation:
                   "cutout_v": np.fromiter((tr.tp.low_voltage_cutout_v for tr in trains), float, n)}
         # on a railway the supply places the trains by route (route chainage, track of the route)
         routes = [tr.trip.route for tr in trains] if self.signalling is not None else None
-        return [track, rating, aux, volt, track.tolist(), [tr.index for tr in trains], limits, routes]
+        slots = np.fromiter((tr.slot for tr in trains), np.int64, n)
+        self._roster_dirty = False
+        return [track, rating, aux, volt, track.tolist(), [tr.index for tr in trains], limits, routes,
+                slots, np.zeros(n, np.int64), np.arange(n), np.full(n, math.nan), list(trains)]
 
     def _tick(self, t: float, dt: float) -> None:
         trains = self.on_line
         if not trains:
             return
-        self.ticks += 1
+        if self._roster_dirty or self._roster is None:
+            self._roster = self._roster_arrays(trains)
+        if self._batching:
+            self._tick_batch(trains, self._roster, t, dt)
+        else:
+            self.ticks += 1
+            self._tick_trains(trains, self._roster, t, dt)
+
+    # -- the batch step (compiled: every train of the tick in one call) ----------------------
+    def _tick_batch(self, trains, roster, t: float, dt: float) -> None:
         supply = self.supply
-        roster = self._roster
-        if roster is None:
-            roster = self._roster = self._roster_arrays(trains)
+        env = self.env
+        slots, flags, every, no_caps = roster[8:12]
+        sl = self._slots
+        m = len(trains)
+        col = self._reserve(m)
+        buf = self._series
         if self._feeds_every_train:
             # a supply that gives every train what it asks (the ideal one): no caps, no
-            # voltages, no re-steps; it books the tick's powers (IdealSupply.book_tick)
+            # voltages, no re-steps; the ticks up to the next event that needs Python (a
+            # train's or another process's) in one call; the powers are booked from the
+            # series (IdealSupply.book_tick, _book_powers)
+            n, nev, k, now = _kernels[1](sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots,
+                                         every, no_caps, buf, col, flags, env.now, dt, env.peek(),
+                                         (buf.shape[1] - col) // m, LOW_COAST_M_PER_S, CURTAIL_REPLAN_S)
+            self.ticks += k
+            if k > 1:
+                env.skip_to(now)
+                col += (k - 1) * m
+                t = now - dt
+            self._n_series = col + m
+            if n:
+                nev = self._step_batch(trains, slots, every, no_caps, col, flags, t, dt, False, False, (n, nev))
+        else:
+            self.ticks += 1
+            track, rating, aux, volt = roster[:4]
+            caps = supply.precap_w(volt, rating, aux, **roster[6])
+            nev = self._step_batch(trains, slots, every, no_caps if caps is None else caps, col, flags,
+                                   t, dt, supply.can_restep, False)
+            res = self._solve_out(trains, col, m, track, rating, aux, supply.can_restep, t, dt, roster[6],
+                                  roster[7])
+            if res.restep is not None:
+                # network coupling: trains the supply could not feed re-run the tick with less power
+                for rounds_left in (2, 1, 0):
+                    # (the kernel re-runs only the trains it stepped this tick)
+                    nev = self._step_batch(trains, slots, np.flatnonzero(res.restep), res.power_cap_w, col,
+                                           flags, t, dt, False, True)
+                    res = self._solve_out(trains, col, m, track, rating, aux, rounds_left > 0, t, dt,
+                                          roster[6], roster[7])
+                    if res.restep is None:
+                        break
+            supply.finish_tick()
+            buf[O_VOLT, col:col + m] = roster[3] = res.voltage_v
+            if self.opt.record_series:
+                self._n_series = col + m
+        if not nev:
+            return
+        # arrivals (2) and trains whose head passed a signal or whose tail cleared a junction
+        # or block (1)
+        arrived = None
+        ev = buf[O_EVENT, col:col + m]
+        for j in np.flatnonzero(ev).tolist():
+            code = ev[j]
+            tr = trains[j]
+            if code >= 2.0:
+                if arrived is None:
+                    arrived = []
+                arrived.append(tr)
+            if code != 2.0:
+                tr.release_cleared_blocks(float(buf[O_X, col + j]))
+        if arrived is not None:
+            for tr in arrived:
+                tr._f[F_RUNNING] = 0.0
+                tr.arrived_event.succeed()
+
+    def _step_batch(self, trains, slots, sel, caps, col: int, flags, t: float, dt: float, snapshot: bool,
+                    rewind: bool, done: tuple[int, int] | None = None) -> int:
+        """Step the trains ``sel`` (positions in ``trains``) in one compiled call (``done``: it
+        was made, these are its flagged and event counts), re-plan the ones whose re-plan is
+        due and step them, and do the Python part of the flagged ones' tick (records, traces)
+        in the trains' order, as :meth:`_step_train` would. Returns how many trains have an
+        arrival or a signal or block to look at (O_EVENT)."""
+        sl = self._slots
+        buf = self._series
+        step = _kernels[0]
+        if done is None:
+            n, nev = step(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots, sel, caps,
+                          buf, col, flags, t, dt, True, snapshot, rewind, LOW_COAST_M_PER_S, CURTAIL_REPLAN_S)
+            if n == 0:
+                return nev
+        else:
+            n, nev = done
+        js = sel[flags[sel] != 0].tolist()
+        self._raise_if_stalled(trains, flags, js)
+        deferred = None
+        again = [j for j in js if flags[j] & FL_REPLAN]
+        if again:
+            deferred = {}
+            for j in again:
+                self._defer = deferred[j] = []
+                try:
+                    self._replan(trains[j], t)
+                finally:
+                    self._defer = None
+            _, nev = step(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots,
+                          np.array(again, np.int64), caps, buf, col, flags, t, dt, False, snapshot, False,
+                          LOW_COAST_M_PER_S, CURTAIL_REPLAN_S)
+            self._raise_if_stalled(trains, flags, again)
+        trace = self.opt.trace
+        for j in js:
+            f = int(flags[j])
+            tr = trains[j]
+            if deferred is not None and j in deferred:
+                self.events.extend(deferred[j])
+            if f & FL_SIGNAL_STOP and trace:
+                self.trace(tr.trip.trip_id, "signal_stop", f"{tr.head_m:.0f} m", at=t)
+            if f & FL_DEPART:
+                tr.records[tr.seg].dep = t        # it starts moving in this tick
+                self.trace(tr.trip.trip_id, "depart", tr.records[tr.seg].station, at=t)
+            if f & FL_CURTAILED and trace:
+                self.trace(tr.trip.trip_id, "curtailed", f"{tr.head_m:.0f} m cap {caps[j] / 1e3:.0f} kW", at=t)
+        return nev
+
+    @staticmethod
+    def _raise_if_stalled(trains, flags, js) -> None:
+        for j in js:
+            if flags[j] & FL_ERROR:
+                run = trains[j].run
+                if run._st[tps._kernel_module.S_STATUS] == 1.0:
+                    stall = run._stall(tps._PHASES[int(run._st[tps._kernel_module.S_MODE])])
+                    raise InputError(f"trip {trains[j].trip.trip_id}: {stall}")
+                raise RuntimeError(f"TPS made no progress at s={run.s} v={run.v}")
+
+    def _solve_out(self, trains, col, m, track, rating, aux, may_restep: bool, t, dt, limits, routes):
+        """:meth:`_solve` with the chainages and powers the batch step wrote."""
+        buf = self._series
+        return self._solve(trains, track, rating, aux, may_restep, t, dt, limits, routes,
+                           buf[O_X, col:col + m].copy(), buf[O_POWER, col:col + m].copy(),
+                           (buf[O_RESTEP_OK, col:col + m] != 0.0) if may_restep else None)[0]
+
+    def _reserve(self, m: int) -> int:
+        """The first of ``m`` free columns of the series buffer for this tick's output (tps.O_*
+        rows), grown if need be; without series the columns are used again (after the ideal
+        supply's powers are booked)."""
+        n0 = self._n_series
+        if n0 + m > self._series.shape[1]:
+            if self.opt.record_series:
+                self._series = _new_output(2 * (n0 + m), self._series[:, :n0])
+            else:
+                self._book_powers()
+                n0 = self._n_series = self._booked = 0
+                if m > self._series.shape[1]:
+                    self._series = _new_output(2 * m)
+        if not self.opt.record_series and not (self._batching and self._feeds_every_train):
+            self._n_series = 0             # (the columns are not kept)
+        return n0
+
+    def _book_powers(self) -> None:
+        """The powers of the ticks the batch step ran since the last booking, to a supply that
+        feeds every train (IdealSupply.book_tick: the same values in the same order as a
+        booking per tick, and the same tick)."""
+        if self._batching and self._feeds_every_train and self._n_series > self._booked:
+            self.supply.book_tick(self._series[O_POWER, self._booked:self._n_series].tolist(),
+                                  self.opt.tick_s)
+            self._booked = self._n_series
+
+    # -- one train at a time (the reference) --------------------------------------------------
+    def _tick_trains(self, trains, roster, t: float, dt: float) -> None:
+        supply = self.supply
+        if self._feeds_every_train:
             step = self._step_train
             for tr in trains:
                 step(tr, t, dt, None)
@@ -663,17 +1079,14 @@ class DaySimulation:
                 speeds.append(run.v if run is not None else 0.0)
             if x * tr.direction > tr.release_at:
                 tr.release_cleared_blocks(x)
+        m = len(trains)
+        col = self._reserve(m)
+        self._series[:len(SERIES), col:col + m] = [[t + dt] * m, roster[5], xs, speeds, ps, vs, roster[4]]
         if self.opt.record_series:
-            s = self._series
-            s["time_s"].extend([t + dt] * len(trains))
-            s["train"].extend(roster[5])
-            s["chainage_m"].extend(xs)
-            s["speed_m_per_s"].extend(speeds)
-            s["power_w"].extend(ps)
-            s["voltage_v"].extend(vs)
-            s["track"].extend(roster[4])
+            self._n_series = col + m
         if arrived is not None:
             for tr in arrived:
+                tr._f[F_RUNNING] = 0.0
                 tr.arrived_event.succeed()
 
     def _tick_supply(self, trains, roster, t: float, dt: float):
@@ -711,22 +1124,25 @@ class DaySimulation:
         volt = roster[3] = res.voltage_v
         return volt.tolist(), xs, ps
 
-    def _solve(self, trains, track, rating, aux, may_restep: bool, t, dt, limits, routes=None):
+    def _solve(self, trains, track, rating, aux, may_restep: bool, t, dt, limits, routes=None,
+               xs=None, ps=None, restep_ok=None):
         """Ask the supply for the tick; ``may_restep``: another round of re-steps is possible
         (then the trains still running their segment may be asked to re-run the tick).
-        Returns the supply's answer and the chainages [m] and powers [W] it was given."""
-        # the head's chainage (TrainOnLine.head_m), inlined: this runs for every train and tick
-        xs = [tr.seg_origin_m if tr.run is None else tr.seg_origin_m + tr.direction * tr.run.s
-              for tr in trains]
-        ps = [tr.tick_power_w for tr in trains]
-        restep_ok = (np.array([tr.run is not None and not tr.run.arrived for tr in trains])
-                     if may_restep else None)
+        Returns the supply's answer and the chainages [m] and powers [W] it was given (given
+        or taken from the trains)."""
+        if xs is None:
+            # the head's chainage (TrainOnLine.head_m), inlined: this runs for every train and tick
+            xs = [tr.seg_origin_m if tr.run is None else tr.seg_origin_m + tr.direction * tr.run.s
+                  for tr in trains]
+            ps = [tr.tick_power_w for tr in trains]
+            restep_ok = (np.array([tr.run is not None and not tr.run.arrived for tr in trains])
+                         if may_restep else None)
         try:
             if routes is None:
-                res = self.supply.solve_tick(track, np.array(xs, float), np.array(ps, float), rating,
+                res = self.supply.solve_tick(track, np.asarray(xs, float), np.asarray(ps, float), rating,
                                              aux, restep_ok, t, dt, **limits)
             else:
-                res = self.supply.solve_tick(track, np.array(xs, float), np.array(ps, float), rating,
+                res = self.supply.solve_tick(track, np.asarray(xs, float), np.asarray(ps, float), rating,
                                              aux, restep_ok, t, dt, route=routes, **limits)
         except ConvergenceError as e:
             snap = getattr(e, "snapshot", None)
@@ -786,20 +1202,12 @@ class DaySimulation:
                                 and run.path.length_m - run.s > 20.0
                                 and run.v * run.v < run.env_v2(run.s) - 1.0):
             run = self._replan(tr, t)
-        snap = ((run.mark(), dict(en), tr.first_step_pending)
+        snap = ((run.mark(), en.copy(), tr.first_step_pending)
                 if self.supply.can_restep else None)
         tt = run.totals
         e_tr0, e_rg0, s0 = tt.traction_elec_j, tt.regen_elec_j, run.s
-        rp = tr.replay
         try:
-            if rp is None:
-                used = run.advance(dt, cap)
-            elif cap is not None:
-                # the supply acts on the run: from here on it is its own
-                tr.replay = None
-                used = run.advance(dt, cap)
-            else:
-                used = self._replay_step(tr, rp, run, dt)
+            used = run.advance(dt, cap)
         except StallError as e:
             raise InputError(f"trip {tr.trip.trip_id}: {e}") from None
         # the driver's view of this tick: waiting at a signal, slowed by one, curtailed
@@ -847,46 +1255,6 @@ class DaySimulation:
             en["regen_on_board_j"] += min(d_rg, d_tr + aux * dt)
         return snap
 
-    def _replay_cursor(self, run: SegmentRun) -> dict:
-        """A new segment run's place in the recorded ticks of identical runs: the root of the
-        tree of the runs with the same train parameters, leg, plan and braking curves (by
-        identity: the planner and the vehicle book hand out the same objects; the leg's path
-        is rebuilt by the line from the same data, so its ends name it)."""
-        key = (id(run.tp), run.path.origin, run.path.destination, id(run.plan), id(run.curves))
-        hit = self._replays.get(key)
-        if hit is None:
-            hit = self._replays[key] = ({}, (run.tp, run.plan, run.curves))
-        return hit[0]
-
-    def _replay_step(self, tr: TrainOnLine, node: dict, run: SegmentRun, dt: float) -> float:
-        """One uncapped tick of a run that has followed the recorded tree since it started.
-
-        The kernel is a deterministic function of a run's state and of (dt, power cap,
-        signal curve); a run starts in the same state as every run with its key, so the
-        sequence of signal curves it has been under since (by identity: a leg's signal
-        curves are cached on its braking curves) determines its state. A node of the tree
-        maps the signal curve of the next tick (None: none) to the state after it, the time
-        used and the next node; the first run to take a branch records it (exact, not an
-        approximation; ``SimOptions.replay=False`` steps every tick with the kernel and
-        tests/simulation/test_replay.py compares the two). The tree holds at most
-        REPLAY_MAX_STATES states a day (then new branches step with the kernel)."""
-        ma = run.ma_curve
-        hit = node.get(None if ma is None else id(ma))
-        if hit is not None:
-            state, used, tr.replay = hit
-            run.restore(state)         # (copies the regime dicts: the recording's stay as they are)
-            self.replayed_ticks += 1
-            return used
-        used = run.advance(dt, None)
-        if self._replay_states < REPLAY_MAX_STATES:
-            child: dict = {}
-            node[None if ma is None else id(ma)] = (run.snapshot(), used, child)
-            self._replay_states += 1
-            tr.replay = child
-        else:
-            tr.replay = None
-        return used
-
     def _replan(self, tr: TrainOnLine, t: float) -> SegmentRun:
         """Re-decide the rest of the leg from the train's position, speed and time at ``t``
         (:func:`netsim.driving.replan_rest`) and continue under the new plan."""
@@ -896,7 +1264,6 @@ class DaySimulation:
         rp = replan_rest(old, left, max(self.opt.tick_s, REPLAN_DT_S), keep=True)
         run = resume_run(old, rp.plan)
         tr.run = run
-        tr.replay = None
         tr.ma_key = None
         tr.update_ma()
         tr.energy["replan_due"] = 0.0
@@ -984,7 +1351,7 @@ class DaySimulation:
                     "replans": r.replans if k > 0 else None,
                     "leg_net_energy_kwh": r.net_energy_kwh if k > 0 else None,
                 })
-            e = tr.energy
+            e = tr.energy.as_dict()
             trip_rows.append({
                 "trip_id": trip.trip_id, **({"route": trip.route} if self.signalling is not None else {}),
                 "direction": trip.direction, "vehicle": tr.tp.name,
@@ -1032,10 +1399,13 @@ class DaySimulation:
             "mechanical_balance_error": self.mech_residual_j / max(self.mech_scale_j, 1.0),
         }
         # the kernel's regeneration used on board (per train and tick), for the supply's ledger
-        self.supply.finish_day(sum(tr.energy["regen_on_board_j"] for tr in by_id.values()))
+        self._book_powers()
+        self.supply.finish_day(sum(tr.energy.as_dict()["regen_on_board_j"] for tr in by_id.values()))
         summary.update(self.supply.summary())
-        series = {k: np.array(v, dtype=np.int64 if v.typecode == 'q' else float)
-                  for k, v in self._series.items()}
+        ser = self._series[:len(SERIES), :self._n_series if self.opt.record_series else 0]
+        series = {k: ser[i].astype(np.int64) if k in ("train", "track") else ser[i].copy()
+                  for i, k in enumerate(SERIES)}
+        self._series, self._n_series = _new_output(0), 0
         return DayResult(self.service_id, len(trip_rows), stop_rows, trip_rows, series, summary,
                          self.events, _time.perf_counter() - wall0, [t.trip_id for t in order],
                          self.supply.series())

@@ -82,15 +82,41 @@ def _compiled_kernel():
     return _kernel_module
 
 
-def _entry_point(fn):
+def _entry_point(fn, signature: str = _ADVANCE_SIGNATURE):
     """A kernel function compiled (or loaded from numba's cache) for the one signature it is
     called with, as its entry point: that skips the dispatcher's type resolution (half a
     microsecond of a tick's two or three)."""
     try:
-        fn.compile(_ADVANCE_SIGNATURE)
-        return fn.overloads[fn.signatures[0]].entry_point
+        return fn.compile(signature)
     except (AttributeError, KeyError, IndexError, TypeError):
         return fn                    # another numba: the dispatcher
+
+
+# The day simulation's batch step (netsim._tps_kernel.step_trains, one compiled call for every
+# train on the line): the layout of its per-train rows, here so that the Python side needs no
+# numba.
+NS_STATE = 30          # a run's kernel state (netsim._tps_kernel.NS)
+# FS: the train's fields
+(F_ON, F_READY, F_DIR, F_ORIGIN, F_AUX, F_POWER, F_CURT_AT, F_FSP, F_ARR_T, F_RUNNING, F_HAS_RUN,
+ F_HAS_MA, F_MA_LEN, F_STALE, F_INDEX, F_TRACK, F_SNAPPED, F_SNAP_FSP, F_LEN, F_SIGNAL, F_JUNCTION,
+ F_EXIT) = range(22)
+NF = 22
+# (F_SIGNAL: the next signal's chainage, F_JUNCTION: the first junction held, F_EXIT: the far end
+# of the first block held, nan: none; the head or the tail passing one is an event)
+# EN: energy counters and the driver's state (ENERGY_KEYS, in that order)
+ENERGY_KEYS = ("traction_j", "regen_j", "aux_j", "distance_m", "regen_on_board_j", "signal_wait_s",
+               "signal_stops", "waiting", "restricted", "curtailed", "curtailed_s", "replan_due")
+(E_TRACTION, E_REGEN, E_AUX, E_DIST, E_ONBOARD, E_WAIT_S, E_STOPS, E_WAITING, E_RESTRICTED,
+ E_CURTAILED, E_CURTAILED_S, E_REPLAN_DUE) = range(12)
+NE = len(ENERGY_KEYS)
+# OUT rows (one column per train on the line): the tick's series (time, train index,
+# chainage, speed, power, voltage, track: the simulation's series order), then whether the
+# supply may ask for a re-run, and the events (2: arrived, 1: passed a signal or cleared a
+# junction or block: DaySimulation.release_cleared_blocks has work)
+O_TIME, O_TRAIN, O_X, O_SPEED, O_POWER, O_VOLT, O_TRACK, O_RESTEP_OK, O_EVENT = range(9)
+NO = 9
+# FL: what the Python side must do for a train after a call
+FL_REPLAN, FL_SIGNAL_STOP, FL_DEPART, FL_CURTAILED, FL_ERROR = 1, 2, 4, 8, 16
 
 
 class StallError(RuntimeError):
@@ -879,6 +905,23 @@ class SegmentRun:
         self.held = held != 0.0
         self.arrived = arrived != 0.0
         return status, mode
+
+    def bind_state(self, row: np.ndarray) -> None:
+        """Keep this compiled run's kernel state in ``row`` (a float64 array of the kernel's
+        state size, e.g. a row of the day simulation's state array, which steps many runs in
+        one compiled call: netsim._tps_kernel.step_trains); the state is written there now.
+        After such a batch step the attributes are behind the row until :meth:`pull`."""
+        if not self._synced:
+            self._pack()
+        row[:] = self._st
+        self._st = row
+        self._synced = True
+
+    def pull(self) -> None:
+        """The attributes (position, speed, phase, totals ...) from the kernel's state array,
+        after a batch step wrote it (:meth:`bind_state`)."""
+        self._unpack()
+        self._synced = True
 
     def mark(self):
         """The run's state now, for :meth:`rewind` (the network re-runs a tick from it):

@@ -59,7 +59,7 @@ def trace(name, tp, path, plan, dt=1.0, caps=(), signal=None, resteps=False, max
                     run.set_movement_authority(None)
             cap = caps[k % len(caps)] if caps else None
             if resteps and k % 3 == 1:
-                # as the network's re-steps (mark/rewind) and the replay (snapshot/restore)
+                # as the network's re-steps (mark/rewind) and a re-plan (snapshot/restore)
                 snap = run.mark() if k % 2 else run.snapshot()
                 run.advance(dt, cap)
                 run.rewind(snap) if k % 2 else run.restore(snap)
@@ -221,7 +221,7 @@ def test_morning_peak_on_the_network(tmp_path):
     def day(name):
         with kernel(name):
             sim = DaySimulation(ln, trips, lambda t: book.get(t.vehicle, t.load),
-                                SimOptions(trace=True, replay=False), supply=make_supply(cfg, ln),
+                                SimOptions(trace=True, batch=False), supply=make_supply(cfg, ln),
                                 planner=planner, service_id="weekday")
             return sim.run()
     ref, got = day("python"), day("compiled")
