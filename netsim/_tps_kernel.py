@@ -717,17 +717,19 @@ assert NS == NS_STATE
 
 
 @njit(cache=True)
-def step_trains(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col, FL, t, dt, check,
-                snapshot, rewind, low_coast_v, curtail_replan_s):
+def step_trains(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col, FL, XS, PS, RK, t, dt,
+                check, snapshot, rewind, low_coast_v, curtail_replan_s):
     """Step the trains ``idx[sel]`` (slots) over (t, t + dt] as DaySimulation._step_train
     does one: joined during the interval (no power), dwelling (auxiliaries), or running
     (:func:`advance`, with the cap ``caps[j]``, nan: none). ``check``: a train whose re-plan
     is due (or that coasts too slowly far from its stop) is not stepped but flagged
     FL_REPLAN (the caller re-plans and steps it with check off); ``snapshot``: keep the
     state before the step (SNAP_*) for ``rewind``, which first restores it (the network's
-    re-step; a train without one is left as it is). Writes the trains' columns of OUT (col + j, j: the train's position in idx) and
-    FL; returns how many trains are flagged (a stall or a kernel without progress stops the
-    call: FL_ERROR) and how many of the tick's trains have an event (OUT's O_EVENT)."""
+    re-step; a train without one is left as it is). Writes the trains' columns of OUT
+    (col + j, j: the train's position in idx) and FL, and the chainages, powers and re-step
+    mask of all the tick's trains to XS, PS, RK (what the supply is given). Returns how many
+    trains are flagged (a stall or a kernel without progress stops the call: FL_ERROR) and
+    how many of the tick's trains have an event (OUT's O_EVENT)."""
     nflag = 0
     for q in range(sel.shape[0]):
         j = sel[q]
@@ -839,15 +841,19 @@ def step_trains(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col, 
             or (tail - f[F_EXIT]) * d > 1e-6
         OUT[O_EVENT, c] = (2.0 if (arr and f[F_RUNNING] != 0.0) else 0.0) + (1.0 if passed else 0.0)
     nev = 0
-    for c in range(col, col + idx.shape[0]):
+    for j in range(idx.shape[0]):
+        c = col + j
         if OUT[O_EVENT, c] != 0.0:
             nev += 1
+        XS[j] = OUT[O_X, c]
+        PS[j] = OUT[O_POWER, c]
+        RK[j] = OUT[O_RESTEP_OK, c] != 0.0
     return nflag, nev
 
 
 @njit(cache=True)
-def step_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col, FL, now, dt, t_stop,
-               max_ticks, low_coast_v, curtail_replan_s):
+def step_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col, FL, XS, PS, RK, now, dt,
+               t_stop, max_ticks, low_coast_v, curtail_replan_s):
     """Ticks of a supply that feeds every train (no caps, no re-steps): :func:`step_trains` for
     the tick ending at ``now``, then for the next ones (now + dt, ... as a clock adds them up)
     while no train is flagged or has an event, the next tick ends before ``t_stop`` (the
@@ -858,7 +864,8 @@ def step_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col, F
     k = 0
     while True:
         nflag, nev = step_trains(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col + k * m,
-                                 FL, now - dt, dt, True, False, False, low_coast_v, curtail_replan_s)
+                                 FL, XS, PS, RK, now - dt, dt, True, False, False, low_coast_v,
+                                 curtail_replan_s)
         k += 1
         if nflag != 0 or nev != 0 or k >= max_ticks or not now + dt < t_stop:
             return nflag, nev, k, now

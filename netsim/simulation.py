@@ -47,7 +47,7 @@ from netsim.tps import (ENERGY_KEYS, F_ARR_T, F_AUX, F_CURT_AT, F_DIR, F_FSP, F_
                         F_EXIT, F_INDEX, F_JUNCTION, F_LEN, F_MA_LEN, F_ON, F_ORIGIN, F_POWER, F_READY,
                         F_RUNNING, F_SIGNAL,
                         F_STALE, F_TRACK, FL_CURTAILED, FL_DEPART, FL_ERROR, FL_REPLAN,
-                        FL_SIGNAL_STOP, NE, NF, NO, O_EVENT, O_POWER, O_RESTEP_OK, O_VOLT, O_X,
+                        FL_SIGNAL_STOP, NE, NF, NO, O_EVENT, O_POWER, O_VOLT, O_X,
                         DrivingPlan, SegmentRun, StallError)
 from netsim.foundation.units import J_PER_KWH
 from netsim.vehicle import TrainParams
@@ -445,12 +445,13 @@ def _batch_kernel():
         return None
     if not _kernels:
         k = tps._kernel_module
-        f2, i1, b = "float64[:, ::1]", "int64[::1]", "boolean"
-        a = (f2,) * 7 + (i1, i1, "float64[::1]", f2, "int64", i1)
-        _kernels.append(tps._entry_point(
-            k.step_trains, f"UniTuple(int64, 2)({', '.join(a + ('float64',) * 2 + (b,) * 3 + ('float64',) * 2)})"))
-        _kernels.append(tps._entry_point(
-            k.step_ticks, f"Tuple((int64, int64, int64, float64))({', '.join(a + ('float64',) * 3 + ('int64',) + ('float64',) * 2)})"))
+        f1, f2, i1 = "float64[::1]", "float64[:, ::1]", "int64[::1]"
+        # DP MP ST EN FS SNAP_ST SNAP_EN, idx sel caps OUT col FL XS PS RK
+        arrays = ", ".join((f2,) * 7 + (i1, i1, f1, f2, "int64", i1, f1, f1, "boolean[::1]"))
+        _kernels.append(tps._entry_point(k.step_trains, f"UniTuple(int64, 2)({arrays}, float64, float64, "
+                                                         "boolean, boolean, boolean, float64, float64)"))
+        _kernels.append(tps._entry_point(k.step_ticks, f"Tuple((int64, int64, int64, float64))({arrays}, "
+                                                        "float64, float64, float64, int64, float64, float64)"))
     return _kernels
 
 
@@ -645,6 +646,10 @@ class DaySimulation:
         self.mech_scale_j = 0.0
         self._defer: list | None = None  # trace events held back (a re-plan in a batch step)
         self._batching = self.opt.batch and _batch_kernel() is not None
+        # the legs' paths by (line, stations) and the planner's answers by (train, leg, running
+        # time): a day asks for each once (the planner's answer is a function of them)
+        self._paths: dict[tuple, Path] = {}
+        self._plans: dict[tuple, tuple] = {}
         self._slots = _Slots()
 
     # ------------------------------------------------------------------ slots
@@ -739,7 +744,10 @@ class DaySimulation:
             sched_arr = trip.stops[i + 1].arrival_s
             if sched_arr is None:
                 sched_arr = trip.stops[i + 1].departure_s
-            path = tr.line.path(trip.stops[i].station, trip.stops[i + 1].station)
+            pkey = (id(tr.line), trip.stops[i].station, trip.stops[i + 1].station)
+            path = self._paths.get(pkey)
+            if path is None:
+                path = self._paths[pkey] = tr.line.path(pkey[1], pkey[2])
             available = sched_arr - max(env.now, sched_dep)
             tr.leg_sched_arr = sched_arr
             late = env.now - sched_dep
@@ -757,9 +765,18 @@ class DaySimulation:
                 self.trace(trip.trip_id, "late_departure",
                            f"{trip.stops[i].station} +{late:.1f} s: {rp.kind} for {available:.1f} s"
                            f" (arrives in {rp.predicted_s:.1f} s)")
+                curves = self.planner.curves_for(tp, path, min(plan.target_speed_m_per_s, tp.max_speed_m_per_s),
+                                                 plan)
             else:
-                plan, kind = self.planner.plan(tp, path, available)
-            curves = self.planner.curves_for(tp, path, min(plan.target_speed_m_per_s, tp.max_speed_m_per_s), plan)
+                # the planner's answer for this train, leg and running time (asked once a day)
+                key = (id(tp), pkey, available)
+                hit = self._plans.get(key)
+                if hit is None:
+                    plan, kind = self.planner.plan(tp, path, available)
+                    curves = self.planner.curves_for(tp, path, min(plan.target_speed_m_per_s,
+                                                                   tp.max_speed_m_per_s), plan)
+                    hit = self._plans[key] = (plan, kind, curves, tp)
+                plan, kind, curves, _ = hit
             tr.seg = i
             tr.seg_origin_m = tr.chain[i]
             tr.ready_at = env.now
@@ -857,8 +874,9 @@ class DaySimulation:
     def _roster_arrays(self, trains: list[TrainOnLine]):
         """(track, rating [W], auxiliaries [W], voltages [V] measured last tick, the track and
         train-index lists of the series, the vehicles' limits, the routes, and for the batch
-        step the slots, the flags, all positions and no caps) of the trains on the line:
-        rebuilt only when a train joins or leaves."""
+        step the slots, the flags, all positions, no caps, the trains, and the ideal supply's
+        chainage, power and re-step arrays) of the trains on the line: rebuilt only when a
+        train joins or leaves."""
         old = self._roster
         if old is not None:               # the voltages the trains measured last tick
             for tr, v in zip(old[12], old[3].tolist()):
@@ -877,7 +895,8 @@ class DaySimulation:
         slots = np.fromiter((tr.slot for tr in trains), np.int64, n)
         self._roster_dirty = False
         return [track, rating, aux, volt, track.tolist(), [tr.index for tr in trains], limits, routes,
-                slots, np.zeros(n, np.int64), np.arange(n), np.full(n, math.nan), list(trains)]
+                slots, np.zeros(n, np.int64), np.arange(n), np.full(n, math.nan), list(trains),
+                (np.empty(n), np.empty(n), np.empty(n, bool))]
 
     def _tick(self, t: float, dt: float) -> None:
         trains = self.on_line
@@ -905,8 +924,9 @@ class DaySimulation:
             # voltages, no re-steps; the ticks up to the next event that needs Python (a
             # train's or another process's) in one call; the powers are booked from the
             # series (IdealSupply.book_tick, _book_powers)
+            xs, ps, rk = roster[13]
             n, nev, k, now = _kernels[1](sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots,
-                                         every, no_caps, buf, col, flags, env.now, dt, env.peek(),
+                                         every, no_caps, buf, col, flags, xs, ps, rk, env.now, dt, env.peek(),
                                          (buf.shape[1] - col) // m, LOW_COAST_M_PER_S, CURTAIL_REPLAN_S)
             self.ticks += k
             if k > 1:
@@ -915,23 +935,27 @@ class DaySimulation:
                 t = now - dt
             self._n_series = col + m
             if n:
-                nev = self._step_batch(trains, slots, every, no_caps, col, flags, t, dt, False, False, (n, nev))
+                nev = self._step_batch(trains, slots, every, no_caps, col, flags, xs, ps, rk, t, dt, False,
+                                       False, (n, nev))
         else:
             self.ticks += 1
-            track, rating, aux, volt = roster[:4]
-            caps = supply.precap_w(volt, rating, aux, **roster[6])
+            track, rating, aux, volt, _, _, limits, routes = roster[:8]
+            caps = supply.precap_w(volt, rating, aux, **limits)
+            # the chainages, powers and re-step mask the supply is given (new arrays each time)
+            xs, ps, rk = np.empty(m), np.empty(m), np.empty(m, bool)
             nev = self._step_batch(trains, slots, every, no_caps if caps is None else caps, col, flags,
-                                   t, dt, supply.can_restep, False)
-            res = self._solve_out(trains, col, m, track, rating, aux, supply.can_restep, t, dt, roster[6],
-                                  roster[7])
+                                   xs, ps, rk, t, dt, supply.can_restep, False)
+            res = self._solve(trains, track, rating, aux, supply.can_restep, t, dt, limits, routes, xs, ps,
+                              rk if supply.can_restep else None)[0]
             if res.restep is not None:
                 # network coupling: trains the supply could not feed re-run the tick with less power
                 for rounds_left in (2, 1, 0):
                     # (the kernel re-runs only the trains it stepped this tick)
+                    xs, ps, rk = np.empty(m), np.empty(m), np.empty(m, bool)
                     nev = self._step_batch(trains, slots, np.flatnonzero(res.restep), res.power_cap_w, col,
-                                           flags, t, dt, False, True)
-                    res = self._solve_out(trains, col, m, track, rating, aux, rounds_left > 0, t, dt,
-                                          roster[6], roster[7])
+                                           flags, xs, ps, rk, t, dt, False, True)
+                    res = self._solve(trains, track, rating, aux, rounds_left > 0, t, dt, limits, routes, xs,
+                                      ps, rk if rounds_left > 0 else None)[0]
                     if res.restep is None:
                         break
             supply.finish_tick()
@@ -958,8 +982,8 @@ class DaySimulation:
                 tr._f[F_RUNNING] = 0.0
                 tr.arrived_event.succeed()
 
-    def _step_batch(self, trains, slots, sel, caps, col: int, flags, t: float, dt: float, snapshot: bool,
-                    rewind: bool, done: tuple[int, int] | None = None) -> int:
+    def _step_batch(self, trains, slots, sel, caps, col: int, flags, xs, ps, rk, t: float, dt: float,
+                    snapshot: bool, rewind: bool, done: tuple[int, int] | None = None) -> int:
         """Step the trains ``sel`` (positions in ``trains``) in one compiled call (``done``: it
         was made, these are its flagged and event counts), re-plan the ones whose re-plan is
         due and step them, and do the Python part of the flagged ones' tick (records, traces)
@@ -970,7 +994,8 @@ class DaySimulation:
         step = _kernels[0]
         if done is None:
             n, nev = step(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots, sel, caps,
-                          buf, col, flags, t, dt, True, snapshot, rewind, LOW_COAST_M_PER_S, CURTAIL_REPLAN_S)
+                          buf, col, flags, xs, ps, rk, t, dt, True, snapshot, rewind, LOW_COAST_M_PER_S,
+                          CURTAIL_REPLAN_S)
             if n == 0:
                 return nev
         else:
@@ -988,8 +1013,8 @@ class DaySimulation:
                 finally:
                     self._defer = None
             _, nev = step(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots,
-                          np.array(again, np.int64), caps, buf, col, flags, t, dt, False, snapshot, False,
-                          LOW_COAST_M_PER_S, CURTAIL_REPLAN_S)
+                          np.array(again, np.int64), caps, buf, col, flags, xs, ps, rk, t, dt, False, snapshot,
+                          False, LOW_COAST_M_PER_S, CURTAIL_REPLAN_S)
             self._raise_if_stalled(trains, flags, again)
         trace = self.opt.trace
         for j in js:
@@ -1015,13 +1040,6 @@ class DaySimulation:
                     stall = run._stall(tps._PHASES[int(run._st[tps._kernel_module.S_MODE])])
                     raise InputError(f"trip {trains[j].trip.trip_id}: {stall}")
                 raise RuntimeError(f"TPS made no progress at s={run.s} v={run.v}")
-
-    def _solve_out(self, trains, col, m, track, rating, aux, may_restep: bool, t, dt, limits, routes):
-        """:meth:`_solve` with the chainages and powers the batch step wrote."""
-        buf = self._series
-        return self._solve(trains, track, rating, aux, may_restep, t, dt, limits, routes,
-                           buf[O_X, col:col + m].copy(), buf[O_POWER, col:col + m].copy(),
-                           (buf[O_RESTEP_OK, col:col + m] != 0.0) if may_restep else None)[0]
 
     def _reserve(self, m: int) -> int:
         """The first of ``m`` free columns of the series buffer for this tick's output (tps.O_*
