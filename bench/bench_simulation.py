@@ -23,9 +23,11 @@ from netsim.simulation import DaySimulation, SimOptions  # noqa: E402
 from netsim.timetable import load_timetable  # noqa: E402
 
 
-PARTS = (("kernel (tps, physics, line)", ("netsim/tps.py", "netsim/physics.py", "netsim/line.py")),
+PARTS = (("kernel (tps, physics, line)", ("netsim/tps.py", "netsim/physics.py", "netsim/line.py",
+                                         "netsim._tps_kernel.")),
          ("re-plans (driving)", ("netsim/driving.py",)),
-         ("supply (power, coupling, supply)", ("power/", "netsim/coupling.py", "netsim/supply.py")),
+         ("supply (power, coupling, supply)", ("power/", "netsim/coupling.py", "netsim/supply.py",
+                                               "power._kernel.")),
          ("simulation (own per-tick work)", ("netsim/simulation.py",)),
          ("SimPy", ("simpy/",)))
 
@@ -41,8 +43,9 @@ def profile(run) -> None:
     pr.disable()
     st = pstats.Stats(pr).stats
     own: dict[str, float] = {}
-    for (file, _, _), (_, _, tt, _, callers) in st.items():
-        part = next((name for name, keys in PARTS if any(k in file for k in keys)), None)
+    for (file, _, func), (_, _, tt, _, callers) in st.items():
+        # (a compiled kernel's call is a builtin named after its module)
+        part = next((name for name, keys in PARTS if any(k in file or k in func for k in keys)), None)
         if part is None and callers:       # a builtin: to its heaviest caller's part
             cf = max(callers.items(), key=lambda kv: kv[1][2])[0][0]
             part = next((name for name, keys in PARTS if any(k in cf for k in keys)), "other")
