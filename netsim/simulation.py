@@ -941,19 +941,31 @@ class DaySimulation:
             self.ticks += 1
             track, rating, aux, volt, _, _, limits, routes = roster[:8]
             caps = supply.precap_w(volt, rating, aux, **limits)
+            if caps is None:
+                caps = no_caps
+            step = _kernels[0]
+            restep = supply.can_restep
             # the chainages, powers and re-step mask the supply is given (new arrays each time)
             xs, ps, rk = np.empty(m), np.empty(m), np.empty(m, bool)
-            nev = self._step_batch(trains, slots, every, no_caps if caps is None else caps, col, flags,
-                                   xs, ps, rk, t, dt, supply.can_restep, False)
-            res = self._solve(trains, track, rating, aux, supply.can_restep, t, dt, limits, routes, xs, ps,
-                              rk if supply.can_restep else None)[0]
+            n, nev = step(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots, every, caps, buf,
+                          col, flags, xs, ps, rk, t, dt, True, restep, False, LOW_COAST_M_PER_S, CURTAIL_REPLAN_S)
+            if n:
+                nev = self._step_batch(trains, slots, every, caps, col, flags, xs, ps, rk, t, dt, restep, False,
+                                       (n, nev))
+            res = self._solve(trains, track, rating, aux, restep, t, dt, limits, routes, xs, ps,
+                              rk if restep else None)[0]
             if res.restep is not None:
                 # network coupling: trains the supply could not feed re-run the tick with less power
                 for rounds_left in (2, 1, 0):
                     # (the kernel re-runs only the trains it stepped this tick)
                     xs, ps, rk = np.empty(m), np.empty(m), np.empty(m, bool)
-                    nev = self._step_batch(trains, slots, np.flatnonzero(res.restep), res.power_cap_w, col,
-                                           flags, xs, ps, rk, t, dt, False, True)
+                    sel, caps = np.flatnonzero(res.restep), res.power_cap_w
+                    n, nev = step(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots, sel, caps,
+                                  buf, col, flags, xs, ps, rk, t, dt, True, False, True, LOW_COAST_M_PER_S,
+                                  CURTAIL_REPLAN_S)
+                    if n:
+                        nev = self._step_batch(trains, slots, sel, caps, col, flags, xs, ps, rk, t, dt, False,
+                                               True, (n, nev))
                     res = self._solve(trains, track, rating, aux, rounds_left > 0, t, dt, limits, routes, xs,
                                       ps, rk if rounds_left > 0 else None)[0]
                     if res.restep is None:
