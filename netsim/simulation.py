@@ -13,6 +13,8 @@
   voltages, re-step caps and mask out): with the ideal supply every train gets what it
   asks; with the network supply the power flow is solved with the trains' tick-average
   powers and the voltages limit the next tick's traction (see :mod:`netsim.coupling`).
+  When nothing else is due before the next tick, the clock takes it at once instead of a
+  round through SimPy's queue (``_Environment.skip``; the order of events is SimPy's).
 * The batch step: each train on the line has a slot, a row of the day's arrays (its kernel
   state, energy counters, movement authority's curve and flat fields: netsim.tps F_*, E_*),
   and one compiled call (:func:`netsim._tps_kernel.step_trains`) steps every train of a tick
