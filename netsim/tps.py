@@ -232,12 +232,25 @@ class Curve:
         vt = tp.max_speed_m_per_s if v_top is None else v_top
         v2_stop = vt * vt * 1.05 + 1.0
         h = GRID_M
+
+        def decel(sm: float, v: float) -> float:
+            b = braking_deceleration(tp, path, sm, v, law, regen)
+            if b <= 0.0 and law != SERVICE:
+                # a descent steeper than the electric brake (or the lower rate) can hold the
+                # train on: the friction brake blends in at the service rate, as a driver's
+                # would (an envelope must slow the train towards its target)
+                b = braking_deceleration(tp, path, sm, v, SERVICE, regen)
+            if b <= 0.0:
+                raise ValueError(f"the train cannot brake at {sm:.1f} m of {path.origin}-"
+                                 f"{path.destination} (grade {path.grade_at(sm) * 1000:.1f} permille): "
+                                 "its adhesion-limited brake does not hold it there")
+            return b
         while s - h >= -1e-9 and v2 < v2_stop:
             v = math.sqrt(v2)
             sm = s - 0.5 * h
-            b1 = braking_deceleration(tp, path, sm, v, law, regen)
+            b1 = decel(sm, v)
             v_mid = math.sqrt(v2 + b1 * h)
-            v2 += 2.0 * braking_deceleration(tp, path, sm, v_mid, law, regen) * h
+            v2 += 2.0 * decel(sm, v_mid) * h
             s -= h
             vals.append(v2)
         vals.reverse()

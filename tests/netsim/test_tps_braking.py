@@ -170,3 +170,24 @@ def test_bundled_plans_load_as_before_and_keep_their_cache_keys():
     assert key.file_name() == f.name
     assert plan_key(k["line"], line("babylon").path("JAM", "LYN"), replace(tp, blended_braking=False),
                     50.0, 0.2).train_hash != k["train_hash"]
+
+
+def test_electric_stopping_curve_down_a_grade_the_electric_brake_cannot_hold(ideal_train, make_line):
+    """A 40 permille descent into the stop, an electric brake of 0.2 m/s^2 (grade force
+    0.39 m/s^2): under the electric law alone the train would speed up, and the backward
+    integration of the stopping curve took the root of a negative v^2 (a generated DP case,
+    seed 1245, crashed in Curve.braking). There the friction brake blends in at the service
+    rate: the curve falls monotonically to the stop, and a train following it stops at the
+    platform with the electric brake taking what it can."""
+    tp = _braking_train(ideal_train, regen_max_force_n=0.2 * 4.0e5 * 1.05, max_decel_m_per_s2=0.8)
+    path = make_line(3000.0, [(0.0, 0.0), (1500.0, -40.0)]).path("A", "B")
+    res = run_profile(tp, path, DrivingPlan(target_speed_m_per_s=25.0, regen=True, braking="electric"), 0.5)
+    curve = res.run.curves.curves[0]
+    assert all(b <= a for a, b in zip(curve.v2, curve.v2[1:])) and curve.v2[-1] == 0.0
+    # on the descent the curve's slope is the service rate's, not the electric brake's
+    g = ph.grade_force_n(tp, -0.04) / tp.effective_mass_kg
+    k = len(curve.v2) // 2
+    assert (curve.v2[k - 1] - curve.v2[k]) / (2 * curve.h) > -g
+    assert abs(res.summary()["stop_error_m"]) < 0.05
+    t = res.run.totals
+    assert 0.0 < t.regen_work_j < t.braking_work_j
