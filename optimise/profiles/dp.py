@@ -55,12 +55,11 @@ import numpy as np
 
 from netsim.driving import DEFAULT_DT_S, ProfileResult, flat_out_run, run_profile
 from netsim.line import Path
-from netsim.tps import DrivingPlan, PlanCommand, StallError
+from netsim.tps import DrivingPlan, PathCurves, PlanCommand, SegmentRun, StallError
 from netsim.foundation.errors import InputError
 from netsim.foundation.units import J_PER_KWH
-from netsim.physics import (ELECTRIC, SERVICE, braking_deceleration_m_per_s2, braking_deceleration_m_per_s2_array,
-                            comfort_traction_limit_n, electric_brake_force_n, max_braking_force_n,
-                            max_tractive_force_n, running_resistance_n, electric_brake_force_n_array, grade_force_n,
+from netsim.physics import (ELECTRIC, SERVICE, braking_deceleration_m_per_s2_array, comfort_traction_limit_n,
+                            running_resistance_n, electric_brake_force_n_array, grade_force_n,
                             max_braking_force_n_array, max_tractive_force_n_array, running_resistance_n_array)
 from netsim.vehicle import TrainParams
 
@@ -179,8 +178,7 @@ def _near_law_rate(tp: TrainParams, decel, vm, grade: float, passive_n, law: str
     1063: DP 106.5 s, kernel 113.4 s for T = 106.6 s)."""
     if law == SERVICE:
         return decel >= fraction * tp.max_decel_m_per_s2
-    rate = (braking_deceleration_m_per_s2_array(tp, vm, grade, passive_n, law, regen) if isinstance(vm, np.ndarray)
-            else braking_deceleration_m_per_s2(tp, vm, grade, passive_n, law, regen))
+    rate = braking_deceleration_m_per_s2_array(tp, vm, grade, passive_n, law, regen)
     return (decel >= fraction * rate) & (decel <= rate * (1.0 + 1e-9))
 
 
@@ -195,7 +193,7 @@ def _into_stop_ok(tp: TrainParams, vi, h: float, grade: float, passive_n, law: s
     limit gives 0.4 m/s^2, the DP stopped at 0.74; its plan took 141.6 s in the kernel for the
     DP's 135.5)."""
     if law == SERVICE:
-        return np.ones(np.shape(vi), dtype=bool) if isinstance(vi, np.ndarray) else True
+        return np.ones(np.shape(vi), dtype=bool)
     vi_a = np.atleast_1d(np.asarray(vi, dtype=float))
     p_a = np.broadcast_to(np.asarray(passive_n, dtype=float), vi_a.shape)
     x = (np.arange(16) + 0.5) / 16.0                      # midpoint rule in u = x vi
@@ -204,8 +202,7 @@ def _into_stop_ok(tp: TrainParams, vi, h: float, grade: float, passive_n, law: s
                                                regen).reshape(u.shape)
     with np.errstate(divide="ignore", invalid="ignore"):
         dist = np.sum(u / np.maximum(rate, 1e-9), axis=1) * vi_a / 16.0
-    ok = dist <= h * (1.0 + 1e-6)
-    return ok if isinstance(vi, np.ndarray) else bool(ok[0])
+    return dist <= h * (1.0 + 1e-6)
 
 
 def _offgrid_moves(tp: TrainParams, v: np.ndarray, h: float, sin_grade: float, curv: float,
@@ -251,69 +248,6 @@ def _offgrid_moves(tp: TrainParams, v: np.ndarray, h: float, sin_grade: float, c
             en = f1 * h / tp.traction_efficiency
         offgrid.append((np.where(good, ve, np.nan), np.where(good, tt, _INF), np.where(good, en, _INF)))
     return offgrid
-
-
-def _pair_cost_scalar(tp: TrainParams, vi: float, vj: float, params: tuple) -> tuple[float, float, float]:
-    """Scalar form of :func:`_pair_costs` for one move (the forward pass from an exact speed):
-    (energy [J], time [s], force [N]); inf energy and time if infeasible."""
-    h, sin_g, curv, v_lim, rec, regen, bmf, law = params
-    meff = tp.effective_mass_kg
-    a = (vj * vj - vi * vi) / (2.0 * h)
-    vm = math.sqrt(0.5 * (vi * vi + vj * vj))
-    grade = sin_g / math.sqrt(1.0 - sin_g * sin_g)
-    force = meff * a + running_resistance_n(tp, vm, curv) + grade_force_n(tp, grade)
-    if vi + vj <= 0 or vi > v_lim + 1e-9 or vj > v_lim + 1e-9:
-        return _INF, _INF, force
-    t = 2.0 * h / (vi + vj)
-    if force > 0:
-        if a > tp.max_accel_m_per_s2 + 1e-9 or force > max_tractive_force_n(tp, vm, grade) + 1e-6:
-            return _INF, _INF, force
-        return force * h / tp.traction_efficiency, t, force
-    if -a > tp.max_decel_m_per_s2 + 1e-9 and force < 0:
-        return _INF, _INF, force
-    if bmf > 0 and vj < vi - 1e-9 and not (
-            _near_law_rate(tp, -a, vm, grade, force - meff * a, law, regen, bmf)
-            or (vj <= 1e-9 and _into_stop_ok(tp, vi, h, grade, force - meff * a, law, regen))):
-        return _INF, _INF, force
-    fb = -force
-    if fb > max_braking_force_n(tp, vm, grade) + 1e-6:
-        return _INF, _INF, force
-    return -rec * tp.regen_efficiency * electric_brake_force_n(tp, vm, fb, regen) * h, t, force
-
-
-def _offgrid_scalar(tp: TrainParams, v: float, mode: str, params: tuple) -> tuple[float, float, float]:
-    """Scalar form of one decision of :func:`_offgrid_moves`: (end speed, time [s], energy [J]),
-    time inf if infeasible."""
-    h, sin_g, curv, v_lim, rec, regen, _, law = params
-    meff = tp.effective_mass_kg
-    grade = sin_g / math.sqrt(1.0 - sin_g * sin_g)
-    fg = grade_force_n(tp, grade)
-
-    def accel2(vv: float) -> tuple[float, float]:
-        r = running_resistance_n(tp, vv, curv)
-        if mode == "coast":
-            ft = 0.0
-        elif mode == "full":
-            ft = max(min(max_tractive_force_n(tp, vv, grade), comfort_traction_limit_n(tp, r, fg)), 0.0)
-        else:
-            dec = braking_deceleration_m_per_s2(tp, vv, grade, r + fg, law, regen)
-            ft = -max(meff * dec - r - fg, 0.0)
-        return 2.0 * (ft - r - fg) / meff, ft
-    d0, _ = accel2(v)
-    v2m = v * v + 0.5 * h * d0
-    vmid = math.sqrt(max(v2m, 0.0))
-    d1, f1 = accel2(vmid)
-    v2e = v * v + h * d1
-    ve = math.sqrt(max(v2e, 0.0))
-    if not (v2m > 0 and v2e > 1e-6 and v <= v_lim + 1e-9 and ve <= v_lim + 1e-9) or (mode != "full" and v <= 1e-9):
-        return math.nan, _INF, _INF
-    tt = (h / 6.0 * (1.0 / max(v, 1e-12) + 4.0 / max(vmid, 1e-12) + 1.0 / max(ve, 1e-12)) if v > 1e-9
-          else 2.0 * h / max(ve, 1e-12))
-    if mode == "brake":
-        en = -rec * tp.regen_efficiency * electric_brake_force_n(tp, vmid, -f1, regen) * h
-    else:
-        en = f1 * h / tp.traction_efficiency
-    return ve, tt, en
 
 
 def _stage_type(tp: TrainParams, v: np.ndarray, pairs: _Pairs, h: float, sin_grade: float,
@@ -461,8 +395,6 @@ class _Interp:
         self.edge = (lo >= 1) & (lo + 2 <= m - 1)
         self.at_lo = w < 1e-12
         self.at_hi = w > 1 - 1e-12
-        # plain-Python copies for the scalar use in the forward pass
-        self._lo, self._w, self._edge = lo.tolist(), w.tolist(), self.edge.tolist()
 
     def apply(self, J: np.ndarray) -> np.ndarray:
         G = J[self.idx]
@@ -474,18 +406,15 @@ class _Interp:
         out = np.where(ok2, lin, np.where(self.at_lo & fin[1], G[1], np.where(self.at_hi & fin[2], G[2], _INF)))
         return np.where(ok2 & fin[0] & fin[3] & self.edge, cub, out)
 
-    def at(self, J: np.ndarray, i: int) -> float:
-        return _blend(J, self._lo[i], self._w[i], self._edge[i])
-
 
 def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
     """Backward DP for E + lam T over all stages (one vectorised min per stage over the grid
     pairs and the off-grid decisions); forward reconstruction from standstill. None if no
     feasible path."""
-    cost = [kt.energy + lam * kt.time for kt in prob.kinds]
-    ocost = [[en + lam * tt for _, tt, en in kt.offgrid] for kt in prob.kinds]
     kern = _compiled_backward()
     if kern is None:
+        cost = [kt.energy + lam * kt.time for kt in prob.kinds]
+        ocost = [[en + lam * tt for _, tt, en in kt.offgrid] for kt in prob.kinds]
         Js = _backward_numpy(prob, cost, ocost)
     else:
         pk = _packed(prob)
@@ -494,7 +423,32 @@ def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
              pk.oenergy + lam * pk.otime, pk.idx, pk.wc, pk.w, pk.edge, pk.at_lo, pk.at_hi, Js)
     if not np.isfinite(Js[0, 0]):
         return None
-    return _forward(prob, lam, Js, cost, ocost)
+    return _forward(prob, lam, Js)
+
+
+def _forward(prob: DPProblem, lam: float, Js: np.ndarray) -> DPSolution:
+    """Forward reconstruction from standstill with the exact speed reached
+    (:func:`optimise.profiles._forward.forward`, compiled): at every stage the decision is
+    re-derived for the speed the train actually has, with the moves costed from that speed
+    (the grid's rows where it is on a level, the same force laws from the exact speed where an
+    off-grid decision left it between levels) and the next stage's value function at the
+    landing speed. Time and energy are summed along this one trajectory, so the time the
+    lambda search sees is the time of the path that is exported.
+
+    (Costing a move from the nearest level instead, as before, made the trajectory jump to
+    that level: a coast became coast-and-power pulses and its time and energy were those of
+    another path; see docs/optimiser.md.) In Python this pass took about 0.3 s per solve on a
+    50 km section; compiled, a few ms, with the same path bit for bit."""
+    from optimise.profiles._forward import REGIMES, forward
+    pk = _packed(prob)
+    n = prob.n_stages
+    vs = np.zeros(n + 1)
+    reg = np.zeros(n, dtype=np.int64)
+    t_tot, e_tot, snapped = forward(pk.train, pk.fc_v, pk.fc_f, pk.kparams, pk.stage_kind, pk.pair_off, pk.start,
+                                    pk.jidx, pk.energy + lam * pk.time, pk.time, pk.energy, pk.force,
+                                    pk.oenergy + lam * pk.otime, pk.onext, pk.otime, pk.oenergy, pk.idx, pk.w,
+                                    pk.edge, Js, prob.v, lam, vs, reg)
+    return DPSolution(lam, float(e_tot), float(t_tot), prob.s, vs, [REGIMES[r] for r in reg], int(snapped))
 
 
 def _backward_numpy(prob: DPProblem, cost: list[np.ndarray], ocost: list[list[np.ndarray]]) -> np.ndarray:
@@ -555,21 +509,36 @@ class _Packed:
     edge: np.ndarray
     at_lo: np.ndarray
     at_hi: np.ndarray
+    force: np.ndarray          # (pairs,) the grid pairs' wheel forces [N]
+    onext: np.ndarray          # (kinds, 3, m) landing speed of each off-grid decision (nan: infeasible)
+    kparams: np.ndarray        # (kinds, 4) h, sin(grade), curvature, limit of each stage kind
+    train: np.ndarray          # the train and problem scalars (_forward.train_vector)
+    fc_v: np.ndarray           # the speed-force curve (empty without one)
+    fc_f: np.ndarray
 
 
 def _packed(prob: DPProblem) -> _Packed:
     if prob.packed_cache is not None:
         return prob.packed_cache
-    offs, starts, jidx, en, tt = [], [], [], [], []
+    from optimise.profiles._forward import force_curve_arrays, train_vector
+    offs, starts, jidx, en, tt, ff = [], [], [], [], [], []
     off = 0
     for ki, kt in enumerate(prob.kinds):
         pr = prob.pairs[prob.kind_h[ki]]
+        # only the feasible pairs (finite energy; about 40 % of the comfort band: most braking
+        # pairs are off the braking law's rate) and the first of each row, so a row whose
+        # pairs are all infeasible keeps its first target (argmin's answer on it)
+        keep = np.isfinite(kt.energy)
+        keep[pr.start[:-1][pr.start[:-1] < pr.start[1:]]] = True
         offs.append(off)
-        starts.append(pr.start)
-        jidx.append(pr.j_idx)
-        en.append(kt.energy)
-        tt.append(kt.time)
-        off += len(pr.j_idx)
+        starts.append(np.concatenate([[0], np.cumsum(keep)])[pr.start])
+        jidx.append(pr.j_idx[keep])
+        en.append(kt.energy[keep])
+        tt.append(kt.time[keep])
+        ff.append(kt.force[keep])
+        off += int(keep.sum())
+    p0 = prob.kinds[0].params
+    fc_v, fc_f = force_curve_arrays(prob.tp)
     ips = prob._interp
     prob.packed_cache = _Packed(
         np.asarray(prob.stage_kind, dtype=np.int64), np.asarray(offs, dtype=np.int64),
@@ -582,126 +551,12 @@ def _packed(prob: DPProblem) -> _Packed:
         np.array([[ip.w for ip in row] for row in ips]),
         np.array([[ip.edge for ip in row] for row in ips]),
         np.array([[ip.at_lo for ip in row] for row in ips]),
-        np.array([[ip.at_hi for ip in row] for row in ips]))
+        np.array([[ip.at_hi for ip in row] for row in ips]),
+        np.concatenate(ff),
+        np.array([[nv for nv, _, _ in kt.offgrid] for kt in prob.kinds]),
+        np.array([kt.params[:4] for kt in prob.kinds], dtype=float),
+        train_vector(prob.tp, p0[4], p0[5], p0[6], p0[7]), fc_v, fc_f)
     return prob.packed_cache
-
-
-def _value_at(J: np.ndarray, x: float) -> float:
-    """The value function at fractional level x: Catmull-Rom where the four neighbours are
-    finite, else linear, else the exact level (as :class:`_Interp`)."""
-    m = len(J)
-    lo = min(max(int(math.floor(x)), 0), m - 2)
-    w = min(max(x - lo, 0.0), 1.0)
-    return _blend(J, lo, w, 1 <= lo and lo + 2 <= m - 1)
-
-
-def _blend(J: np.ndarray, lo: int, w: float, inner: bool) -> float:
-    """J between levels lo and lo + 1 at weight w: Catmull-Rom where ``inner`` (both outer
-    neighbours exist) and all four are finite, else linear, else the exact level, else inf."""
-    ja, jb = J[lo], J[lo + 1]
-    fa, fb = math.isfinite(ja), math.isfinite(jb)
-    if fa and fb:
-        if inner:
-            jm, jp = J[lo - 1], J[lo + 2]
-            if math.isfinite(jm) and math.isfinite(jp):
-                w2, w3 = w * w, w * w * w
-                return 0.5 * ((-w + 2 * w2 - w3) * jm + (2 - 5 * w2 + 3 * w3) * ja
-                              + (w + 4 * w2 - 3 * w3) * jb + (-w2 + w3) * jp)
-        return (1.0 - w) * ja + w * jb
-    if w < 1e-12 and fa:
-        return ja
-    if w > 1 - 1e-12 and fb:
-        return jb
-    return math.inf
-
-
-def _regime(force: float, v0: float, v1: float) -> str:
-    if force > 0:
-        return "power" if v1 > v0 + 1e-9 else "hold"
-    return "brake" if v1 < v0 - 1e-9 else "brake_hold"
-
-
-def _forward(prob: DPProblem, lam: float, Js: np.ndarray, cost, ocost) -> DPSolution:
-    """Forward reconstruction from standstill with the exact speed reached: at every stage the
-    decision is re-derived for the speed the train actually has, with the moves costed from
-    that speed (the grid's rows where it is on a level, the same force laws from the exact
-    speed where an off-grid decision left it between levels) and the next stage's value
-    function at the landing speed. Time and energy are summed along this one trajectory, so
-    the time the lambda search sees is the time of the path that is exported.
-
-    (Costing a move from the nearest level instead, as before, made the trajectory jump to
-    that level: a coast became coast-and-power pulses and its time and energy were those of
-    another path; see docs/optimiser.md.)"""
-    tp = prob.tp
-    v_grid = prob.v
-    v2_grid = v_grid * v_grid
-    dv = v_grid[1] - v_grid[0]
-    n = prob.n_stages
-    vs = np.zeros(n + 1)
-    regime: list[str] = []
-    t_tot = e_tot = 0.0
-    vcur = 0.0
-    snapped = 0
-    for k in range(n):
-        ki = prob.stage_kind[k]
-        kt = prob.kinds[ki]
-        pr = prob.pairs[prob.kind_h[ki]]
-        Jn = Js[k + 1]
-        x = vcur / dv
-        i = int(round(x))
-        best, move = math.inf, None
-        if abs(x - i) < 1e-9:               # on a level: the precomputed rows
-            a, b = pr.start[i], pr.start[i + 1]
-            row = cost[ki][a:b] + Jn[pr.j_idx[a:b]]
-            r = int(np.argmin(row))
-            if row[r] < best:
-                c = a + r
-                j = int(pr.j_idx[c])
-                best, move = row[r], (v_grid[j], kt.time[c], kt.energy[c], _regime(kt.force[c], vcur, v_grid[j]))
-            for d, ip in enumerate(prob._interp[ki]):
-                q = ocost[ki][d][i] + ip.at(Jn, i)
-                if q < best:
-                    nv, tt, en = kt.offgrid[d]
-                    best, move = q, (float(nv[i]), float(tt[i]), float(en[i]), ("coast", "power", "brake")[d])
-        else:                               # between levels: cost the moves from vcur itself
-            params = kt.params
-            # candidate levels: around the best targets of the two neighbouring levels' rows
-            cand: set[int] = set()
-            for il in (int(math.floor(x)), int(math.floor(x)) + 1):
-                if 0 <= il < len(v_grid):
-                    a, b = pr.start[il], pr.start[il + 1]
-                    if b > a:
-                        jb = int(pr.j_idx[a + int(np.argmin(cost[ki][a:b] + Jn[pr.j_idx[a:b]]))])
-                        cand.update(range(max(jb - 2, 0), min(jb + 3, len(v_grid))))
-            for j in sorted(cand):
-                en, tt, force = _pair_cost_scalar(tp, vcur, float(v_grid[j]), params)
-                q = en + lam * tt + Jn[j]
-                if q < best:
-                    best, move = q, (float(v_grid[j]), tt, en, _regime(force, vcur, v_grid[j]))
-            for d, mode in enumerate(OFFGRID):
-                ve, tt, en = _offgrid_scalar(tp, vcur, mode, params)
-                if not math.isfinite(tt):
-                    continue
-                q = en + lam * tt + _value_at(Jn, ve / dv)
-                if q < best:
-                    best, move = q, (ve, tt, en, ("coast", "power", "brake")[d])
-            if move is None or not math.isfinite(best):
-                # nothing feasible from the exact speed (the grid's policy is for levels):
-                # the nearest level's best move (counted in ``snapped``)
-                snapped += 1
-                i = min(max(i, 0), len(v_grid) - 1)
-                a, b = pr.start[i], pr.start[i + 1]
-                row = cost[ki][a:b] + Jn[pr.j_idx[a:b]]
-                c = a + int(np.argmin(row))
-                j = int(pr.j_idx[c])
-                move = (v_grid[j], kt.time[c], kt.energy[c], _regime(kt.force[c], vcur, v_grid[j]))
-        v_next, t_k, e_k, reg = move
-        t_tot += float(t_k)
-        e_tot += float(e_k)
-        regime.append(reg)
-        vcur = float(v_next)
-        vs[k + 1] = vcur
-    return DPSolution(lam, e_tot, t_tot, prob.s, vs, regime, snapped)
 
 
 def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40,
@@ -1024,17 +879,29 @@ class _Kernel:
         self.max_time_s = max_time_s
         self.calls = 0
         self._memo: dict[DrivingPlan, _Eval] = {}
+        self._curves: dict[float, PathCurves] = {}
 
     def __call__(self, plan: DrivingPlan) -> _Eval:
         hit = self._memo.get(plan)
         if hit is not None:
             return hit
         self.calls += 1
+        # the whole run in one compiled call (SegmentRun.run_to_arrival, as the simulation's
+        # re-plan trials), the braking curves built once per target speed and shared: the same
+        # ticks as run_profile's loop of advance() calls, which cost 0.02 s a run on 50 km
+        curves = self._curves.get(plan.target_speed_m_per_s)
+        if curves is None:
+            curves = self._curves[plan.target_speed_m_per_s] = PathCurves(
+                self.tp, self.path, v_cap=plan.target_speed_m_per_s, braking=plan.braking, regen=plan.regen)
         try:
-            r = run_profile(self.tp, self.path, plan, self.dt_s, record=False, max_time_s=self.max_time_s)
-            t = r.run.totals
+            run = SegmentRun(self.tp, self.path, plan, curves=curves)
+            arrived = run.run_to_arrival(self.dt_s, self.max_time_s)
+        except (StallError, InputError):
+            arrived = False
+        if arrived:
+            t = run.totals
             e = _Eval(plan, t.time_s, t.traction_elec_j - self.rec * t.regen_elec_j)
-        except (StallError, InputError):      # stalls, or does not arrive within max_time_s
+        else:                                 # stalls, or does not arrive within max_time_s
             e = _Eval(plan, math.inf, math.inf)
         self._memo[plan] = e
         return e
@@ -1390,8 +1257,9 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         raise ValueError("braking must be 'auto', 'service' or 'electric'")
     t_start = _time.perf_counter()
     regen = receptivity > 0 and tp.regen_max_power_w > 0
-    fast = flat_out_run(tp, path, regen=regen, dt_s=dt_s, record=True)
+    fast = flat_out_run(tp, path, regen=regen, dt_s=dt_s, record=False)   # (compiled; recorded if returned)
     if running_time_s <= fast.running_time_s + 1e-9:
+        fast = flat_out_run(tp, path, regen=regen, dt_s=dt_s, record=True)
         fast.note = (f"running time {running_time_s:.1f} s is shorter than the flat-out time "
                      f"{fast.running_time_s:.1f} s: flat-out profile")
         fast.plan = replace(fast.plan, label="flat-out (T too short)")

@@ -175,3 +175,53 @@ def test_compiled_backward_pass_equals_the_numpy_reference(seed, rec):
         fin = np.isfinite(ref)
         assert fin.sum() > prob.n_stages and np.array_equal(fin, np.isfinite(got))
         np.testing.assert_allclose(got[fin], ref[fin], rtol=1e-12, atol=1e-6)
+
+
+@pytest.mark.parametrize("seed,rec,law", [(2, 1.0, "electric"), (1017, 1.0, "service"), (1001, 0.0, "service"),
+                                          (1127, 0.5, "electric")])
+def test_forward_pass_scalar_moves_equal_the_array_transitions(seed, rec, law):
+    """The compiled forward pass costs moves from an exact speed with its scalar forms
+    (optimise.profiles._forward.pair_cost / offgrid_move, the physics cores compiled); on the
+    grid levels they must give the backward pass's transition arrays (dp._pair_costs,
+    dp._offgrid_moves: the array forms of netsim.physics) for every pair and decision."""
+    from optimise.profiles import _forward as fw
+    from optimise.profiles import dp
+    from optimise.profiles.cases import random_case
+    c = random_case(seed, (800.0, 5000.0))
+    prob = dp.build_problem(c.tp, c.path, rec, braking=law)
+    pk = dp._packed(prob)
+    for q, kt in enumerate(prob.kinds):
+        pr = prob.pairs[prob.kind_h[q]]
+        vi, vj = prob.v[pr.i_idx], prob.v[pr.j_idx]
+        got = np.array([fw.pair_cost(pk.train, pk.fc_v, pk.fc_f, pk.kparams[q], a, b) for a, b in zip(vi, vj)])
+        fin = np.isfinite(kt.energy)
+        assert fin.any() and not fin.all()
+        assert np.array_equal(np.isfinite(got[:, 0]), fin)
+        np.testing.assert_allclose(got[fin, 0], kt.energy[fin], rtol=1e-12, atol=1e-6)
+        np.testing.assert_allclose(got[fin, 1], kt.time[fin], rtol=1e-12)
+        np.testing.assert_allclose(got[:, 2], kt.force, rtol=1e-12, atol=1e-6)
+        for d, (nv, tt, en) in enumerate(kt.offgrid):
+            o = np.array([fw.offgrid_move(pk.train, pk.fc_v, pk.fc_f, pk.kparams[q], v, d) for v in prob.v])
+            ok = np.isfinite(tt)
+            assert np.array_equal(np.isfinite(o[:, 1]), ok)
+            np.testing.assert_allclose(o[ok], np.column_stack([nv, tt, en])[ok], rtol=1e-12, atol=1e-6)
+
+
+def test_forward_pass_in_plain_python_gives_the_compiled_path():
+    """With NETSIM_NO_NUMBA=1 the forward pass's one source runs as plain Python; it must
+    rebuild the same path (speeds, time, energy) as the compiled pass."""
+    import os
+    import subprocess
+    import sys
+    code = ("from optimise.profiles import dp\nfrom optimise.profiles.cases import random_case\n"
+            "c = random_case(1127, (800.0, 3000.0))\nprob = dp.build_problem(c.tp, c.path, 0.5, braking='electric')\n"
+            "s = dp.solve_fixed_lambda(prob, 3e5)\nprint(repr(s.time_s), repr(s.energy_j), repr(float(s.v.sum())))")
+    env = dict(os.environ, NETSIM_NO_NUMBA="1")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True,
+                         cwd=os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+    from optimise.profiles import dp
+    from optimise.profiles.cases import random_case
+    c = random_case(1127, (800.0, 3000.0))
+    s = dp.solve_fixed_lambda(dp.build_problem(c.tp, c.path, 0.5, braking="electric"), 3e5)
+    t, e, vsum = (float(x) for x in out.stdout.split())
+    assert (t, e) == (s.time_s, s.energy_j) and vsum == float(s.v.sum())
