@@ -8,6 +8,7 @@ the 2-core machine; the GA baseline's time is reported beside it. Running time: 
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -51,6 +52,7 @@ def main() -> None:
                   f"{ga.running_time_s:6.1f} | {gain:6.1f}%")
     print(f"slowest DP segment: {worst:.2f} s (target <= 2 s)")
     long_section(tp)
+    print(f"load average (1, 5, 15 min): {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 def long_section(tp) -> None:

@@ -559,6 +559,14 @@ def _packed(prob: DPProblem) -> _Packed:
     return prob.packed_cache
 
 
+# the lambda search stops when lambda is known to this (in log lambda, i.e. 0.2 %). Where T(lambda)
+# jumps across T (the 50 km section of bench/bench_profiles.py: 1816.9 s and 1803.3 s either
+# side of 1812.1 s within 1 % of lambda) the last 3 solves only bisect the jump; 1e-2 would save
+# them but moved 30 of the 116 bundled Babylon plans by up to 1.8 % of their energy (either way):
+# kept at 2e-3, so the plans stay as they are
+LAMBDA_XTOL = 2e-3
+
+
 def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40,
                    tol_s: float = 0.25, lambda_guess: float | None = None,
                    ) -> tuple[DPSolution, list[dict[str, float]], DPSolution | None]:
@@ -583,6 +591,10 @@ def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40
         lo, s_lo = hi, s_hi
         hi *= 10.0
         s_hi = run(hi)
+        if abs(s_hi.time_s - s_lo.time_s) <= 1e-6 * s_lo.time_s:
+            # ten times the price of time bought none: the DP's fastest path (e.g. the
+            # electric law's braking cannot meet T), searching on to 1e10 J/s cost 6-8 solves
+            break
     if s_hi.time_s > running_time_s:
         return s_hi, hist, None    # the DP cannot meet T: fastest it knows
     if s_lo is None and lambda_guess is not None:
@@ -601,7 +613,7 @@ def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40
     # Brent's method (scipy.optimize.brentq) on log(lambda): T(lambda) is a non-increasing step
     # function, so the bracket always holds and the root is a jump or a crossing; it stops
     # early once a solution on the fast side is within tol_s of T, or when lambda is known to
-    # 0.2 %. Kept: the fast-side solution nearest T, and the slow-side one nearest T.
+    # LAMBDA_XTOL. Kept: the fast-side solution nearest T, and the slow-side one nearest T.
     best, slow = s_hi, s_lo
     memo = {math.log(lo): s_lo, math.log(hi): s_hi}
 
@@ -619,7 +631,7 @@ def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40
         elif sm.time_s <= slow.time_s:
             slow = sm
         return fm
-    _brentq_or_found(g, math.log(lo), math.log(hi), xtol=2e-3, maxiter=max_iter)
+    _brentq_or_found(g, math.log(lo), math.log(hi), xtol=LAMBDA_XTOL, maxiter=max_iter)
     return best, hist, slow
 
 
