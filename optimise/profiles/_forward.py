@@ -48,8 +48,8 @@ _electric_brake_core = njit(cache=True)(physics.electric_brake_core)
 
 # train vector
 (T_M, T_RHO, T_MEFF, T_AMAX, T_BMAX, T_ETA, T_P, T_MUMIN, T_MU0, T_MUK, T_FMAX, T_DA, T_DB, T_DC,
- T_WIND, T_CURV, T_RETA, T_RP, T_RF, T_RVMIN, T_BLEND, T_REC, T_REGEN, T_BMF, T_LAW) = range(25)
-NT = 25
+ T_WIND, T_CURV, T_RETA, T_RP, T_RF, T_RVMIN, T_BLEND, T_REC, T_REGEN, T_BMF, T_LAW, T_DROP) = range(26)
+NT = 26
 KP_H, KP_SIN, KP_CURV, KP_VLIM = range(4)
 LAW_SERVICE, LAW_ELECTRIC = 0, 1
 # regime codes of the path's stages (dp._regime's names, "coast" for the off-grid coast)
@@ -57,8 +57,10 @@ REGIMES = ("power", "hold", "brake", "brake_hold", "coast")
 OFFGRID_REGIME = (4, 0, 2)     # the off-grid decisions coast, full traction, brake
 
 
-def train_vector(tp, rec: float, regen: bool, brake_min_fraction: float, law: str) -> np.ndarray:
-    """The train's and the problem's scalars as the float vector of this module."""
+def train_vector(tp, rec: float, regen: bool, brake_min_fraction: float, law: str,
+                 max_traction_drop: float = math.inf) -> np.ndarray:
+    """The train's and the problem's scalars as the float vector of this module
+    (``max_traction_drop``: the most speed a move under traction may lose [m/s], dp._pair_costs)."""
     t = np.zeros(NT)
     t[T_M], t[T_RHO], t[T_MEFF] = tp.mass_kg, tp.rotating_mass_factor, tp.effective_mass_kg
     t[T_AMAX], t[T_BMAX] = tp.max_accel_m_per_s2, tp.max_decel_m_per_s2
@@ -70,6 +72,7 @@ def train_vector(tp, rec: float, regen: bool, brake_min_fraction: float, law: st
     t[T_RVMIN], t[T_BLEND] = tp.regen_min_speed_m_per_s, float(tp.blended_braking)
     t[T_REC], t[T_REGEN], t[T_BMF] = rec, float(regen), brake_min_fraction
     t[T_LAW] = LAW_ELECTRIC if law == physics.ELECTRIC else LAW_SERVICE
+    t[T_DROP] = max_traction_drop
     return t
 
 
@@ -156,7 +159,8 @@ def pair_cost(t, fc_v, fc_f, kp, vi, vj):
         return inf, inf, force
     tt = 2.0 * h / (vi + vj)
     if force > 0:
-        if a > t[T_AMAX] + 1e-9 or force > _max_tractive(t, fc_v, fc_f, vm, grade) + 1e-6:
+        if a > t[T_AMAX] + 1e-9 or force > _max_tractive(t, fc_v, fc_f, vm, grade) + 1e-6 or (
+                t[T_BMF] > 0 and vj < vi - t[T_DROP] - 1e-9):
             return inf, inf, force
         return force * h / t[T_ETA], tt, force
     if -a > t[T_BMAX] + 1e-9 and force < 0:

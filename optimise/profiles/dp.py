@@ -66,6 +66,7 @@ from netsim.vehicle import TrainParams
 DEFAULT_STEP_M = 20.0         # stage length [m]
 DEFAULT_DV_M_PER_S = 0.1      # speed grid [m/s]
 TIE_REL = 1e-3               # relative energy gap of the fitted candidates counted as a tie
+POLISH_CANDIDATES = 3        # the cheapest on-time fitted candidates polished (the best kept)
 GAP_S = 1.0                   # T - DP time above which the slow-side DP solution is tried too [s]
 JUMP_TOL_S = 0.5              # accepted across a discontinuity of the kernel's time [s]
 DEFAULT_TIME_TOL_S = 0.05     # the kernel run ends within [T - tol, T] (issue: 0.5 s)
@@ -134,7 +135,8 @@ def _pairs(tp: TrainParams, v: np.ndarray, h: float) -> _Pairs:
 
 def _pair_costs(tp: TrainParams, vi: np.ndarray, vj: np.ndarray, h: float, sin_grade: float,
                 curv: float, v_lim: float, rec: float, regen: bool,
-                brake_min_fraction: float, law: str = SERVICE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                brake_min_fraction: float, law: str = SERVICE,
+                max_traction_drop: float = math.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Energy [J] (inf if infeasible), time [s] (inf if infeasible) and wheel force [N] of the
     constant-acceleration moves vi -> vj over a stage (any speeds: grid levels in the backward
     pass, the exact speed reached in the forward pass)."""
@@ -153,6 +155,13 @@ def _pair_costs(tp: TrainParams, vi: np.ndarray, vj: np.ndarray, h: float, sin_g
     ok &= np.where(trac, (a <= tp.max_accel_m_per_s2 + 1e-9) & (force <= max_tractive_force_n_array(tp, vm, grade) + 1e-6),
                    (-a <= tp.max_decel_m_per_s2 + 1e-9) | (force >= 0))
     if brake_min_fraction > 0:
+        # the kernel's traction is full effort (to a target speed) or a hold at it: a speed
+        # falling under part traction (more than one grid step: a hold between levels) is
+        # not a move it can drive, full effort on a climb is the off-grid decision "full".
+        # Allowed, the DP slowed for a restriction on a climb under part traction, exported
+        # as full power with the kernel braking at the restriction (generated seed 1036:
+        # 37.30 kWh, on the grid twice as fine, which coasts there, 36.82)
+        ok &= ~(trac & (vj < vi - max_traction_drop - 1e-9))
         # the kernel brakes at its braking law's rate (stops, limit drops): braking to a lower
         # speed is allowed only near that rate (or into a standstill), holding a speed at any force
         slow = (~trac) & (vj < vi - 1e-9)
@@ -254,7 +263,8 @@ def _stage_type(tp: TrainParams, v: np.ndarray, pairs: _Pairs, h: float, sin_gra
                 curv: float, v_lim: float, rec: float, regen: bool,
                 brake_min_fraction: float, law: str = SERVICE) -> _StageType:
     args = (h, sin_grade, curv, v_lim, rec, regen)
-    energy, t, force = _pair_costs(tp, v[pairs.i_idx], v[pairs.j_idx], *args, brake_min_fraction, law)
+    energy, t, force = _pair_costs(tp, v[pairs.i_idx], v[pairs.j_idx], *args, brake_min_fraction, law,
+                                   max_traction_drop=float(v[1] - v[0]))
     return _StageType(energy, t, force, _offgrid_moves(tp, v, *args, law), args + (brake_min_fraction, law))
 
 
@@ -555,7 +565,7 @@ def _packed(prob: DPProblem) -> _Packed:
         np.concatenate(ff),
         np.array([[nv for nv, _, _ in kt.offgrid] for kt in prob.kinds]),
         np.array([kt.params[:4] for kt in prob.kinds], dtype=float),
-        train_vector(prob.tp, p0[4], p0[5], p0[6], p0[7]), fc_v, fc_f)
+        train_vector(prob.tp, p0[4], p0[5], p0[6], p0[7], float(prob.v[1] - prob.v[0])), fc_v, fc_f)
     return prob.packed_cache
 
 
@@ -680,7 +690,7 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
                        keep_pulses: bool = False, staircase: bool = True,
                        dv_m_per_s: float = DEFAULT_DV_M_PER_S,
                        label: str = "optimal (DP)", braking: str = SERVICE,
-                       coast_accel=None) -> DrivingPlan:
+                       coast_accel=None, follow_grade: bool = False) -> DrivingPlan:
     """Switch points by position and target speeds from the DP trajectory.
 
     Stages are classed as powering (accelerating or holding under traction), braking down a
@@ -782,6 +792,9 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
                      else [(a, float(np.max(v_eff[a:b + 1])))])
             for k0, vt in steps:
                 cmds.append(PlanCommand(float(s[k0]), "power", min(vt, v_cap)))
+        elif c == "H" and follow_grade and coast_accel is not None and _ramp_commands(
+                cmds, s, v, a, b, band, v_cap, coast_accel):
+            pass
         elif c == "H":
             # braking down a grade with the speed held or rising: coast up to the run's
             # time-mean speed (so the run takes the DP's time), then hold it (the kernel's
@@ -801,12 +814,59 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
                 cmds.append(PlanCommand(start, "power", min(v0, vt)))
         else:
             cmds.append(PlanCommand(start, "coast"))
+    if (follow_grade and coast_accel is not None and len(cmds) > 1 and cmds[0].mode == "power"
+            and cmds[1].mode == "coast" and runs[0][0] == "P" and runs[0][2] <= min_run_stages
+            and coast_accel(0.0, 0.0) > 0.0):
+        # the DP's first move from standstill down a grade is a gentle one the grade mostly
+        # gives (generated seed 1092, -31 permille: 0 -> 3.5 m/s over the first stage at
+        # 0.31 m/s^2 with almost no traction); exported as power to 3.5 m/s the kernel drives
+        # it at full effort (1.09 m/s^2: 0.45 kWh where the GA's rolling start costs 0.05).
+        # Rolling away (a coast from standstill) is what the DP does
+        cmds[0] = PlanCommand(0.0, "coast")
     # a coast after a coast (a down-grade run that coasts first) says nothing new
     cmds = [c for i, c in enumerate(cmds) if not (i > 0 and c.mode == "coast" and cmds[i - 1].mode == "coast")]
-    if cmds and cmds[0].mode != "power":
+    if cmds and cmds[0].mode != "power" and not (follow_grade and cmds[0].start_m <= 0.0):
         cmds.insert(0, PlanCommand(0.0, "power", float(np.max(v))))
     return DrivingPlan(target_speed_m_per_s=v_cap, regen=regen, commands=tuple(cmds), label=label,
                        braking=braking)
+
+
+RAMP_MAX_STEPS = 8          # most hold steps a braking ramp down a grade is exported as
+
+
+def _ramp_commands(cmds: list[PlanCommand], s: np.ndarray, v: np.ndarray, a: int, b: int, band: float,
+                   v_cap: float, coast_accel) -> bool:
+    """Export a run of stages [a, b) where the DP brakes down a grade while its speed rises
+    (a braking ramp: regenerating the grade's energy instead of gaining it all as speed) as a
+    staircase of holds: hold the entry speed, then for each step coast up to the next speed so
+    as to reach it where the DP does and hold that (the kernel's ``power`` command brakes to
+    hold a speed down a grade). Appends to ``cmds`` and returns True; False (nothing
+    appended) where the rise is within 4 grid bands or the grade does not accelerate a
+    coasting train. One hold at the run's time-mean speed (the other export) leaves the train
+    at that speed at the run's end where the DP is much faster: generated seed 1167 (rec 1,
+    19.3 -> 28.9 m/s braking down 29 permille, then 35 permille up) was exported as a hold at
+    23.3 m/s, the kernel's train came to the up-grade 5.6 m/s slower, the fit powered up it
+    and the run cost -12.6 kWh where the DP's path gives -24.6."""
+    v0, v1 = float(v[a]), min(float(v[b]), v_cap)
+    if v1 - v0 <= 4.0 * band:
+        return False
+    n_steps = int(min(RAMP_MAX_STEPS, max(1, math.floor((v1 - v0) / (2.0 * band)))))
+    out = [PlanCommand(float(s[a]), "power", v0)]
+    u_prev, x_prev = v0, float(s[a])
+    for q in range(1, n_steps + 1):
+        u = v0 + (v1 - v0) * q / n_steps
+        k = a + int(np.argmax(v[a:b + 1] >= u - 1e-9))
+        x_k = float(s[k])
+        acc = coast_accel(0.5 * (x_prev + x_k), 0.5 * (u_prev + u))
+        if acc <= 1e-6:
+            return False
+        y = max(x_k - (u * u - u_prev * u_prev) / (2.0 * acc), x_prev + 1.0)
+        if y >= x_k - 1.0:
+            continue                     # no room to coast up to this step: the next one
+        out += [PlanCommand(y, "coast"), PlanCommand(x_k, "power", u)]
+        u_prev, x_prev = u, x_k
+    cmds += out
+    return True
 
 
 def _power_steps(v: np.ndarray, a: int, b: int, band: float, min_plateau: int) -> list[tuple[int, float]]:
@@ -1319,10 +1379,11 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
             # can be grid noise (level track: +0.9 m/s before the coast, 0.002 % dearer than
             # one target); both are fitted when they differ, the cheaper in the kernel kept
             seen: list[DrivingPlan] = []
-            for keep, stair in ((False, True), (False, False), (True, True)):
+            for keep, stair, follow in ((False, True, False), (False, False, False), (False, True, True),
+                                        (True, True, False)):
                 plan_c = plan_from_solution(cand, regen=regen, v_cap=v_cap, braking=law,
                                             dv_m_per_s=grid["actual_dv_m_per_s"], keep_pulses=keep,
-                                            staircase=stair,
+                                            staircase=stair, follow_grade=follow,
                                             coast_accel=lambda x, v: _coast_accel(tp, path, x, v))
                 if plan_c in seen:
                     continue
@@ -1333,7 +1394,8 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
                 ev_c, fit_c = fit_plan_to_time(kern, plan_c, running_time_s, cand.lam, tol=time_tol_s,
                                                polish=False, v_cap=v_cap)
                 late = not (ev_c.time_s <= running_time_s + 1e-9)
-                fit_c["export"] = "pulses" if keep else "staircase" if stair else "one target per run"
+                fit_c["export"] = ("pulses" if keep else "following the grade" if follow
+                                   else "staircase" if stair else "one target per run")
                 tried.append((late, ev_c.energy_j, len(tried), cand, plan_c, ev_c, fit_c, law, grid))
     floor_time = min(floor_times, default=None)
     tried.sort(key=lambda x: x[:3])
@@ -1346,11 +1408,25 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         tried.remove(pick)
         tried.insert(0, pick)
     _, _, _, sol, plan, ev, fit_info, law, grid = tried[0]
-    if polish:              # only the better candidate is polished (kernel runs are memoised)
-        export = fit_info["export"]
-        ev, fit_info = fit_plan_to_time(kern, plan, running_time_s, sol.lam, tol=time_tol_s,
-                                        polish=True, v_cap=v_cap)
-        fit_info["export"] = export
+    if polish:
+        # the polish (a common scale of the target speeds) can change the order: the best
+        # candidate before it need not be the best after it (generated seed 1040 on the grid
+        # twice as fine: following the grade 11.01 kWh before, 10.88 after, the staircase 11.33
+        # before, 10.80 after). The POLISH_CANDIDATES cheapest on-time candidates are polished;
+        # another than the first is taken only if it is cheaper by more than the tie margin
+        best_p = None
+        on_time = [t for t in tried if not t[0]][:POLISH_CANDIDATES] or tried[:1]
+        for rank, t in enumerate(on_time):
+            ev_p, fit_p = fit_plan_to_time(kern, t[4], running_time_s, t[3].lam, tol=time_tol_s,
+                                           polish=True, v_cap=v_cap)
+            fit_p["export"] = t[6]["export"]
+            if best_p is None or (ev_p.time_s <= running_time_s + 1e-9 and ev_p.energy_j < best_p[0].energy_j
+                                  - TIE_REL * max(abs(best_p[0].energy_j), 1.0)):
+                best_p = (ev_p, fit_p, t, rank)
+        ev, fit_info, t, rank = best_p
+        _, _, _, sol, plan, _, _, law, grid = t
+        fit_info["polished_candidates"] = len(on_time)
+        fit_info["polished_choice_rank"] = rank
     fit_info["dp_candidates"] = [{"braking": lw, "lambda_j_per_s": c.lam, "dp_time_s": c.time_s,
                                   "kernel_energy_kwh": e.energy_j / J_PER_KWH, "kernel_time_s": e.time_s}
                                  for _, _, _, c, _, e, _, lw, _ in sorted(tried, key=lambda x: x[2])]
