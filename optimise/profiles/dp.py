@@ -66,7 +66,8 @@ from netsim.vehicle import TrainParams
 DEFAULT_STEP_M = 20.0         # stage length [m]
 DEFAULT_DV_M_PER_S = 0.1      # speed grid [m/s]
 TIE_REL = 1e-3               # relative energy gap of the fitted candidates counted as a tie
-POLISH_CANDIDATES = 3        # the cheapest on-time fitted candidates polished (the best kept)
+POLISH_CANDIDATES = 3        # the cheapest on-time fitted candidates polished (the best kept) ...
+POLISH_WITHIN = 0.03         # ... if within this (relative) of the cheapest before the polish
 GAP_S = 1.0                   # T - DP time above which the slow-side DP solution is tried too [s]
 JUMP_TOL_S = 0.5              # accepted across a discontinuity of the kernel's time [s]
 DEFAULT_TIME_TOL_S = 0.05     # the kernel run ends within [T - tol, T] (issue: 0.5 s)
@@ -1085,7 +1086,7 @@ POLISH_ITERATIONS = 12     # golden-section steps (final bracket 0.24 x 0.618^12
 
 def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, tol: float,
                      polish: bool, v_cap: float, polish_range: float = POLISH_RANGE,
-                     polish_iterations: int = POLISH_ITERATIONS) -> tuple[_Eval, dict[str, Any]]:
+                     polish_iterations: int = POLISH_ITERATIONS, local: bool = True) -> tuple[_Eval, dict[str, Any]]:
     """Kernel-feasible plan meeting T: a coasting point moved until the kernel's time is in
     [T - tol, T] (:func:`_fit_coasting_point`), and if no coasting point can do it, a common
     scale of the target speeds as well (:func:`_fit_speed_scale`); then, optionally, a
@@ -1101,9 +1102,83 @@ def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, 
         e, polish_info = _polish_speed_scale(kern, plan, e, f_star, T, lam, tol=tol, v_cap=v_cap, knob=knob,
                                              polish_range=polish_range, polish_iterations=polish_iterations)
         info.update(polish_info)
+        if local:
+            e, local_info = _local_search(kern, e, T, tol, v_cap, knob, lam)
+            info.update(local_info)
         e, moved = _earliest_on_time(kern, e, T, knob, tol)
         info["coast_moved_earlier_m"] = moved
     return e, info
+
+
+LOCAL_STEPS = (0.04, 0.02, 0.01, 0.005)   # relative steps of the local search (speeds; positions x L / 2)
+LOCAL_MAX_RUNS = 160                        # kernel runs the local search may use
+
+
+def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
+                  knob: int | None, lam: float) -> tuple[_Eval, dict[str, Any]]:
+    """Coordinate search in the kernel on the polished plan: each power command's target
+    speed and each command's position (but the first and the time knob) in turn, up and down
+    by a step (4 % of the speed / 2 % of the length, halved three times), the knob re-fitted
+    into [T - tol, T] each time; a move is kept if the kernel's energy falls. The common speed
+    scale of the polish moves all targets together, and one coasting point meets T: where the
+    DP's path is a few per cent off (the grid), the plan's other switch points stayed where the
+    DP put them (generated seed 1003, level track at 1.03 x the flat-out time: the default
+    grid's plan 16.37 kWh, the grid twice as fine 16.20 with the first target 0.6 m/s lower
+    and the hold at the restriction 300 m shorter). A move is first run once as it is and
+    scored by E + lam (t - T) (the DP's multiplier prices the time it gains or loses); only a
+    move that scores better is re-fitted to T, which saves most of the kernel runs. Returns
+    the best run and its figures."""
+    tol_p = min(tol, POLISH_TIME_TOL_S)
+    L = kern.path.length_m
+    best = e
+    runs0 = kern.calls
+    moves = 0
+    if knob is None or knob >= len(e.plan.commands):
+        return e, {"local_search_moves": 0, "local_search_runs": 0}
+
+    def trial(cmds: list[PlanCommand]) -> _Eval | None:
+        plan = replace(best.plan, commands=tuple(cmds))
+        r1 = kern(plan)
+        margin = 1e-6 * max(abs(best.energy_j), 1.0)
+        if not (math.isfinite(r1.time_s) and r1.energy_j + lam * (r1.time_s - T)
+                < best.energy_j + lam * (best.time_s - T) - margin):
+            return None
+        r = _fit_coast_at_scale(kern, plan, 1.0, T, tol_p, v_cap, knob, best.plan.commands[knob].start_m,
+                                0.005 * L)
+        return r if r is not None and r.time_s <= T + 1e-9 else None
+    for step in LOCAL_STEPS:
+        improved = True
+        while improved and kern.calls - runs0 < LOCAL_MAX_RUNS:
+            improved = False
+            n = len(best.plan.commands)
+            for i in range(n):
+                c = best.plan.commands[i]
+                tries = []
+                if c.mode == "power":
+                    tries += [("v", c.speed_m_per_s * (1.0 + sg * step)) for sg in (1, -1)]
+                if 0 < i != knob:
+                    tries += [("x", c.start_m + sg * 0.5 * step * L) for sg in (1, -1)]
+                for kind, val in tries:
+                    cmds = list(best.plan.commands)
+                    if kind == "v":
+                        if not 0.5 < val <= v_cap + 1e-9 or abs(val - c.speed_m_per_s) < 1e-6:
+                            continue
+                        cmds[i] = PlanCommand(c.start_m, "power", min(val, v_cap))
+                    else:
+                        lo = cmds[i - 1].start_m + 1.0
+                        hi = (cmds[i + 1].start_m - 1.0) if i + 1 < n else L - 1.0
+                        if not lo <= val <= hi:
+                            continue
+                        cmds[i] = replace(c, start_m=val)
+                    r = trial(cmds)
+                    if r is not None and r.energy_j < best.energy_j - 1e-6 * max(abs(best.energy_j), 1.0):
+                        best, improved = r, True
+                        moves += 1
+                        break
+                if kern.calls - runs0 >= LOCAL_MAX_RUNS:
+                    break
+    return best, {"local_search_moves": moves, "local_search_runs": kern.calls - runs0,
+                  "local_search_gain_kwh": (e.energy_j - best.energy_j) / J_PER_KWH}
 
 
 def _earliest_on_time(kern: _Kernel, e: _Eval, T: float, knob: int | None, tol_s: float = DEFAULT_TIME_TOL_S,
@@ -1416,15 +1491,23 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         # another than the first is taken only if it is cheaper by more than the tie margin
         best_p = None
         on_time = [t for t in tried if not t[0]][:POLISH_CANDIDATES] or tried[:1]
+        on_time = [t for t in on_time if t[1] - on_time[0][1] <= POLISH_WITHIN * max(abs(on_time[0][1]), 1.0)]
         for rank, t in enumerate(on_time):
             ev_p, fit_p = fit_plan_to_time(kern, t[4], running_time_s, t[3].lam, tol=time_tol_s,
-                                           polish=True, v_cap=v_cap)
+                                           polish=True, v_cap=v_cap, local=False)
             fit_p["export"] = t[6]["export"]
             if best_p is None or (ev_p.time_s <= running_time_s + 1e-9 and ev_p.energy_j < best_p[0].energy_j
                                   - TIE_REL * max(abs(best_p[0].energy_j), 1.0)):
                 best_p = (ev_p, fit_p, t, rank)
         ev, fit_info, t, rank = best_p
         _, _, _, sol, plan, _, _, law, grid = t
+        # then the local search on the chosen one (from its polished run)
+        if ev.time_s <= running_time_s + 1e-9:
+            ev, local_info = _local_search(kern, ev, running_time_s, time_tol_s, v_cap,
+                                           fit_info.get("time_knob_command"), sol.lam)
+            fit_info.update(local_info)
+            ev, moved = _earliest_on_time(kern, ev, running_time_s, fit_info.get("time_knob_command"), time_tol_s)
+            fit_info["coast_moved_earlier_m"] = fit_info.get("coast_moved_earlier_m", 0.0) + moved
         fit_info["polished_candidates"] = len(on_time)
         fit_info["polished_choice_rank"] = rank
     fit_info["dp_candidates"] = [{"braking": lw, "lambda_j_per_s": c.lam, "dp_time_s": c.time_s,
