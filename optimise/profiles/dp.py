@@ -822,11 +822,13 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
         # gives (generated seed 1092, -31 permille: 0 -> 3.5 m/s over the first stage at
         # 0.31 m/s^2 with almost no traction); exported as power to 3.5 m/s the kernel drives
         # it at full effort (1.09 m/s^2: 0.45 kWh where the GA's rolling start costs 0.05).
-        # Rolling away (a coast from standstill) is what the DP does
-        cmds[0] = PlanCommand(0.0, "coast")
+        # Rolling away is what the DP does: a burst of full power for the first metre
+        # (the coast after it is a time knob: a longer burst is a faster start), then coast
+        # (the GA's plan there: one tick of power, then a roll)
+        cmds[1] = PlanCommand(min(0.5, 0.5 * cmds[2].start_m) if len(cmds) > 2 else 0.5, "coast")
     # a coast after a coast (a down-grade run that coasts first) says nothing new
     cmds = [c for i, c in enumerate(cmds) if not (i > 0 and c.mode == "coast" and cmds[i - 1].mode == "coast")]
-    if cmds and cmds[0].mode != "power" and not (follow_grade and cmds[0].start_m <= 0.0):
+    if cmds and cmds[0].mode != "power":
         cmds.insert(0, PlanCommand(0.0, "power", float(np.max(v))))
     return DrivingPlan(target_speed_m_per_s=v_cap, regen=regen, commands=tuple(cmds), label=label,
                        braking=braking)
@@ -996,7 +998,9 @@ def _fit_coast_at_scale(kern: _Kernel, plan: DrivingPlan, factor: float, T: floa
     if last_c is None:
         e = kern(_scaled(plan, factor, None, v_cap))
         return e if T - tol <= e.time_s <= T else None
-    lo = (cmds[last_c - 1].start_m if last_c > 0 else 0.0) + 1.0
+    # (0.1 m after the command before: a burst of power from standstill down a steep grade
+    # is shorter than a metre, generated seed 1092: 0.2 m, one tick)
+    lo = (cmds[last_c - 1].start_m if last_c > 0 else 0.0) + 0.1
     hi = cmds[last_c + 1].start_m - 1.0 if last_c + 1 < len(cmds) else L
     target = T - 0.2 * tol            # near the top of the window: a faster run costs energy
     seen: list[tuple[float, _Eval]] = []
@@ -1156,11 +1160,30 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
                 tries = []
                 if c.mode == "power":
                     tries += [("v", c.speed_m_per_s * (1.0 + sg * step)) for sg in (1, -1)]
+                    if i + 1 < n and i + 1 != knob and best.plan.commands[i + 1].mode == "coast":
+                        # a burst of power and the coast after it together (the burst's
+                        # length goes with the square of its speed): a short start down a
+                        # grade (generated seed 1092: 2.4 m/s held for 17.5 m cost 0.45 kWh,
+                        # the GA's 0.5 s of power and a roll 0.045 kWh)
+                        tries += [("vx", 1.0 + sg * 8.0 * step) for sg in (-1, 1)]
                 if 0 < i != knob:
+                    # by a share of the length, and (a short first burst of power, a short hold)
+                    # by a share of the gap to the command before: 32 % down to 4 %
+                    gap = c.start_m - best.plan.commands[i - 1].start_m
                     tries += [("x", c.start_m + sg * 0.5 * step * L) for sg in (1, -1)]
+                    if 8.0 * step * gap < 0.5 * step * L:
+                        tries += [("x", c.start_m + sg * 8.0 * step * gap) for sg in (-1, 1)]
                 for kind, val in tries:
                     cmds = list(best.plan.commands)
-                    if kind == "v":
+                    if kind == "vx":
+                        nxt = cmds[i + 1]
+                        x_new = cmds[i].start_m + (nxt.start_m - cmds[i].start_m) * val * val
+                        hi = (cmds[i + 2].start_m - 1.0) if i + 2 < n else L - 1.0
+                        if not (0.5 < c.speed_m_per_s * val <= v_cap + 1e-9 and cmds[i].start_m + 0.1 < x_new <= hi):
+                            continue
+                        cmds[i] = PlanCommand(c.start_m, "power", c.speed_m_per_s * val)
+                        cmds[i + 1] = replace(nxt, start_m=x_new)
+                    elif kind == "v":
                         if not 0.5 < val <= v_cap + 1e-9 or abs(val - c.speed_m_per_s) < 1e-6:
                             continue
                         cmds[i] = PlanCommand(c.start_m, "power", min(val, v_cap))
