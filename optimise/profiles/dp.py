@@ -825,6 +825,9 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
         # Rolling away is what the DP does: a burst of full power for the first metre
         # (the coast after it is a time knob: a longer burst is a faster start), then coast
         # (the GA's plan there: one tick of power, then a roll)
+        # (to the top speed: the burst's end alone sets the start, and the time falls as it
+        # moves on; a target the burst reaches would be held, braking down the grade)
+        cmds[0] = PlanCommand(0.0, "power", v_cap)
         cmds[1] = PlanCommand(min(0.5, 0.5 * cmds[2].start_m) if len(cmds) > 2 else 0.5, "coast")
     # a coast after a coast (a down-grade run that coasts first) says nothing new
     cmds = [c for i, c in enumerate(cmds) if not (i > 0 and c.mode == "coast" and cmds[i - 1].mode == "coast")]
@@ -1491,7 +1494,10 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
                 seen.append(plan_c)
                 ev_c, fit_c = fit_plan_to_time(kern, plan_c, running_time_s, cand.lam, tol=time_tol_s,
                                                polish=False, v_cap=v_cap)
-                late = not (ev_c.time_s <= running_time_s + 1e-9)
+                # not fitted: late, or early by more than MISS_TOL_S (a fit that found no
+                # point in the window; ranked after every fitted one: generated seed 1092's
+                # rolling start, 2.3 s early, "not converged", was kept as the cheapest)
+                late = not (running_time_s - MISS_TOL_S <= ev_c.time_s <= running_time_s + 1e-9)
                 fit_c["export"] = ("pulses" if keep else "following the grade" if follow
                                    else "staircase" if stair else "one target per run")
                 tried.append((late, ev_c.energy_j, len(tried), cand, plan_c, ev_c, fit_c, law, grid))
