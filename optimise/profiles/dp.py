@@ -854,8 +854,8 @@ def _ramp_commands(cmds: list[PlanCommand], s: np.ndarray, v: np.ndarray, a: int
     23.3 m/s, the kernel's train came to the up-grade 5.6 m/s slower, the fit powered up it
     and the run cost -12.6 kWh where the DP's path gives -24.6."""
     v0, v1 = float(v[a]), min(float(v[b]), v_cap)
-    if v1 - v0 <= 4.0 * band:
-        return False
+    if v1 - v0 <= 4.0 * band or v0 < 1.0:
+        return False                     # (from standstill: a hold at 0 m/s never starts)
     n_steps = int(min(RAMP_MAX_STEPS, max(1, math.floor((v1 - v0) / (2.0 * band)))))
     out = [PlanCommand(float(s[a]), "power", v0)]
     u_prev, x_prev = v0, float(s[a])
@@ -1133,7 +1133,9 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
     grid's plan 16.37 kWh, the grid twice as fine 16.20 with the first target 0.6 m/s lower
     and the hold at the restriction 300 m shorter). A move is first run once as it is and
     scored by E + lam (t - T) (the DP's multiplier prices the time it gains or loses); only a
-    move that scores better is re-fitted to T, which saves most of the kernel runs. Returns
+    move that scores better is re-fitted to T, which saves most of the kernel runs; the price
+    is the kernel's own at the knob (its energy against its time, the knob moved by 0.5 % of
+    the length either way), the DP's lambda where that is degenerate. Returns
     the best run and its figures."""
     tol_p = min(tol, POLISH_TIME_TOL_S)
     L = kern.path.length_m
@@ -1142,6 +1144,20 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
     moves = 0
     if knob is None or knob >= len(e.plan.commands):
         return e, {"local_search_moves": 0, "local_search_runs": 0}
+
+    # the price of time at the knob in the kernel (what the re-fit trades): the knob moved by
+    # +-0.5 % of the length; the DP's lambda where that is degenerate
+    kc = e.plan.commands[knob]
+    ends = []
+    for dx in (-0.005 * L, 0.005 * L):
+        cm = list(e.plan.commands)
+        lo_k = cm[knob - 1].start_m + 0.1 if knob > 0 else 0.0
+        hi_k = cm[knob + 1].start_m - 0.1 if knob + 1 < len(cm) else L
+        cm[knob] = replace(kc, start_m=min(max(kc.start_m + dx, lo_k), hi_k))
+        ends.append(kern(replace(e.plan, commands=tuple(cm))))
+    dt_k = ends[0].time_s - ends[1].time_s
+    if math.isfinite(dt_k) and dt_k > 0.05 and math.isfinite(ends[1].energy_j - ends[0].energy_j):
+        lam = max((ends[1].energy_j - ends[0].energy_j) / dt_k, 0.0)
 
     def trial(cmds: list[PlanCommand]) -> _Eval | None:
         plan = replace(best.plan, commands=tuple(cmds))
@@ -1520,7 +1536,8 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         # another than the first is taken only if it is cheaper by more than the tie margin
         best_p = None
         on_time = [t for t in tried if not t[0]][:POLISH_CANDIDATES] or tried[:1]
-        on_time = [t for t in on_time if t[1] - on_time[0][1] <= POLISH_WITHIN * max(abs(on_time[0][1]), 1.0)]
+        on_time = on_time[:1] + [t for t in on_time[1:]
+                                 if t[1] - on_time[0][1] <= POLISH_WITHIN * max(abs(on_time[0][1]), 1.0)]
         for rank, t in enumerate(on_time):
             ev_p, fit_p = fit_plan_to_time(kern, t[4], running_time_s, t[3].lam, tol=time_tol_s,
                                            polish=True, v_cap=v_cap, local=False)
@@ -1542,6 +1559,13 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
     fit_info["dp_candidates"] = [{"braking": lw, "lambda_j_per_s": c.lam, "dp_time_s": c.time_s,
                                   "kernel_energy_kwh": e.energy_j / J_PER_KWH, "kernel_time_s": e.time_s}
                                  for _, _, _, c, _, e, _, lw, _ in sorted(tried, key=lambda x: x[2])]
+    no_plan = not math.isfinite(ev.time_s)
+    if no_plan:
+        # no export of the DP's path arrives (every form stalls): the flat-out run is the best
+        # found, and its status says it is not the answer (before, the recorded run of the
+        # stalling plan raised "did not arrive" out of the optimiser)
+        ev = _Eval(replace(fast.plan, label="flat-out (no optimised plan arrives)"), fast.running_time_s,
+                   net_energy_j(fast, receptivity))
     res = run_profile(tp, path, ev.plan, dt_s, record=True)
     res.note = (f"DP optimum (lambda {sol.lam:.4g} J/s) exported as {len(ev.plan.commands)} commands "
                 f"and re-simulated: {res.running_time_s:.1f} s for {running_time_s:.1f} s allowed")
@@ -1558,8 +1582,12 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         "solve_time_s": _time.perf_counter() - t_start,
     }
     info["energy_floor_time_s"] = floor_time
-    return check_running_time(OptimisedProfile(res, ev.plan, "dp", receptivity, running_time_s,
-                                               net_energy_j(res, receptivity), info))
+    opt = check_running_time(OptimisedProfile(res, ev.plan, "dp", receptivity, running_time_s,
+                                              net_energy_j(res, receptivity), info))
+    if no_plan:
+        opt.status = "not_converged"
+        opt.problem = "no export of the DP's optimum arrives in the kernel (each stalls): the flat-out run is the best found"
+    return opt
 
 
 def check_running_time(opt: OptimisedProfile) -> OptimisedProfile:
