@@ -602,9 +602,11 @@ def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40
         lo, s_lo = hi, s_hi
         hi *= 10.0
         s_hi = run(hi)
-        if abs(s_hi.time_s - s_lo.time_s) <= 1e-6 * s_lo.time_s:
-            # ten times the price of time bought none: the DP's fastest path (e.g. the
-            # electric law's braking cannot meet T), searching on to 1e10 J/s cost 6-8 solves
+        if s_hi.time_s > running_time_s and s_lo.time_s - s_hi.time_s < 0.05 * (s_hi.time_s - running_time_s):
+            # ten times the price of time bought less than 5 % of the time still missing: the
+            # DP's fastest path is near (e.g. the electric law's braking cannot meet T: seed
+            # 1167, 279.9 -> 279.7 s per decade for T = 267.1 s); searching on to 1e10 J/s
+            # cost 6-8 solves
             break
     if s_hi.time_s > running_time_s:
         return s_hi, hist, None    # the DP cannot meet T: fastest it knows

@@ -146,3 +146,87 @@ def test_electric_plan_runs_in_the_kernel_at_the_dps_time():
                               dv_m_per_s=float(prob.v[1] - prob.v[0]))
     t_kernel = _Kernel(c.tp, c.path, 0.5, 0.5)(plan).time_s
     assert -3.0 < t_kernel - sol.time_s < 0.5, (t_kernel, sol.time_s)
+
+
+# ---- causes fixed in the round that brought the sweep from 35 to 10 failures of 200 (each
+# test fails without its fix; factors and receptivities are the sweep's for the seed)
+
+def _sweep_draw(seed: int) -> tuple[float, float]:
+    import numpy as np
+    rng = np.random.default_rng([seed, 14])
+    return float(rng.uniform(1.02, 1.5)), float(rng.choice([0.0, 0.5, 1.0]))
+
+
+def test_braking_ramp_down_a_grade_is_followed_by_coast_and_hold_steps():
+    """Seed 1167 (rec 1): the DP brakes down 29 permille while its speed rises 19.3 -> 28.9 m/s,
+    then climbs 35 permille. Exported as one hold at the run's time-mean speed (23.3 m/s) the
+    train met the climb 5.6 m/s slow, the fit powered up it: -12.6 kWh against the DP's
+    -24.6. The ramp as coast-and-hold steps (export "following the grade") gives -19.5."""
+    factor, rec = _sweep_draw(1167)
+    T, o = _dp_and_kernel(1167, factor, rec)
+    assert o.ok, o.problem
+    assert o.net_energy_kwh < -18.0, (o.net_energy_kwh, o.info["export"])
+
+
+def test_traction_never_slows_the_train_below_full_effort():
+    """Seed 1036 (rec 0, 1.04 x flat-out): the DP slowed for a 52 km/h restriction on a
+    39 permille climb under part traction, which the kernel drives as full power and braking
+    at the restriction: 1.30 % dearer than the grid twice as fine (which coasts there)."""
+    factor, rec = _sweep_draw(1036)
+    r = check_case(1036, factor, rec, ga=False)
+    assert abs(r.gap_fine) <= 0.01, (r.dp_kwh, r.fine_kwh)
+
+
+def test_local_search_brings_both_grids_to_one_kernel_optimum():
+    """Seed 1003 (level track, rec 0.5, 1.03 x flat-out): the default grid's plan and the 2x
+    grid's differ in their first target (19.6 / 19.0 m/s) and the end of the hold at a
+    restriction (2075 / 1772 m); one speed scale and one coasting point could not move
+    either: 16.37 against 16.20 kWh (1.03 %). The local search reaches 16.21."""
+    factor, rec = _sweep_draw(1003)
+    r = check_case(1003, factor, rec, ga=False)
+    assert abs(r.gap_fine) <= 0.005 and r.dp_kwh < 16.25, (r.dp_kwh, r.fine_kwh)
+
+
+def test_rolling_start_down_a_steep_grade_is_a_short_burst_then_a_roll():
+    """Seed 1058 (rec 0, -34 permille at the start): full effort to the DP's first speed and a
+    hold cost 0.31 kWh where the GA's one tick of power and a roll cost 0.054; the burst and
+    its coast move together in the local search and a knob may sit 0.1 m after the command
+    before it."""
+    factor, rec = _sweep_draw(1058)
+    T, o = _dp_and_kernel(1058, factor, rec)
+    assert o.ok, o.problem
+    assert o.net_energy_kwh < 0.08, o.net_energy_kwh
+
+
+def test_rolling_start_burst_targets_the_top_speed():
+    """Seed 1089 (rec 0, -36 permille): the rolling start's burst to the DP's first speed
+    (3.4 m/s) then held it, braking down the grade, so its end did not set the time and the
+    fit on the 2x grid failed: 0.191 kWh against 0.108 on the default grid (-5.9 %)."""
+    factor, rec = _sweep_draw(1089)
+    r = check_case(1089, factor, rec, ga=False)
+    assert abs(r.gap_fine) <= 0.01, (r.dp_kwh, r.fine_kwh)
+
+
+def test_a_fit_far_from_the_time_window_is_not_taken_as_the_answer():
+    """Seed 1092 (rec 0): the rolling-start export cannot meet T (no burst: 0.6 s late; one
+    tick: 1.5 s early) and its speed-scale fit ended 2.3 s early; ranked by energy alone it
+    was kept and the result was "not converged". A candidate more than 0.5 s early ranks
+    after every fitted one."""
+    factor, rec = _sweep_draw(1092)
+    T, o = _dp_and_kernel(1092, factor, rec)
+    assert o.ok, o.problem
+    assert T - 0.5 <= o.running_time_s <= T
+
+
+def test_lambda_search_stops_where_more_price_buys_no_time():
+    """Seed 1167 under the electric law (rec 1): the DP's fastest path (279.7 s) cannot meet
+    T (267.1 s); the search used to multiply lambda by 10 up to 1e10 J/s (6-8 solves of
+    nearly the same path). It stops once a decade of lambda gains under 5 % of the gap."""
+    from netsim.driving import flat_out_run
+    from optimise.profiles.dp import Resolution, build_problem, solve_for_time
+    factor, rec = _sweep_draw(1167)
+    c = random_case(1167, (800.0, 5000.0))
+    T = factor * flat_out_run(c.tp, c.path, regen=True).running_time_s
+    sol, hist, slow = solve_for_time(build_problem(c.tp, c.path, rec, Resolution(), braking="electric"), T)
+    assert sol.time_s > T and slow is None
+    assert len(hist) <= 5 and max(h["lambda_j_per_s"] for h in hist) <= 1e9, [h["lambda_j_per_s"] for h in hist]
