@@ -66,7 +66,7 @@ from netsim.vehicle import TrainParams
 DEFAULT_STEP_M = 20.0         # stage length [m]
 DEFAULT_DV_M_PER_S = 0.1      # speed grid [m/s]
 TIE_REL = 1e-3               # relative energy gap of the fitted candidates counted as a tie
-POLISH_CANDIDATES = 3        # the cheapest on-time fitted candidates polished (the best kept) ...
+POLISH_CANDIDATES = 2        # the cheapest on-time fitted candidates polished (the best kept) ...
 POLISH_WITHIN = 0.03         # ... if within this (relative) of the cheapest before the polish
 GAP_S = 1.0                   # T - DP time above which the slow-side DP solution is tried too [s]
 JUMP_TOL_S = 0.5              # accepted across a discontinuity of the kernel's time [s]
@@ -340,24 +340,31 @@ def build_problem(tp: TrainParams, path: Path, receptivity: float,
     pair_cache: dict[float, _Pairs] = {}
     kind_h: list[float] = []
     kind_args: list[tuple[float, float, float, float]] = []
+    # the stages' geometry as arrays (the same arithmetic per stage as a loop over them, which
+    # took 0.1-0.2 s per braking law on 50 km): the exact elevation change, the mean of 8
+    # curvature samples, the lowest limit inside
     lim_s = np.asarray(path.limit_s)
     lim_v = np.asarray(path.limit_m_per_s)
-    for k in range(n):
-        a, b = s[k], s[k + 1]
-        h = b - a
-        sin_g = (path.elevation_m(b) - path.elevation_m(a)) / h
-        xs = a + (np.arange(8) + 0.5) * h / 8
-        curv = float(np.mean([path.curvature_at(x) for x in xs]))
-        inside = (lim_s > a) & (lim_s < b)
-        vl = min([path.limit_at(a)] + list(lim_v[inside]))
-        vl = min(vl, v_top)
-        key = (round(h, 6), round(sin_g, 10), round(curv, 8), round(vl, 6))
+    a_s, b_s = s[:-1], s[1:]
+    h_s = b_s - a_s
+    elev = np.array([path.elevation_m(x) for x in s])
+    sin_s = (elev[1:] - elev[:-1]) / h_s
+    xs = a_s[:, None] + (np.arange(8) + 0.5)[None, :] * h_s[:, None] / 8
+    curv_deg = np.asarray(path.curvature_deg, dtype=float)
+    curv_s = np.mean(curv_deg[np.searchsorted(np.asarray(path.curve_s), xs, side="right") - 1], axis=1)
+    vl_s = lim_v[np.searchsorted(lim_s, a_s, side="right") - 1]
+    for xl, vlim in zip(lim_s, lim_v):
+        vl_s = np.where((xl > a_s) & (xl < b_s), np.minimum(vl_s, vlim), vl_s)
+    vl_s = np.minimum(vl_s, v_top)
+    key_rows = zip(np.round(h_s, 6).tolist(), np.round(sin_s, 10).tolist(), np.round(curv_s, 8).tolist(),
+                   np.round(vl_s, 6).tolist())
+    for k, key in enumerate(key_rows):
         idx = keys.get(key)
         if idx is None:
             idx = len(keys)
             keys[key] = idx
-            kind_h.append(h)
-            kind_args.append((h, sin_g, curv, vl))
+            kind_h.append(float(h_s[k]))
+            kind_args.append((float(h_s[k]), float(sin_s[k]), float(curv_s[k]), float(vl_s[k])))
         stage_kind.append(idx)
     _check_memory(n, m, n_pairs, len(kind_args), resolution)
     for h, sin_g, curv, vl in kind_args:
