@@ -6,9 +6,10 @@ On a grid level the move is read from the stage kind's precomputed rows; between
 (after an off-grid decision) the moves from that exact speed are costed here with the force
 laws of :mod:`netsim.physics` in their scalar form: the cores (``resistance_core``,
 ``grade_force_core``, ``tractive_core``, ``comfort_core``, ``braking_core``,
-``electric_brake_core``) are compiled as they are (``njit(physics.resistance_core)`` ...), so
-the kernel, the DP's transition arrays and this pass evaluate one physics source. This module
-is the only form of the scalar moves: with numba missing or ``NETSIM_NO_NUMBA=1`` the same
+``electric_brake_core``) compiled as they are (the TPS kernel's
+``njit(physics.resistance_core)`` ..., imported from :mod:`netsim._tps_kernel`), so the kernel,
+the DP's transition arrays and this pass evaluate one physics source. This module is the only
+form of the scalar moves: with numba missing or ``NETSIM_NO_NUMBA=1`` the same
 functions run as plain Python (slowly).
 
 The train is a float vector (layout ``T_*``, :func:`train_vector`), a stage kind is
@@ -39,12 +40,17 @@ else:
                 return args[0]
             return lambda f: f
 
-_resistance_core = njit(cache=True)(physics.resistance_core)
-_grade_force_core = njit(cache=True)(physics.grade_force_core)
-_tractive_core = njit(cache=True)(physics.tractive_core)
-_comfort_core = njit(cache=True)(physics.comfort_core)
-_braking_core = njit(cache=True)(physics.braking_core)
-_electric_brake_core = njit(cache=True)(physics.electric_brake_core)
+if getattr(njit, "__module__", "").startswith("numba"):
+    # the kernel's compiled cores (njit(physics.resistance_core) ...): one compiled copy
+    from netsim._tps_kernel import (_braking_core, _comfort_core, _electric_brake_core, _grade_force_core,
+                                    _resistance_core, _tractive_core)
+else:                                     # plain Python: the physics functions themselves
+    from netsim.physics import braking_core as _braking_core
+    from netsim.physics import comfort_core as _comfort_core
+    from netsim.physics import electric_brake_core as _electric_brake_core
+    from netsim.physics import grade_force_core as _grade_force_core
+    from netsim.physics import resistance_core as _resistance_core
+    from netsim.physics import tractive_core as _tractive_core
 
 # train vector
 (T_M, T_RHO, T_MEFF, T_AMAX, T_BMAX, T_ETA, T_P, T_MUMIN, T_MU0, T_MUK, T_FMAX, T_DA, T_DB, T_DC,
@@ -256,6 +262,18 @@ def _regime(force, v0, v1):
 
 
 @njit(cache=True)
+def _row_best(cost, Jn, jidx, a, b):
+    """The grid pair of row [a, b) with the least cost + J of its target (the first of
+    equals, as numpy's argmin): (pair index, value); (a, inf) for an empty row."""
+    c_best, r_best = a, math.inf
+    for c in range(a, b):
+        val = cost[c] + Jn[jidx[c]]
+        if c == a or val < r_best:
+            c_best, r_best = c, val
+    return c_best, r_best
+
+
+@njit(cache=True)
 def forward(t, fc_v, fc_f, kparams, stage_kind, pair_off, start, jidx, cost, ptime, penergy, pforce,
             ocost, onext, otime, oenergy, idx, w, edge, Js, v_grid, lam, vs, regime):
     """Rebuild the path of one solve from standstill (see the module doc and dp._forward):
@@ -285,12 +303,8 @@ def forward(t, fc_v, fc_f, kparams, stage_kind, pair_off, start, jidx, cost, pti
         mv_r = 0
         if abs(x - i) < 1e-9:                 # on a level: the precomputed rows
             a, b = off + start[q_k, i], off + start[q_k, i + 1]
-            c_best, r_best = -1, inf
-            for c in range(a, b):
-                val = cost[c] + Jn[jidx[c]]
-                if c_best < 0 or val < r_best:
-                    c_best, r_best = c, val
-            if c_best >= 0 and r_best < best:
+            c_best, r_best = _row_best(cost, Jn, jidx, a, b)
+            if b > a and r_best < best:
                 j = jidx[c_best]
                 best, found = r_best, True
                 mv_v, mv_t, mv_e = v_grid[j], ptime[c_best], penergy[c_best]
@@ -306,11 +320,7 @@ def forward(t, fc_v, fc_f, kparams, stage_kind, pair_off, start, jidx, cost, pti
                 if 0 <= il < m:
                     a, b = off + start[q_k, il], off + start[q_k, il + 1]
                     if b > a:
-                        c_best, r_best = a, cost[a] + Jn[jidx[a]]
-                        for c in range(a + 1, b):
-                            val = cost[c] + Jn[jidx[c]]
-                            if val < r_best:
-                                c_best, r_best = c, val
+                        c_best, r_best = _row_best(cost, Jn, jidx, a, b)
                         jb = jidx[c_best]
                         for j in range(max(jb - 2, 0), min(jb + 3, m)):
                             mark[j] = True
@@ -337,11 +347,7 @@ def forward(t, fc_v, fc_f, kparams, stage_kind, pair_off, start, jidx, cost, pti
                 snapped += 1
                 i = min(max(i, 0), m - 1)
                 a, b = off + start[q_k, i], off + start[q_k, i + 1]
-                c_best, r_best = a, cost[a] + Jn[jidx[a]]
-                for c in range(a + 1, b):
-                    val = cost[c] + Jn[jidx[c]]
-                    if val < r_best:
-                        c_best, r_best = c, val
+                c_best, r_best = _row_best(cost, Jn, jidx, a, b)
                 j = jidx[c_best]
                 mv_v, mv_t, mv_e = v_grid[j], ptime[c_best], penergy[c_best]
                 mv_r = _regime(pforce[c_best], vcur, v_grid[j])
