@@ -967,6 +967,7 @@ class _Kernel:
         self.calls = 0
         self._memo: dict[DrivingPlan, _Eval] = {}
         self._curves: dict[float, PathCurves] = {}
+        self.errors: list[str] = []
 
     def __call__(self, plan: DrivingPlan) -> _Eval:
         hit = self._memo.get(plan)
@@ -976,14 +977,21 @@ class _Kernel:
         # the whole run in one compiled call (SegmentRun.run_to_arrival, as the simulation's
         # re-plan trials), the braking curves built once per target speed and shared: the same
         # ticks as run_profile's loop of advance() calls, which cost 0.02 s a run on 50 km
-        curves = self._curves.get(plan.target_speed_m_per_s)
-        if curves is None:
-            curves = self._curves[plan.target_speed_m_per_s] = PathCurves(
-                self.tp, self.path, v_cap=plan.target_speed_m_per_s, braking=plan.braking, regen=plan.regen)
         try:
+            curves = self._curves.get(plan.target_speed_m_per_s)
+            if curves is None:
+                curves = self._curves[plan.target_speed_m_per_s] = PathCurves(
+                    self.tp, self.path, v_cap=plan.target_speed_m_per_s, braking=SERVICE, regen=plan.regen)
             run = SegmentRun(self.tp, self.path, plan, curves=curves)
             arrived = run.run_to_arrival(self.dt_s, self.max_time_s)
         except (StallError, InputError):
+            arrived = False
+        except ValueError as err:
+            # the kernel could not build the plan's braking curves (generated seed 1245: the
+            # electric law's stopping curve on a steep down-grade, math domain error in
+            # netsim.tps.Curve.braking): a plan the kernel cannot drive, counted in
+            # info["kernel_errors"]
+            self.errors.append(f"{plan.braking}: {type(err).__name__}: {err}")
             arrived = False
         if arrived:
             t = run.totals
@@ -1586,7 +1594,7 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         "resimulated_energy_kwh": net_energy_j(res, receptivity) / J_PER_KWH,
         "resimulated_time_s": res.running_time_s,
         "dp_plan_commands": [c.__dict__ for c in plan.commands],
-        "kernel_runs": kern.calls, **fit_info,
+        "kernel_runs": kern.calls, "kernel_errors": sorted(set(kern.errors)), **fit_info,
         "build_time_s": build_s, "lambda_search_time_s": lambda_search_s,
         "solve_time_s": _time.perf_counter() - t_start,
     }

@@ -230,3 +230,14 @@ def test_lambda_search_stops_where_more_price_buys_no_time():
     sol, hist, slow = solve_for_time(build_problem(c.tp, c.path, rec, Resolution(), braking="electric"), T)
     assert sol.time_s > T and slow is None
     assert len(hist) <= 5 and max(h["lambda_j_per_s"] for h in hist) <= 1e9, [h["lambda_j_per_s"] for h in hist]
+
+
+def test_a_plan_the_kernel_cannot_build_curves_for_is_not_a_crash():
+    """Seed 1245 (rec 0.5, steep down-grade into the stop): the kernel's electric stopping curve
+    raised a math domain error (netsim.tps.Curve.braking) for the DP's electric-law plans and
+    the optimiser crashed. Those plans count as not drivable (listed in info["kernel_errors"])
+    and the service-law plan is the answer."""
+    factor, rec = _sweep_draw(1245)
+    T, o = _dp_and_kernel(1245, factor, rec)
+    assert o.ok, o.problem
+    assert o.info["kernel_errors"] and o.info["braking"] == "service"
