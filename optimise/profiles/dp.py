@@ -55,18 +55,19 @@ import numpy as np
 
 from netsim.driving import DEFAULT_DT_S, ProfileResult, flat_out_run, run_profile
 from netsim.line import Path
-from netsim.tps import DrivingPlan, PlanCommand, StallError
+from netsim.tps import DrivingPlan, PathCurves, PlanCommand, SegmentRun, StallError
 from netsim.foundation.errors import InputError
 from netsim.foundation.units import J_PER_KWH
-from netsim.physics import (ELECTRIC, SERVICE, braking_deceleration_m_per_s2, braking_deceleration_m_per_s2_array,
-                            comfort_traction_limit_n, electric_brake_force_n, max_braking_force_n,
-                            max_tractive_force_n, running_resistance_n, electric_brake_force_n_array, grade_force_n,
+from netsim.physics import (ELECTRIC, SERVICE, braking_deceleration_m_per_s2_array, comfort_traction_limit_n,
+                            running_resistance_n, electric_brake_force_n_array, grade_force_n,
                             max_braking_force_n_array, max_tractive_force_n_array, running_resistance_n_array)
 from netsim.vehicle import TrainParams
 
 DEFAULT_STEP_M = 20.0         # stage length [m]
 DEFAULT_DV_M_PER_S = 0.1      # speed grid [m/s]
 TIE_REL = 1e-3               # relative energy gap of the fitted candidates counted as a tie
+POLISH_CANDIDATES = 2        # the cheapest on-time fitted candidates polished (the best kept) ...
+POLISH_WITHIN = 0.03         # ... if within this (relative) of the cheapest before the polish
 GAP_S = 1.0                   # T - DP time above which the slow-side DP solution is tried too [s]
 JUMP_TOL_S = 0.5              # accepted across a discontinuity of the kernel's time [s]
 DEFAULT_TIME_TOL_S = 0.05     # the kernel run ends within [T - tol, T] (issue: 0.5 s)
@@ -135,7 +136,8 @@ def _pairs(tp: TrainParams, v: np.ndarray, h: float) -> _Pairs:
 
 def _pair_costs(tp: TrainParams, vi: np.ndarray, vj: np.ndarray, h: float, sin_grade: float,
                 curv: float, v_lim: float, rec: float, regen: bool,
-                brake_min_fraction: float, law: str = SERVICE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                brake_min_fraction: float, law: str = SERVICE,
+                max_traction_drop: float = math.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Energy [J] (inf if infeasible), time [s] (inf if infeasible) and wheel force [N] of the
     constant-acceleration moves vi -> vj over a stage (any speeds: grid levels in the backward
     pass, the exact speed reached in the forward pass)."""
@@ -154,6 +156,13 @@ def _pair_costs(tp: TrainParams, vi: np.ndarray, vj: np.ndarray, h: float, sin_g
     ok &= np.where(trac, (a <= tp.max_accel_m_per_s2 + 1e-9) & (force <= max_tractive_force_n_array(tp, vm, grade) + 1e-6),
                    (-a <= tp.max_decel_m_per_s2 + 1e-9) | (force >= 0))
     if brake_min_fraction > 0:
+        # the kernel's traction is full effort (to a target speed) or a hold at it: a speed
+        # falling under part traction (more than one grid step: a hold between levels) is
+        # not a move it can drive, full effort on a climb is the off-grid decision "full".
+        # Allowed, the DP slowed for a restriction on a climb under part traction, exported
+        # as full power with the kernel braking at the restriction (generated seed 1036:
+        # 37.30 kWh, on the grid twice as fine, which coasts there, 36.82)
+        ok &= ~(trac & (vj < vi - max_traction_drop - 1e-9))
         # the kernel brakes at its braking law's rate (stops, limit drops): braking to a lower
         # speed is allowed only near that rate (or into a standstill), holding a speed at any force
         slow = (~trac) & (vj < vi - 1e-9)
@@ -179,8 +188,7 @@ def _near_law_rate(tp: TrainParams, decel, vm, grade: float, passive_n, law: str
     1063: DP 106.5 s, kernel 113.4 s for T = 106.6 s)."""
     if law == SERVICE:
         return decel >= fraction * tp.max_decel_m_per_s2
-    rate = (braking_deceleration_m_per_s2_array(tp, vm, grade, passive_n, law, regen) if isinstance(vm, np.ndarray)
-            else braking_deceleration_m_per_s2(tp, vm, grade, passive_n, law, regen))
+    rate = braking_deceleration_m_per_s2_array(tp, vm, grade, passive_n, law, regen)
     return (decel >= fraction * rate) & (decel <= rate * (1.0 + 1e-9))
 
 
@@ -195,7 +203,7 @@ def _into_stop_ok(tp: TrainParams, vi, h: float, grade: float, passive_n, law: s
     limit gives 0.4 m/s^2, the DP stopped at 0.74; its plan took 141.6 s in the kernel for the
     DP's 135.5)."""
     if law == SERVICE:
-        return np.ones(np.shape(vi), dtype=bool) if isinstance(vi, np.ndarray) else True
+        return np.ones(np.shape(vi), dtype=bool)
     vi_a = np.atleast_1d(np.asarray(vi, dtype=float))
     p_a = np.broadcast_to(np.asarray(passive_n, dtype=float), vi_a.shape)
     x = (np.arange(16) + 0.5) / 16.0                      # midpoint rule in u = x vi
@@ -204,8 +212,7 @@ def _into_stop_ok(tp: TrainParams, vi, h: float, grade: float, passive_n, law: s
                                                regen).reshape(u.shape)
     with np.errstate(divide="ignore", invalid="ignore"):
         dist = np.sum(u / np.maximum(rate, 1e-9), axis=1) * vi_a / 16.0
-    ok = dist <= h * (1.0 + 1e-6)
-    return ok if isinstance(vi, np.ndarray) else bool(ok[0])
+    return dist <= h * (1.0 + 1e-6)
 
 
 def _offgrid_moves(tp: TrainParams, v: np.ndarray, h: float, sin_grade: float, curv: float,
@@ -253,74 +260,12 @@ def _offgrid_moves(tp: TrainParams, v: np.ndarray, h: float, sin_grade: float, c
     return offgrid
 
 
-def _pair_cost_scalar(tp: TrainParams, vi: float, vj: float, params: tuple) -> tuple[float, float, float]:
-    """Scalar form of :func:`_pair_costs` for one move (the forward pass from an exact speed):
-    (energy [J], time [s], force [N]); inf energy and time if infeasible."""
-    h, sin_g, curv, v_lim, rec, regen, bmf, law = params
-    meff = tp.effective_mass_kg
-    a = (vj * vj - vi * vi) / (2.0 * h)
-    vm = math.sqrt(0.5 * (vi * vi + vj * vj))
-    grade = sin_g / math.sqrt(1.0 - sin_g * sin_g)
-    force = meff * a + running_resistance_n(tp, vm, curv) + grade_force_n(tp, grade)
-    if vi + vj <= 0 or vi > v_lim + 1e-9 or vj > v_lim + 1e-9:
-        return _INF, _INF, force
-    t = 2.0 * h / (vi + vj)
-    if force > 0:
-        if a > tp.max_accel_m_per_s2 + 1e-9 or force > max_tractive_force_n(tp, vm, grade) + 1e-6:
-            return _INF, _INF, force
-        return force * h / tp.traction_efficiency, t, force
-    if -a > tp.max_decel_m_per_s2 + 1e-9 and force < 0:
-        return _INF, _INF, force
-    if bmf > 0 and vj < vi - 1e-9 and not (
-            _near_law_rate(tp, -a, vm, grade, force - meff * a, law, regen, bmf)
-            or (vj <= 1e-9 and _into_stop_ok(tp, vi, h, grade, force - meff * a, law, regen))):
-        return _INF, _INF, force
-    fb = -force
-    if fb > max_braking_force_n(tp, vm, grade) + 1e-6:
-        return _INF, _INF, force
-    return -rec * tp.regen_efficiency * electric_brake_force_n(tp, vm, fb, regen) * h, t, force
-
-
-def _offgrid_scalar(tp: TrainParams, v: float, mode: str, params: tuple) -> tuple[float, float, float]:
-    """Scalar form of one decision of :func:`_offgrid_moves`: (end speed, time [s], energy [J]),
-    time inf if infeasible."""
-    h, sin_g, curv, v_lim, rec, regen, _, law = params
-    meff = tp.effective_mass_kg
-    grade = sin_g / math.sqrt(1.0 - sin_g * sin_g)
-    fg = grade_force_n(tp, grade)
-
-    def accel2(vv: float) -> tuple[float, float]:
-        r = running_resistance_n(tp, vv, curv)
-        if mode == "coast":
-            ft = 0.0
-        elif mode == "full":
-            ft = max(min(max_tractive_force_n(tp, vv, grade), comfort_traction_limit_n(tp, r, fg)), 0.0)
-        else:
-            dec = braking_deceleration_m_per_s2(tp, vv, grade, r + fg, law, regen)
-            ft = -max(meff * dec - r - fg, 0.0)
-        return 2.0 * (ft - r - fg) / meff, ft
-    d0, _ = accel2(v)
-    v2m = v * v + 0.5 * h * d0
-    vmid = math.sqrt(max(v2m, 0.0))
-    d1, f1 = accel2(vmid)
-    v2e = v * v + h * d1
-    ve = math.sqrt(max(v2e, 0.0))
-    if not (v2m > 0 and v2e > 1e-6 and v <= v_lim + 1e-9 and ve <= v_lim + 1e-9) or (mode != "full" and v <= 1e-9):
-        return math.nan, _INF, _INF
-    tt = (h / 6.0 * (1.0 / max(v, 1e-12) + 4.0 / max(vmid, 1e-12) + 1.0 / max(ve, 1e-12)) if v > 1e-9
-          else 2.0 * h / max(ve, 1e-12))
-    if mode == "brake":
-        en = -rec * tp.regen_efficiency * electric_brake_force_n(tp, vmid, -f1, regen) * h
-    else:
-        en = f1 * h / tp.traction_efficiency
-    return ve, tt, en
-
-
 def _stage_type(tp: TrainParams, v: np.ndarray, pairs: _Pairs, h: float, sin_grade: float,
                 curv: float, v_lim: float, rec: float, regen: bool,
                 brake_min_fraction: float, law: str = SERVICE) -> _StageType:
     args = (h, sin_grade, curv, v_lim, rec, regen)
-    energy, t, force = _pair_costs(tp, v[pairs.i_idx], v[pairs.j_idx], *args, brake_min_fraction, law)
+    energy, t, force = _pair_costs(tp, v[pairs.i_idx], v[pairs.j_idx], *args, brake_min_fraction, law,
+                                   max_traction_drop=float(v[1] - v[0]))
     return _StageType(energy, t, force, _offgrid_moves(tp, v, *args, law), args + (brake_min_fraction, law))
 
 
@@ -395,24 +340,31 @@ def build_problem(tp: TrainParams, path: Path, receptivity: float,
     pair_cache: dict[float, _Pairs] = {}
     kind_h: list[float] = []
     kind_args: list[tuple[float, float, float, float]] = []
+    # the stages' geometry as arrays (the same arithmetic per stage as a loop over them, which
+    # took 0.1-0.2 s per braking law on 50 km): the exact elevation change, the mean of 8
+    # curvature samples, the lowest limit inside
     lim_s = np.asarray(path.limit_s)
     lim_v = np.asarray(path.limit_m_per_s)
-    for k in range(n):
-        a, b = s[k], s[k + 1]
-        h = b - a
-        sin_g = (path.elevation_m(b) - path.elevation_m(a)) / h
-        xs = a + (np.arange(8) + 0.5) * h / 8
-        curv = float(np.mean([path.curvature_at(x) for x in xs]))
-        inside = (lim_s > a) & (lim_s < b)
-        vl = min([path.limit_at(a)] + list(lim_v[inside]))
-        vl = min(vl, v_top)
-        key = (round(h, 6), round(sin_g, 10), round(curv, 8), round(vl, 6))
+    a_s, b_s = s[:-1], s[1:]
+    h_s = b_s - a_s
+    elev = np.array([path.elevation_m(x) for x in s])
+    sin_s = (elev[1:] - elev[:-1]) / h_s
+    xs = a_s[:, None] + (np.arange(8) + 0.5)[None, :] * h_s[:, None] / 8
+    curv_deg = np.asarray(path.curvature_deg, dtype=float)
+    curv_s = np.mean(curv_deg[np.searchsorted(np.asarray(path.curve_s), xs, side="right") - 1], axis=1)
+    vl_s = lim_v[np.searchsorted(lim_s, a_s, side="right") - 1]
+    for xl, vlim in zip(lim_s, lim_v):
+        vl_s = np.where((xl > a_s) & (xl < b_s), np.minimum(vl_s, vlim), vl_s)
+    vl_s = np.minimum(vl_s, v_top)
+    key_rows = zip(np.round(h_s, 6).tolist(), np.round(sin_s, 10).tolist(), np.round(curv_s, 8).tolist(),
+                   np.round(vl_s, 6).tolist())
+    for k, key in enumerate(key_rows):
         idx = keys.get(key)
         if idx is None:
             idx = len(keys)
             keys[key] = idx
-            kind_h.append(h)
-            kind_args.append((h, sin_g, curv, vl))
+            kind_h.append(float(h_s[k]))
+            kind_args.append((float(h_s[k]), float(sin_s[k]), float(curv_s[k]), float(vl_s[k])))
         stage_kind.append(idx)
     _check_memory(n, m, n_pairs, len(kind_args), resolution)
     for h, sin_g, curv, vl in kind_args:
@@ -461,8 +413,6 @@ class _Interp:
         self.edge = (lo >= 1) & (lo + 2 <= m - 1)
         self.at_lo = w < 1e-12
         self.at_hi = w > 1 - 1e-12
-        # plain-Python copies for the scalar use in the forward pass
-        self._lo, self._w, self._edge = lo.tolist(), w.tolist(), self.edge.tolist()
 
     def apply(self, J: np.ndarray) -> np.ndarray:
         G = J[self.idx]
@@ -474,18 +424,15 @@ class _Interp:
         out = np.where(ok2, lin, np.where(self.at_lo & fin[1], G[1], np.where(self.at_hi & fin[2], G[2], _INF)))
         return np.where(ok2 & fin[0] & fin[3] & self.edge, cub, out)
 
-    def at(self, J: np.ndarray, i: int) -> float:
-        return _blend(J, self._lo[i], self._w[i], self._edge[i])
-
 
 def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
     """Backward DP for E + lam T over all stages (one vectorised min per stage over the grid
     pairs and the off-grid decisions); forward reconstruction from standstill. None if no
     feasible path."""
-    cost = [kt.energy + lam * kt.time for kt in prob.kinds]
-    ocost = [[en + lam * tt for _, tt, en in kt.offgrid] for kt in prob.kinds]
     kern = _compiled_backward()
     if kern is None:
+        cost = [kt.energy + lam * kt.time for kt in prob.kinds]
+        ocost = [[en + lam * tt for _, tt, en in kt.offgrid] for kt in prob.kinds]
         Js = _backward_numpy(prob, cost, ocost)
     else:
         pk = _packed(prob)
@@ -494,7 +441,32 @@ def solve_fixed_lambda(prob: DPProblem, lam: float) -> DPSolution | None:
              pk.oenergy + lam * pk.otime, pk.idx, pk.wc, pk.w, pk.edge, pk.at_lo, pk.at_hi, Js)
     if not np.isfinite(Js[0, 0]):
         return None
-    return _forward(prob, lam, Js, cost, ocost)
+    return _forward(prob, lam, Js)
+
+
+def _forward(prob: DPProblem, lam: float, Js: np.ndarray) -> DPSolution:
+    """Forward reconstruction from standstill with the exact speed reached
+    (:func:`optimise.profiles._forward.forward`, compiled): at every stage the decision is
+    re-derived for the speed the train actually has, with the moves costed from that speed
+    (the grid's rows where it is on a level, the same force laws from the exact speed where an
+    off-grid decision left it between levels) and the next stage's value function at the
+    landing speed. Time and energy are summed along this one trajectory, so the time the
+    lambda search sees is the time of the path that is exported.
+
+    (Costing a move from the nearest level instead, as before, made the trajectory jump to
+    that level: a coast became coast-and-power pulses and its time and energy were those of
+    another path; see docs/optimiser.md.) In Python this pass took about 0.3 s per solve on a
+    50 km section; compiled, a few ms, with the same path bit for bit."""
+    from optimise.profiles._forward import REGIMES, forward
+    pk = _packed(prob)
+    n = prob.n_stages
+    vs = np.zeros(n + 1)
+    reg = np.zeros(n, dtype=np.int64)
+    t_tot, e_tot, snapped = forward(pk.train, pk.fc_v, pk.fc_f, pk.kparams, pk.stage_kind, pk.pair_off, pk.start,
+                                    pk.jidx, pk.energy + lam * pk.time, pk.time, pk.energy, pk.force,
+                                    pk.oenergy + lam * pk.otime, pk.onext, pk.otime, pk.oenergy, pk.idx, pk.w,
+                                    pk.edge, Js, prob.v, lam, vs, reg)
+    return DPSolution(lam, float(e_tot), float(t_tot), prob.s, vs, [REGIMES[r] for r in reg], int(snapped))
 
 
 def _backward_numpy(prob: DPProblem, cost: list[np.ndarray], ocost: list[list[np.ndarray]]) -> np.ndarray:
@@ -555,21 +527,36 @@ class _Packed:
     edge: np.ndarray
     at_lo: np.ndarray
     at_hi: np.ndarray
+    force: np.ndarray          # (pairs,) the grid pairs' wheel forces [N]
+    onext: np.ndarray          # (kinds, 3, m) landing speed of each off-grid decision (nan: infeasible)
+    kparams: np.ndarray        # (kinds, 4) h, sin(grade), curvature, limit of each stage kind
+    train: np.ndarray          # the train and problem scalars (_forward.train_vector)
+    fc_v: np.ndarray           # the speed-force curve (empty without one)
+    fc_f: np.ndarray
 
 
 def _packed(prob: DPProblem) -> _Packed:
     if prob.packed_cache is not None:
         return prob.packed_cache
-    offs, starts, jidx, en, tt = [], [], [], [], []
+    from optimise.profiles._forward import force_curve_arrays, train_vector
+    offs, starts, jidx, en, tt, ff = [], [], [], [], [], []
     off = 0
     for ki, kt in enumerate(prob.kinds):
         pr = prob.pairs[prob.kind_h[ki]]
+        # only the feasible pairs (finite energy; about 40 % of the comfort band: most braking
+        # pairs are off the braking law's rate) and the first of each row, so a row whose
+        # pairs are all infeasible keeps its first target (argmin's answer on it)
+        keep = np.isfinite(kt.energy)
+        keep[pr.start[:-1][pr.start[:-1] < pr.start[1:]]] = True
         offs.append(off)
-        starts.append(pr.start)
-        jidx.append(pr.j_idx)
-        en.append(kt.energy)
-        tt.append(kt.time)
-        off += len(pr.j_idx)
+        starts.append(np.concatenate([[0], np.cumsum(keep)])[pr.start])
+        jidx.append(pr.j_idx[keep])
+        en.append(kt.energy[keep])
+        tt.append(kt.time[keep])
+        ff.append(kt.force[keep])
+        off += int(keep.sum())
+    p0 = prob.kinds[0].params
+    fc_v, fc_f = force_curve_arrays(prob.tp)
     ips = prob._interp
     prob.packed_cache = _Packed(
         np.asarray(prob.stage_kind, dtype=np.int64), np.asarray(offs, dtype=np.int64),
@@ -582,126 +569,20 @@ def _packed(prob: DPProblem) -> _Packed:
         np.array([[ip.w for ip in row] for row in ips]),
         np.array([[ip.edge for ip in row] for row in ips]),
         np.array([[ip.at_lo for ip in row] for row in ips]),
-        np.array([[ip.at_hi for ip in row] for row in ips]))
+        np.array([[ip.at_hi for ip in row] for row in ips]),
+        np.concatenate(ff),
+        np.array([[nv for nv, _, _ in kt.offgrid] for kt in prob.kinds]),
+        np.array([kt.params[:4] for kt in prob.kinds], dtype=float),
+        train_vector(prob.tp, p0[4], p0[5], p0[6], p0[7], float(prob.v[1] - prob.v[0])), fc_v, fc_f)
     return prob.packed_cache
 
 
-def _value_at(J: np.ndarray, x: float) -> float:
-    """The value function at fractional level x: Catmull-Rom where the four neighbours are
-    finite, else linear, else the exact level (as :class:`_Interp`)."""
-    m = len(J)
-    lo = min(max(int(math.floor(x)), 0), m - 2)
-    w = min(max(x - lo, 0.0), 1.0)
-    return _blend(J, lo, w, 1 <= lo and lo + 2 <= m - 1)
-
-
-def _blend(J: np.ndarray, lo: int, w: float, inner: bool) -> float:
-    """J between levels lo and lo + 1 at weight w: Catmull-Rom where ``inner`` (both outer
-    neighbours exist) and all four are finite, else linear, else the exact level, else inf."""
-    ja, jb = J[lo], J[lo + 1]
-    fa, fb = math.isfinite(ja), math.isfinite(jb)
-    if fa and fb:
-        if inner:
-            jm, jp = J[lo - 1], J[lo + 2]
-            if math.isfinite(jm) and math.isfinite(jp):
-                w2, w3 = w * w, w * w * w
-                return 0.5 * ((-w + 2 * w2 - w3) * jm + (2 - 5 * w2 + 3 * w3) * ja
-                              + (w + 4 * w2 - 3 * w3) * jb + (-w2 + w3) * jp)
-        return (1.0 - w) * ja + w * jb
-    if w < 1e-12 and fa:
-        return ja
-    if w > 1 - 1e-12 and fb:
-        return jb
-    return math.inf
-
-
-def _regime(force: float, v0: float, v1: float) -> str:
-    if force > 0:
-        return "power" if v1 > v0 + 1e-9 else "hold"
-    return "brake" if v1 < v0 - 1e-9 else "brake_hold"
-
-
-def _forward(prob: DPProblem, lam: float, Js: np.ndarray, cost, ocost) -> DPSolution:
-    """Forward reconstruction from standstill with the exact speed reached: at every stage the
-    decision is re-derived for the speed the train actually has, with the moves costed from
-    that speed (the grid's rows where it is on a level, the same force laws from the exact
-    speed where an off-grid decision left it between levels) and the next stage's value
-    function at the landing speed. Time and energy are summed along this one trajectory, so
-    the time the lambda search sees is the time of the path that is exported.
-
-    (Costing a move from the nearest level instead, as before, made the trajectory jump to
-    that level: a coast became coast-and-power pulses and its time and energy were those of
-    another path; see docs/optimiser.md.)"""
-    tp = prob.tp
-    v_grid = prob.v
-    v2_grid = v_grid * v_grid
-    dv = v_grid[1] - v_grid[0]
-    n = prob.n_stages
-    vs = np.zeros(n + 1)
-    regime: list[str] = []
-    t_tot = e_tot = 0.0
-    vcur = 0.0
-    snapped = 0
-    for k in range(n):
-        ki = prob.stage_kind[k]
-        kt = prob.kinds[ki]
-        pr = prob.pairs[prob.kind_h[ki]]
-        Jn = Js[k + 1]
-        x = vcur / dv
-        i = int(round(x))
-        best, move = math.inf, None
-        if abs(x - i) < 1e-9:               # on a level: the precomputed rows
-            a, b = pr.start[i], pr.start[i + 1]
-            row = cost[ki][a:b] + Jn[pr.j_idx[a:b]]
-            r = int(np.argmin(row))
-            if row[r] < best:
-                c = a + r
-                j = int(pr.j_idx[c])
-                best, move = row[r], (v_grid[j], kt.time[c], kt.energy[c], _regime(kt.force[c], vcur, v_grid[j]))
-            for d, ip in enumerate(prob._interp[ki]):
-                q = ocost[ki][d][i] + ip.at(Jn, i)
-                if q < best:
-                    nv, tt, en = kt.offgrid[d]
-                    best, move = q, (float(nv[i]), float(tt[i]), float(en[i]), ("coast", "power", "brake")[d])
-        else:                               # between levels: cost the moves from vcur itself
-            params = kt.params
-            # candidate levels: around the best targets of the two neighbouring levels' rows
-            cand: set[int] = set()
-            for il in (int(math.floor(x)), int(math.floor(x)) + 1):
-                if 0 <= il < len(v_grid):
-                    a, b = pr.start[il], pr.start[il + 1]
-                    if b > a:
-                        jb = int(pr.j_idx[a + int(np.argmin(cost[ki][a:b] + Jn[pr.j_idx[a:b]]))])
-                        cand.update(range(max(jb - 2, 0), min(jb + 3, len(v_grid))))
-            for j in sorted(cand):
-                en, tt, force = _pair_cost_scalar(tp, vcur, float(v_grid[j]), params)
-                q = en + lam * tt + Jn[j]
-                if q < best:
-                    best, move = q, (float(v_grid[j]), tt, en, _regime(force, vcur, v_grid[j]))
-            for d, mode in enumerate(OFFGRID):
-                ve, tt, en = _offgrid_scalar(tp, vcur, mode, params)
-                if not math.isfinite(tt):
-                    continue
-                q = en + lam * tt + _value_at(Jn, ve / dv)
-                if q < best:
-                    best, move = q, (ve, tt, en, ("coast", "power", "brake")[d])
-            if move is None or not math.isfinite(best):
-                # nothing feasible from the exact speed (the grid's policy is for levels):
-                # the nearest level's best move (counted in ``snapped``)
-                snapped += 1
-                i = min(max(i, 0), len(v_grid) - 1)
-                a, b = pr.start[i], pr.start[i + 1]
-                row = cost[ki][a:b] + Jn[pr.j_idx[a:b]]
-                c = a + int(np.argmin(row))
-                j = int(pr.j_idx[c])
-                move = (v_grid[j], kt.time[c], kt.energy[c], _regime(kt.force[c], vcur, v_grid[j]))
-        v_next, t_k, e_k, reg = move
-        t_tot += float(t_k)
-        e_tot += float(e_k)
-        regime.append(reg)
-        vcur = float(v_next)
-        vs[k + 1] = vcur
-    return DPSolution(lam, e_tot, t_tot, prob.s, vs, regime, snapped)
+# the lambda search stops when lambda is known to this (in log lambda, i.e. 0.2 %). Where T(lambda)
+# jumps across T (the 50 km section of bench/bench_profiles.py: 1816.9 s and 1803.3 s either
+# side of 1812.1 s within 1 % of lambda) the last 3 solves only bisect the jump; 1e-2 would save
+# them but moved 30 of the 116 bundled Babylon plans by up to 1.8 % of their energy (either way):
+# kept at 2e-3, so the plans stay as they are
+LAMBDA_XTOL = 2e-3
 
 
 def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40,
@@ -728,6 +609,12 @@ def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40
         lo, s_lo = hi, s_hi
         hi *= 10.0
         s_hi = run(hi)
+        if s_hi.time_s > running_time_s and s_lo.time_s - s_hi.time_s < 0.05 * (s_hi.time_s - running_time_s):
+            # ten times the price of time bought less than 5 % of the time still missing: the
+            # DP's fastest path is near (e.g. the electric law's braking cannot meet T: seed
+            # 1167, 279.9 -> 279.7 s per decade for T = 267.1 s); searching on to 1e10 J/s
+            # cost 6-8 solves
+            break
     if s_hi.time_s > running_time_s:
         return s_hi, hist, None    # the DP cannot meet T: fastest it knows
     if s_lo is None and lambda_guess is not None:
@@ -746,7 +633,7 @@ def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40
     # Brent's method (scipy.optimize.brentq) on log(lambda): T(lambda) is a non-increasing step
     # function, so the bracket always holds and the root is a jump or a crossing; it stops
     # early once a solution on the fast side is within tol_s of T, or when lambda is known to
-    # 0.2 %. Kept: the fast-side solution nearest T, and the slow-side one nearest T.
+    # LAMBDA_XTOL. Kept: the fast-side solution nearest T, and the slow-side one nearest T.
     best, slow = s_hi, s_lo
     memo = {math.log(lo): s_lo, math.log(hi): s_hi}
 
@@ -764,7 +651,7 @@ def solve_for_time(prob: DPProblem, running_time_s: float, *, max_iter: int = 40
         elif sm.time_s <= slow.time_s:
             slow = sm
         return fm
-    _brentq_or_found(g, math.log(lo), math.log(hi), xtol=2e-3, maxiter=max_iter)
+    _brentq_or_found(g, math.log(lo), math.log(hi), xtol=LAMBDA_XTOL, maxiter=max_iter)
     return best, hist, slow
 
 
@@ -813,7 +700,7 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
                        keep_pulses: bool = False, staircase: bool = True,
                        dv_m_per_s: float = DEFAULT_DV_M_PER_S,
                        label: str = "optimal (DP)", braking: str = SERVICE,
-                       coast_accel=None) -> DrivingPlan:
+                       coast_accel=None, follow_grade: bool = False) -> DrivingPlan:
     """Switch points by position and target speeds from the DP trajectory.
 
     Stages are classed as powering (accelerating or holding under traction), braking down a
@@ -915,6 +802,9 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
                      else [(a, float(np.max(v_eff[a:b + 1])))])
             for k0, vt in steps:
                 cmds.append(PlanCommand(float(s[k0]), "power", min(vt, v_cap)))
+        elif c == "H" and follow_grade and coast_accel is not None and _ramp_commands(
+                cmds, s, v, a, b, band, v_cap, coast_accel):
+            pass
         elif c == "H":
             # braking down a grade with the speed held or rising: coast up to the run's
             # time-mean speed (so the run takes the DP's time), then hold it (the kernel's
@@ -934,12 +824,64 @@ def plan_from_solution(sol: DPSolution, *, regen: bool, v_cap: float, min_run_st
                 cmds.append(PlanCommand(start, "power", min(v0, vt)))
         else:
             cmds.append(PlanCommand(start, "coast"))
+    if (follow_grade and coast_accel is not None and len(cmds) > 1 and cmds[0].mode == "power"
+            and cmds[1].mode == "coast" and runs[0][0] == "P" and runs[0][2] <= min_run_stages
+            and coast_accel(0.0, 0.0) > 0.0):
+        # the DP's first move from standstill down a grade is a gentle one the grade mostly
+        # gives (generated seed 1092, -31 permille: 0 -> 3.5 m/s over the first stage at
+        # 0.31 m/s^2 with almost no traction); exported as power to 3.5 m/s the kernel drives
+        # it at full effort (1.09 m/s^2: 0.45 kWh where the GA's rolling start costs 0.05).
+        # Rolling away is what the DP does: a burst of full power for the first metre
+        # (the coast after it is a time knob: a longer burst is a faster start), then coast
+        # (the GA's plan there: one tick of power, then a roll)
+        # (to the top speed: the burst's end alone sets the start, and the time falls as it
+        # moves on; a target the burst reaches would be held, braking down the grade)
+        cmds[0] = PlanCommand(0.0, "power", v_cap)
+        cmds[1] = PlanCommand(min(0.5, 0.5 * cmds[2].start_m) if len(cmds) > 2 else 0.5, "coast")
     # a coast after a coast (a down-grade run that coasts first) says nothing new
     cmds = [c for i, c in enumerate(cmds) if not (i > 0 and c.mode == "coast" and cmds[i - 1].mode == "coast")]
     if cmds and cmds[0].mode != "power":
         cmds.insert(0, PlanCommand(0.0, "power", float(np.max(v))))
     return DrivingPlan(target_speed_m_per_s=v_cap, regen=regen, commands=tuple(cmds), label=label,
                        braking=braking)
+
+
+RAMP_MAX_STEPS = 8          # most hold steps a braking ramp down a grade is exported as
+
+
+def _ramp_commands(cmds: list[PlanCommand], s: np.ndarray, v: np.ndarray, a: int, b: int, band: float,
+                   v_cap: float, coast_accel) -> bool:
+    """Export a run of stages [a, b) where the DP brakes down a grade while its speed rises
+    (a braking ramp: regenerating the grade's energy instead of gaining it all as speed) as a
+    staircase of holds: hold the entry speed, then for each step coast up to the next speed so
+    as to reach it where the DP does and hold that (the kernel's ``power`` command brakes to
+    hold a speed down a grade). Appends to ``cmds`` and returns True; False (nothing
+    appended) where the rise is within 4 grid bands or the grade does not accelerate a
+    coasting train. One hold at the run's time-mean speed (the other export) leaves the train
+    at that speed at the run's end where the DP is much faster: generated seed 1167 (rec 1,
+    19.3 -> 28.9 m/s braking down 29 permille, then 35 permille up) was exported as a hold at
+    23.3 m/s, the kernel's train came to the up-grade 5.6 m/s slower, the fit powered up it
+    and the run cost -12.6 kWh where the DP's path gives -24.6."""
+    v0, v1 = float(v[a]), min(float(v[b]), v_cap)
+    if v1 - v0 <= 4.0 * band or v0 < 1.0:
+        return False                     # (from standstill: a hold at 0 m/s never starts)
+    n_steps = int(min(RAMP_MAX_STEPS, max(1, math.floor((v1 - v0) / (2.0 * band)))))
+    out = [PlanCommand(float(s[a]), "power", v0)]
+    u_prev, x_prev = v0, float(s[a])
+    for q in range(1, n_steps + 1):
+        u = v0 + (v1 - v0) * q / n_steps
+        k = a + int(np.argmax(v[a:b + 1] >= u - 1e-9))
+        x_k = float(s[k])
+        acc = coast_accel(0.5 * (x_prev + x_k), 0.5 * (u_prev + u))
+        if acc <= 1e-6:
+            return False
+        y = max(x_k - (u * u - u_prev * u_prev) / (2.0 * acc), x_prev + 1.0)
+        if y >= x_k - 1.0:
+            continue                     # no room to coast up to this step: the next one
+        out += [PlanCommand(y, "coast"), PlanCommand(x_k, "power", u)]
+        u_prev, x_prev = u, x_k
+    cmds += out
+    return True
 
 
 def _power_steps(v: np.ndarray, a: int, b: int, band: float, min_plateau: int) -> list[tuple[int, float]]:
@@ -1024,17 +966,37 @@ class _Kernel:
         self.max_time_s = max_time_s
         self.calls = 0
         self._memo: dict[DrivingPlan, _Eval] = {}
+        self._curves: dict[float, PathCurves] = {}
+        self.errors: list[str] = []
 
     def __call__(self, plan: DrivingPlan) -> _Eval:
         hit = self._memo.get(plan)
         if hit is not None:
             return hit
         self.calls += 1
+        # the whole run in one compiled call (SegmentRun.run_to_arrival, as the simulation's
+        # re-plan trials), the braking curves built once per target speed and shared: the same
+        # ticks as run_profile's loop of advance() calls, which cost 0.02 s a run on 50 km
         try:
-            r = run_profile(self.tp, self.path, plan, self.dt_s, record=False, max_time_s=self.max_time_s)
-            t = r.run.totals
+            curves = self._curves.get(plan.target_speed_m_per_s)
+            if curves is None:
+                curves = self._curves[plan.target_speed_m_per_s] = PathCurves(
+                    self.tp, self.path, v_cap=plan.target_speed_m_per_s, braking=SERVICE, regen=plan.regen)
+            run = SegmentRun(self.tp, self.path, plan, curves=curves)
+            arrived = run.run_to_arrival(self.dt_s, self.max_time_s)
+        except (StallError, InputError):
+            arrived = False
+        except ValueError as err:
+            # the kernel could not build the plan's braking curves (generated seed 1245: the
+            # electric law's stopping curve on a steep down-grade, math domain error in
+            # netsim.tps.Curve.braking): a plan the kernel cannot drive, counted in
+            # info["kernel_errors"]
+            self.errors.append(f"{plan.braking}: {type(err).__name__}: {err}")
+            arrived = False
+        if arrived:
+            t = run.totals
             e = _Eval(plan, t.time_s, t.traction_elec_j - self.rec * t.regen_elec_j)
-        except (StallError, InputError):      # stalls, or does not arrive within max_time_s
+        else:                                 # stalls, or does not arrive within max_time_s
             e = _Eval(plan, math.inf, math.inf)
         self._memo[plan] = e
         return e
@@ -1056,7 +1018,9 @@ def _fit_coast_at_scale(kern: _Kernel, plan: DrivingPlan, factor: float, T: floa
     if last_c is None:
         e = kern(_scaled(plan, factor, None, v_cap))
         return e if T - tol <= e.time_s <= T else None
-    lo = (cmds[last_c - 1].start_m if last_c > 0 else 0.0) + 1.0
+    # (0.1 m after the command before: a burst of power from standstill down a steep grade
+    # is shorter than a metre, generated seed 1092: 0.2 m, one tick)
+    lo = (cmds[last_c - 1].start_m if last_c > 0 else 0.0) + 0.1
     hi = cmds[last_c + 1].start_m - 1.0 if last_c + 1 < len(cmds) else L
     target = T - 0.2 * tol            # near the top of the window: a faster run costs energy
     seen: list[tuple[float, _Eval]] = []
@@ -1146,7 +1110,7 @@ POLISH_ITERATIONS = 12     # golden-section steps (final bracket 0.24 x 0.618^12
 
 def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, tol: float,
                      polish: bool, v_cap: float, polish_range: float = POLISH_RANGE,
-                     polish_iterations: int = POLISH_ITERATIONS) -> tuple[_Eval, dict[str, Any]]:
+                     polish_iterations: int = POLISH_ITERATIONS, local: bool = True) -> tuple[_Eval, dict[str, Any]]:
     """Kernel-feasible plan meeting T: a coasting point moved until the kernel's time is in
     [T - tol, T] (:func:`_fit_coasting_point`), and if no coasting point can do it, a common
     scale of the target speeds as well (:func:`_fit_speed_scale`); then, optionally, a
@@ -1162,9 +1126,118 @@ def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, 
         e, polish_info = _polish_speed_scale(kern, plan, e, f_star, T, lam, tol=tol, v_cap=v_cap, knob=knob,
                                              polish_range=polish_range, polish_iterations=polish_iterations)
         info.update(polish_info)
+        if local:
+            e, local_info = _local_search(kern, e, T, tol, v_cap, knob, lam)
+            info.update(local_info)
         e, moved = _earliest_on_time(kern, e, T, knob, tol)
         info["coast_moved_earlier_m"] = moved
     return e, info
+
+
+LOCAL_STEPS = (0.04, 0.02, 0.01, 0.005)   # relative steps of the local search (speeds; positions x L / 2)
+LOCAL_MAX_RUNS = 160                        # kernel runs the local search may use
+
+
+def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
+                  knob: int | None, lam: float) -> tuple[_Eval, dict[str, Any]]:
+    """Coordinate search in the kernel on the polished plan: each power command's target
+    speed and each command's position (but the first and the time knob) in turn, up and down
+    by a step (4 % of the speed / 2 % of the length, halved three times), the knob re-fitted
+    into [T - tol, T] each time; a move is kept if the kernel's energy falls. The common speed
+    scale of the polish moves all targets together, and one coasting point meets T: where the
+    DP's path is a few per cent off (the grid), the plan's other switch points stayed where the
+    DP put them (generated seed 1003, level track at 1.03 x the flat-out time: the default
+    grid's plan 16.37 kWh, the grid twice as fine 16.20 with the first target 0.6 m/s lower
+    and the hold at the restriction 300 m shorter). A move is first run once as it is and
+    scored by E + lam (t - T) (the DP's multiplier prices the time it gains or loses); only a
+    move that scores better is re-fitted to T, which saves most of the kernel runs; the price
+    is the kernel's own at the knob (its energy against its time, the knob moved by 0.5 % of
+    the length either way), the DP's lambda where that is degenerate. Returns
+    the best run and its figures."""
+    tol_p = min(tol, POLISH_TIME_TOL_S)
+    L = kern.path.length_m
+    best = e
+    runs0 = kern.calls
+    moves = 0
+    if knob is None or knob >= len(e.plan.commands):
+        return e, {"local_search_moves": 0, "local_search_runs": 0}
+
+    # the price of time at the knob in the kernel (what the re-fit trades): the knob moved by
+    # +-0.5 % of the length; the DP's lambda where that is degenerate
+    kc = e.plan.commands[knob]
+    ends = []
+    for dx in (-0.005 * L, 0.005 * L):
+        cm = list(e.plan.commands)
+        lo_k = cm[knob - 1].start_m + 0.1 if knob > 0 else 0.0
+        hi_k = cm[knob + 1].start_m - 0.1 if knob + 1 < len(cm) else L
+        cm[knob] = replace(kc, start_m=min(max(kc.start_m + dx, lo_k), hi_k))
+        ends.append(kern(replace(e.plan, commands=tuple(cm))))
+    dt_k = ends[0].time_s - ends[1].time_s
+    if math.isfinite(dt_k) and dt_k > 0.05 and math.isfinite(ends[1].energy_j - ends[0].energy_j):
+        lam = max((ends[1].energy_j - ends[0].energy_j) / dt_k, 0.0)
+
+    def trial(cmds: list[PlanCommand]) -> _Eval | None:
+        plan = replace(best.plan, commands=tuple(cmds))
+        r1 = kern(plan)
+        margin = 1e-6 * max(abs(best.energy_j), 1.0)
+        if not (math.isfinite(r1.time_s) and r1.energy_j + lam * (r1.time_s - T)
+                < best.energy_j + lam * (best.time_s - T) - margin):
+            return None
+        r = _fit_coast_at_scale(kern, plan, 1.0, T, tol_p, v_cap, knob, best.plan.commands[knob].start_m,
+                                0.005 * L)
+        return r if r is not None and r.time_s <= T + 1e-9 else None
+    for step in LOCAL_STEPS:
+        improved = True
+        while improved and kern.calls - runs0 < LOCAL_MAX_RUNS:
+            improved = False
+            n = len(best.plan.commands)
+            for i in range(n):
+                c = best.plan.commands[i]
+                tries = []
+                if c.mode == "power":
+                    tries += [("v", c.speed_m_per_s * (1.0 + sg * step)) for sg in (1, -1)]
+                    if i + 1 < n and i + 1 != knob and best.plan.commands[i + 1].mode == "coast":
+                        # a burst of power and the coast after it together (the burst's
+                        # length goes with the square of its speed): a short start down a
+                        # grade (generated seed 1092: 2.4 m/s held for 17.5 m cost 0.45 kWh,
+                        # the GA's 0.5 s of power and a roll 0.045 kWh)
+                        tries += [("vx", 1.0 + sg * 8.0 * step) for sg in (-1, 1)]
+                if 0 < i != knob:
+                    # by a share of the length, and (a short first burst of power, a short hold)
+                    # by a share of the gap to the command before: 32 % down to 4 %
+                    gap = c.start_m - best.plan.commands[i - 1].start_m
+                    tries += [("x", c.start_m + sg * 0.5 * step * L) for sg in (1, -1)]
+                    if 8.0 * step * gap < 0.5 * step * L:
+                        tries += [("x", c.start_m + sg * 8.0 * step * gap) for sg in (-1, 1)]
+                for kind, val in tries:
+                    cmds = list(best.plan.commands)
+                    if kind == "vx":
+                        nxt = cmds[i + 1]
+                        x_new = cmds[i].start_m + (nxt.start_m - cmds[i].start_m) * val * val
+                        hi = (cmds[i + 2].start_m - 1.0) if i + 2 < n else L - 1.0
+                        if not (0.5 < c.speed_m_per_s * val <= v_cap + 1e-9 and cmds[i].start_m + 0.1 < x_new <= hi):
+                            continue
+                        cmds[i] = PlanCommand(c.start_m, "power", c.speed_m_per_s * val)
+                        cmds[i + 1] = replace(nxt, start_m=x_new)
+                    elif kind == "v":
+                        if not 0.5 < val <= v_cap + 1e-9 or abs(val - c.speed_m_per_s) < 1e-6:
+                            continue
+                        cmds[i] = PlanCommand(c.start_m, "power", min(val, v_cap))
+                    else:
+                        lo = cmds[i - 1].start_m + 1.0
+                        hi = (cmds[i + 1].start_m - 1.0) if i + 1 < n else L - 1.0
+                        if not lo <= val <= hi:
+                            continue
+                        cmds[i] = replace(c, start_m=val)
+                    r = trial(cmds)
+                    if r is not None and r.energy_j < best.energy_j - 1e-6 * max(abs(best.energy_j), 1.0):
+                        best, improved = r, True
+                        moves += 1
+                        break
+                if kern.calls - runs0 >= LOCAL_MAX_RUNS:
+                    break
+    return best, {"local_search_moves": moves, "local_search_runs": kern.calls - runs0,
+                  "local_search_gain_kwh": (e.energy_j - best.energy_j) / J_PER_KWH}
 
 
 def _earliest_on_time(kern: _Kernel, e: _Eval, T: float, knob: int | None, tol_s: float = DEFAULT_TIME_TOL_S,
@@ -1390,8 +1463,9 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         raise ValueError("braking must be 'auto', 'service' or 'electric'")
     t_start = _time.perf_counter()
     regen = receptivity > 0 and tp.regen_max_power_w > 0
-    fast = flat_out_run(tp, path, regen=regen, dt_s=dt_s, record=True)
+    fast = flat_out_run(tp, path, regen=regen, dt_s=dt_s, record=False)   # (compiled; recorded if returned)
     if running_time_s <= fast.running_time_s + 1e-9:
+        fast = flat_out_run(tp, path, regen=regen, dt_s=dt_s, record=True)
         fast.note = (f"running time {running_time_s:.1f} s is shorter than the flat-out time "
                      f"{fast.running_time_s:.1f} s: flat-out profile")
         fast.plan = replace(fast.plan, label="flat-out (T too short)")
@@ -1439,10 +1513,11 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
             # can be grid noise (level track: +0.9 m/s before the coast, 0.002 % dearer than
             # one target); both are fitted when they differ, the cheaper in the kernel kept
             seen: list[DrivingPlan] = []
-            for keep, stair in ((False, True), (False, False), (True, True)):
+            for keep, stair, follow in ((False, True, False), (False, False, False), (False, True, True),
+                                        (True, True, False)):
                 plan_c = plan_from_solution(cand, regen=regen, v_cap=v_cap, braking=law,
                                             dv_m_per_s=grid["actual_dv_m_per_s"], keep_pulses=keep,
-                                            staircase=stair,
+                                            staircase=stair, follow_grade=follow,
                                             coast_accel=lambda x, v: _coast_accel(tp, path, x, v))
                 if plan_c in seen:
                     continue
@@ -1452,8 +1527,12 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
                 seen.append(plan_c)
                 ev_c, fit_c = fit_plan_to_time(kern, plan_c, running_time_s, cand.lam, tol=time_tol_s,
                                                polish=False, v_cap=v_cap)
-                late = not (ev_c.time_s <= running_time_s + 1e-9)
-                fit_c["export"] = "pulses" if keep else "staircase" if stair else "one target per run"
+                # not fitted: late, or early by more than MISS_TOL_S (a fit that found no
+                # point in the window; ranked after every fitted one: generated seed 1092's
+                # rolling start, 2.3 s early, "not converged", was kept as the cheapest)
+                late = not (running_time_s - MISS_TOL_S <= ev_c.time_s <= running_time_s + 1e-9)
+                fit_c["export"] = ("pulses" if keep else "following the grade" if follow
+                                   else "staircase" if stair else "one target per run")
                 tried.append((late, ev_c.energy_j, len(tried), cand, plan_c, ev_c, fit_c, law, grid))
     floor_time = min(floor_times, default=None)
     tried.sort(key=lambda x: x[:3])
@@ -1466,14 +1545,44 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         tried.remove(pick)
         tried.insert(0, pick)
     _, _, _, sol, plan, ev, fit_info, law, grid = tried[0]
-    if polish:              # only the better candidate is polished (kernel runs are memoised)
-        export = fit_info["export"]
-        ev, fit_info = fit_plan_to_time(kern, plan, running_time_s, sol.lam, tol=time_tol_s,
-                                        polish=True, v_cap=v_cap)
-        fit_info["export"] = export
+    if polish:
+        # the polish (a common scale of the target speeds) can change the order: the best
+        # candidate before it need not be the best after it (generated seed 1040 on the grid
+        # twice as fine: following the grade 11.01 kWh before, 10.88 after, the staircase 11.33
+        # before, 10.80 after). The POLISH_CANDIDATES cheapest on-time candidates are polished;
+        # another than the first is taken only if it is cheaper by more than the tie margin
+        best_p = None
+        on_time = [t for t in tried if not t[0]][:POLISH_CANDIDATES] or tried[:1]
+        on_time = on_time[:1] + [t for t in on_time[1:]
+                                 if t[1] - on_time[0][1] <= POLISH_WITHIN * max(abs(on_time[0][1]), 1.0)]
+        for rank, t in enumerate(on_time):
+            ev_p, fit_p = fit_plan_to_time(kern, t[4], running_time_s, t[3].lam, tol=time_tol_s,
+                                           polish=True, v_cap=v_cap, local=False)
+            fit_p["export"] = t[6]["export"]
+            if best_p is None or (ev_p.time_s <= running_time_s + 1e-9 and ev_p.energy_j < best_p[0].energy_j
+                                  - TIE_REL * max(abs(best_p[0].energy_j), 1.0)):
+                best_p = (ev_p, fit_p, t, rank)
+        ev, fit_info, t, rank = best_p
+        _, _, _, sol, plan, _, _, law, grid = t
+        # then the local search on the chosen one (from its polished run)
+        if ev.time_s <= running_time_s + 1e-9:
+            ev, local_info = _local_search(kern, ev, running_time_s, time_tol_s, v_cap,
+                                           fit_info.get("time_knob_command"), sol.lam)
+            fit_info.update(local_info)
+            ev, moved = _earliest_on_time(kern, ev, running_time_s, fit_info.get("time_knob_command"), time_tol_s)
+            fit_info["coast_moved_earlier_m"] = fit_info.get("coast_moved_earlier_m", 0.0) + moved
+        fit_info["polished_candidates"] = len(on_time)
+        fit_info["polished_choice_rank"] = rank
     fit_info["dp_candidates"] = [{"braking": lw, "lambda_j_per_s": c.lam, "dp_time_s": c.time_s,
                                   "kernel_energy_kwh": e.energy_j / J_PER_KWH, "kernel_time_s": e.time_s}
                                  for _, _, _, c, _, e, _, lw, _ in sorted(tried, key=lambda x: x[2])]
+    no_plan = not math.isfinite(ev.time_s)
+    if no_plan:
+        # no export of the DP's path arrives (every form stalls): the flat-out run is the best
+        # found, and its status says it is not the answer (before, the recorded run of the
+        # stalling plan raised "did not arrive" out of the optimiser)
+        ev = _Eval(replace(fast.plan, label="flat-out (no optimised plan arrives)"), fast.running_time_s,
+                   net_energy_j(fast, receptivity))
     res = run_profile(tp, path, ev.plan, dt_s, record=True)
     res.note = (f"DP optimum (lambda {sol.lam:.4g} J/s) exported as {len(ev.plan.commands)} commands "
                 f"and re-simulated: {res.running_time_s:.1f} s for {running_time_s:.1f} s allowed")
@@ -1485,13 +1594,17 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
         "resimulated_energy_kwh": net_energy_j(res, receptivity) / J_PER_KWH,
         "resimulated_time_s": res.running_time_s,
         "dp_plan_commands": [c.__dict__ for c in plan.commands],
-        "kernel_runs": kern.calls, **fit_info,
+        "kernel_runs": kern.calls, "kernel_errors": sorted(set(kern.errors)), **fit_info,
         "build_time_s": build_s, "lambda_search_time_s": lambda_search_s,
         "solve_time_s": _time.perf_counter() - t_start,
     }
     info["energy_floor_time_s"] = floor_time
-    return check_running_time(OptimisedProfile(res, ev.plan, "dp", receptivity, running_time_s,
-                                               net_energy_j(res, receptivity), info))
+    opt = check_running_time(OptimisedProfile(res, ev.plan, "dp", receptivity, running_time_s,
+                                              net_energy_j(res, receptivity), info))
+    if no_plan:
+        opt.status = "not_converged"
+        opt.problem = "no export of the DP's optimum arrives in the kernel (each stalls): the flat-out run is the best found"
+    return opt
 
 
 def check_running_time(opt: OptimisedProfile) -> OptimisedProfile:
