@@ -232,12 +232,14 @@ def test_lambda_search_stops_where_more_price_buys_no_time():
     assert len(hist) <= 5 and max(h["lambda_j_per_s"] for h in hist) <= 1e9, [h["lambda_j_per_s"] for h in hist]
 
 
-def test_a_plan_the_kernel_cannot_build_curves_for_is_not_a_crash():
-    """Seed 1245 (rec 0.5, steep down-grade into the stop): the kernel's electric stopping curve
-    raised a math domain error (netsim.tps.Curve.braking) for the DP's electric-law plans and
-    the optimiser crashed. Those plans count as not drivable (listed in info["kernel_errors"])
-    and the service-law plan is the answer."""
+def test_electric_plans_down_a_grade_the_electric_brake_cannot_hold_are_driven():
+    """Seed 1245 (rec 0.5, 34 permille down into the stop, an electric brake that cannot hold
+    the train there): the kernel's electric stopping curve raised a math domain error
+    (netsim.tps.Curve.braking) and the optimiser crashed. The curve now blends in the service
+    brake where the electric one gives no deceleration, so the electric-law plans are driven
+    and compared (none is listed in info["kernel_errors"]), and the plan meets its time."""
     factor, rec = _sweep_draw(1245)
-    T, o = _dp_and_kernel(1245, factor, rec)
+    T, o = _dp_and_kernel(1245, factor, rec, braking="electric")
     assert o.ok, o.problem
-    assert o.info["kernel_errors"] and o.info["braking"] == "service"
+    assert o.info["kernel_errors"] == [] and o.info["braking"] == "electric"
+    assert abs(o.running_time_s - T) <= 0.5
