@@ -33,6 +33,8 @@ _tractive_core = njit(cache=True)(physics.tractive_core)
 _comfort_core = njit(cache=True)(physics.comfort_core)
 _braking_core = njit(cache=True)(physics.braking_core)
 _electric_brake_core = njit(cache=True)(physics.electric_brake_core)
+_electric_capacity_core = njit(cache=True)(physics.electric_capacity_core)
+_braking_deceleration_core = njit(cache=True)(physics.braking_deceleration_core)
 
 # phases (netsim.tps.ACCELERATE ... STOPPED, in that order)
 ACC, COAST1, CRUISE, COAST, BRAKE, STOPPED = 0, 1, 2, 3, 4, 5
@@ -107,6 +109,57 @@ def _grade_at(D, s):
 def _resistance(D, p, s, v):
     return _resistance_core(D[p + P_DA], D[p + P_DB], D[p + P_DC], D[p + P_WIND], D[p + P_CURV], v,
                             _piece(D, H_C_N, H_C, s))
+
+
+@njit(cache=True)
+def _law_deceleration(D, p, s, v, electric, rate, regen):
+    """tps.braking_deceleration: the deceleration of a braking law at path position s
+    (physics.braking_deceleration_m_per_s2; ``electric``: the electric law, else the rate
+    ``rate`` [m/s^2])."""
+    g = _grade_at(D, s)
+    passive = _resistance(D, p, s, v) + _grade_force_core(D[p + P_M], g)
+    f_e = math.inf
+    if electric and regen and D[p + P_RPMAX] > 0 and v >= D[p + P_RVMIN]:
+        f_e = _electric_capacity_core(D[p + P_RPMAX], D[p + P_RPMAX], D[p + P_RFMAX], D[p + P_RVMIN],
+                                      D[p + P_RETA], v)
+    return _braking_deceleration_core(D[p + P_M] * D[p + P_RHO], rate, passive, _max_braking(D, p, v, g), f_e)
+
+
+@njit(cache=True)
+def _curve_deceleration(D, p, s, v, electric, service, rate, regen):
+    """tps.Curve.braking's deceleration at s: the law's, or where it gives none (a descent
+    steeper than it holds) the service brake's; <= 0 where no brake holds the train."""
+    b = _law_deceleration(D, p, s, v, electric, rate, regen)
+    if b <= 0.0 and not service:
+        b = _law_deceleration(D, p, s, v, False, D[p + P_BMAX], regen)
+    return b
+
+
+@njit(cache=True)
+def braking_curve(D, electric, service, rate, regen, s_target, v2_target, v2_stop, h, out):
+    """tps.Curve.braking compiled: the squared speeds of the braking curve into ``target``,
+    integrated backward from s_target into ``out`` (target first); returns the number of
+    points, or minus it where no brake holds the train (at s_target - (n - 0.5) h)."""
+    p = int(D[H_P])
+    out[0] = v2_target
+    n = 1
+    s = s_target
+    v2 = v2_target
+    while s - h >= -1e-9 and v2 < v2_stop:
+        v = math.sqrt(v2)
+        sm = s - 0.5 * h
+        b1 = _curve_deceleration(D, p, sm, v, electric, service, rate, regen)
+        if b1 <= 0.0:
+            return -n
+        v_mid = math.sqrt(v2 + b1 * h)
+        b2 = _curve_deceleration(D, p, sm, v_mid, electric, service, rate, regen)
+        if b2 <= 0.0:
+            return -n
+        v2 += 2.0 * b2 * h
+        s -= h
+        out[n] = v2
+        n += 1
+    return n
 
 
 @njit(cache=True)

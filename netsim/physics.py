@@ -214,17 +214,29 @@ def braking_deceleration_m_per_s2(tp: TrainParams, v: float, grade: float, passi
     adhesion-capped), and below its minimum speed (or without ``regen``) the comfort rate.
     In every law the passive forces ``passive_n`` = R + F_g [N] alone may exceed the rate
     (then no brake)."""
-    meff = tp.mass_kg * tp.rotating_mass_factor
     rate = tp.max_decel_m_per_s2
     if law != SERVICE and law != ELECTRIC and law < rate:
         rate = law
-    need = meff * rate - passive_n
+    f_e = (electric_capacity_core(tp.regen_max_power_w, tp.regen_max_power_w, tp.regen_max_force_n,
+                                  tp.regen_min_speed_m_per_s, tp.regen_efficiency, v)
+           if law == ELECTRIC and regen and tp.regen_max_power_w > 0 and v >= tp.regen_min_speed_m_per_s
+           else math.inf)
+    return braking_deceleration_core(tp.mass_kg * tp.rotating_mass_factor, rate, passive_n,
+                                     max_braking_force_n(tp, v, grade), f_e)
+
+
+def braking_deceleration_core(meff_kg: float, rate_m_per_s2: float, passive_n: float,
+                              adhesion_n: float, electric_n: float) -> float:
+    """:func:`braking_deceleration_m_per_s2` on plain floats: the effective mass [kg], the
+    law's rate [m/s^2], the passive forces R + F_g [N], the adhesion limit of the brake [N]
+    and the electric brake's capacity where the law brakes electrically (inf otherwise) [N]
+    [m/s^2]."""
+    need = meff_kg * rate_m_per_s2 - passive_n
     if need <= 0:
-        return passive_n / meff
-    f = min(need, max_braking_force_n(tp, v, grade))
-    if law == ELECTRIC and regen and tp.regen_max_power_w > 0 and v >= tp.regen_min_speed_m_per_s:
-        f = min(f, electric_brake_capacity_n(tp, v))
-    return (f + passive_n) / meff
+        return passive_n / meff_kg
+    f = min(need, adhesion_n)
+    f = min(f, electric_n)
+    return (f + passive_n) / meff_kg
 
 
 def braking_deceleration_m_per_s2_array(tp: TrainParams, v: np.ndarray, grade: float | np.ndarray,
@@ -246,11 +258,19 @@ def braking_deceleration_m_per_s2_array(tp: TrainParams, v: np.ndarray, grade: f
 def electric_brake_capacity_n(tp: TrainParams, v: float, regen_cap_w: float | None = None) -> float:
     """The most braking force the electric brake can give at speed v [N]:
     min(F_e,max, P_e,max / (eta_r v)) at v >= v_min, else 0 (001 Eq. 4.19 limits)."""
-    if tp.regen_max_power_w <= 0 or v < tp.regen_min_speed_m_per_s:
-        return 0.0
     p_el = tp.regen_max_power_w if regen_cap_w is None else min(tp.regen_max_power_w, regen_cap_w)
-    f_pow = p_el / (tp.regen_efficiency * v) if v > V_STANDSTILL_M_PER_S else math.inf
-    return min(tp.regen_max_force_n, f_pow)
+    return electric_capacity_core(tp.regen_max_power_w, p_el, tp.regen_max_force_n,
+                                  tp.regen_min_speed_m_per_s, tp.regen_efficiency, v)
+
+
+def electric_capacity_core(max_power_w: float, power_w: float, max_force_n: float,
+                           min_speed_m_per_s: float, efficiency: float, v: float) -> float:
+    """:func:`electric_brake_capacity_n` on plain floats: the vehicle's P_e,max ``max_power_w``
+    and the limit that applies ``power_w`` [W] [N]."""
+    if max_power_w <= 0 or v < min_speed_m_per_s:
+        return 0.0
+    f_pow = power_w / (efficiency * v) if v > V_STANDSTILL_M_PER_S else math.inf
+    return min(max_force_n, f_pow)
 
 
 def electric_brake_capacity_n_array(tp: TrainParams, v: np.ndarray,

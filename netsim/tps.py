@@ -214,6 +214,12 @@ def braking_deceleration(tp: TrainParams, path: Path, s: float, v: float, law: s
                                          law, regen)
 
 
+def _no_brake(tp: TrainParams, path: Path, s: float) -> ValueError:
+    return ValueError(f"the train cannot brake at {s:.1f} m of {path.origin}-{path.destination} "
+                      f"(grade {path.grade_at(s) * 1000:.1f} permille): its adhesion-limited brake "
+                      "does not hold it there")
+
+
 @dataclass
 class Curve:
     """A speed curve on a regular grid (v^2 linear between points) over [s0, s0 + n h]."""
@@ -225,25 +231,44 @@ class Curve:
 
     @classmethod
     def braking(cls, tp: TrainParams, path: Path, s_target: float, v_target: float = 0.0,
-                v_top: float | None = None, law: str | float = SERVICE, regen: bool = True) -> "Curve":
-        vals = [v_target * v_target]
-        s = s_target
-        v2 = vals[0]
+                v_top: float | None = None, law: str | float = SERVICE, regen: bool = True,
+                data: np.ndarray | None = None) -> "Curve":
+        """The braking curve of a law into (s_target, v_target), integrated backward on the
+        grid GRID_M (midpoint rule) until it passes v_top (x 1.05, + 1 m^2/s^2) or the path's
+        start. Where the law gives no deceleration at all (a descent steeper than the
+        electric brake or the lower rate can hold the train on), friction blends in at the
+        service rate there: an envelope must slow the train towards its target. A grade no
+        brake holds the train on is a ValueError naming the place.
+
+        Integrated by the compiled kernel where it steps runs (``data``: this train and
+        path flattened by :func:`_flatten_base`, built here if not given), else in Python
+        (the reference; the same points, tests/simulation/test_compiled_kernel.py)."""
         vt = tp.max_speed_m_per_s if v_top is None else v_top
         v2_stop = vt * vt * 1.05 + 1.0
         h = GRID_M
+        if KERNEL == "compiled" and _compiled_kernel() is not None:
+            if data is None:
+                data = _flatten_base(tp, path)
+            rate = tp.max_decel_m_per_s2
+            if law != SERVICE and law != ELECTRIC and law < rate:
+                rate = law
+            out = np.empty(int((s_target + 1e-9) / h) + 2)
+            n = _kernel_module.braking_curve(data, law == ELECTRIC, law == SERVICE, float(rate), bool(regen),
+                                             float(s_target), v_target * v_target, v2_stop, h, out)
+            if n < 0:
+                raise _no_brake(tp, path, s_target - (-n - 0.5) * h)
+            vals = out[n - 1::-1].tolist()
+            return cls(s0=s_target - (n - 1) * h, h=h, v2=vals, s_end=s_target)
+        vals = [v_target * v_target]
+        s = s_target
+        v2 = vals[0]
 
         def decel(sm: float, v: float) -> float:
             b = braking_deceleration(tp, path, sm, v, law, regen)
             if b <= 0.0 and law != SERVICE:
-                # a descent steeper than the electric brake (or the lower rate) can hold the
-                # train on: the friction brake blends in at the service rate, as a driver's
-                # would (an envelope must slow the train towards its target)
                 b = braking_deceleration(tp, path, sm, v, SERVICE, regen)
             if b <= 0.0:
-                raise ValueError(f"the train cannot brake at {sm:.1f} m of {path.origin}-"
-                                 f"{path.destination} (grade {path.grade_at(sm) * 1000:.1f} permille): "
-                                 "its adhesion-limited brake does not hold it there")
+                raise _no_brake(tp, path, sm)
             return b
         while s - h >= -1e-9 and v2 < v2_stop:
             v = math.sqrt(v2)
@@ -1022,6 +1047,10 @@ class PathCurves:
         lim = list(zip(path.limit_s, path.limit_m_per_s))
         self.lim_s = [x for x, _ in lim]
         self.lim_v2 = [min(v, self.v_cap) ** 2 for _, v in lim]
+        # the train and path flattened once for the compiled curves (None: Python integrates)
+        self._flat = (_flatten_base(tp, path) if KERNEL == "compiled" and _compiled_kernel() is not None
+                      else None)
+        law["data"] = self._flat
         self.curves: list[Curve] = [Curve.braking(tp, path, path.length_m, 0.0, self.v_cap, **law)]
         for i in range(1, len(lim)):
             if lim[i][1] < lim[i - 1][1]:
@@ -1063,7 +1092,7 @@ class PathCurves:
     def signal_curve(self, s_signal: float) -> Curve:
         c = self._signal.get(s_signal)
         if c is None:
-            c = Curve.braking(self.tp, self.path, s_signal, 0.0, self.v_cap)
+            c = Curve.braking(self.tp, self.path, s_signal, 0.0, self.v_cap, data=self._flat)
             self._signal[s_signal] = c
         return c
 
@@ -1089,10 +1118,11 @@ class PathCurves:
 _NO_CURVE = np.zeros(4)
 
 
-def _flatten_base(tp: TrainParams, path: Path, pc: PathCurves) -> np.ndarray:
+def _flatten_base(tp: TrainParams, path: Path, pc: PathCurves | None = None) -> np.ndarray:
     """A train, path and its braking envelope as one float64 array in the layout of
     :mod:`netsim._tps_kernel` (a header of offsets, then the sections); the plan's scalars
-    are zero and its sections absent (:func:`_with_plan` adds them)."""
+    are zero and its sections absent (:func:`_with_plan` adds them). Without ``pc``: the
+    train and path only (no limits, no curves: what :meth:`Curve.braking` reads)."""
     k = _kernel_module
     scal = [0.0] * k.NP
     for i, x in ((k.P_M, tp.mass_kg), (k.P_RHO, tp.rotating_mass_factor), (k.P_MEFF, tp.effective_mass_kg),
@@ -1119,6 +1149,9 @@ def _flatten_base(tp: TrainParams, path: Path, pc: PathCurves) -> np.ndarray:
     section(k.H_FC, [q[0] for q in fc] + [q[1] for q in fc], k.H_FC_N, len(fc))
     section(k.H_G, list(path.grade_s) + list(path.grade), k.H_G_N, len(path.grade_s))
     section(k.H_C, list(path.curve_s) + list(path.curvature_deg), k.H_C_N, len(path.curve_s))
+    head[k.H_CC] = -1.0
+    if pc is None:
+        return np.array(head + body, dtype=float)
     section(k.H_L, list(pc.lim_s) + list(pc.lim_v2), k.H_L_N, len(pc.lim_s))
     head[k.H_CV] = k.NH + len(body)
     head[k.H_CV_N] = len(pc.curves)

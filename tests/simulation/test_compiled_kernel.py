@@ -258,3 +258,46 @@ def test_run_to_arrival_is_the_tick_loop():
         assert outs[0] == outs[1], plan.label
         kinds.append(outs[0][0] if isinstance(outs[0][0], bool) else "stall")
     assert kinds == [True, False, True, "stall"]
+
+
+def _curves(name, tp, path, law, regen):
+    with kernel(name):
+        try:
+            c = tps.Curve.braking(tp, path, path.length_m, 0.0, None, law, regen)
+            return c.s0, c.h, c.s_end, c.v2
+        except ValueError as e:
+            return str(e)
+
+
+@pytest.mark.parametrize("seed", list(range(1000, 1016)) + [1245])
+def test_braking_curves_compiled_are_the_python_ones(seed):
+    """tps.Curve.braking integrated by the compiled kernel gives the Python reference's points
+    exactly, for the three kinds of law with and without regeneration, on generated trains and
+    lines (seed 1245: a 34 permille descent into the stop that the electric brake cannot hold,
+    where friction blends in), on a Babylon leg and a limit drop's curve, and on a grade no
+    brake holds (the same error)."""
+    from optimise.profiles.cases import random_case
+    c = random_case(seed, (800.0, 5000.0))
+    for law in ("service", "electric", 0.45 * c.tp.max_decel_m_per_s2):
+        for regen in (True, False):
+            a = _curves("compiled", c.tp, c.path, law, regen)
+            assert a == _curves("python", c.tp, c.path, law, regen), (law, regen)
+            assert isinstance(a, tuple) and len(a[3]) > 10 and a[3][-1] == 0.0
+    tp = vehicle("m7_10car", "peak")
+    path = line("babylon").path("JAM", "SAB")
+    assert _curves("compiled", tp, path, "electric", True) == _curves("python", tp, path, "electric", True)
+    with kernel("compiled"):
+        pc = tps.PathCurves(tp, path, braking="electric")
+    with kernel("python"):
+        assert [(k.s0, k.v2) for k in pc.curves] == [(k.s0, k.v2) for k in tps.PathCurves(tp, path, braking="electric").curves]
+
+
+def test_a_grade_no_brake_holds_is_the_same_error_in_both():
+    """A descent steeper than adhesion can brake on (mu 0.02): both integrations refuse it at
+    the same place, with the same message."""
+    from tests.netsim.conftest import _ideal_train, _make_line
+    tp = _ideal_train(mu0=0.02, mu_slope=0.0, mu_min=0.02)
+    path = _make_line(2000.0, [(0.0, 0.0), (1000.0, -40.0)]).path("A", "B")
+    a = _curves("compiled", tp, path, "service", True)
+    assert isinstance(a, str) and "cannot brake at" in a and "-40.0 permille" in a
+    assert a == _curves("python", tp, path, "service", True)
