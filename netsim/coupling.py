@@ -28,14 +28,17 @@ import numpy as np
 from netsim.foundation.errors import ConvergenceError, InputError
 from netsim.foundation.paths import DEFAULT_NETWORK, resolve_data_file
 from netsim.supply import TickResult
-from power.ledger import EnergyLedger, LedgerTerms
+from power.ledger import ACC_FIELDS, EnergyLedger, LedgerTerms
 from power.results import ledger_terms
 
 try:                                   # the chain snapshot's compiled ledger, where numba is
     from power._kernel import ledger_terms as _ledger_kernel
     from power._kernel import same_trains as _same_trains
+    from power._kernel import O_ITS as _O_ITS, O_N as _O_N, O_NCUT as _O_NCUT, \
+        O_WARM as _O_WARM
 except ImportError:                    # (numba missing: power._kernel cannot load)
     _ledger_kernel = _same_trains = None
+    _O_ITS, _O_N, _O_NCUT, _O_WARM = 17, 16, 19, 18   # (unused without the compiled kernel)
 
 
 def _precap(voltage_v, rating_w, aux_w, max_current_a, has_imax, cutout_v, v_cl, v_min, out):
@@ -90,6 +93,11 @@ CURTAIL_TOL_W = 100.0         # re-step a train whose traction is cut by more th
 # order: as many, on the same tracks, none moved more than WARM_MAX_MOVE_M per second of tick.
 WARM = True
 WARM_MAX_MOVE_M = 60.0
+# Fast path: on a chain network with the compiled backend each solve and each tick's booking
+# is one compiled call on preallocated arrays (power.network.TickWork), no Snapshot objects;
+# the numbers are those of the Snapshot path (the same compiled solve and ledger, the sums
+# in the same order). False: the Snapshot path (the reference; a railway's mesh always).
+FAST = True
 
 # the ledger's terms a run summary reports (power.ledger.EnergyLedger.summary), in order
 RUN_SUMMARY_KEYS = ("substation_energy_kwh", "substation_loss_kwh", "line_loss_kwh", "feeder_loss_kwh",
@@ -131,9 +139,45 @@ class NetworkSupply:
         return cls(net, cfg, str(path))
 
     # ------------------------------------------------------------------ per day
+    @property
+    def led(self) -> EnergyLedger:
+        """The day's ledger (the fast path's sums taken in first)."""
+        if self._acc is not None:
+            self._led.set_sums(self._acc)
+        return self._led
+
+    @led.setter
+    def led(self, value: EnergyLedger) -> None:
+        self._led = value
+
+    def _tick_work(self):
+        """The network's work area of the fast path (one compiled call per solve and per
+        finish, no Snapshot objects: power.network.TickWork), or None where there is none
+        (the numpy backend, a railway's mesh)."""
+        from power.network import Network
+        net = self.net
+        if not FAST or not isinstance(net, Network) or net.backend != "numba":
+            return None
+        work = getattr(self, "_work", None)
+        if work is None or work.net is not net:
+            work = net.tick_work()
+            work.curtail_tol_w = CURTAIL_TOL_W
+        work.out[_O_N] = -1.0                 # a day starts cold
+        return work
+
     def begin_day(self) -> None:
         self.soc = self._initial_soc()
+        self._acc = None
         self.led = EnergyLedger()
+        self._work = self._tick_work()
+        if self._work is not None:
+            # the day's sums (power._kernel.tick_finish) and the burnt-regeneration events
+            self._acc = np.zeros(len(ACC_FIELDS))
+            self._acc[ACC_FIELDS.index("min_train_voltage_v")] = np.inf
+            self._acc[ACC_FIELDS.index("max_train_voltage_v")] = -np.inf
+            self._burn = np.zeros((4, 256))           # (time, chainage, track, W) x event
+            self._nburn = 0
+            self._last_tick = None
         self.solves = 0
         self.resteps = 0
         self.iterations = 0
@@ -186,19 +230,17 @@ class NetworkSupply:
         cuts by more than CURTAIL_TOL_W (and whose tick ``restep_ok`` allows to re-run; None:
         no re-run is possible) is to be re-run with its traction capped at what it was
         granted less its auxiliaries. ``route``: the trains' routes (a railway's supply)."""
+        work = self._work
+        if work is not None:
+            return self._solve_tick_fast(work, track, chainage_m, power_w, rating_w, aux_w,
+                                         restep_ok, t, dt, max_current_a, cutout_v)
         try:
             # each train's current limit acts on its rating (full traction + auxiliaries), so
             # a train asking for part power in the low-voltage band is not cut
             kw = dict(rating_w=rating_w, max_current_a=max_current_a, cutout_v=cutout_v)
             snap = self._snapshot(track, chainage_m, power_w, dt, kw, route)
         except ConvergenceError as e:
-            err = ConvergenceError(f"at {t:.0f} s: {e}")
-            # what `netsim powerflow` needs to reproduce the failure (the simulation writes it)
-            err.snapshot = {"time_s": t, "dt_s": dt, "network": self.source,
-                            "track": np.array(track), "chainage_m": np.array(chainage_m, float),
-                            "power_w": np.array(power_w, float), "rating_w": np.array(rating_w, float),
-                            "wess_soc": [float(v) for v in self.soc], "diagnosis": str(e)}
-            raise err from None
+            raise self._failure(e, track, chainage_m, power_w, rating_w, t, dt) from None
         self.solves += 1
         self._prev = snap
         self.iterations += snap.iterations
@@ -213,6 +255,73 @@ class NetworkSupply:
                 self.resteps += int(cut.sum())
                 cap = np.maximum(0.0, snap.granted_power_w - aux_w)
         return TickResult(volt, cap, restep)
+
+    def _solve_tick_fast(self, work, track, chainage_m, power_w, rating_w, aux_w, restep_ok,
+                         t, dt, max_current_a, cutout_v) -> TickResult:
+        """solve_tick without Snapshot objects: the network's TickWork holds the solution,
+        its terms and the re-step decision (the same compiled solve and ledger)."""
+        work.aux_w = aux_w
+        work.restep_ok = restep_ok
+        work.max_move_m = WARM_MAX_MOVE_M * max(dt, 1.0)
+        warm = work if WARM and work.out[_O_N] >= 0.0 else None
+        net = self.net
+        try:
+            try:
+                net.solve(track, chainage_m, power_w, self.soc, dt, rating_w=rating_w,
+                          max_current_a=max_current_a, cutout_v=cutout_v, warm=warm, out=work)
+                if work.out[_O_WARM]:
+                    self.warm_starts += 1
+            except ConvergenceError as e:
+                if warm is None or not getattr(e, "warm_started", True):
+                    raise
+                # a warm start is only a start: the cold one decides
+                self.warm_starts += 1
+                self.warm_failures += 1
+                net.solve(track, chainage_m, power_w, self.soc, dt, rating_w=rating_w,
+                          max_current_a=max_current_a, cutout_v=cutout_v, out=work)
+        except ConvergenceError as e:
+            raise self._failure(e, track, chainage_m, power_w, rating_w, t, dt) from None
+        self.solves += 1
+        out = work.out
+        self.iterations += int(out[_O_ITS])
+        volt = work.train_voltage_v
+        self._last_tick = (t, dt, volt)
+        ncut = int(out[_O_NCUT])
+        if ncut:
+            self.resteps += ncut
+            return TickResult(volt, work.restep_cap_w, work.restep_mask)
+        return TickResult(volt, _NO_CAP, None)
+
+    def _failure(self, e, track, chainage_m, power_w, rating_w, t, dt) -> ConvergenceError:
+        """The solve's error with what `netsim powerflow` needs to reproduce it (the
+        simulation writes it)."""
+        err = ConvergenceError(f"at {t:.0f} s: {e}")
+        err.snapshot = {"time_s": t, "dt_s": dt, "network": self.source,
+                        "track": np.array(track), "chainage_m": np.array(chainage_m, float),
+                        "power_w": np.array(power_w, float), "rating_w": np.array(rating_w, float),
+                        "wess_soc": [float(v) for v in self.soc], "diagnosis": str(e)}
+        return err
+
+    def _finish_tick_fast(self, work) -> None:
+        t, dt, volt = self._last_tick
+        k = self._n_rows
+        if k == self._sub_rows.shape[0]:           # grown by doubling: one row copy per tick
+            self._sub_rows = np.concatenate([self._sub_rows, np.empty((max(k, 1024),) +
+                                                                      self._sub_rows.shape[1:])])
+        while True:
+            nb, above = work.book(self._acc, self._sub_rows, k, self._burn, self._nburn, t, dt)
+            if nb >= 0:
+                break
+            self._burn = np.concatenate([self._burn, np.zeros_like(self._burn)], axis=1)
+        self._nburn = nb
+        self._n_rows = k + 1
+        # no train below the current-limit band and none current-limited: the next precap_w
+        # need not look (nan: none)
+        self._above_v = volt if above else None
+        self.t_series.append(t)
+        if work._nw:
+            self.soc = work.soc_after
+            self.soc_series.append(self.soc.astype(np.float32))
 
     def _snapshot(self, track, chainage_m, power_w, dt, kw, route):
         """The solved snapshot of the tick (warm-started where the trains allow)."""
@@ -237,6 +346,8 @@ class NetworkSupply:
 
     def finish_tick(self) -> None:
         """Book the tick's last solved snapshot in the ledger."""
+        if self._work is not None:
+            return self._finish_tick_fast(self._work)
         snap, t, dt, p, volt = self._last
         # what the trains' own kernels drew (traction + aux): the positive requests, the
         # snapshot's traction_requested_w
@@ -308,7 +419,14 @@ class NetworkSupply:
                 "substation_name": np.array([sb.name for sb in self.cfg.substations], dtype=object),
                 "wess_name": np.array([w.name for w in getattr(self.cfg, "wess", ())], dtype=object),
                 "wess_soc": np.vstack(self.soc_series) if self.soc_series else np.zeros((0, 0)),
-                "burnt_time_s": np.asarray(self.burn_t), "burnt_chainage_m": np.asarray(self.burn_x),
+                **self._burnt_series()}
+
+    def _burnt_series(self) -> dict[str, np.ndarray]:
+        if self._work is not None:
+            b = self._burn[:, :self._nburn]
+            return {"burnt_time_s": b[0].copy(), "burnt_chainage_m": b[1].copy(),
+                    "burnt_track": b[2].astype(np.int64), "burnt_w": b[3].copy()}
+        return {"burnt_time_s": np.asarray(self.burn_t), "burnt_chainage_m": np.asarray(self.burn_x),
                 "burnt_track": np.asarray(self.burn_track, dtype=np.int64),
                 "burnt_w": np.asarray(self.burn_w)}
 
@@ -419,6 +537,73 @@ class RailwayNetworkSupply(NetworkSupply):
     def _substation_rows(self, snap, out) -> None:
         out[0] = snap.snap.substation_current_a
         out[1] = snap.snap.bus_voltage_v               # (per substation already)
+
+    def _solve_tick_fast(self, work, track, chainage_m, power_w, rating_w, aux_w, restep_ok,
+                         t, dt, max_current_a, cutout_v) -> TickResult:
+        """solve_tick without Snapshot objects: the network's TickWork holds the solution,
+        its terms and the re-step decision (the same compiled solve and ledger)."""
+        work.aux_w = aux_w
+        work.restep_ok = restep_ok
+        work.max_move_m = WARM_MAX_MOVE_M * max(dt, 1.0)
+        warm = work if WARM and work.out[_O_N] >= 0.0 else None
+        net = self.net
+        try:
+            try:
+                net.solve(track, chainage_m, power_w, self.soc, dt, rating_w=rating_w,
+                          max_current_a=max_current_a, cutout_v=cutout_v, warm=warm, out=work)
+                if work.out[_O_WARM]:
+                    self.warm_starts += 1
+            except ConvergenceError as e:
+                if warm is None or not getattr(e, "warm_started", True):
+                    raise
+                # a warm start is only a start: the cold one decides
+                self.warm_starts += 1
+                self.warm_failures += 1
+                net.solve(track, chainage_m, power_w, self.soc, dt, rating_w=rating_w,
+                          max_current_a=max_current_a, cutout_v=cutout_v, out=work)
+        except ConvergenceError as e:
+            raise self._failure(e, track, chainage_m, power_w, rating_w, t, dt) from None
+        self.solves += 1
+        out = work.out
+        self.iterations += int(out[_O_ITS])
+        volt = work.train_voltage_v
+        self._last_tick = (t, dt, volt)
+        ncut = int(out[_O_NCUT])
+        if ncut:
+            self.resteps += ncut
+            return TickResult(volt, work.restep_cap_w, work.restep_mask)
+        return TickResult(volt, _NO_CAP, None)
+
+    def _failure(self, e, track, chainage_m, power_w, rating_w, t, dt) -> ConvergenceError:
+        """The solve's error with what `netsim powerflow` needs to reproduce it (the
+        simulation writes it)."""
+        err = ConvergenceError(f"at {t:.0f} s: {e}")
+        err.snapshot = {"time_s": t, "dt_s": dt, "network": self.source,
+                        "track": np.array(track), "chainage_m": np.array(chainage_m, float),
+                        "power_w": np.array(power_w, float), "rating_w": np.array(rating_w, float),
+                        "wess_soc": [float(v) for v in self.soc], "diagnosis": str(e)}
+        return err
+
+    def _finish_tick_fast(self, work) -> None:
+        t, dt, volt = self._last_tick
+        k = self._n_rows
+        if k == self._sub_rows.shape[0]:           # grown by doubling: one row copy per tick
+            self._sub_rows = np.concatenate([self._sub_rows, np.empty((max(k, 1024),) +
+                                                                      self._sub_rows.shape[1:])])
+        while True:
+            nb, above = work.book(self._acc, self._sub_rows, k, self._burn, self._nburn, t, dt)
+            if nb >= 0:
+                break
+            self._burn = np.concatenate([self._burn, np.zeros_like(self._burn)], axis=1)
+        self._nburn = nb
+        self._n_rows = k + 1
+        # no train below the current-limit band and none current-limited: the next precap_w
+        # need not look (nan: none)
+        self._above_v = volt if above else None
+        self.t_series.append(t)
+        if work._nw:
+            self.soc = work.soc_after
+            self.soc_series.append(self.soc.astype(np.float32))
 
     def _snapshot(self, track, chainage_m, power_w, dt, kw, route):
         if route is None:

@@ -1044,3 +1044,263 @@ def wess_update(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d):
         hi = max(soc_max[k], soc[k])
         out[k] = min(max(s, lo), hi)
     return loss, out
+
+
+# ---------------------------------------------------------------------- the tick's one call
+# The coupled simulation solves the network 1-2 times a tick with 1-6 trains: the solve itself
+# takes a few microseconds, and calling solve_kernel from Python with its 44 arguments and six
+# returned arrays cost more (~0.1 us per argument; ~1.5 us per returned array, which numba boxes
+# through a pickled dtype: serialize._numba_unpickle). ``tick_solve`` is the same solve with
+# the network's constants packed once (power.network.Network: ``_pack_f``, ``_pack_i``,
+# ``_pack_m``; the layout below), its results, the ledger terms, the WESS update and the
+# re-step decision written into a preallocated work area (power.network.TickWork), and an
+# int returned; ``tick_finish`` books a solved tick.
+#
+# _pack_i: [tracks, max_iter, max_outer, mb, ns, nw] + slot_ia (mb+1) + slot_ib (mb+1)
+#          + sub_bus (ns) + reversible (ns, 0/1) + wess_bus (nw)
+# _pack_f: [r_own, r_common, v_max, v_cl, v_min, tol_v, tol_p, line_start, line_end,
+#          island_lo, island_hi] + bus_x (mb) + slot_x0, slot_sign, slot_inv_len (mb+1 each)
+#          + g, sub_e (ns each) + v0b_all (mb) + wess_vd, wess_vc (nw each)
+#          + sub_r_loss, sub_r_feed (ns each) + wess soc_min, soc_max, energy_j, pmax, eta_c,
+#          eta_d (nw each)
+# _pack_m: (2, mb, mb): y_cond, zb_all
+# work: wf rows (float): 0 voltages, 1 currents (trains then WESS), 2 chainages, 3 requests,
+#       4 re-step caps; wi rows (int): 0 element states, 1 tracks; wb rows (bool): 0 re-step
+#       mask, 1 rectifiers conducting; out (float): O_TERMS.. the 16 ledger terms, O_N trains
+#       of the stored solution (-1: none), O_ITS, O_WARM (1: warm-started), O_NCUT, O_ELEM,
+#       O_RESID, O_STORED (WESS sum of power - loss [W]), then vbus (mb), isub (ns), the
+#       SoC after the tick (nw).
+# prm (float): [dt, max_move (warm fit) [m], warm allowed, re-step allowed, CURTAIL_TOL_W]
+O_N = 16
+O_ITS = 17
+O_WARM = 18
+O_NCUT = 19
+O_ELEM = 20
+O_RESID = 21
+O_STORED = 22
+O_VBUS = 23
+NF_HEAD = 11
+NI_HEAD = 6
+
+
+@njit(cache=True)
+def _store(n, nw, mb, ns, x, track, p, v, i, st, vbus, isub, conducting, its, terms, soc_after,
+           stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out):
+    """A solved tick into the work area, with the re-step decision of
+    netsim.coupling.NetworkSupply.solve_tick (a train whose traction is cut by more than
+    max(tol_w, 1e-5 |p|) re-runs at its granted power less its auxiliaries)."""
+    m = n + nw
+    for k in range(m):
+        wf[0, k] = v[k]
+        wf[1, k] = i[k]
+        wi[0, k] = st[k]
+    for k in range(n):
+        wf[2, k] = x[k]
+        wf[3, k] = p[k]
+        wi[1, k] = track[k]
+    for k in range(16):
+        out[k] = terms[k]
+    out[O_N] = n
+    out[O_ITS] = its
+    out[O_STORED] = stored
+    for a in range(mb):
+        out[O_VBUS + a] = vbus[a]
+    for k in range(ns):
+        out[O_VBUS + mb + k] = isub[k]
+        wb[1, k] = conducting[k]
+    for q in range(nw):
+        out[O_VBUS + mb + ns + q] = soc_after[q]
+    ncut = 0
+    if restep and terms[4] > tol_w:
+        for k in range(n):
+            g = v[k] * i[k]
+            c = 0.0
+            if p[k] > 0.0:
+                c = p[k] - g
+                if not c > 0.0:
+                    c = 0.0
+            thr = 1e-5 * abs(p[k])
+            if not thr > tol_w:
+                thr = tol_w
+            if c > thr and restep_ok[k]:
+                wb[0, k] = True
+                ncut += 1
+                cap = g - aux[k]
+                wf[4, k] = cap if cap > 0.0 else 0.0
+            else:
+                wb[0, k] = False
+                wf[4, k] = np.nan
+    out[O_NCUT] = ncut
+
+
+@njit(cache=True)
+def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc, prm, wf, wi, wb,
+               out):
+    """One tick's solve (see the layout above): 0 = solved and stored; else the status of
+    solve_kernel (``out[O_ITS]``, ``out[O_ELEM]``, ``out[O_RESID]`` hold its diagnosis and the
+    stored solution is left as it was), 6 = arrays of unequal lengths."""
+    n = x.shape[0]
+    if (track.shape[0] != n or p.shape[0] != n or rate.shape[0] != n or imax.shape[0] != n
+            or vcut.shape[0] != n or aux.shape[0] < n or wf.shape[1] < n + ci[5]):
+        return 6
+    tracks, max_iter, max_outer, mb, ns, nw = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5]
+    o = NI_HEAD
+    slot_ia = ci[o:o + mb + 1]
+    o += mb + 1
+    slot_ib = ci[o:o + mb + 1]
+    o += mb + 1
+    sub_bus = ci[o:o + ns]
+    o += ns
+    reversible = np.empty(ns, np.bool_)
+    for k in range(ns):
+        reversible[k] = ci[o + k] != 0
+    o += ns
+    wess_bus = ci[o:o + nw]
+    o = NF_HEAD
+    bus_x = cf[o:o + mb]
+    o += mb
+    slot_x0 = cf[o:o + mb + 1]
+    o += mb + 1
+    slot_sign = cf[o:o + mb + 1]
+    o += mb + 1
+    slot_inv_len = cf[o:o + mb + 1]
+    o += mb + 1
+    g = cf[o:o + ns]
+    o += ns
+    e = cf[o:o + ns]
+    o += ns
+    v0b_all = cf[o:o + mb]
+    o += mb
+    wess_vd = cf[o:o + nw]
+    o += nw
+    wess_vc = cf[o:o + nw]
+    o += nw
+    r_loss = cf[o:o + ns]
+    o += ns
+    r_feed = cf[o:o + ns]
+    o += ns
+    soc_min = cf[o:o + nw]
+    soc_max = cf[o + nw:o + 2 * nw]
+    energy_j = cf[o + 2 * nw:o + 3 * nw]
+    pmax = cf[o + 3 * nw:o + 4 * nw]
+    eta_c = cf[o + 4 * nw:o + 5 * nw]
+    eta_d = cf[o + 5 * nw:o + 6 * nw]
+    dt = prm[0]
+    pc, pd = wess_limits(soc, dt, soc_min, soc_max, energy_j, pmax, eta_c, eta_d)
+    # the warm start: the stored solution if it holds the same trains in the same order (as
+    # many, on the same tracks, none moved more than prm[1])
+    m = n + nw
+    warm = prm[2] != 0.0 and n > 0 and out[O_N] == n
+    for k in range(n if warm else 0):
+        if wi[1, k] != track[k] or abs(wf[2, k] - x[k]) > prm[1]:
+            warm = False
+            break
+    out[O_WARM] = 1.0 if warm else 0.0
+    cond_w = wb[1, :ns].copy()
+    (status, v, i, st, vbus, isub, conducting, its, elem, resid) = solve_kernel(
+        track, x, p, rate, imax, vcut, n, bus_x, slot_ia, slot_ib, slot_x0, slot_sign,
+        slot_inv_len, tracks, cf[0], cf[1], mats[0], sub_bus, g, e, reversible, wess_bus,
+        wess_vd, wess_vc, pc, pd, cf[2], cf[3], cf[4], cf[5], cf[6], max_iter, max_outer,
+        mats[1], v0b_all, cf[7], cf[8], cf[9], cf[10],
+        warm, wf[0, :m], wf[1, :m], wi[0, :m], cond_w)
+    out[O_ITS] = its
+    if status != 0:
+        out[O_ELEM] = elem
+        out[O_RESID] = resid
+        return status
+    terms = ledger_terms(p, v, i, n, e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed)
+    stored = 0.0
+    if nw > 0:
+        pw = np.empty(nw)
+        for q in range(nw):
+            pw[q] = v[n + q] * i[n + q]
+        wloss, soc_after = wess_update(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d)
+        for q in range(nw):
+            stored += pw[q] - wloss[q]
+    else:
+        soc_after = soc
+    _store(n, nw, mb, ns, x, track, p, v, i, st, vbus, isub, conducting, its, terms, soc_after,
+           stored, aux, restep_ok, prm[3] != 0.0, prm[4], wf, wi, wb, out)
+    return 0
+
+
+@njit(cache=True)
+def tick_store(ci, x, track, p, v, i, st, vbus, isub, conducting, its, terms, soc_after, stored,
+               aux, restep_ok, prm, wf, wi, wb, out):
+    """A tick solved elsewhere (a power.results.Snapshot) into the work area (as tick_solve
+    stores its own)."""
+    _store(x.shape[0], ci[5], ci[3], ci[4], x, track, p, v, i, st, vbus, isub, conducting, its,
+           terms, soc_after, stored, aux, restep_ok, prm[3] != 0.0, prm[4], wf, wi, wb, out)
+
+
+# acc (float), the day's sums in the order of power.ledger.EnergyLedger.add_terms [J]:
+# substation, substation loss, line loss, feeder loss, traction requested, delivered,
+# curtailed, regen offered, accepted, burnt, returned, to WESS, WESS charge, discharge, loss,
+# train drawn, min / max train voltage [V], ticks, duration [s], WESS stored
+N_ACC = 21
+
+
+@njit(cache=True)
+def tick_finish(ci, wf, wi, out, acc, rows, k, burn, nburn, t, dt, v_cl):
+    """Book the stored solution of a tick held for ``dt`` [s] starting at ``t`` [s]: its
+    ledger terms into ``acc`` (as power.ledger.EnergyLedger.add), the substations' currents and
+    busbar voltages into ``rows[k]``, each train that burnt regeneration into ``burn[:, nburn:]``
+    (time, chainage, track, burnt power [W]). Returns (burn events now, or -1 if ``burn`` is
+    full and nothing was booked; 1 if no train is below ``v_cl`` and none was curtailed)."""
+    n = int(out[O_N])
+    mb, ns, nw = ci[3], ci[4], ci[5]
+    nb = nburn
+    if out[7] > 0.0:
+        for q in range(n):
+            r = wf[3, q]
+            if r < 0.0 and wf[0, q] * wf[1, q] - r > 0.0:
+                nb += 1
+        if nb > burn.shape[1]:
+            return -1, 0
+        nb = nburn
+        for q in range(n):
+            r = wf[3, q]
+            if r < 0.0:
+                b = wf[0, q] * wf[1, q] - r
+                if b > 0.0:
+                    burn[0, nb] = t
+                    burn[1, nb] = wf[2, q]
+                    burn[2, nb] = wi[1, q]
+                    burn[3, nb] = b
+                    nb += 1
+    acc[0] += out[0] * dt
+    acc[1] += out[1] * dt
+    acc[2] += out[8] * dt
+    acc[3] += out[15] * dt
+    acc[4] += out[2] * dt
+    acc[5] += out[3] * dt
+    acc[6] += out[4] * dt
+    acc[7] += out[5] * dt
+    acc[8] += out[6] * dt
+    acc[9] += out[7] * dt
+    accepted = out[6]
+    ret = out[12]
+    returned = ret if ret < accepted else accepted          # min(accepted, returned)
+    rest = accepted - ret
+    if 0.0 > rest:                                           # max(rest, 0.0)
+        rest = 0.0
+    to_wess = rest if rest < out[9] else out[9]              # min(charge, rest)
+    acc[10] += returned * dt
+    acc[11] += to_wess * dt
+    acc[12] += out[9] * dt
+    acc[13] += out[10] * dt
+    acc[14] += out[11] * dt
+    acc[15] += out[2] * dt
+    if out[13] < acc[16]:
+        acc[16] = out[13]
+    if out[14] > acc[17]:
+        acc[17] = out[14]
+    acc[18] += 1.0
+    acc[19] += dt
+    if nw > 0:
+        acc[20] += out[O_STORED] * dt
+    for s in range(ns):
+        rows[k, 0, s] = out[O_VBUS + mb + s]
+        rows[k, 1, s] = out[O_VBUS + ci[NI_HEAD + 2 * (mb + 1) + s]]
+    above = 1 if (not out[13] < v_cl) and (not out[4] > 0.0) else 0
+    return nb, above

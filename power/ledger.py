@@ -169,6 +169,14 @@ class EnergyLedger:
         self.ticks += 1
         self.duration_s += dt_s
 
+    def set_sums(self, acc) -> None:
+        """Take the sums of a fresh ledger's ticks accumulated elsewhere in the order of
+        :meth:`add_terms` (``ACC_FIELDS``; ``power._kernel.tick_finish``, which adds each
+        tick's terms as :meth:`add` does, so the sums are the same to the bit)."""
+        for name, value in zip(ACC_FIELDS, acc.tolist()):
+            setattr(self, name, value)
+        self.ticks = int(self.ticks)
+
     def add_ideal(self, offered_j: float) -> None:
         """Regeneration offered to the ideal supply [J]: everything is taken (returned to it)."""
         self.regen_offered_j += offered_j
@@ -239,3 +247,12 @@ class EnergyLedger:
             "ticks": self.ticks,
             "duration_s": self.duration_s,
         }
+
+
+# the order of the sums power._kernel.tick_finish accumulates (EnergyLedger.set_sums)
+ACC_FIELDS = ("substation_j", "substation_loss_j", "line_loss_j", "feeder_loss_j",
+              "traction_requested_j", "delivered_j", "traction_curtailed_j", "regen_offered_j",
+              "regen_accepted_j", "regen_burnt_j", "regen_returned_j", "regen_to_wess_j",
+              "wess_charge_j", "wess_discharge_j", "wess_loss_j", "train_drawn_j",
+              "min_train_voltage_v", "max_train_voltage_v", "ticks", "duration_s",
+              "wess_stored_j")

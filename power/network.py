@@ -14,6 +14,7 @@ import numpy as np
 
 from netsim.foundation.errors import ConvergenceError
 from power.config import NetworkConfig
+from power.ledger import LedgerTerms
 from power.results import Snapshot
 from power.solver import (ISLAND_GIVE_UP, BusSystem, _NoSolution, element_tables,
                           initial_states, newton, warm_states)
@@ -21,9 +22,10 @@ from power.solver import (ISLAND_GIVE_UP, BusSystem, _NoSolution, element_tables
 try:  # the compiled kernel (same algorithm); numpy is the fallback and the reference
     if os.environ.get("NETSIM_NO_NUMBA"):
         raise ImportError("disabled by NETSIM_NO_NUMBA")
+    from power import _kernel
     from power._kernel import same_trains, solve_kernel, wess_limits
 except ImportError:  # pragma: no cover - depends on the environment
-    solve_kernel = wess_limits = same_trains = None
+    solve_kernel = wess_limits = same_trains = _kernel = None
 
 _EMPTY_I = np.zeros(0, dtype=np.int64)
 _EMPTY_F = np.zeros(0)
@@ -154,6 +156,23 @@ class Network:
         self._cold_args = (False, _EMPTY_F, _EMPTY_F, _EMPTY_I, np.ones(ns, bool))
         self._noload = None
         self._noload = self._solve_noload()
+        self._pack()
+
+    def _pack(self) -> None:
+        """The constants of the compiled per-tick solve (``power._kernel.tick_solve``) in three
+        arrays (layout: there), so that a tick's call passes a few arguments, not forty."""
+        mb, ns, nw = self.bus_x.size, len(self.sub_names), self.n_wess
+        self._pack_i = np.concatenate([
+            [self.tracks, self.max_iter, self.max_outer, mb, ns, nw], self.slot_ia, self.slot_ib,
+            self.sub_bus, self.sub_reversible.astype(np.int64), self.wess_bus]).astype(np.int64)
+        self._pack_f = np.concatenate([
+            [self.r_own_per_m, self.r_common_per_m, self.v_max, self.v_cl, self.v_min, self.tol_v,
+             self.tol_p, self.line_start_m, self.line_end_m, *self.island_band],
+            self.bus_x, self.slot_x0, self.slot_sign, self.slot_inv_len, self.bus.g, self.sub_e,
+            self._v0b_all, self.wess_v_discharge, self.wess_v_charge, self.sub_r_loss,
+            self.sub_r_feed, self.wess_soc_min, self.wess_soc_max, self.wess_energy_j,
+            self.wess_pmax_w, self.wess_eta_c, self.wess_eta_d]).astype(float)
+        self._pack_m = np.ascontiguousarray(np.stack([self.bus.y_cond, self._zb_all]), float)
 
     # ------------------------------------------------------------------ geometry
     def locate(self, track: np.ndarray, chainage_m: np.ndarray):
@@ -204,9 +223,14 @@ class Network:
         soc = self.wess_soc_initial
         return self._solve(_EMPTY_I, _EMPTY_F, _EMPTY_F, soc, 1.0, np.zeros(nw), np.zeros(nw))
 
+    def tick_work(self, capacity: int = 16) -> "TickWork":
+        """A work area for :meth:`solve` ``(out=...)``: the per-tick solve of a coupled
+        simulation without a :class:`~power.results.Snapshot` (compiled backend only)."""
+        return TickWork(self, capacity)
+
     def solve(self, track, chainage_m, power_w, state: np.ndarray | None = None,
               dt_s: float = 1.0, rating_w=None, max_current_a=None,
-              cutout_v=None, warm: Snapshot | None = None) -> Snapshot:
+              cutout_v=None, warm: Snapshot | None = None, out: "TickWork | None" = None):
         """Solve one snapshot.
 
         Parameters
@@ -235,9 +259,22 @@ class Network:
                                       The answer is the same operating point either way,
                                       to the solver's tolerance
 
+        out : TickWork                the fast path of a tick loop (:meth:`tick_work`, the
+                                      compiled backend): the solution, its ledger terms, the
+                                      WESS state after the tick and the re-step decision are
+                                      written into ``out`` (see :class:`TickWork`) and ``out``
+                                      is returned instead of a Snapshot (``out.snapshot()``
+                                      builds one). ``warm`` is then None or ``out`` itself: its
+                                      stored solution starts Newton if it holds as many trains
+                                      on the same tracks, none moved more than
+                                      ``out.max_move_m``; the arrays are not copied
+
         Returns a :class:`~power.results.Snapshot`; raises
         :class:`~netsim.foundation.errors.ConvergenceError` (with a diagnosis) if it cannot converge.
         """
+        if out is not None:
+            return out.solve(track, chainage_m, power_w, state, dt_s, rating_w, max_current_a,
+                             cutout_v, warm is not None)
         soc = self.wess_soc_initial if state is None else np.array(state, float)
         if soc.shape != (self.n_wess,):
             raise ValueError(f"state must hold {self.n_wess} WESS states of charge, "
@@ -579,6 +616,195 @@ class Network:
         out.iteration = getattr(e, "iteration", None)
         out.residual_v = getattr(e, "residual_v", None)
         return out
+
+
+class TickWork:
+    """Preallocated arrays of a network's per-tick solve (:meth:`Network.solve` with
+    ``out=``): one compiled call (``power._kernel.tick_solve``) solves the tick, computes its
+    ledger terms (:class:`power.ledger.LedgerTerms` order), the WESS state of charge after it
+    and which trains must re-run their tick, and keeps the solution as the next solve's warm
+    start; :meth:`book` adds the tick to a day's sums (``power._kernel.tick_finish``). No
+    :class:`~power.results.Snapshot` is built unless :meth:`snapshot` asks for one (the
+    numbers are the same: the same compiled solve and ledger).
+
+    Before a solve set ``aux_w`` (per train [W]), ``restep_ok`` (bool per train, or None: no
+    re-run possible), ``curtail_tol_w`` [W] and ``max_move_m`` [m] (the warm start's fit).
+    After it: ``n`` trains, ``iterations``, ``warm_started``, ``terms()``, ``train_voltage_v``,
+    ``n_restep`` with ``restep_mask`` and ``restep_cap_w`` (traction cap of a re-run [W]),
+    ``soc_after``.
+    """
+
+    def __init__(self, net: Network, capacity: int = 16) -> None:
+        if net.backend != "numba":
+            raise ValueError("TickWork needs the compiled backend (numba)")
+        self.net = net
+        mb, ns, nw = net.bus_x.size, len(net.sub_names), net.n_wess
+        self._mb, self._ns, self._nw = mb, ns, nw
+        self.out = np.zeros(_kernel.O_VBUS + mb + ns + nw)
+        self.out[_kernel.O_N] = -1.0
+        self.prm = np.zeros(5)
+        self.aux_w = _EMPTY_F
+        self.restep_ok = None
+        self.curtail_tol_w = 0.0
+        self.max_move_m = 0.0
+        self._soc_before = net.wess_soc_initial
+        self._alloc(max(int(capacity), 1))
+
+    def _alloc(self, cap: int) -> None:
+        nw, ns = self._nw, self._ns
+        wf = np.zeros((5, cap + nw))
+        wi = np.zeros((2, cap + nw), np.int64)
+        wb = np.zeros((2, max(cap, ns)), bool)
+        if getattr(self, "wf", None) is not None:          # keep the stored solution
+            m = self.wf.shape[1]
+            wf[:, :m], wi[:, :m] = self.wf, self.wi
+            wb[:, :self.wb.shape[1]] = self.wb
+        self.wf, self.wi, self.wb = wf, wi, wb
+        self.capacity = cap
+        self._no_restep = np.zeros(cap, bool)
+
+    def solve(self, track, chainage_m, power_w, state, dt_s, rating_w, max_current_a, cutout_v,
+              warm: bool) -> "TickWork":
+        """See :meth:`Network.solve` (``out=``)."""
+        net = self.net
+        track = track if type(track) is np.ndarray and track.dtype == np.int64 else \
+            np.asarray(track, np.int64)
+        x = chainage_m if type(chainage_m) is np.ndarray and chainage_m.dtype == float else \
+            np.asarray(chainage_m, float)
+        p = power_w if type(power_w) is np.ndarray and power_w.dtype == float else \
+            np.asarray(power_w, float)
+        n = x.shape[0]
+        if n == 0 or x.ndim != 1:
+            return self._load(net.solve(track, x, p, state, dt_s, rating_w, max_current_a,
+                                        cutout_v), p, dt_s)
+        soc = net.wess_soc_initial if state is None else state
+        if type(soc) is not np.ndarray or soc.dtype != float or soc.shape != (self._nw,):
+            soc = np.array(soc, float)
+            if soc.shape != (self._nw,):
+                raise ValueError(f"state must hold {self._nw} WESS states of charge, "
+                                 f"got shape {soc.shape}")
+        if not dt_s > 0:
+            raise ValueError(f"dt_s must be positive, got {dt_s}")
+        if n > self.capacity:
+            self._alloc(max(n, 2 * self.capacity))
+        rate = p if rating_w is None else np.asarray(rating_w, dtype=float)
+        imax = net._fill(n, np.inf) if max_current_a is None else \
+            np.asarray(max_current_a, dtype=float)
+        vcut = net._fill(n, np.nan) if cutout_v is None else np.asarray(cutout_v, dtype=float)
+        ok = self.restep_ok
+        prm = self.prm
+        prm[0] = dt_s
+        prm[1] = self.max_move_m
+        prm[2] = warm
+        prm[3] = ok is not None
+        prm[4] = self.curtail_tol_w
+        aux = self.aux_w
+        if aux.shape[0] < n:
+            aux = net._fill(n, 0.0)
+        self._soc_before = soc
+        status = _kernel.tick_solve(net._pack_f, net._pack_i, net._pack_m, track, x, p, rate,
+                                    imax, vcut, aux, self._no_restep if ok is None else ok, soc,
+                                    prm, self.wf, self.wi, self.wb, self.out)
+        if status == 0:
+            return self
+        if status == 6:
+            raise ValueError("track, chainage_m, power_w, rating_w, max_current_a and cutout_v "
+                             "must be 1-D arrays of one length")
+        if self.out[_kernel.O_WARM]:
+            # a warm start is only a start: the caller solves cold
+            err = ConvergenceError(f"warm-started solve failed (status {status})")
+            err.warm_started = True
+            raise err
+        # a cold failure: the Snapshot path diagnoses it, or finds the answer by spilling
+        try:
+            snap = net.solve(track, x, p, soc, dt_s, rating_w, max_current_a, cutout_v)
+        except ConvergenceError as e:
+            e.warm_started = False
+            raise
+        return self._load(snap, p, dt_s)
+
+    def _load(self, snap: Snapshot, p, dt_s) -> "TickWork":
+        """A snapshot solved by the Snapshot path into the work area."""
+        n = snap.n_trains
+        if n > self.capacity:
+            self._alloc(max(n, 2 * self.capacity))
+        ok = self.restep_ok
+        self.prm[0] = dt_s
+        self.prm[3] = ok is not None and n > 0
+        self.prm[4] = self.curtail_tol_w
+        aux = self.aux_w if self.aux_w.shape[0] >= n else np.zeros(n)
+        self._soc_before = snap.soc_before
+        stored = 0.0
+        for w in snap.wess_stored_w.tolist():
+            stored += w
+        _kernel.tick_store(self.net._pack_i, snap.chainage_m, snap.track, snap.requested_w,
+                           snap.voltage_v, snap.current_a, np.asarray(snap.state, np.int64),
+                           snap.bus_voltage_v, snap.substation_current_a,
+                           np.asarray(snap.substation_conducting, bool), snap.iterations,
+                           snap.ledger_array(), np.asarray(snap.soc, float), stored, aux,
+                           self._no_restep if ok is None or n == 0 else ok, self.prm, self.wf,
+                           self.wi, self.wb, self.out)
+        self.out[_kernel.O_WARM] = 0.0
+        return self
+
+    # ------------------------------------------------------------------ the stored solution
+    @property
+    def n(self) -> int:
+        """Trains of the stored solution (-1: none yet)."""
+        return int(self.out[_kernel.O_N])
+
+    @property
+    def iterations(self) -> int:
+        return int(self.out[_kernel.O_ITS])
+
+    @property
+    def warm_started(self) -> bool:
+        return bool(self.out[_kernel.O_WARM])
+
+    @property
+    def n_restep(self) -> int:
+        return int(self.out[_kernel.O_NCUT])
+
+    @property
+    def train_voltage_v(self) -> np.ndarray:
+        return self.wf[0, :self.n].copy()
+
+    @property
+    def restep_mask(self) -> np.ndarray:
+        return self.wb[0, :self.n].copy()
+
+    @property
+    def restep_cap_w(self) -> np.ndarray:
+        """Traction cap of each re-run train [W] (granted less auxiliaries; others undefined)."""
+        return self.wf[4, :self.n].copy()
+
+    @property
+    def soc_after(self) -> np.ndarray:
+        o = _kernel.O_VBUS + self._mb + self._ns
+        return self.out[o:o + self._nw].copy()
+
+    def terms(self) -> LedgerTerms:
+        return LedgerTerms.from_array(self.out[:16])
+
+    def snapshot(self) -> Snapshot:
+        """The stored solution as a :class:`~power.results.Snapshot` (copies; needs the
+        SoC before the tick: the one the solve was given)."""
+        n, nw, mb, ns = self.n, self._nw, self._mb, self._ns
+        if n < 0:
+            raise ValueError("nothing solved yet")
+        m, o = n + nw, _kernel.O_VBUS
+        return Snapshot(self.net, self.wi[1, :n].copy(), self.wf[2, :n].copy(),
+                        self.wf[3, :n].copy(), self.wf[0, :m].copy(), self.wf[1, :m].copy(),
+                        self.wi[0, :m].copy(), self.out[o:o + mb].copy(),
+                        self.out[o + mb:o + mb + ns].copy(), self.wb[1, :ns].copy(),
+                        np.array(self._soc_before, float), float(self.prm[0]), self.iterations)
+
+    def book(self, ledger_sums, rows, k, burn, nburn, t, dt_s):
+        """Add the stored solution, held for ``dt_s`` [s] from ``t`` [s], to a day's sums (see
+        ``power._kernel.tick_finish``)."""
+        return _kernel.tick_finish(self.net._pack_i, self.wf, self.wi, self.out, ledger_sums,
+                                   rows, k, burn, nburn, float(t), float(dt_s),
+                                   float(self.net.v_cl))
 
 
 def build_network(cfg: NetworkConfig, **kw) -> Network:
