@@ -96,7 +96,8 @@ def main() -> int:
             net.sub_bus, net.bus.g, net.sub_e, net.sub_reversible, net.wess_bus,
             net.wess_v_discharge, net.wess_v_charge, pc, pd, net.v_max, net.v_cl, net.v_min,
             net.tol_v, net.tol_p, net.max_iter, net.max_outer, net._zb_all, net._v0b_all,
-            net.line_start_m, net.line_end_m, *net.island_band, *net._cold_args)
+            net.line_start_m, net.line_end_m, *net.island_band, *net._cold_args,
+            *net._bus_cache)
     rep = a.repeat * 20
     t_total = per_call(lambda: net.solve(tr, x, p, soc, 1.0), rep)
     t_kernel = per_call(lambda: solve_kernel(*args), rep)

@@ -156,7 +156,7 @@ class NetworkSupply:
         (the numpy backend, a railway's mesh)."""
         from power.network import Network
         net = self.net
-        if not FAST or not isinstance(net, Network) or net.backend != "numba":
+        if not FAST or not isinstance(net, Network) or not net.has_tick_work:
             return None
         work = getattr(self, "_work", None)
         if work is None or work.net is not net:

@@ -135,6 +135,39 @@ def _bus(y_cond, sub_bus, g, e, conducting):
 
 
 @njit(cache=True)
+def _bus_cached(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b):
+    """:func:`_bus` through a small cache of the network's rectifier patterns: ``ckey`` (K + 1)
+    holds each slot's pattern as a bit mask (-1: empty) and, last, the count of stores (the
+    next slot, round robin); ``czb`` (K, mb, mb) and ``cv0b`` (K, mb) the Z_B and V0_B of each
+    (the same numbers _bus computes: a pattern's matrices do not change). A coupled day sees
+    few patterns and rebuilt each of them (a 13 x 13 inverse, ~2 us) at every pass."""
+    ns = g.shape[0]
+    nslot = ckey.shape[0] - 1
+    if nslot <= 0 or ns > 62:
+        return _bus(y_cond, sub_bus, g, e, conducting)
+    key = 0
+    any_on = False
+    for k in range(ns):
+        if conducting[k]:
+            key |= 1 << k
+            any_on = True
+    for s in range(nslot):
+        if ckey[s] == key:
+            geff = np.zeros(ns)
+            for k in range(ns):
+                if conducting[k]:
+                    geff[k] = g[k]
+            return czb[s], cv0b[s].copy(), geff, not any_on
+    zb, v0b, geff, island = _bus(y_cond, sub_bus, g, e, conducting)
+    s = ckey[nslot] % nslot
+    ckey[nslot] += 1
+    ckey[s] = key
+    czb[s] = zb
+    cv0b[s] = v0b
+    return zb, v0b, geff, island
+
+
+@njit(cache=True)
 def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r):
     n = x.shape[0]
     for k in range(n):
@@ -189,8 +222,11 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
                  e, reversible, wess_bus, wess_vd, wess_vc, pc, pd, vmax, vcl, vmin_net, tol_v,
                  tol_p, max_iter, max_outer,
                  zb_all, v0b_all, line_start, line_end, island_lo, island_hi,
-                 warm, v_w, i_w, st_w, cond_w):
+                 warm, v_w, i_w, st_w, cond_w, ckey, czb, cv0b):
     """Returns (status, v, i, st, vbus, isub, conducting, iterations, elem, resid).
+
+    ``ckey``, ``czb``, ``cv0b``: the network's cache of rectifier patterns (see
+    :func:`_bus_cached`; ``ckey`` of length 1: none).
 
     ``warm``: start from a previous solution of the same elements (``v_w`` [V], ``i_w`` [A],
     states ``st_w`` 0..4) and its rectifier pattern ``cond_w`` instead of every rectifier
@@ -346,11 +382,13 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
     iscale = 1000.0                # [Ohm] weight of an island's KCL: |sum I| <= tol_v / 1000
     for outer in range(max_outer):
         if outer == 0 and warm_zb:     # the previous solution's pattern
-            zb, v0b, geff, island = _bus(y_cond, sub_bus, g, e, conducting)
+            zb, v0b, geff, island = _bus_cached(y_cond, sub_bus, g, e, conducting, ckey, czb,
+                                                cv0b)
         elif outer == 0:          # all rectifiers conducting: precomputed at build time
             zb, v0b, geff, island = zb_all, v0b_all.copy(), g, False
         else:
-            zb, v0b, geff, island = _bus(y_cond, sub_bus, g, e, conducting)
+            zb, v0b, geff, island = _bus_cached(y_cond, sub_bus, g, e, conducting, ckey, czb,
+                                                cv0b)
         if island:
             for a in range(mb):
                 v0b[a] = vref
@@ -1135,7 +1173,7 @@ def _store(n, nw, mb, ns, x, track, p, v, i, st, vbus, isub, conducting, its, te
 
 @njit(cache=True)
 def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc, prm, wf, wi, wb,
-               out):
+               out, ckey, czb, cv0b):
     """One tick's solve (see the layout above): 0 = solved and stored; else the status of
     solve_kernel (``out[O_ITS]``, ``out[O_ELEM]``, ``out[O_RESID]`` hold its diagnosis and the
     stored solution is left as it was), 6 = arrays of unequal lengths."""
@@ -1202,7 +1240,7 @@ def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc,
         slot_inv_len, tracks, cf[0], cf[1], mats[0], sub_bus, g, e, reversible, wess_bus,
         wess_vd, wess_vc, pc, pd, cf[2], cf[3], cf[4], cf[5], cf[6], max_iter, max_outer,
         mats[1], v0b_all, cf[7], cf[8], cf[9], cf[10],
-        warm, wf[0, :m], wf[1, :m], wi[0, :m], cond_w)
+        warm, wf[0, :m], wf[1, :m], wi[0, :m], cond_w, ckey, czb, cv0b)
     out[O_ITS] = its
     if status != 0:
         out[O_ELEM] = elem

@@ -29,6 +29,8 @@ except ImportError:  # pragma: no cover - depends on the environment
 
 _EMPTY_I = np.zeros(0, dtype=np.int64)
 _EMPTY_F = np.zeros(0)
+# rectifier patterns whose busbar matrices the compiled solve keeps (power._kernel._bus_cached)
+BUS_CACHE_SLOTS = 16
 # shares of the braking trains' offers a failed cold solve is tried again with (Network._solve_spilling)
 SPILL_SCALES = (0.9, 0.75, 0.5)
 
@@ -154,9 +156,9 @@ class Network:
         ns = len(subs)
         # the compiled kernel's warm-start arguments when there is none
         self._cold_args = (False, _EMPTY_F, _EMPTY_F, _EMPTY_I, np.ones(ns, bool))
+        self._pack()
         self._noload = None
         self._noload = self._solve_noload()
-        self._pack()
 
     def _pack(self) -> None:
         """The constants of the compiled per-tick solve (``power._kernel.tick_solve``) in three
@@ -173,6 +175,10 @@ class Network:
             self.sub_r_feed, self.wess_soc_min, self.wess_soc_max, self.wess_energy_j,
             self.wess_pmax_w, self.wess_eta_c, self.wess_eta_d]).astype(float)
         self._pack_m = np.ascontiguousarray(np.stack([self.bus.y_cond, self._zb_all]), float)
+        # the compiled solve's cache of rectifier patterns (power._kernel._bus_cached)
+        k = BUS_CACHE_SLOTS
+        self._bus_cache = (np.full(k + 1, -1, np.int64), np.zeros((k, mb, mb)), np.zeros((k, mb)))
+        self._bus_cache[0][k] = 0
 
     # ------------------------------------------------------------------ geometry
     def locate(self, track: np.ndarray, chainage_m: np.ndarray):
@@ -222,6 +228,13 @@ class Network:
         nw = self.n_wess
         soc = self.wess_soc_initial
         return self._solve(_EMPTY_I, _EMPTY_F, _EMPTY_F, soc, 1.0, np.zeros(nw), np.zeros(nw))
+
+    @property
+    def has_tick_work(self) -> bool:
+        """Whether :meth:`tick_work` serves: the compiled backend, with its own kernel (a
+        ``solve_kernel`` substituted in this module, as tests do to inject failures, is
+        honoured by the Snapshot path only)."""
+        return self.backend == "numba" and solve_kernel is _kernel.solve_kernel
 
     def tick_work(self, capacity: int = 16) -> "TickWork":
         """A work area for :meth:`solve` ``(out=...)``: the per-tick solve of a coupled
@@ -428,7 +441,7 @@ class Network:
             self.wess_bus, self.wess_v_discharge, self.wess_v_charge, pc, pd, self.v_max,
             self.v_cl, self.v_min, self.tol_v, self.tol_p, self.max_iter, self.max_outer,
             self._zb_all, self._v0b_all, self.line_start_m, self.line_end_m,
-            self.island_band[0], self.island_band[1], *w)
+            self.island_band[0], self.island_band[1], *w, *self._bus_cache)
         if status == 5:
             raise ValueError(self._bad_input(track, x, p, imax, vcut))
         if status != 0:
@@ -704,7 +717,7 @@ class TickWork:
         self._soc_before = soc
         status = _kernel.tick_solve(net._pack_f, net._pack_i, net._pack_m, track, x, p, rate,
                                     imax, vcut, aux, self._no_restep if ok is None else ok, soc,
-                                    prm, self.wf, self.wi, self.wb, self.out)
+                                    prm, self.wf, self.wi, self.wb, self.out, *net._bus_cache)
         if status == 0:
             return self
         if status == 6:
