@@ -34,11 +34,11 @@ from power.results import ledger_terms
 try:                                   # the chain snapshot's compiled ledger, where numba is
     from power._kernel import ledger_terms as _ledger_kernel
     from power._kernel import same_trains as _same_trains
-    from power._kernel import O_ITS as _O_ITS, O_N as _O_N, O_NCUT as _O_NCUT, \
-        O_WARM as _O_WARM
+    from power._kernel import O_N as _O_N
+    from power._kernel import tick_finish as _tick_finish
 except ImportError:                    # (numba missing: power._kernel cannot load)
     _ledger_kernel = _same_trains = None
-    _O_ITS, _O_N, _O_NCUT, _O_WARM = 17, 16, 19, 18   # (unused without the compiled kernel)
+    _O_N, _tick_finish = 16, None       # (unused without the compiled kernel)
 
 
 def _precap(voltage_v, rating_w, aux_w, max_current_a, has_imax, cutout_v, v_cl, v_min, out):
@@ -178,6 +178,7 @@ class NetworkSupply:
             self._burn = np.zeros((4, 256))           # (time, chainage, track, W) x event
             self._nburn = 0
             self._last_tick = None
+            self._solved = False             # the work area holds a solution of this day
         self.solves = 0
         self.resteps = 0
         self.iterations = 0
@@ -262,15 +263,13 @@ class NetworkSupply:
         its terms and the re-step decision (the same compiled solve and ledger)."""
         work.aux_w = aux_w
         work.restep_ok = restep_ok
-        work.max_move_m = WARM_MAX_MOVE_M * max(dt, 1.0)
-        warm = work if WARM and work.out[_O_N] >= 0.0 else None
+        work.max_move_m = WARM_MAX_MOVE_M * (dt if dt > 1.0 else 1.0)
+        warm = work if WARM and self._solved else None
         net = self.net
         try:
             try:
                 net.solve(track, chainage_m, power_w, self.soc, dt, rating_w=rating_w,
                           max_current_a=max_current_a, cutout_v=cutout_v, warm=warm, out=work)
-                if work.out[_O_WARM]:
-                    self.warm_starts += 1
             except ConvergenceError as e:
                 if warm is None or not getattr(e, "warm_started", True):
                     raise
@@ -281,15 +280,18 @@ class NetworkSupply:
                           max_current_a=max_current_a, cutout_v=cutout_v, out=work)
         except ConvergenceError as e:
             raise self._failure(e, track, chainage_m, power_w, rating_w, t, dt) from None
+        self._solved = True
         self.solves += 1
-        out = work.out
-        self.iterations += int(out[_O_ITS])
-        volt = work.train_voltage_v
+        code = work.code
+        if code & 8:
+            self.warm_starts += 1
+        self.iterations += code >> 24
+        volt = work.volt
         self._last_tick = (t, dt, volt)
-        ncut = int(out[_O_NCUT])
-        if ncut:
-            self.resteps += ncut
-            return TickResult(volt, work.restep_cap_w, work.restep_mask)
+        if code & 0xFFFFF0:
+            n = len(volt)
+            self.resteps += (code >> 4) & 0xFFFFF
+            return TickResult(volt, work.wf[4, :n].copy(), work.wb[0, :n].copy())
         return TickResult(volt, _NO_CAP, None)
 
     def _failure(self, e, track, chainage_m, power_w, rating_w, t, dt) -> ConvergenceError:
@@ -305,11 +307,13 @@ class NetworkSupply:
     def _finish_tick_fast(self, work) -> None:
         t, dt, volt = self._last_tick
         k = self._n_rows
-        if k == self._sub_rows.shape[0]:           # grown by doubling: one row copy per tick
+        if k == len(self._sub_rows):           # grown by doubling: one row copy per tick
             self._sub_rows = np.concatenate([self._sub_rows, np.empty((max(k, 1024),) +
                                                                       self._sub_rows.shape[1:])])
+        net = self.net
         while True:
-            nb, above = work.book(self._acc, self._sub_rows, k, self._burn, self._nburn, t, dt)
+            nb, above = _tick_finish(net._pack_i, work.wf, work.wi, work.out, self._acc,
+                                     self._sub_rows, k, self._burn, self._nburn, t, dt, net.v_cl)
             if nb >= 0:
                 break
             self._burn = np.concatenate([self._burn, np.zeros_like(self._burn)], axis=1)
@@ -537,73 +541,6 @@ class RailwayNetworkSupply(NetworkSupply):
     def _substation_rows(self, snap, out) -> None:
         out[0] = snap.snap.substation_current_a
         out[1] = snap.snap.bus_voltage_v               # (per substation already)
-
-    def _solve_tick_fast(self, work, track, chainage_m, power_w, rating_w, aux_w, restep_ok,
-                         t, dt, max_current_a, cutout_v) -> TickResult:
-        """solve_tick without Snapshot objects: the network's TickWork holds the solution,
-        its terms and the re-step decision (the same compiled solve and ledger)."""
-        work.aux_w = aux_w
-        work.restep_ok = restep_ok
-        work.max_move_m = WARM_MAX_MOVE_M * max(dt, 1.0)
-        warm = work if WARM and work.out[_O_N] >= 0.0 else None
-        net = self.net
-        try:
-            try:
-                net.solve(track, chainage_m, power_w, self.soc, dt, rating_w=rating_w,
-                          max_current_a=max_current_a, cutout_v=cutout_v, warm=warm, out=work)
-                if work.out[_O_WARM]:
-                    self.warm_starts += 1
-            except ConvergenceError as e:
-                if warm is None or not getattr(e, "warm_started", True):
-                    raise
-                # a warm start is only a start: the cold one decides
-                self.warm_starts += 1
-                self.warm_failures += 1
-                net.solve(track, chainage_m, power_w, self.soc, dt, rating_w=rating_w,
-                          max_current_a=max_current_a, cutout_v=cutout_v, out=work)
-        except ConvergenceError as e:
-            raise self._failure(e, track, chainage_m, power_w, rating_w, t, dt) from None
-        self.solves += 1
-        out = work.out
-        self.iterations += int(out[_O_ITS])
-        volt = work.train_voltage_v
-        self._last_tick = (t, dt, volt)
-        ncut = int(out[_O_NCUT])
-        if ncut:
-            self.resteps += ncut
-            return TickResult(volt, work.restep_cap_w, work.restep_mask)
-        return TickResult(volt, _NO_CAP, None)
-
-    def _failure(self, e, track, chainage_m, power_w, rating_w, t, dt) -> ConvergenceError:
-        """The solve's error with what `netsim powerflow` needs to reproduce it (the
-        simulation writes it)."""
-        err = ConvergenceError(f"at {t:.0f} s: {e}")
-        err.snapshot = {"time_s": t, "dt_s": dt, "network": self.source,
-                        "track": np.array(track), "chainage_m": np.array(chainage_m, float),
-                        "power_w": np.array(power_w, float), "rating_w": np.array(rating_w, float),
-                        "wess_soc": [float(v) for v in self.soc], "diagnosis": str(e)}
-        return err
-
-    def _finish_tick_fast(self, work) -> None:
-        t, dt, volt = self._last_tick
-        k = self._n_rows
-        if k == self._sub_rows.shape[0]:           # grown by doubling: one row copy per tick
-            self._sub_rows = np.concatenate([self._sub_rows, np.empty((max(k, 1024),) +
-                                                                      self._sub_rows.shape[1:])])
-        while True:
-            nb, above = work.book(self._acc, self._sub_rows, k, self._burn, self._nburn, t, dt)
-            if nb >= 0:
-                break
-            self._burn = np.concatenate([self._burn, np.zeros_like(self._burn)], axis=1)
-        self._nburn = nb
-        self._n_rows = k + 1
-        # no train below the current-limit band and none current-limited: the next precap_w
-        # need not look (nan: none)
-        self._above_v = volt if above else None
-        self.t_series.append(t)
-        if work._nw:
-            self.soc = work.soc_after
-            self.soc_series.append(self.soc.astype(np.float32))
 
     def _snapshot(self, track, chainage_m, power_w, dt, kw, route):
         if route is None:

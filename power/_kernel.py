@@ -1105,13 +1105,14 @@ def wess_update(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d):
 # work: wf rows (float): 0 voltages, 1 currents (trains then WESS), 2 chainages, 3 requests,
 #       4 re-step caps; wi rows (int): 0 element states, 1 tracks; wb rows (bool): 0 re-step
 #       mask, 1 rectifiers conducting; out (float): O_TERMS.. the 16 ledger terms, O_N trains
-#       of the stored solution (-1: none), O_ITS, O_WARM (1: warm-started), O_NCUT, O_ELEM,
+#       of the stored solution (-1: none), O_ITS, (unused), O_NCUT, O_ELEM,
 #       O_RESID, O_STORED (WESS sum of power - loss [W]), then vbus (mb), isub (ns), the
 #       SoC after the tick (nw).
-# prm (float): [dt, max_move (warm fit) [m], warm allowed, re-step allowed, CURTAIL_TOL_W]
+# tick_solve's scalars: dt [s], max_move [m] (the warm start's fit), warm allowed, re-step
+# allowed, the curtailment tolerance [W]; it returns status + 8 warm-started + 16 x re-steps
+# + 2**24 x Newton iterations.
 O_N = 16
 O_ITS = 17
-O_WARM = 18
 O_NCUT = 19
 O_ELEM = 20
 O_RESID = 21
@@ -1172,8 +1173,8 @@ def _store(n, nw, mb, ns, x, track, p, v, i, st, vbus, isub, conducting, its, te
 
 
 @njit(cache=True)
-def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc, prm, wf, wi, wb,
-               out, ckey, czb, cv0b):
+def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc, dt, max_move,
+               warm_ok, restep, tol_w, wf, wi, wb, out, vout, ckey, czb, cv0b):
     """One tick's solve (see the layout above): 0 = solved and stored; else the status of
     solve_kernel (``out[O_ITS]``, ``out[O_ELEM]``, ``out[O_RESID]`` hold its diagnosis and the
     stored solution is left as it was), 6 = arrays of unequal lengths."""
@@ -1223,17 +1224,15 @@ def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc,
     pmax = cf[o + 3 * nw:o + 4 * nw]
     eta_c = cf[o + 4 * nw:o + 5 * nw]
     eta_d = cf[o + 5 * nw:o + 6 * nw]
-    dt = prm[0]
     pc, pd = wess_limits(soc, dt, soc_min, soc_max, energy_j, pmax, eta_c, eta_d)
     # the warm start: the stored solution if it holds the same trains in the same order (as
-    # many, on the same tracks, none moved more than prm[1])
+    # many, on the same tracks, none moved more than max_move)
     m = n + nw
-    warm = prm[2] != 0.0 and n > 0 and out[O_N] == n
+    warm = warm_ok and n > 0 and out[O_N] == n
     for k in range(n if warm else 0):
-        if wi[1, k] != track[k] or abs(wf[2, k] - x[k]) > prm[1]:
+        if wi[1, k] != track[k] or abs(wf[2, k] - x[k]) > max_move:
             warm = False
             break
-    out[O_WARM] = 1.0 if warm else 0.0
     cond_w = wb[1, :ns].copy()
     (status, v, i, st, vbus, isub, conducting, its, elem, resid) = solve_kernel(
         track, x, p, rate, imax, vcut, n, bus_x, slot_ia, slot_ib, slot_x0, slot_sign,
@@ -1245,7 +1244,7 @@ def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc,
     if status != 0:
         out[O_ELEM] = elem
         out[O_RESID] = resid
-        return status
+        return status + (8 if warm else 0)
     terms = ledger_terms(p, v, i, n, e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed)
     stored = 0.0
     if nw > 0:
@@ -1258,17 +1257,19 @@ def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc,
     else:
         soc_after = soc
     _store(n, nw, mb, ns, x, track, p, v, i, st, vbus, isub, conducting, its, terms, soc_after,
-           stored, aux, restep_ok, prm[3] != 0.0, prm[4], wf, wi, wb, out)
-    return 0
+           stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out)
+    for k in range(n if vout.shape[0] >= n else 0):
+        vout[k] = v[k]
+    return (8 if warm else 0) + 16 * int(out[O_NCUT]) + (its << 24)
 
 
 @njit(cache=True)
 def tick_store(ci, x, track, p, v, i, st, vbus, isub, conducting, its, terms, soc_after, stored,
-               aux, restep_ok, prm, wf, wi, wb, out):
+               aux, restep_ok, dt, restep, tol_w, wf, wi, wb, out):
     """A tick solved elsewhere (a power.results.Snapshot) into the work area (as tick_solve
     stores its own)."""
     _store(x.shape[0], ci[5], ci[3], ci[4], x, track, p, v, i, st, vbus, isub, conducting, its,
-           terms, soc_after, stored, aux, restep_ok, prm[3] != 0.0, prm[4], wf, wi, wb, out)
+           terms, soc_after, stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out)
 
 
 # acc (float), the day's sums in the order of power.ledger.EnergyLedger.add_terms [J]:

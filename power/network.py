@@ -28,6 +28,8 @@ except ImportError:  # pragma: no cover - depends on the environment
     solve_kernel = wess_limits = same_trains = _kernel = None
 
 _EMPTY_I = np.zeros(0, dtype=np.int64)
+_F64 = np.dtype(np.float64)
+_I64 = np.dtype(np.int64)
 _EMPTY_F = np.zeros(0)
 # rectifier patterns whose busbar matrices the compiled solve keeps (power._kernel._bus_cached)
 BUS_CACHE_SLOTS = 16
@@ -655,7 +657,9 @@ class TickWork:
         self._mb, self._ns, self._nw = mb, ns, nw
         self.out = np.zeros(_kernel.O_VBUS + mb + ns + nw)
         self.out[_kernel.O_N] = -1.0
-        self.prm = np.zeros(5)
+        self.code = 0
+        self.volt = _EMPTY_F
+        self._dt = 1.0
         self.aux_w = _EMPTY_F
         self.restep_ok = None
         self.curtail_tol_w = 0.0
@@ -678,20 +682,23 @@ class TickWork:
 
     def solve(self, track, chainage_m, power_w, state, dt_s, rating_w, max_current_a, cutout_v,
               warm: bool) -> "TickWork":
-        """See :meth:`Network.solve` (``out=``)."""
+        """See :meth:`Network.solve` (``out=``). Sets ``code`` (status + 8 warm-started + 16 x
+        re-steps + 2**24 x iterations) and ``volt`` (the trains' voltages [V], a new array)."""
         net = self.net
-        track = track if type(track) is np.ndarray and track.dtype == np.int64 else \
-            np.asarray(track, np.int64)
-        x = chainage_m if type(chainage_m) is np.ndarray and chainage_m.dtype == float else \
-            np.asarray(chainage_m, float)
-        p = power_w if type(power_w) is np.ndarray and power_w.dtype == float else \
-            np.asarray(power_w, float)
-        n = x.shape[0]
-        if n == 0 or x.ndim != 1:
-            return self._load(net.solve(track, x, p, state, dt_s, rating_w, max_current_a,
-                                        cutout_v), p, dt_s)
+        # (the checks cost more than the solve: `is` on the dtype singletons, no copies)
+        nd = np.ndarray
+        if not (track.__class__ is nd and track.dtype is _I64):
+            track = np.asarray(track, np.int64)
+        if not (chainage_m.__class__ is nd and chainage_m.dtype is _F64):
+            chainage_m = np.asarray(chainage_m, float)
+        if not (power_w.__class__ is nd and power_w.dtype is _F64):
+            power_w = np.asarray(power_w, float)
+        n = len(chainage_m)
+        if n == 0 or chainage_m.ndim != 1:
+            return self._load(net.solve(track, chainage_m, power_w, state, dt_s, rating_w,
+                                        max_current_a, cutout_v), dt_s)
         soc = net.wess_soc_initial if state is None else state
-        if type(soc) is not np.ndarray or soc.dtype != float or soc.shape != (self._nw,):
+        if not (soc.__class__ is nd and soc.dtype is _F64 and len(soc) == self._nw):
             soc = np.array(soc, float)
             if soc.shape != (self._nw,):
                 raise ValueError(f"state must hold {self._nw} WESS states of charge, "
@@ -700,53 +707,56 @@ class TickWork:
             raise ValueError(f"dt_s must be positive, got {dt_s}")
         if n > self.capacity:
             self._alloc(max(n, 2 * self.capacity))
-        rate = p if rating_w is None else np.asarray(rating_w, dtype=float)
-        imax = net._fill(n, np.inf) if max_current_a is None else \
-            np.asarray(max_current_a, dtype=float)
-        vcut = net._fill(n, np.nan) if cutout_v is None else np.asarray(cutout_v, dtype=float)
+        rate = power_w if rating_w is None else (
+            rating_w if rating_w.__class__ is nd and rating_w.dtype is _F64
+            else np.asarray(rating_w, float))
+        imax = net._fill(n, np.inf) if max_current_a is None else (
+            max_current_a if max_current_a.__class__ is nd and max_current_a.dtype is _F64
+            else np.asarray(max_current_a, float))
+        vcut = net._fill(n, np.nan) if cutout_v is None else (
+            cutout_v if cutout_v.__class__ is nd and cutout_v.dtype is _F64
+            else np.asarray(cutout_v, float))
         ok = self.restep_ok
-        prm = self.prm
-        prm[0] = dt_s
-        prm[1] = self.max_move_m
-        prm[2] = warm
-        prm[3] = ok is not None
-        prm[4] = self.curtail_tol_w
         aux = self.aux_w
-        if aux.shape[0] < n:
+        if len(aux) < n:
             aux = net._fill(n, 0.0)
         self._soc_before = soc
-        status = _kernel.tick_solve(net._pack_f, net._pack_i, net._pack_m, track, x, p, rate,
-                                    imax, vcut, aux, self._no_restep if ok is None else ok, soc,
-                                    prm, self.wf, self.wi, self.wb, self.out, *net._bus_cache)
+        self._dt = dt_s
+        self.volt = volt = np.empty(n)
+        self.code = code = _kernel.tick_solve(
+            net._pack_f, net._pack_i, net._pack_m, track, chainage_m, power_w, rate, imax, vcut,
+            aux, self._no_restep if ok is None else ok, soc, float(dt_s), self.max_move_m, warm,
+            ok is not None, self.curtail_tol_w, self.wf, self.wi, self.wb, self.out, volt,
+            *net._bus_cache)
+        status = code & 7
         if status == 0:
             return self
         if status == 6:
             raise ValueError("track, chainage_m, power_w, rating_w, max_current_a and cutout_v "
                              "must be 1-D arrays of one length")
-        if self.out[_kernel.O_WARM]:
+        if code & 8:
             # a warm start is only a start: the caller solves cold
             err = ConvergenceError(f"warm-started solve failed (status {status})")
             err.warm_started = True
             raise err
         # a cold failure: the Snapshot path diagnoses it, or finds the answer by spilling
         try:
-            snap = net.solve(track, x, p, soc, dt_s, rating_w, max_current_a, cutout_v)
+            snap = net.solve(track, chainage_m, power_w, soc, dt_s, rating_w, max_current_a,
+                             cutout_v)
         except ConvergenceError as e:
             e.warm_started = False
             raise
-        return self._load(snap, p, dt_s)
+        return self._load(snap, dt_s)
 
-    def _load(self, snap: Snapshot, p, dt_s) -> "TickWork":
+    def _load(self, snap: Snapshot, dt_s) -> "TickWork":
         """A snapshot solved by the Snapshot path into the work area."""
         n = snap.n_trains
         if n > self.capacity:
             self._alloc(max(n, 2 * self.capacity))
         ok = self.restep_ok
-        self.prm[0] = dt_s
-        self.prm[3] = ok is not None and n > 0
-        self.prm[4] = self.curtail_tol_w
         aux = self.aux_w if self.aux_w.shape[0] >= n else np.zeros(n)
         self._soc_before = snap.soc_before
+        self._dt = dt_s
         stored = 0.0
         for w in snap.wess_stored_w.tolist():
             stored += w
@@ -755,9 +765,11 @@ class TickWork:
                            snap.bus_voltage_v, snap.substation_current_a,
                            np.asarray(snap.substation_conducting, bool), snap.iterations,
                            snap.ledger_array(), np.asarray(snap.soc, float), stored, aux,
-                           self._no_restep if ok is None or n == 0 else ok, self.prm, self.wf,
-                           self.wi, self.wb, self.out)
-        self.out[_kernel.O_WARM] = 0.0
+                           self._no_restep if ok is None or n == 0 else ok, float(dt_s),
+                           ok is not None and n > 0, self.curtail_tol_w, self.wf, self.wi,
+                           self.wb, self.out)
+        self.code = 16 * int(self.out[_kernel.O_NCUT]) + (snap.iterations << 24)
+        self.volt = snap.train_voltage_v.copy()
         return self
 
     # ------------------------------------------------------------------ the stored solution
@@ -772,11 +784,11 @@ class TickWork:
 
     @property
     def warm_started(self) -> bool:
-        return bool(self.out[_kernel.O_WARM])
+        return bool(self.code & 8)
 
     @property
     def n_restep(self) -> int:
-        return int(self.out[_kernel.O_NCUT])
+        return (self.code >> 4) & 0xFFFFF
 
     @property
     def train_voltage_v(self) -> np.ndarray:
@@ -810,7 +822,7 @@ class TickWork:
                         self.wf[3, :n].copy(), self.wf[0, :m].copy(), self.wf[1, :m].copy(),
                         self.wi[0, :m].copy(), self.out[o:o + mb].copy(),
                         self.out[o + mb:o + mb + ns].copy(), self.wb[1, :ns].copy(),
-                        np.array(self._soc_before, float), float(self.prm[0]), self.iterations)
+                        np.array(self._soc_before, float), float(self._dt), self.iterations)
 
     def book(self, ledger_sums, rows, k, burn, nburn, t, dt_s):
         """Add the stored solution, held for ``dt_s`` [s] from ``t`` [s], to a day's sums (see
