@@ -248,21 +248,31 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
                 or not (imax_in[k] > 0.0) or (vc == vc and not (0.0 <= vc < vcl))):
             return (5, np.zeros(0), np.zeros(0), np.zeros(0, np.int64), np.zeros(mb),
                     np.zeros(ns), np.ones(ns, np.bool_), 0, k, 0.0)
-    ia = np.empty(n, np.int64)
-    ib = np.empty(n, np.int64)
-    wa = np.empty(n)
-    wb = np.empty(n)
-    u = np.empty(n)
-    seg = np.empty(n, np.int64)
-    invl = np.empty(n)
-    kind = np.zeros(n, np.int64)
-    preq = np.zeros(n)
-    va = np.empty(n)
-    vb = np.empty(n)
-    plo = np.zeros(n)
-    phi = np.zeros(n)
-    vmin = np.full(n, vmin_net)          # per element: traction power zero here [V]
-    imax = np.full(n, np.inf)            # per element: line-current limit [A]
+    # the per-element arrays as slices of two pools (one allocation each: a small solve
+    # spent ~2 us in sixty allocations)
+    ipool = np.empty(5 * n, np.int64)
+    fpool = np.empty(18 * n)
+    ia = ipool[0:n]
+    ib = ipool[n:2 * n]
+    seg = ipool[2 * n:3 * n]
+    kind = ipool[3 * n:4 * n]
+    kind[:] = 0
+    wa = fpool[0:n]
+    wb = fpool[n:2 * n]
+    u = fpool[2 * n:3 * n]
+    invl = fpool[3 * n:4 * n]
+    preq = fpool[4 * n:5 * n]
+    preq[:] = 0.0
+    va = fpool[5 * n:6 * n]
+    vb = fpool[6 * n:7 * n]
+    plo = fpool[7 * n:8 * n]
+    plo[:] = 0.0
+    phi = fpool[8 * n:9 * n]
+    phi[:] = 0.0
+    vmin = fpool[9 * n:10 * n]           # per element: traction power zero here [V]
+    vmin[:] = vmin_net
+    imax = fpool[10 * n:11 * n]          # per element: line-current limit [A]
+    imax[:] = np.inf
     for k in range(ntr):
         s = np.searchsorted(bus_x, xpos[k], side="right")
         ia[k] = slot_ia[s]
@@ -298,7 +308,7 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
         phi[k] = pc[q]
         va[k] = wess_vd[q] if pd[q] > 0.0 else -np.inf
         vb[k] = wess_vc[q] if pc[q] > 0.0 else np.inf
-    inv_dv = np.empty(n)
+    inv_dv = fpool[11 * n:12 * n]
     for k in range(n):
         inv_dv[k] = 1.0 / (vcl - vmin[k])
     zloc = np.zeros((n, n))
@@ -367,13 +377,14 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
     last = -1
     lastv = 0.0
     z = np.empty((n, n))
-    v0 = np.empty(n)
-    x = np.empty(n)
-    st = np.empty(n, np.int64)
-    v = np.empty(n)
-    i = np.zeros(n)
-    di = np.empty(n)
-    r = np.empty(n)
+    v0 = fpool[12 * n:13 * n]
+    x = fpool[13 * n:14 * n]
+    st = ipool[4 * n:5 * n]
+    v = fpool[14 * n:15 * n]
+    i = fpool[15 * n:16 * n]
+    i[:] = 0.0
+    di = fpool[16 * n:17 * n]
+    r = fpool[17 * n:18 * n]
     vbus = np.empty(mb)
     isub = np.zeros(ns)
     total = 0
@@ -579,18 +590,21 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i
     structured = ybus.shape[0] > 0        # see STRUCTURED_FROM
     mb = ybus.shape[0]
     ns_ = n if structured else 0
-    ws_y = np.empty(ns_)
-    ws_qa = np.empty(ns_)
-    ws_qb = np.empty(ns_)
+    fp = np.empty(3 * ns_ + mb + 5 * n)      # (one allocation for the vectors)
+    ws_y = fp[0:ns_]
+    ws_qa = fp[ns_:2 * ns_]
+    ws_qb = fp[2 * ns_:3 * ns_]
+    o = 3 * ns_
     ws_cap = np.empty((mb, mb))
-    ws_rb = np.empty(mb)
+    ws_rb = fp[o:o + mb]
+    o += mb
     ws_blk = np.empty((ns_, ns_))
     ws_rhs = np.empty((ns_, 3))
-    xt = np.empty(n)
-    vt = np.empty(n)
-    it_ = np.empty(n)
-    dit = np.empty(n)
-    rt = np.empty(n)
+    xt = fp[o:o + n]
+    vt = fp[o + n:o + 2 * n]
+    it_ = fp[o + 2 * n:o + 3 * n]
+    dit = fp[o + 3 * n:o + 4 * n]
+    rt = fp[o + 4 * n:o + 5 * n]
     rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r,
                       island, vref, iscale)
     its = 0
