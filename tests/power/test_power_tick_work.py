@@ -245,3 +245,34 @@ def test_the_coupled_supply_gives_the_snapshot_paths_answers(wess, monkeypatch):
     assert got[2].keys() == ref[2].keys()
     for key in ref[2]:
         np.testing.assert_array_equal(got[2][key], ref[2][key])
+
+
+def test_a_failed_compiled_solve_goes_to_the_snapshot_path(monkeypatch):
+    """A cold failure of the compiled call is handed to the Snapshot path (its diagnosis, or
+    its answer by spilling: here it solves) and loaded; a warm one is raised for the caller
+    to solve cold (netsim.coupling counts it in warm_failures)."""
+    import netsim.coupling as coupling
+    from netsim.foundation.errors import ConvergenceError
+    from netsim.line import load_line
+    from power import _kernel
+    net = babylon()
+    work = net.tick_work()
+    tr, x, p = np.array([0, 1]), np.array([4000.0, 9000.0]), np.array([5e6, -2e6])
+    real = _kernel.tick_solve
+    monkeypatch.setattr(_kernel, "tick_solve", lambda *a: 1 + (8 if a[14] else 0))
+    net.solve(tr, x, p, out=work)
+    assert_same(work, net.solve(tr, x, p))
+    with pytest.raises(ConvergenceError) as ei:
+        net.solve(tr, x, p, warm=work, out=work)
+    assert ei.value.warm_started
+    # the supply: the warm attempt fails, the cold one (real kernel) answers
+    monkeypatch.setattr(_kernel, "tick_solve", real)
+    sup = coupling.NetworkSupply.from_files(None, None, load_line("data/lines/babylon.yaml"))
+    args = (tr, x, p, np.full(2, 8.2e6), np.full(2, 2e5), None, 0.0, 1.0)
+    sup.solve_tick(*args)
+    sup.finish_tick()
+    monkeypatch.setattr(_kernel, "tick_solve", lambda *a: 1 + 8 if a[14] else real(*a))
+    res = sup.solve_tick(*args)
+    assert sup.warm_failures == 1 and sup.solves == 2
+    np.testing.assert_array_equal(res.voltage_v, net.solve(tr, x, p, rating_w=args[3])
+                                  .train_voltage_v)
