@@ -176,6 +176,7 @@ class NetworkSupply:
             self._acc[ACC_FIELDS.index("min_train_voltage_v")] = np.inf
             self._acc[ACC_FIELDS.index("max_train_voltage_v")] = -np.inf
             self._burn = np.zeros((4, 256))           # (time, chainage, track, W) x event
+            self._soc_rows = np.zeros((0, self._work._nw), np.float32)   # (tick, WESS)
             self._nburn = 0
             self._last_tick = None
             self._solved = False             # the work area holds a solution of this day
@@ -308,12 +309,16 @@ class NetworkSupply:
         t, dt, volt = self._last_tick
         k = self._n_rows
         if k == len(self._sub_rows):           # grown by doubling: one row copy per tick
-            self._sub_rows = np.concatenate([self._sub_rows, np.empty((max(k, 1024),) +
-                                                                      self._sub_rows.shape[1:])])
+            more = max(k, 1024)
+            self._sub_rows = np.concatenate([self._sub_rows,
+                                             np.empty((more,) + self._sub_rows.shape[1:])])
+            self._soc_rows = np.concatenate([self._soc_rows,
+                                             np.empty((more, work._nw), np.float32)])
         net = self.net
         while True:
             nb, above = _tick_finish(net._pack_i, work.wf, work.wi, work.out, self._acc,
-                                     self._sub_rows, k, self._burn, self._nburn, t, dt, net.v_cl)
+                                     self._sub_rows, self._soc_rows, k, self._burn, self._nburn,
+                                     t, dt, net.v_cl)
             if nb >= 0:
                 break
             self._burn = np.concatenate([self._burn, np.zeros_like(self._burn)], axis=1)
@@ -325,7 +330,6 @@ class NetworkSupply:
         self.t_series.append(t)
         if work._nw:
             self.soc = work.soc_after
-            self.soc_series.append(self.soc.astype(np.float32))
 
     def _snapshot(self, track, chainage_m, power_w, dt, kw, route):
         """The solved snapshot of the tick (warm-started where the trains allow)."""
@@ -422,8 +426,15 @@ class NetworkSupply:
                 "substation_chainage_m": self._substation_chainage_m(),
                 "substation_name": np.array([sb.name for sb in self.cfg.substations], dtype=object),
                 "wess_name": np.array([w.name for w in getattr(self.cfg, "wess", ())], dtype=object),
-                "wess_soc": np.vstack(self.soc_series) if self.soc_series else np.zeros((0, 0)),
+                "wess_soc": self._wess_soc_series(),
                 **self._burnt_series()}
+
+    def _wess_soc_series(self) -> np.ndarray:
+        if self._work is not None:
+            if not (self._work._nw and self._n_rows):
+                return np.zeros((0, 0))
+            return self._soc_rows[:self._n_rows].copy()
+        return np.vstack(self.soc_series) if self.soc_series else np.zeros((0, 0))
 
     def _burnt_series(self) -> dict[str, np.ndarray]:
         if self._work is not None:

@@ -1294,10 +1294,11 @@ N_ACC = 21
 
 
 @njit(cache=True)
-def tick_finish(ci, wf, wi, out, acc, rows, k, burn, nburn, t, dt, v_cl):
+def tick_finish(ci, wf, wi, out, acc, rows, soc_rows, k, burn, nburn, t, dt, v_cl):
     """Book the stored solution of a tick held for ``dt`` [s] starting at ``t`` [s]: its
     ledger terms into ``acc`` (as power.ledger.EnergyLedger.add), the substations' currents and
-    busbar voltages into ``rows[k]``, each train that burnt regeneration into ``burn[:, nburn:]``
+    busbar voltages into ``rows[k]``, the WESS state of charge after it into ``soc_rows[k]``
+    (float32), each train that burnt regeneration into ``burn[:, nburn:]``
     (time, chainage, track, burnt power [W]). Returns (burn events now, or -1 if ``burn`` is
     full and nothing was booked; 1 if no train is below ``v_cl`` and none was curtailed)."""
     n = int(out[O_N])
@@ -1355,5 +1356,7 @@ def tick_finish(ci, wf, wi, out, acc, rows, k, burn, nburn, t, dt, v_cl):
     for s in range(ns):
         rows[k, 0, s] = out[O_VBUS + mb + s]
         rows[k, 1, s] = out[O_VBUS + ci[NI_HEAD + 2 * (mb + 1) + s]]
+    for q in range(nw):
+        soc_rows[k, q] = out[O_VBUS + mb + ns + q]
     above = 1 if (not out[13] < v_cl) and (not out[4] > 0.0) else 0
     return nb, above

@@ -824,11 +824,11 @@ class TickWork:
                         self.out[o + mb:o + mb + ns].copy(), self.wb[1, :ns].copy(),
                         np.array(self._soc_before, float), float(self._dt), self.iterations)
 
-    def book(self, ledger_sums, rows, k, burn, nburn, t, dt_s):
+    def book(self, ledger_sums, rows, soc_rows, k, burn, nburn, t, dt_s):
         """Add the stored solution, held for ``dt_s`` [s] from ``t`` [s], to a day's sums (see
-        ``power._kernel.tick_finish``)."""
+        ``power._kernel.tick_finish``; ``soc_rows``: float32, a row of n_wess per tick)."""
         return _kernel.tick_finish(self.net._pack_i, self.wf, self.wi, self.out, ledger_sums,
-                                   rows, k, burn, nburn, float(t), float(dt_s),
+                                   rows, soc_rows, k, burn, nburn, float(t), float(dt_s),
                                    float(self.net.v_cl))
 
 

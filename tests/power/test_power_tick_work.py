@@ -138,6 +138,7 @@ def test_the_days_sums_are_the_ledgers_bit_for_bit(wess):
     acc[ACC_FIELDS.index("min_train_voltage_v")] = np.inf
     acc[ACC_FIELDS.index("max_train_voltage_v")] = -np.inf
     rows = np.zeros((60, 2, len(net.sub_names)))
+    soc_rows = np.zeros((60, net.n_wess), np.float32)
     burn = np.zeros((4, 1))
     nburn = 0
     events = []
@@ -152,7 +153,7 @@ def test_the_days_sums_are_the_ledgers_bit_for_bit(wess):
         led.add(snap, dt)
         net.solve(tr, x, p, soc, dt, out=work)
         while True:
-            nb, above = work.book(acc, rows, k, burn, nburn, 10.0 * k, dt)
+            nb, above = work.book(acc, rows, soc_rows, k, burn, nburn, 10.0 * k, dt)
             if nb >= 0:
                 break
             burn = np.concatenate([burn, np.zeros_like(burn)], axis=1)
@@ -161,6 +162,7 @@ def test_the_days_sums_are_the_ledgers_bit_for_bit(wess):
                          and not snap.terms().traction_curtailed_w > 0.0)
         np.testing.assert_array_equal(rows[k, 0], snap.substation_current_a)
         np.testing.assert_array_equal(rows[k, 1], snap.bus_voltage_v[net.sub_bus])
+        np.testing.assert_array_equal(soc_rows[k], snap.soc.astype(np.float32))
         b = snap.burnt_w
         events += [(10.0 * k, x[q], tr[q], b[q]) for q in np.flatnonzero(b > 0)]
         soc = snap.soc
@@ -245,6 +247,7 @@ def test_the_coupled_supply_gives_the_snapshot_paths_answers(wess, monkeypatch):
     assert got[2].keys() == ref[2].keys()
     for key in ref[2]:
         np.testing.assert_array_equal(got[2][key], ref[2][key])
+        assert got[2][key].dtype == ref[2][key].dtype and got[2][key].shape == ref[2][key].shape
 
 
 def test_a_failed_compiled_solve_goes_to_the_snapshot_path(monkeypatch):
