@@ -135,6 +135,39 @@ def _bus(y_cond, sub_bus, g, e, conducting):
 
 
 @njit(cache=True)
+def _bus_cached(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b):
+    """:func:`_bus` through a small cache of the network's rectifier patterns: ``ckey`` (K + 1)
+    holds each slot's pattern as a bit mask (-1: empty) and, last, the count of stores (the
+    next slot, round robin); ``czb`` (K, mb, mb) and ``cv0b`` (K, mb) the Z_B and V0_B of each
+    (the same numbers _bus computes: a pattern's matrices do not change). A coupled day sees
+    few patterns and rebuilt each of them (a 13 x 13 inverse, ~2 us) at every pass."""
+    ns = g.shape[0]
+    nslot = ckey.shape[0] - 1
+    if nslot <= 0 or ns > 62:
+        return _bus(y_cond, sub_bus, g, e, conducting)
+    key = 0
+    any_on = False
+    for k in range(ns):
+        if conducting[k]:
+            key |= 1 << k
+            any_on = True
+    for s in range(nslot):
+        if ckey[s] == key:
+            geff = np.zeros(ns)
+            for k in range(ns):
+                if conducting[k]:
+                    geff[k] = g[k]
+            return czb[s], cv0b[s].copy(), geff, not any_on
+    zb, v0b, geff, island = _bus(y_cond, sub_bus, g, e, conducting)
+    s = ckey[nslot] % nslot
+    ckey[nslot] += 1
+    ckey[s] = key
+    czb[s] = zb
+    cv0b[s] = v0b
+    return zb, v0b, geff, island
+
+
+@njit(cache=True)
 def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r):
     n = x.shape[0]
     for k in range(n):
@@ -189,8 +222,11 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
                  e, reversible, wess_bus, wess_vd, wess_vc, pc, pd, vmax, vcl, vmin_net, tol_v,
                  tol_p, max_iter, max_outer,
                  zb_all, v0b_all, line_start, line_end, island_lo, island_hi,
-                 warm, v_w, i_w, st_w, cond_w):
+                 warm, v_w, i_w, st_w, cond_w, ckey, czb, cv0b):
     """Returns (status, v, i, st, vbus, isub, conducting, iterations, elem, resid).
+
+    ``ckey``, ``czb``, ``cv0b``: the network's cache of rectifier patterns (see
+    :func:`_bus_cached`; ``ckey`` of length 1: none).
 
     ``warm``: start from a previous solution of the same elements (``v_w`` [V], ``i_w`` [A],
     states ``st_w`` 0..4) and its rectifier pattern ``cond_w`` instead of every rectifier
@@ -212,21 +248,31 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
                 or not (imax_in[k] > 0.0) or (vc == vc and not (0.0 <= vc < vcl))):
             return (5, np.zeros(0), np.zeros(0), np.zeros(0, np.int64), np.zeros(mb),
                     np.zeros(ns), np.ones(ns, np.bool_), 0, k, 0.0)
-    ia = np.empty(n, np.int64)
-    ib = np.empty(n, np.int64)
-    wa = np.empty(n)
-    wb = np.empty(n)
-    u = np.empty(n)
-    seg = np.empty(n, np.int64)
-    invl = np.empty(n)
-    kind = np.zeros(n, np.int64)
-    preq = np.zeros(n)
-    va = np.empty(n)
-    vb = np.empty(n)
-    plo = np.zeros(n)
-    phi = np.zeros(n)
-    vmin = np.full(n, vmin_net)          # per element: traction power zero here [V]
-    imax = np.full(n, np.inf)            # per element: line-current limit [A]
+    # the per-element arrays as slices of two pools (one allocation each: a small solve
+    # spent ~2 us in sixty allocations)
+    ipool = np.empty(5 * n, np.int64)
+    fpool = np.empty(18 * n)
+    ia = ipool[0:n]
+    ib = ipool[n:2 * n]
+    seg = ipool[2 * n:3 * n]
+    kind = ipool[3 * n:4 * n]
+    kind[:] = 0
+    wa = fpool[0:n]
+    wb = fpool[n:2 * n]
+    u = fpool[2 * n:3 * n]
+    invl = fpool[3 * n:4 * n]
+    preq = fpool[4 * n:5 * n]
+    preq[:] = 0.0
+    va = fpool[5 * n:6 * n]
+    vb = fpool[6 * n:7 * n]
+    plo = fpool[7 * n:8 * n]
+    plo[:] = 0.0
+    phi = fpool[8 * n:9 * n]
+    phi[:] = 0.0
+    vmin = fpool[9 * n:10 * n]           # per element: traction power zero here [V]
+    vmin[:] = vmin_net
+    imax = fpool[10 * n:11 * n]          # per element: line-current limit [A]
+    imax[:] = np.inf
     for k in range(ntr):
         s = np.searchsorted(bus_x, xpos[k], side="right")
         ia[k] = slot_ia[s]
@@ -262,7 +308,7 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
         phi[k] = pc[q]
         va[k] = wess_vd[q] if pd[q] > 0.0 else -np.inf
         vb[k] = wess_vc[q] if pc[q] > 0.0 else np.inf
-    inv_dv = np.empty(n)
+    inv_dv = fpool[11 * n:12 * n]
     for k in range(n):
         inv_dv[k] = 1.0 / (vcl - vmin[k])
     zloc = np.zeros((n, n))
@@ -331,13 +377,14 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
     last = -1
     lastv = 0.0
     z = np.empty((n, n))
-    v0 = np.empty(n)
-    x = np.empty(n)
-    st = np.empty(n, np.int64)
-    v = np.empty(n)
-    i = np.zeros(n)
-    di = np.empty(n)
-    r = np.empty(n)
+    v0 = fpool[12 * n:13 * n]
+    x = fpool[13 * n:14 * n]
+    st = ipool[4 * n:5 * n]
+    v = fpool[14 * n:15 * n]
+    i = fpool[15 * n:16 * n]
+    i[:] = 0.0
+    di = fpool[16 * n:17 * n]
+    r = fpool[17 * n:18 * n]
     vbus = np.empty(mb)
     isub = np.zeros(ns)
     total = 0
@@ -346,11 +393,13 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
     iscale = 1000.0                # [Ohm] weight of an island's KCL: |sum I| <= tol_v / 1000
     for outer in range(max_outer):
         if outer == 0 and warm_zb:     # the previous solution's pattern
-            zb, v0b, geff, island = _bus(y_cond, sub_bus, g, e, conducting)
+            zb, v0b, geff, island = _bus_cached(y_cond, sub_bus, g, e, conducting, ckey, czb,
+                                                cv0b)
         elif outer == 0:          # all rectifiers conducting: precomputed at build time
             zb, v0b, geff, island = zb_all, v0b_all.copy(), g, False
         else:
-            zb, v0b, geff, island = _bus(y_cond, sub_bus, g, e, conducting)
+            zb, v0b, geff, island = _bus_cached(y_cond, sub_bus, g, e, conducting, ckey, czb,
+                                                cv0b)
         if island:
             for a in range(mb):
                 v0b[a] = vref
@@ -541,18 +590,21 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i
     structured = ybus.shape[0] > 0        # see STRUCTURED_FROM
     mb = ybus.shape[0]
     ns_ = n if structured else 0
-    ws_y = np.empty(ns_)
-    ws_qa = np.empty(ns_)
-    ws_qb = np.empty(ns_)
+    fp = np.empty(3 * ns_ + mb + 5 * n)      # (one allocation for the vectors)
+    ws_y = fp[0:ns_]
+    ws_qa = fp[ns_:2 * ns_]
+    ws_qb = fp[2 * ns_:3 * ns_]
+    o = 3 * ns_
     ws_cap = np.empty((mb, mb))
-    ws_rb = np.empty(mb)
+    ws_rb = fp[o:o + mb]
+    o += mb
     ws_blk = np.empty((ns_, ns_))
     ws_rhs = np.empty((ns_, 3))
-    xt = np.empty(n)
-    vt = np.empty(n)
-    it_ = np.empty(n)
-    dit = np.empty(n)
-    rt = np.empty(n)
+    xt = fp[o:o + n]
+    vt = fp[o + n:o + 2 * n]
+    it_ = fp[o + 2 * n:o + 3 * n]
+    dit = fp[o + 3 * n:o + 4 * n]
+    rt = fp[o + 4 * n:o + 5 * n]
     rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r,
                       island, vref, iscale)
     its = 0
@@ -1044,3 +1096,267 @@ def wess_update(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d):
         hi = max(soc_max[k], soc[k])
         out[k] = min(max(s, lo), hi)
     return loss, out
+
+
+# ---------------------------------------------------------------------- the tick's one call
+# The coupled simulation solves the network 1-2 times a tick with 1-6 trains: the solve itself
+# takes a few microseconds, and calling solve_kernel from Python with its 44 arguments and six
+# returned arrays cost more (~0.1 us per argument; ~1.5 us per returned array, which numba boxes
+# through a pickled dtype: serialize._numba_unpickle). ``tick_solve`` is the same solve with
+# the network's constants packed once (power.network.Network: ``_pack_f``, ``_pack_i``,
+# ``_pack_m``; the layout below), its results, the ledger terms, the WESS update and the
+# re-step decision written into a preallocated work area (power.network.TickWork), and an
+# int returned; ``tick_finish`` books a solved tick.
+#
+# _pack_i: [tracks, max_iter, max_outer, mb, ns, nw] + slot_ia (mb+1) + slot_ib (mb+1)
+#          + sub_bus (ns) + reversible (ns, 0/1) + wess_bus (nw)
+# _pack_f: [r_own, r_common, v_max, v_cl, v_min, tol_v, tol_p, line_start, line_end,
+#          island_lo, island_hi] + bus_x (mb) + slot_x0, slot_sign, slot_inv_len (mb+1 each)
+#          + g, sub_e (ns each) + v0b_all (mb) + wess_vd, wess_vc (nw each)
+#          + sub_r_loss, sub_r_feed (ns each) + wess soc_min, soc_max, energy_j, pmax, eta_c,
+#          eta_d (nw each)
+# _pack_m: (2, mb, mb): y_cond, zb_all
+# work: wf rows (float): 0 voltages, 1 currents (trains then WESS), 2 chainages, 3 requests,
+#       4 re-step caps; wi rows (int): 0 element states, 1 tracks; wb rows (bool): 0 re-step
+#       mask, 1 rectifiers conducting; out (float): O_TERMS.. the 16 ledger terms, O_N trains
+#       of the stored solution (-1: none), O_ITS, (unused), O_NCUT, O_ELEM,
+#       O_RESID, O_STORED (WESS sum of power - loss [W]), then vbus (mb), isub (ns), the
+#       SoC after the tick (nw).
+# tick_solve's scalars: dt [s], max_move [m] (the warm start's fit), warm allowed, re-step
+# allowed, the curtailment tolerance [W]; it returns status + 8 warm-started + 16 x re-steps
+# + 2**24 x Newton iterations.
+O_N = 16
+O_ITS = 17
+O_NCUT = 19
+O_ELEM = 20
+O_RESID = 21
+O_STORED = 22
+O_VBUS = 23
+NF_HEAD = 11
+NI_HEAD = 6
+
+
+@njit(cache=True)
+def _store(n, nw, mb, ns, x, track, p, v, i, st, vbus, isub, conducting, its, terms, soc_after,
+           stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out):
+    """A solved tick into the work area, with the re-step decision of
+    netsim.coupling.NetworkSupply.solve_tick (a train whose traction is cut by more than
+    max(tol_w, 1e-5 |p|) re-runs at its granted power less its auxiliaries)."""
+    m = n + nw
+    for k in range(m):
+        wf[0, k] = v[k]
+        wf[1, k] = i[k]
+        wi[0, k] = st[k]
+    for k in range(n):
+        wf[2, k] = x[k]
+        wf[3, k] = p[k]
+        wi[1, k] = track[k]
+    for k in range(16):
+        out[k] = terms[k]
+    out[O_N] = n
+    out[O_ITS] = its
+    out[O_STORED] = stored
+    for a in range(mb):
+        out[O_VBUS + a] = vbus[a]
+    for k in range(ns):
+        out[O_VBUS + mb + k] = isub[k]
+        wb[1, k] = conducting[k]
+    for q in range(nw):
+        out[O_VBUS + mb + ns + q] = soc_after[q]
+    ncut = 0
+    if restep and terms[4] > tol_w:
+        for k in range(n):
+            g = v[k] * i[k]
+            c = 0.0
+            if p[k] > 0.0:
+                c = p[k] - g
+                if not c > 0.0:
+                    c = 0.0
+            thr = 1e-5 * abs(p[k])
+            if not thr > tol_w:
+                thr = tol_w
+            if c > thr and restep_ok[k]:
+                wb[0, k] = True
+                ncut += 1
+                cap = g - aux[k]
+                wf[4, k] = cap if cap > 0.0 else 0.0
+            else:
+                wb[0, k] = False
+                wf[4, k] = np.nan
+    out[O_NCUT] = ncut
+
+
+@njit(cache=True)
+def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc, dt, max_move,
+               warm_ok, restep, tol_w, wf, wi, wb, out, vout, ckey, czb, cv0b):
+    """One tick's solve (see the layout above): 0 = solved and stored; else the status of
+    solve_kernel (``out[O_ITS]``, ``out[O_ELEM]``, ``out[O_RESID]`` hold its diagnosis and the
+    stored solution is left as it was), 6 = arrays of unequal lengths."""
+    n = x.shape[0]
+    if (track.shape[0] != n or p.shape[0] != n or rate.shape[0] != n or imax.shape[0] != n
+            or vcut.shape[0] != n or aux.shape[0] < n or wf.shape[1] < n + ci[5]):
+        return 6
+    tracks, max_iter, max_outer, mb, ns, nw = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5]
+    o = NI_HEAD
+    slot_ia = ci[o:o + mb + 1]
+    o += mb + 1
+    slot_ib = ci[o:o + mb + 1]
+    o += mb + 1
+    sub_bus = ci[o:o + ns]
+    o += ns
+    reversible = np.empty(ns, np.bool_)
+    for k in range(ns):
+        reversible[k] = ci[o + k] != 0
+    o += ns
+    wess_bus = ci[o:o + nw]
+    o = NF_HEAD
+    bus_x = cf[o:o + mb]
+    o += mb
+    slot_x0 = cf[o:o + mb + 1]
+    o += mb + 1
+    slot_sign = cf[o:o + mb + 1]
+    o += mb + 1
+    slot_inv_len = cf[o:o + mb + 1]
+    o += mb + 1
+    g = cf[o:o + ns]
+    o += ns
+    e = cf[o:o + ns]
+    o += ns
+    v0b_all = cf[o:o + mb]
+    o += mb
+    wess_vd = cf[o:o + nw]
+    o += nw
+    wess_vc = cf[o:o + nw]
+    o += nw
+    r_loss = cf[o:o + ns]
+    o += ns
+    r_feed = cf[o:o + ns]
+    o += ns
+    soc_min = cf[o:o + nw]
+    soc_max = cf[o + nw:o + 2 * nw]
+    energy_j = cf[o + 2 * nw:o + 3 * nw]
+    pmax = cf[o + 3 * nw:o + 4 * nw]
+    eta_c = cf[o + 4 * nw:o + 5 * nw]
+    eta_d = cf[o + 5 * nw:o + 6 * nw]
+    pc, pd = wess_limits(soc, dt, soc_min, soc_max, energy_j, pmax, eta_c, eta_d)
+    # the warm start: the stored solution if it holds the same trains in the same order (as
+    # many, on the same tracks, none moved more than max_move)
+    m = n + nw
+    warm = warm_ok and n > 0 and out[O_N] == n
+    for k in range(n if warm else 0):
+        if wi[1, k] != track[k] or abs(wf[2, k] - x[k]) > max_move:
+            warm = False
+            break
+    cond_w = wb[1, :ns].copy()
+    (status, v, i, st, vbus, isub, conducting, its, elem, resid) = solve_kernel(
+        track, x, p, rate, imax, vcut, n, bus_x, slot_ia, slot_ib, slot_x0, slot_sign,
+        slot_inv_len, tracks, cf[0], cf[1], mats[0], sub_bus, g, e, reversible, wess_bus,
+        wess_vd, wess_vc, pc, pd, cf[2], cf[3], cf[4], cf[5], cf[6], max_iter, max_outer,
+        mats[1], v0b_all, cf[7], cf[8], cf[9], cf[10],
+        warm, wf[0, :m], wf[1, :m], wi[0, :m], cond_w, ckey, czb, cv0b)
+    out[O_ITS] = its
+    if status != 0:
+        out[O_ELEM] = elem
+        out[O_RESID] = resid
+        return status + (8 if warm else 0)
+    terms = ledger_terms(p, v, i, n, e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed)
+    stored = 0.0
+    if nw > 0:
+        pw = np.empty(nw)
+        for q in range(nw):
+            pw[q] = v[n + q] * i[n + q]
+        wloss, soc_after = wess_update(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d)
+        for q in range(nw):
+            stored += pw[q] - wloss[q]
+    else:
+        soc_after = soc
+    _store(n, nw, mb, ns, x, track, p, v, i, st, vbus, isub, conducting, its, terms, soc_after,
+           stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out)
+    for k in range(n if vout.shape[0] >= n else 0):
+        vout[k] = v[k]
+    return (8 if warm else 0) + 16 * int(out[O_NCUT]) + (its << 24)
+
+
+@njit(cache=True)
+def tick_store(ci, x, track, p, v, i, st, vbus, isub, conducting, its, terms, soc_after, stored,
+               aux, restep_ok, dt, restep, tol_w, wf, wi, wb, out):
+    """A tick solved elsewhere (a power.results.Snapshot) into the work area (as tick_solve
+    stores its own)."""
+    _store(x.shape[0], ci[5], ci[3], ci[4], x, track, p, v, i, st, vbus, isub, conducting, its,
+           terms, soc_after, stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out)
+
+
+# acc (float), the day's sums in the order of power.ledger.EnergyLedger.add_terms [J]:
+# substation, substation loss, line loss, feeder loss, traction requested, delivered,
+# curtailed, regen offered, accepted, burnt, returned, to WESS, WESS charge, discharge, loss,
+# train drawn, min / max train voltage [V], ticks, duration [s], WESS stored
+N_ACC = 21
+
+
+@njit(cache=True)
+def tick_finish(ci, wf, wi, out, acc, rows, soc_rows, k, burn, nburn, t, dt, v_cl):
+    """Book the stored solution of a tick held for ``dt`` [s] starting at ``t`` [s]: its
+    ledger terms into ``acc`` (as power.ledger.EnergyLedger.add), the substations' currents and
+    busbar voltages into ``rows[k]``, the WESS state of charge after it into ``soc_rows[k]``
+    (float32), each train that burnt regeneration into ``burn[:, nburn:]``
+    (time, chainage, track, burnt power [W]). Returns (burn events now, or -1 if ``burn`` is
+    full and nothing was booked; 1 if no train is below ``v_cl`` and none was curtailed)."""
+    n = int(out[O_N])
+    mb, ns, nw = ci[3], ci[4], ci[5]
+    nb = nburn
+    if out[7] > 0.0:
+        for q in range(n):
+            r = wf[3, q]
+            if r < 0.0 and wf[0, q] * wf[1, q] - r > 0.0:
+                nb += 1
+        if nb > burn.shape[1]:
+            return -1, 0
+        nb = nburn
+        for q in range(n):
+            r = wf[3, q]
+            if r < 0.0:
+                b = wf[0, q] * wf[1, q] - r
+                if b > 0.0:
+                    burn[0, nb] = t
+                    burn[1, nb] = wf[2, q]
+                    burn[2, nb] = wi[1, q]
+                    burn[3, nb] = b
+                    nb += 1
+    acc[0] += out[0] * dt
+    acc[1] += out[1] * dt
+    acc[2] += out[8] * dt
+    acc[3] += out[15] * dt
+    acc[4] += out[2] * dt
+    acc[5] += out[3] * dt
+    acc[6] += out[4] * dt
+    acc[7] += out[5] * dt
+    acc[8] += out[6] * dt
+    acc[9] += out[7] * dt
+    accepted = out[6]
+    ret = out[12]
+    returned = ret if ret < accepted else accepted          # min(accepted, returned)
+    rest = accepted - ret
+    if 0.0 > rest:                                           # max(rest, 0.0)
+        rest = 0.0
+    to_wess = rest if rest < out[9] else out[9]              # min(charge, rest)
+    acc[10] += returned * dt
+    acc[11] += to_wess * dt
+    acc[12] += out[9] * dt
+    acc[13] += out[10] * dt
+    acc[14] += out[11] * dt
+    acc[15] += out[2] * dt
+    if out[13] < acc[16]:
+        acc[16] = out[13]
+    if out[14] > acc[17]:
+        acc[17] = out[14]
+    acc[18] += 1.0
+    acc[19] += dt
+    if nw > 0:
+        acc[20] += out[O_STORED] * dt
+    for s in range(ns):
+        rows[k, 0, s] = out[O_VBUS + mb + s]
+        rows[k, 1, s] = out[O_VBUS + ci[NI_HEAD + 2 * (mb + 1) + s]]
+    for q in range(nw):
+        soc_rows[k, q] = out[O_VBUS + mb + ns + q]
+    above = 1 if (not out[13] < v_cl) and (not out[4] > 0.0) else 0
+    return nb, above

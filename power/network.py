@@ -14,6 +14,7 @@ import numpy as np
 
 from netsim.foundation.errors import ConvergenceError
 from power.config import NetworkConfig
+from power.ledger import LedgerTerms
 from power.results import Snapshot
 from power.solver import (ISLAND_GIVE_UP, BusSystem, _NoSolution, element_tables,
                           initial_states, newton, warm_states)
@@ -21,12 +22,17 @@ from power.solver import (ISLAND_GIVE_UP, BusSystem, _NoSolution, element_tables
 try:  # the compiled kernel (same algorithm); numpy is the fallback and the reference
     if os.environ.get("NETSIM_NO_NUMBA"):
         raise ImportError("disabled by NETSIM_NO_NUMBA")
+    from power import _kernel
     from power._kernel import same_trains, solve_kernel, wess_limits
 except ImportError:  # pragma: no cover - depends on the environment
-    solve_kernel = wess_limits = same_trains = None
+    solve_kernel = wess_limits = same_trains = _kernel = None
 
 _EMPTY_I = np.zeros(0, dtype=np.int64)
+_F64 = np.dtype(np.float64)
+_I64 = np.dtype(np.int64)
 _EMPTY_F = np.zeros(0)
+# rectifier patterns whose busbar matrices the compiled solve keeps (power._kernel._bus_cached)
+BUS_CACHE_SLOTS = 16
 # shares of the braking trains' offers a failed cold solve is tried again with (Network._solve_spilling)
 SPILL_SCALES = (0.9, 0.75, 0.5)
 
@@ -152,8 +158,29 @@ class Network:
         ns = len(subs)
         # the compiled kernel's warm-start arguments when there is none
         self._cold_args = (False, _EMPTY_F, _EMPTY_F, _EMPTY_I, np.ones(ns, bool))
+        self._pack()
         self._noload = None
         self._noload = self._solve_noload()
+
+    def _pack(self) -> None:
+        """The constants of the compiled per-tick solve (``power._kernel.tick_solve``) in three
+        arrays (layout: there), so that a tick's call passes a few arguments, not forty."""
+        mb, ns, nw = self.bus_x.size, len(self.sub_names), self.n_wess
+        self._pack_i = np.concatenate([
+            [self.tracks, self.max_iter, self.max_outer, mb, ns, nw], self.slot_ia, self.slot_ib,
+            self.sub_bus, self.sub_reversible.astype(np.int64), self.wess_bus]).astype(np.int64)
+        self._pack_f = np.concatenate([
+            [self.r_own_per_m, self.r_common_per_m, self.v_max, self.v_cl, self.v_min, self.tol_v,
+             self.tol_p, self.line_start_m, self.line_end_m, *self.island_band],
+            self.bus_x, self.slot_x0, self.slot_sign, self.slot_inv_len, self.bus.g, self.sub_e,
+            self._v0b_all, self.wess_v_discharge, self.wess_v_charge, self.sub_r_loss,
+            self.sub_r_feed, self.wess_soc_min, self.wess_soc_max, self.wess_energy_j,
+            self.wess_pmax_w, self.wess_eta_c, self.wess_eta_d]).astype(float)
+        self._pack_m = np.ascontiguousarray(np.stack([self.bus.y_cond, self._zb_all]), float)
+        # the compiled solve's cache of rectifier patterns (power._kernel._bus_cached)
+        k = BUS_CACHE_SLOTS
+        self._bus_cache = (np.full(k + 1, -1, np.int64), np.zeros((k, mb, mb)), np.zeros((k, mb)))
+        self._bus_cache[0][k] = 0
 
     # ------------------------------------------------------------------ geometry
     def locate(self, track: np.ndarray, chainage_m: np.ndarray):
@@ -204,9 +231,21 @@ class Network:
         soc = self.wess_soc_initial
         return self._solve(_EMPTY_I, _EMPTY_F, _EMPTY_F, soc, 1.0, np.zeros(nw), np.zeros(nw))
 
+    @property
+    def has_tick_work(self) -> bool:
+        """Whether :meth:`tick_work` serves: the compiled backend, with its own kernel (a
+        ``solve_kernel`` substituted in this module, as tests do to inject failures, is
+        honoured by the Snapshot path only)."""
+        return self.backend == "numba" and solve_kernel is _kernel.solve_kernel
+
+    def tick_work(self, capacity: int = 16) -> "TickWork":
+        """A work area for :meth:`solve` ``(out=...)``: the per-tick solve of a coupled
+        simulation without a :class:`~power.results.Snapshot` (compiled backend only)."""
+        return TickWork(self, capacity)
+
     def solve(self, track, chainage_m, power_w, state: np.ndarray | None = None,
               dt_s: float = 1.0, rating_w=None, max_current_a=None,
-              cutout_v=None, warm: Snapshot | None = None) -> Snapshot:
+              cutout_v=None, warm: Snapshot | None = None, out: "TickWork | None" = None):
         """Solve one snapshot.
 
         Parameters
@@ -235,9 +274,22 @@ class Network:
                                       The answer is the same operating point either way,
                                       to the solver's tolerance
 
+        out : TickWork                the fast path of a tick loop (:meth:`tick_work`, the
+                                      compiled backend): the solution, its ledger terms, the
+                                      WESS state after the tick and the re-step decision are
+                                      written into ``out`` (see :class:`TickWork`) and ``out``
+                                      is returned instead of a Snapshot (``out.snapshot()``
+                                      builds one). ``warm`` is then None or ``out`` itself: its
+                                      stored solution starts Newton if it holds as many trains
+                                      on the same tracks, none moved more than
+                                      ``out.max_move_m``; the arrays are not copied
+
         Returns a :class:`~power.results.Snapshot`; raises
         :class:`~netsim.foundation.errors.ConvergenceError` (with a diagnosis) if it cannot converge.
         """
+        if out is not None:
+            return out.solve(track, chainage_m, power_w, state, dt_s, rating_w, max_current_a,
+                             cutout_v, warm is not None)
         soc = self.wess_soc_initial if state is None else np.array(state, float)
         if soc.shape != (self.n_wess,):
             raise ValueError(f"state must hold {self.n_wess} WESS states of charge, "
@@ -391,7 +443,7 @@ class Network:
             self.wess_bus, self.wess_v_discharge, self.wess_v_charge, pc, pd, self.v_max,
             self.v_cl, self.v_min, self.tol_v, self.tol_p, self.max_iter, self.max_outer,
             self._zb_all, self._v0b_all, self.line_start_m, self.line_end_m,
-            self.island_band[0], self.island_band[1], *w)
+            self.island_band[0], self.island_band[1], *w, *self._bus_cache)
         if status == 5:
             raise ValueError(self._bad_input(track, x, p, imax, vcut))
         if status != 0:
@@ -579,6 +631,205 @@ class Network:
         out.iteration = getattr(e, "iteration", None)
         out.residual_v = getattr(e, "residual_v", None)
         return out
+
+
+class TickWork:
+    """Preallocated arrays of a network's per-tick solve (:meth:`Network.solve` with
+    ``out=``): one compiled call (``power._kernel.tick_solve``) solves the tick, computes its
+    ledger terms (:class:`power.ledger.LedgerTerms` order), the WESS state of charge after it
+    and which trains must re-run their tick, and keeps the solution as the next solve's warm
+    start; :meth:`book` adds the tick to a day's sums (``power._kernel.tick_finish``). No
+    :class:`~power.results.Snapshot` is built unless :meth:`snapshot` asks for one (the
+    numbers are the same: the same compiled solve and ledger).
+
+    Before a solve set ``aux_w`` (per train [W]), ``restep_ok`` (bool per train, or None: no
+    re-run possible), ``curtail_tol_w`` [W] and ``max_move_m`` [m] (the warm start's fit).
+    After it: ``n`` trains, ``iterations``, ``warm_started``, ``terms()``, ``train_voltage_v``,
+    ``n_restep`` with ``restep_mask`` and ``restep_cap_w`` (traction cap of a re-run [W]),
+    ``soc_after``.
+    """
+
+    def __init__(self, net: Network, capacity: int = 16) -> None:
+        if net.backend != "numba":
+            raise ValueError("TickWork needs the compiled backend (numba)")
+        self.net = net
+        mb, ns, nw = net.bus_x.size, len(net.sub_names), net.n_wess
+        self._mb, self._ns, self._nw = mb, ns, nw
+        self.out = np.zeros(_kernel.O_VBUS + mb + ns + nw)
+        self.out[_kernel.O_N] = -1.0
+        self.code = 0
+        self.volt = _EMPTY_F
+        self._dt = 1.0
+        self.aux_w = _EMPTY_F
+        self.restep_ok = None
+        self.curtail_tol_w = 0.0
+        self.max_move_m = 0.0
+        self._soc_before = net.wess_soc_initial
+        self._alloc(max(int(capacity), 1))
+
+    def _alloc(self, cap: int) -> None:
+        nw, ns = self._nw, self._ns
+        wf = np.zeros((5, cap + nw))
+        wi = np.zeros((2, cap + nw), np.int64)
+        wb = np.zeros((2, max(cap, ns)), bool)
+        if getattr(self, "wf", None) is not None:          # keep the stored solution
+            m = self.wf.shape[1]
+            wf[:, :m], wi[:, :m] = self.wf, self.wi
+            wb[:, :self.wb.shape[1]] = self.wb
+        self.wf, self.wi, self.wb = wf, wi, wb
+        self.capacity = cap
+        self._no_restep = np.zeros(cap, bool)
+
+    def solve(self, track, chainage_m, power_w, state, dt_s, rating_w, max_current_a, cutout_v,
+              warm: bool) -> "TickWork":
+        """See :meth:`Network.solve` (``out=``). Sets ``code`` (status + 8 warm-started + 16 x
+        re-steps + 2**24 x iterations) and ``volt`` (the trains' voltages [V], a new array)."""
+        net = self.net
+        # (the checks cost more than the solve: `is` on the dtype singletons, no copies)
+        nd = np.ndarray
+        if not (track.__class__ is nd and track.dtype is _I64):
+            track = np.asarray(track, np.int64)
+        if not (chainage_m.__class__ is nd and chainage_m.dtype is _F64):
+            chainage_m = np.asarray(chainage_m, float)
+        if not (power_w.__class__ is nd and power_w.dtype is _F64):
+            power_w = np.asarray(power_w, float)
+        n = len(chainage_m)
+        if n == 0 or chainage_m.ndim != 1:
+            return self._load(net.solve(track, chainage_m, power_w, state, dt_s, rating_w,
+                                        max_current_a, cutout_v), dt_s)
+        soc = net.wess_soc_initial if state is None else state
+        if not (soc.__class__ is nd and soc.dtype is _F64 and len(soc) == self._nw):
+            soc = np.array(soc, float)
+            if soc.shape != (self._nw,):
+                raise ValueError(f"state must hold {self._nw} WESS states of charge, "
+                                 f"got shape {soc.shape}")
+        if not dt_s > 0:
+            raise ValueError(f"dt_s must be positive, got {dt_s}")
+        if n > self.capacity:
+            self._alloc(max(n, 2 * self.capacity))
+        rate = power_w if rating_w is None else (
+            rating_w if rating_w.__class__ is nd and rating_w.dtype is _F64
+            else np.asarray(rating_w, float))
+        imax = net._fill(n, np.inf) if max_current_a is None else (
+            max_current_a if max_current_a.__class__ is nd and max_current_a.dtype is _F64
+            else np.asarray(max_current_a, float))
+        vcut = net._fill(n, np.nan) if cutout_v is None else (
+            cutout_v if cutout_v.__class__ is nd and cutout_v.dtype is _F64
+            else np.asarray(cutout_v, float))
+        ok = self.restep_ok
+        aux = self.aux_w
+        if len(aux) < n:
+            aux = net._fill(n, 0.0)
+        self._soc_before = soc
+        self._dt = dt_s
+        self.volt = volt = np.empty(n)
+        self.code = code = _kernel.tick_solve(
+            net._pack_f, net._pack_i, net._pack_m, track, chainage_m, power_w, rate, imax, vcut,
+            aux, self._no_restep if ok is None else ok, soc, float(dt_s), self.max_move_m, warm,
+            ok is not None, self.curtail_tol_w, self.wf, self.wi, self.wb, self.out, volt,
+            *net._bus_cache)
+        status = code & 7
+        if status == 0:
+            return self
+        if status == 6:
+            raise ValueError("track, chainage_m, power_w, rating_w, max_current_a and cutout_v "
+                             "must be 1-D arrays of one length")
+        if code & 8:
+            # a warm start is only a start: the caller solves cold
+            err = ConvergenceError(f"warm-started solve failed (status {status})")
+            err.warm_started = True
+            raise err
+        # a cold failure: the Snapshot path diagnoses it, or finds the answer by spilling
+        try:
+            snap = net.solve(track, chainage_m, power_w, soc, dt_s, rating_w, max_current_a,
+                             cutout_v)
+        except ConvergenceError as e:
+            e.warm_started = False
+            raise
+        return self._load(snap, dt_s)
+
+    def _load(self, snap: Snapshot, dt_s) -> "TickWork":
+        """A snapshot solved by the Snapshot path into the work area."""
+        n = snap.n_trains
+        if n > self.capacity:
+            self._alloc(max(n, 2 * self.capacity))
+        ok = self.restep_ok
+        aux = self.aux_w if self.aux_w.shape[0] >= n else np.zeros(n)
+        self._soc_before = snap.soc_before
+        self._dt = dt_s
+        stored = 0.0
+        for w in snap.wess_stored_w.tolist():
+            stored += w
+        _kernel.tick_store(self.net._pack_i, snap.chainage_m, snap.track, snap.requested_w,
+                           snap.voltage_v, snap.current_a, np.asarray(snap.state, np.int64),
+                           snap.bus_voltage_v, snap.substation_current_a,
+                           np.asarray(snap.substation_conducting, bool), snap.iterations,
+                           snap.ledger_array(), np.asarray(snap.soc, float), stored, aux,
+                           self._no_restep if ok is None or n == 0 else ok, float(dt_s),
+                           ok is not None and n > 0, self.curtail_tol_w, self.wf, self.wi,
+                           self.wb, self.out)
+        self.code = 16 * int(self.out[_kernel.O_NCUT]) + (snap.iterations << 24)
+        self.volt = snap.train_voltage_v.copy()
+        return self
+
+    # ------------------------------------------------------------------ the stored solution
+    @property
+    def n(self) -> int:
+        """Trains of the stored solution (-1: none yet)."""
+        return int(self.out[_kernel.O_N])
+
+    @property
+    def iterations(self) -> int:
+        return int(self.out[_kernel.O_ITS])
+
+    @property
+    def warm_started(self) -> bool:
+        return bool(self.code & 8)
+
+    @property
+    def n_restep(self) -> int:
+        return (self.code >> 4) & 0xFFFFF
+
+    @property
+    def train_voltage_v(self) -> np.ndarray:
+        return self.wf[0, :self.n].copy()
+
+    @property
+    def restep_mask(self) -> np.ndarray:
+        return self.wb[0, :self.n].copy()
+
+    @property
+    def restep_cap_w(self) -> np.ndarray:
+        """Traction cap of each re-run train [W] (granted less auxiliaries; others undefined)."""
+        return self.wf[4, :self.n].copy()
+
+    @property
+    def soc_after(self) -> np.ndarray:
+        o = _kernel.O_VBUS + self._mb + self._ns
+        return self.out[o:o + self._nw].copy()
+
+    def terms(self) -> LedgerTerms:
+        return LedgerTerms.from_array(self.out[:16])
+
+    def snapshot(self) -> Snapshot:
+        """The stored solution as a :class:`~power.results.Snapshot` (copies; needs the
+        SoC before the tick: the one the solve was given)."""
+        n, nw, mb, ns = self.n, self._nw, self._mb, self._ns
+        if n < 0:
+            raise ValueError("nothing solved yet")
+        m, o = n + nw, _kernel.O_VBUS
+        return Snapshot(self.net, self.wi[1, :n].copy(), self.wf[2, :n].copy(),
+                        self.wf[3, :n].copy(), self.wf[0, :m].copy(), self.wf[1, :m].copy(),
+                        self.wi[0, :m].copy(), self.out[o:o + mb].copy(),
+                        self.out[o + mb:o + mb + ns].copy(), self.wb[1, :ns].copy(),
+                        np.array(self._soc_before, float), float(self._dt), self.iterations)
+
+    def book(self, ledger_sums, rows, soc_rows, k, burn, nburn, t, dt_s):
+        """Add the stored solution, held for ``dt_s`` [s] from ``t`` [s], to a day's sums (see
+        ``power._kernel.tick_finish``; ``soc_rows``: float32, a row of n_wess per tick)."""
+        return _kernel.tick_finish(self.net._pack_i, self.wf, self.wi, self.out, ledger_sums,
+                                   rows, soc_rows, k, burn, nburn, float(t), float(dt_s),
+                                   float(self.net.v_cl))
 
 
 def build_network(cfg: NetworkConfig, **kw) -> Network:
