@@ -6,7 +6,7 @@ Run from the repository root: python bench/bench_profiles_property.py [N_CASES] 
 trains of 5-25 W/kg, electric brakes weaker than the comfort deceleration or none), a running
 time of 1.02-1.5 x its flat-out time and a receptivity of 0, 0.5 or 1 (both drawn from the
 seed). Checked (optimise/profiles/property.py): the DP meets T, is no worse than the best
-coasting-only plan and the GA, and is within 1 % of the DP on a grid twice as fine. Prints one
+coasting-only plan and the GA (where the GA's answer meets T by the rule the DP's is held to), and is within 1 % of the DP on a grid twice as fine. Prints one
 line per case (progress), the failures and the worst gaps; exit 1 if any case fails.
 """
 

@@ -8,8 +8,8 @@ flat-out time and a receptivity, the DP at the default resolution must
   would not lower the energy);
 * be no worse than the best coasting-only plan (the kernel's scenario II: the top speed, then
   the latest coasting point that meets T, lowering the speed if even coasting from the top is
-  early) and than the seed's GA where the GA's answer is on time (it is late when none of its
-  plans meets T), both on the same kernel;
+  early) and than the seed's GA where the GA's answer meets T by the rule the DP's answer is
+  held to (:func:`ga_meets_time`), both on the same kernel;
 * be within 1 % of the same DP on a grid twice as fine.
 
 Energies are compared relative to the larger of the two and of a tenth of the flat-out run's
@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from netsim.driving import coast_for_running_time, flat_out_run
 from netsim.foundation.units import J_PER_KWH
 from optimise.profiles.cases import random_case
-from optimise.profiles.dp import Resolution, net_energy_j, optimise_dp
+from optimise.profiles.dp import MISS_TOL_S, OptimisedProfile, Resolution, net_energy_j, optimise_dp
 from optimise.profiles.ga import optimise_ga
 
 NOT_WORSE_TOL = 1e-3        # relative: "no worse" up to the kernel tick's noise (0.1 %)
@@ -44,19 +44,20 @@ class PropertyResult:
     dp_time_s: float
     dp_status: str
     coast_kwh: float
-    ga_kwh: float
+    ga_kwh: float                      # nan: the GA's answer does not meet T (ga_meets_time)
     fine_kwh: float
     solve_s: float
     failures: list[str] = field(default_factory=list)
 
     scale_kwh: float = 0.0             # a tenth of the flat-out traction energy
+    ga_time_s: float = math.nan        # the GA's answer's running time, compared or not
 
     @property
     def gap_coast(self) -> float:        # > 0: the DP is dearer
         return self._rel(self.dp_kwh, self.coast_kwh)
 
     @property
-    def gap_ga(self) -> float:           # nan: the GA's answer is late
+    def gap_ga(self) -> float:           # nan: the GA's answer does not meet T
         return self._rel(self.dp_kwh, self.ga_kwh)
 
     @property
@@ -71,6 +72,26 @@ class PropertyResult:
         return (a - b) / max(abs(a), abs(b), self.scale_kwh, 1e-9)
 
 
+def ga_meets_time(ga: OptimisedProfile, dp: OptimisedProfile) -> bool:
+    """Whether the GA's answer meets T by the rule the DP's is held to
+    (:func:`optimise.profiles.dp.check_running_time`): not late, and early by at most
+    :data:`MISS_TOL_S` unless the DP's least-energy path takes less than T (more time would
+    not lower the energy). The GA's own status only says it is not late: it returns its best
+    plan that is not late however early (001's method). Compared with that, the DP is held to
+    a narrower window: on generated seed 1092 (rec 0, a start down a steep grade, T 171.70 s)
+    the kernel's 0.5 s tick quantises the start, a roll with no power arrives late and one
+    tick of power early; the GA's answer (0.045 kWh) arrives 1.56 s early, which would be
+    "not converged" for the DP, whose in-window answer costs 0.45 kWh. Comparing the two asks
+    the DP to beat a plan it may not return."""
+    if not ga.ok:
+        return False
+    T, t = ga.running_time_target_s, ga.running_time_s
+    if t >= T - MISS_TOL_S:
+        return True
+    floor = dp.info.get("energy_floor_time_s")
+    return floor is not None and floor <= T
+
+
 def check_case(seed: int, factor: float, receptivity: float, *,
                length_m: tuple[float, float] = (800.0, 5000.0), ga: bool = True,
                fine: bool = True) -> PropertyResult:
@@ -82,10 +103,11 @@ def check_case(seed: int, factor: float, receptivity: float, *,
     dp = optimise_dp(tp, path, T, receptivity)
     co = coast_for_running_time(tp, path, T, regen=regen, lower_speed=True)
     e_co = net_energy_j(co, receptivity) / J_PER_KWH
-    e_ga = math.nan
+    e_ga = t_ga = math.nan
     if ga:
         g = optimise_ga(tp, path, T, receptivity)
-        e_ga = g.net_energy_kwh if g.ok else math.nan
+        t_ga = g.running_time_s
+        e_ga = g.net_energy_kwh if ga_meets_time(g, dp) else math.nan
     e_fine = math.nan
     if fine:
         r = Resolution()
@@ -94,12 +116,12 @@ def check_case(seed: int, factor: float, receptivity: float, *,
     res = PropertyResult(seed, c.describe(), factor, receptivity, T, fast.running_time_s,
                          dp.net_energy_kwh, dp.running_time_s, dp.status, e_co, e_ga, e_fine,
                          dp.info.get("solve_time_s", math.nan),
-                         scale_kwh=0.1 * fast.run.totals.traction_elec_j / J_PER_KWH)
+                         scale_kwh=0.1 * fast.run.totals.traction_elec_j / J_PER_KWH, ga_time_s=t_ga)
     if not dp.ok:
         res.failures.append(f"time: {dp.status} ({dp.problem})")
     if co.running_time_s <= T + 1e-9 and res.gap_coast > NOT_WORSE_TOL:
         res.failures.append(f"coasting plan cheaper by {res.gap_coast:.2%}")
-    if ga and res.gap_ga > NOT_WORSE_TOL:           # (False for nan: the GA late)
+    if ga and res.gap_ga > NOT_WORSE_TOL:           # (False for nan: the GA's answer misses T)
         res.failures.append(f"GA cheaper by {res.gap_ga:.2%}")
     if fine and abs(res.gap_fine) > FINE_GRID_TOL:
         res.failures.append(f"{res.gap_fine:+.2%} from the grid twice as fine")

@@ -243,3 +243,18 @@ def test_electric_plans_down_a_grade_the_electric_brake_cannot_hold_are_driven()
     assert o.ok, o.problem
     assert o.info["kernel_errors"] == [] and o.info["braking"] == "electric"
     assert abs(o.running_time_s - T) <= 0.5
+
+
+def test_ga_answer_is_held_to_the_dps_time_window():
+    """Former sweep failure (seed 1092, rec 0, 1.28 x flat-out, a start down a steep grade):
+    "GA cheaper by 6.96 %". The GA returns its best plan that is not late however early: its
+    answer (0.045 kWh) arrives 1.56 s before T, where the DP's answer would be "not
+    converged" (the window is [T - 0.5 s, T]; the kernel's 0.5 s tick quantises the start:
+    a roll arrives late, one tick of power early). The GA is compared only where its answer
+    meets T by the DP's rule; a GA answer inside the window is still compared (seed 2)."""
+    r = check_case(1092, 1.2794487094456646, 0.0, length_m=(800.0, 5000.0), fine=False)
+    assert r.running_time_s - r.ga_time_s > 0.5          # the GA's answer is early ...
+    assert r.ga_kwh != r.ga_kwh and not r.failures, r.failures   # ... and not compared (nan)
+    assert r.dp_status == "ok" and r.running_time_s - 0.5 <= r.dp_time_s <= r.running_time_s
+    r2 = check_case(2, 1.02, 1.0, length_m=LENGTH_M, fine=False)
+    assert r2.ga_kwh == r2.ga_kwh and r2.running_time_s - 0.5 <= r2.ga_time_s <= r2.running_time_s
