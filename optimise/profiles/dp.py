@@ -1158,7 +1158,7 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
     L = kern.path.length_m
     best = e
     runs0 = kern.calls
-    moves = 0
+    moves = drops = 0
     if knob is None or knob >= len(e.plan.commands):
         return e, {"local_search_moves": 0, "local_search_runs": 0}
 
@@ -1176,14 +1176,15 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
     if math.isfinite(dt_k) and dt_k > 0.05 and math.isfinite(ends[1].energy_j - ends[0].energy_j):
         lam = max((ends[1].energy_j - ends[0].energy_j) / dt_k, 0.0)
 
-    def trial(cmds: list[PlanCommand]) -> _Eval | None:
+    def trial(cmds: list[PlanCommand], knob: int, tie: bool = False) -> _Eval | None:
+        # tie: a move that simplifies the plan (a command dropped) is kept at equal energy
         plan = replace(best.plan, commands=tuple(cmds))
         r1 = kern(plan)
-        margin = 1e-6 * max(abs(best.energy_j), 1.0)
+        margin = (-1.0 if tie else 1.0) * 1e-6 * max(abs(best.energy_j), 1.0)
         if not (math.isfinite(r1.time_s) and r1.energy_j + lam * (r1.time_s - T)
                 < best.energy_j + lam * (best.time_s - T) - margin):
             return None
-        r = _fit_coast_at_scale(kern, plan, 1.0, T, tol_p, v_cap, knob, best.plan.commands[knob].start_m,
+        r = _fit_coast_at_scale(kern, plan, 1.0, T, tol_p, v_cap, knob, cmds[knob].start_m,
                                 0.005 * L)
         return r if r is not None and r.time_s <= T + 1e-9 else None
     for step in LOCAL_STEPS:
@@ -1209,7 +1210,17 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
                     tries += [("x", c.start_m + sg * 0.5 * step * L) for sg in (1, -1)]
                     if 8.0 * step * gap < 0.5 * step * L:
                         tries += [("x", c.start_m + sg * 8.0 * step * gap) for sg in (-1, 1)]
+                    # the command dropped (the one before it goes on): the DP's path on one
+                    # grid may have a command the other's has not, which no move of speeds
+                    # and points removes (generated seed 1161, rec 1, down a -20 permille
+                    # hill: the default grid powered to 17.7 m/s, held from 339 m and coasted
+                    # from 952 m, -19.9 kWh; the grid twice as fine powered to 19.8 m/s and
+                    # coasted from 110 m, -23.1 kWh; the hold command blocked the rise). A
+                    # drop is kept at equal energy too (a hold at the speed powered to changes
+                    # nothing, but blocks a higher first target)
+                    tries.append(("drop", None))
                 for kind, val in tries:
+                    k_new = knob
                     cmds = list(best.plan.commands)
                     if kind == "vx":
                         nxt = cmds[i + 1]
@@ -1223,20 +1234,25 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
                         if not 0.5 < val <= v_cap + 1e-9 or abs(val - c.speed_m_per_s) < 1e-6:
                             continue
                         cmds[i] = PlanCommand(c.start_m, "power", min(val, v_cap))
+                    elif kind == "drop":
+                        del cmds[i]
+                        k_new = knob - 1 if i < knob else knob
                     else:
                         lo = cmds[i - 1].start_m + 1.0
                         hi = (cmds[i + 1].start_m - 1.0) if i + 1 < n else L - 1.0
                         if not lo <= val <= hi:
                             continue
                         cmds[i] = replace(c, start_m=val)
-                    r = trial(cmds)
-                    if r is not None and r.energy_j < best.energy_j - 1e-6 * max(abs(best.energy_j), 1.0):
-                        best, improved = r, True
+                    r = trial(cmds, k_new, tie=kind == "drop")
+                    if r is not None and r.energy_j < best.energy_j - (-1.0 if kind == "drop" else 1.0) * 1e-6 * max(abs(best.energy_j), 1.0):
+                        best, improved, knob = r, True, k_new
+                        drops += kind == "drop"
                         moves += 1
                         break
-                if kern.calls - runs0 >= LOCAL_MAX_RUNS:
-                    break
+                if kern.calls - runs0 >= LOCAL_MAX_RUNS or len(best.plan.commands) != n:
+                    break             # (a command dropped: the indices start again)
     return best, {"local_search_moves": moves, "local_search_runs": kern.calls - runs0,
+                  "local_search_dropped_commands": drops, "time_knob_command": knob,
                   "local_search_gain_kwh": (e.energy_j - best.energy_j) / J_PER_KWH}
 
 

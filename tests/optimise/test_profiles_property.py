@@ -258,3 +258,15 @@ def test_ga_answer_is_held_to_the_dps_time_window():
     assert r.dp_status == "ok" and r.running_time_s - 0.5 <= r.dp_time_s <= r.running_time_s
     r2 = check_case(2, 1.02, 1.0, length_m=LENGTH_M, fine=False)
     assert r2.ga_kwh == r2.ga_kwh and r2.running_time_s - 0.5 <= r2.ga_time_s <= r2.running_time_s
+
+
+def test_local_search_drops_a_command_the_other_grid_has_not():
+    """Former sweep failure (seed 1161, rec 1, 1.10 x flat-out, down a -20 permille hill):
+    +14.0 % from the grid twice as fine. The default grid's plan powered to 17.7 m/s, held
+    it from 339 m and coasted from 952 m (-19.9 kWh); the fine grid's powered to 19.8 m/s and
+    coasted from 110 m (-23.1 kWh). The hold command changed nothing but blocked a higher
+    first target, and no move of speeds or points removes a command: the local search drops
+    one (kept at equal energy), after which both grids reach one kernel optimum."""
+    r = check_case(1161, 1.0956896041246602, 1.0, length_m=(800.0, 5000.0), ga=False)
+    assert abs(r.gap_fine) <= 0.01, (r.dp_kwh, r.fine_kwh)
+    assert r.dp_kwh < -23.0 and r.dp_status == "ok"
