@@ -1218,7 +1218,12 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
                     # coasted from 110 m, -23.1 kWh; the hold command blocked the rise). A
                     # drop is kept at equal energy too (a hold at the speed powered to changes
                     # nothing, but blocks a higher first target)
-                    tries.append(("drop", None))
+                    tries.insert(0, ("drop", None))
+                elif i == knob and any(cm.mode == "coast" for cm in best.plan.commands[1:i]):
+                    # the time knob dropped too, the coasting point before it the new knob
+                    # (seed 1198, rec 0.5: the last coast before a -34 permille descent to
+                    # the stop dropped, the power command's hold to the stop 20 % cheaper)
+                    tries.insert(0, ("drop", None))
                 for kind, val in tries:
                     k_new = knob
                     cmds = list(best.plan.commands)
@@ -1236,7 +1241,8 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
                         cmds[i] = PlanCommand(c.start_m, "power", min(val, v_cap))
                     elif kind == "drop":
                         del cmds[i]
-                        k_new = knob - 1 if i < knob else knob
+                        k_new = (knob - 1 if i < knob else knob if i > knob else
+                                 max(j for j in range(1, i) if cmds[j].mode == "coast"))
                     else:
                         lo = cmds[i - 1].start_m + 1.0
                         hi = (cmds[i + 1].start_m - 1.0) if i + 1 < n else L - 1.0

@@ -270,3 +270,21 @@ def test_local_search_drops_a_command_the_other_grid_has_not():
     r = check_case(1161, 1.0956896041246602, 1.0, length_m=(800.0, 5000.0), ga=False)
     assert abs(r.gap_fine) <= 0.01, (r.dp_kwh, r.fine_kwh)
     assert r.dp_kwh < -23.0 and r.dp_status == "ok"
+
+
+def test_local_search_drops_commands_before_its_run_budget_ends():
+    """Former sweep failure (seed 1021, rec 1, 1.04 x flat-out): +4.2 % from the grid twice as
+    fine. With the drop tried last of a command's moves the 160 kernel runs were spent on
+    speeds and points first; tried first, the default grid's plan lands within 0.1 %."""
+    r = check_case(1021, 1.0413717547253316, 1.0, length_m=(800.0, 5000.0), ga=False)
+    assert abs(r.gap_fine) <= 0.01, (r.dp_kwh, r.fine_kwh)
+
+
+def test_local_search_may_drop_the_time_knob_for_the_coasting_point_before_it():
+    """Seed 1198 (rec 0.5, 1.11 x flat-out; a -34 permille descent to the stop): the default
+    grid's plan coasted from 1996 m down the descent (2.65 kWh, +12.7 % from the grid twice as
+    fine); dropping that coast (the time knob; the coasting point before it fits T) holds the
+    power command's speed to the stop: 2.13 kWh. (The fine grid, 1.84 kWh, has a different
+    path through the 52 km/h restriction: still 5.6 % apart, a known failure.)"""
+    r = check_case(1198, 1.1061022189795768, 0.5, length_m=(800.0, 5000.0), ga=False, fine=False)
+    assert r.dp_status == "ok" and r.dp_kwh < 2.2, r.dp_kwh
