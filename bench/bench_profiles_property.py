@@ -51,9 +51,16 @@ def main() -> int:
         w = max(ok, key=lambda r: r.gap_coast)
         print(f"worst DP vs coasting: {w.gap_coast:+.3%} (seed {w.seed})  (> 0: the DP dearer)")
         with_ga = [r for r in ok if not np.isnan(r.gap_ga)]
-        w = max(with_ga, key=lambda r: r.gap_ga)
-        print(f"worst DP vs GA:       {w.gap_ga:+.3%} (seed {w.seed}; the GA on time in "
-              f"{len(with_ga)} of {len(ok)} cases)")
+        if with_ga:
+            w = max(with_ga, key=lambda r: r.gap_ga)
+            print(f"worst DP vs GA:       {w.gap_ga:+.3%} (seed {w.seed}; the GA's answer meets T by "
+                  f"the DP's rule in {len(with_ga)} of {len(ok)} cases)")
+        early = [r for r in ok if np.isnan(r.gap_ga) and not np.isnan(r.gap_ga_any)]
+        if early:           # not a check: the DP may not return a plan that early (ga_meets_time)
+            w = max(early, key=lambda r: r.gap_ga_any)
+            print(f"  the GA's answer early by more than the DP's window in {len(early)} cases; "
+                  f"{sum(r.gap_ga_any > 1e-3 for r in early)} of them cheaper than the DP "
+                  f"(worst {w.gap_ga_any:+.3%}, seed {w.seed}, {w.running_time_s - w.ga_time_s:.2f} s early)")
         w = max(ok, key=lambda r: abs(r.gap_fine))
         print(f"worst DP vs 2x grid:  {w.gap_fine:+.3%} (seed {w.seed})")
         print(f"time: {sum(r.dp_status == 'ok' for r in ok)} of {len(ok)} on time (status ok)")

@@ -51,6 +51,7 @@ class PropertyResult:
 
     scale_kwh: float = 0.0             # a tenth of the flat-out traction energy
     ga_time_s: float = math.nan        # the GA's answer's running time, compared or not
+    ga_any_kwh: float = math.nan       # the GA's answer if not late, compared or not (reported)
 
     @property
     def gap_coast(self) -> float:        # > 0: the DP is dearer
@@ -59,6 +60,10 @@ class PropertyResult:
     @property
     def gap_ga(self) -> float:           # nan: the GA's answer does not meet T
         return self._rel(self.dp_kwh, self.ga_kwh)
+
+    @property
+    def gap_ga_any(self) -> float:       # against the GA's answer however early (not a check)
+        return self._rel(self.dp_kwh, self.ga_any_kwh)
 
     @property
     def gap_fine(self) -> float:
@@ -103,11 +108,12 @@ def check_case(seed: int, factor: float, receptivity: float, *,
     dp = optimise_dp(tp, path, T, receptivity)
     co = coast_for_running_time(tp, path, T, regen=regen, lower_speed=True)
     e_co = net_energy_j(co, receptivity) / J_PER_KWH
-    e_ga = t_ga = math.nan
+    e_ga = t_ga = e_ga_any = math.nan
     if ga:
         g = optimise_ga(tp, path, T, receptivity)
         t_ga = g.running_time_s
         e_ga = g.net_energy_kwh if ga_meets_time(g, dp) else math.nan
+        e_ga_any = g.net_energy_kwh if g.ok else math.nan
     e_fine = math.nan
     if fine:
         r = Resolution()
@@ -116,7 +122,7 @@ def check_case(seed: int, factor: float, receptivity: float, *,
     res = PropertyResult(seed, c.describe(), factor, receptivity, T, fast.running_time_s,
                          dp.net_energy_kwh, dp.running_time_s, dp.status, e_co, e_ga, e_fine,
                          dp.info.get("solve_time_s", math.nan),
-                         scale_kwh=0.1 * fast.run.totals.traction_elec_j / J_PER_KWH, ga_time_s=t_ga)
+                         scale_kwh=0.1 * fast.run.totals.traction_elec_j / J_PER_KWH, ga_time_s=t_ga, ga_any_kwh=e_ga_any)
     if not dp.ok:
         res.failures.append(f"time: {dp.status} ({dp.problem})")
     if co.running_time_s <= T + 1e-9 and res.gap_coast > NOT_WORSE_TOL:
