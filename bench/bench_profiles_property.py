@@ -58,7 +58,7 @@ def main() -> int:
         early = [r for r in ok if np.isnan(r.gap_ga) and not np.isnan(r.gap_ga_any)]
         if early:           # not a check: the DP may not return a plan that early (ga_meets_time)
             w = max(early, key=lambda r: r.gap_ga_any)
-            print(f"  the GA's answer early by more than the DP's window in {len(early)} cases; "
+            print(f"  the GA's answer too early for the DP's window and no V_c puts it there in {len(early)} cases; "
                   f"{sum(r.gap_ga_any > 1e-3 for r in early)} of them cheaper than the DP "
                   f"(worst {w.gap_ga_any:+.3%}, seed {w.seed}, {w.running_time_s - w.ga_time_s:.2f} s early)")
         w = max(ok, key=lambda r: abs(r.gap_fine))

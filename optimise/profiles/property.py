@@ -8,8 +8,9 @@ flat-out time and a receptivity, the DP at the default resolution must
   would not lower the energy);
 * be no worse than the best coasting-only plan (the kernel's scenario II: the top speed, then
   the latest coasting point that meets T, lowering the speed if even coasting from the top is
-  early) and than the seed's GA where the GA's answer meets T by the rule the DP's answer is
-  held to (:func:`ga_meets_time`), both on the same kernel;
+  early) and than the seed's GA, its answer held to the DP's time window (:func:`ga_meets_time`;
+  an answer too early has its coasting-termination speed lowered until it is in the window,
+  :func:`ga_in_window`; not compared if no such speed lands there), both on the same kernel;
 * be within 1 % of the same DP on a grid twice as fine.
 
 Energies are compared relative to the larger of the two and of a tenth of the flat-out run's
@@ -97,6 +98,33 @@ def ga_meets_time(ga: OptimisedProfile, dp: OptimisedProfile) -> bool:
     return floor is not None and floor <= T
 
 
+def ga_in_window(tp, path, ga: OptimisedProfile, receptivity: float, iterations: int = 40) -> float:
+    """The GA's answer, too early for the DP's window, held to it: its coasting-termination
+    speed V_c lowered (the coast starts earlier, the run is slower) by bisection until the
+    kernel's time is within [T - MISS_TOL_S, T], V kept; its net energy [kWh], nan if no V_c
+    lands there (the kernel's tick makes the time jump across the window)."""
+    from dataclasses import replace
+    from netsim.driving import run_profile
+    from netsim.tps import StallError
+    T = ga.running_time_target_s
+    plan = ga.plan
+    lo, hi = 0.5, plan.coast_end_speed_m_per_s       # lo: the slow end, hi: the answer (early)
+    for _ in range(iterations):
+        vc = 0.5 * (lo + hi)
+        try:
+            r = run_profile(tp, path, replace(plan, coast_end_speed_m_per_s=vc), record=False)
+        except StallError:
+            lo = vc
+            continue
+        if T - MISS_TOL_S <= r.running_time_s <= T:
+            return net_energy_j(r, receptivity) / J_PER_KWH
+        if r.running_time_s > T:
+            lo = vc
+        else:
+            hi = vc
+    return math.nan
+
+
 def check_case(seed: int, factor: float, receptivity: float, *,
                length_m: tuple[float, float] = (800.0, 5000.0), ga: bool = True,
                fine: bool = True) -> PropertyResult:
@@ -112,8 +140,11 @@ def check_case(seed: int, factor: float, receptivity: float, *,
     if ga:
         g = optimise_ga(tp, path, T, receptivity)
         t_ga = g.running_time_s
-        e_ga = g.net_energy_kwh if ga_meets_time(g, dp) else math.nan
         e_ga_any = g.net_energy_kwh if g.ok else math.nan
+        if ga_meets_time(g, dp):
+            e_ga = g.net_energy_kwh
+        elif g.ok:
+            e_ga = ga_in_window(tp, path, g, receptivity)
     e_fine = math.nan
     if fine:
         r = Resolution()

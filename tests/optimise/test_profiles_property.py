@@ -251,7 +251,9 @@ def test_ga_answer_is_held_to_the_dps_time_window():
     answer (0.045 kWh) arrives 1.56 s before T, where the DP's answer would be "not
     converged" (the window is [T - 0.5 s, T]; the kernel's 0.5 s tick quantises the start:
     a roll arrives late, one tick of power early). The GA is compared only where its answer
-    meets T by the DP's rule; a GA answer inside the window is still compared (seed 2)."""
+    meets T by the DP's rule, or where its coasting-termination speed lowered puts it in the
+    window (here none does: the time jumps across it); a GA answer inside the window is
+    still compared (seed 2)."""
     r = check_case(1092, 1.2794487094456646, 0.0, length_m=(800.0, 5000.0), fine=False)
     assert r.running_time_s - r.ga_time_s > 0.5          # the GA's answer is early ...
     assert r.ga_kwh != r.ga_kwh and not r.failures, r.failures   # ... and not compared (nan)
