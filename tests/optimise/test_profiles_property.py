@@ -290,3 +290,17 @@ def test_local_search_may_drop_the_time_knob_for_the_coasting_point_before_it():
     path through the 52 km/h restriction: still 5.6 % apart, a known failure.)"""
     r = check_case(1198, 1.1061022189795768, 0.5, length_m=(800.0, 5000.0), ga=False, fine=False)
     assert r.dp_status == "ok" and r.dp_kwh < 2.2, r.dp_kwh
+
+
+def test_an_early_ga_answer_is_fitted_into_the_dps_window_and_compared():
+    """Seed 1096 (rec 0.5, 1.06 x flat-out): the GA's answer arrives 1.21 s early (122.74 kWh);
+    its V_c lowered until the kernel's time is in [T - 0.5 s, T] it costs 120.14 kWh, and the
+    DP (116.95) is compared with that, not dropped from the GA check."""
+    from optimise.profiles.property import ga_in_window
+    from optimise.profiles.ga import optimise_ga
+    r = check_case(1096, 1.056381569758281, 0.5, length_m=(800.0, 5000.0), fine=False)
+    assert r.running_time_s - r.ga_time_s > 0.5 and r.ga_kwh == r.ga_kwh, (r.ga_time_s, r.ga_kwh)
+    assert r.ga_kwh < r.ga_any_kwh and not r.failures, r.failures
+    c = random_case(1096, (800.0, 5000.0))
+    g = optimise_ga(c.tp, c.path, r.running_time_s, 0.5)
+    assert ga_in_window(c.tp, c.path, g, 0.5) == pytest.approx(r.ga_kwh)
