@@ -53,8 +53,8 @@ def main() -> int:
         with_ga = [r for r in ok if not np.isnan(r.gap_ga)]
         if with_ga:
             w = max(with_ga, key=lambda r: r.gap_ga)
-            print(f"worst DP vs GA:       {w.gap_ga:+.3%} (seed {w.seed}; the GA's answer meets T by "
-                  f"the DP's rule in {len(with_ga)} of {len(ok)} cases)")
+            print(f"worst DP vs GA:       {w.gap_ga:+.3%} (seed {w.seed}; the GA compared, its answer in "
+                  f"the DP's window or fitted into it, in {len(with_ga)} of {len(ok)} cases)")
         early = [r for r in ok if np.isnan(r.gap_ga) and not np.isnan(r.gap_ga_any)]
         if early:           # not a check: the DP may not return a plan that early (ga_meets_time)
             w = max(early, key=lambda r: r.gap_ga_any)
