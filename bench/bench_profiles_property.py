@@ -6,7 +6,7 @@ Run from the repository root: python bench/bench_profiles_property.py [N_CASES] 
 trains of 5-25 W/kg, electric brakes weaker than the comfort deceleration or none), a running
 time of 1.02-1.5 x its flat-out time and a receptivity of 0, 0.5 or 1 (both drawn from the
 seed). Checked (optimise/profiles/property.py): the DP meets T, is no worse than the best
-coasting-only plan and the GA, and is within 1 % of the DP on a grid twice as fine. Prints one
+coasting-only plan and the GA (where the GA's answer meets T by the rule the DP's is held to), and is within 1 % of the DP on a grid twice as fine. Prints one
 line per case (progress), the failures and the worst gaps; exit 1 if any case fails.
 """
 
@@ -51,9 +51,16 @@ def main() -> int:
         w = max(ok, key=lambda r: r.gap_coast)
         print(f"worst DP vs coasting: {w.gap_coast:+.3%} (seed {w.seed})  (> 0: the DP dearer)")
         with_ga = [r for r in ok if not np.isnan(r.gap_ga)]
-        w = max(with_ga, key=lambda r: r.gap_ga)
-        print(f"worst DP vs GA:       {w.gap_ga:+.3%} (seed {w.seed}; the GA on time in "
-              f"{len(with_ga)} of {len(ok)} cases)")
+        if with_ga:
+            w = max(with_ga, key=lambda r: r.gap_ga)
+            print(f"worst DP vs GA:       {w.gap_ga:+.3%} (seed {w.seed}; the GA compared, its answer in "
+                  f"the DP's window or fitted into it, in {len(with_ga)} of {len(ok)} cases)")
+        early = [r for r in ok if np.isnan(r.gap_ga) and not np.isnan(r.gap_ga_any)]
+        if early:           # not a check: the DP may not return a plan that early (ga_meets_time)
+            w = max(early, key=lambda r: r.gap_ga_any)
+            print(f"  the GA's answer too early for the DP's window and no V_c puts it there in {len(early)} cases; "
+                  f"{sum(r.gap_ga_any > 1e-3 for r in early)} of them cheaper than the DP "
+                  f"(worst {w.gap_ga_any:+.3%}, seed {w.seed}, {w.running_time_s - w.ga_time_s:.2f} s early)")
         w = max(ok, key=lambda r: abs(r.gap_fine))
         print(f"worst DP vs 2x grid:  {w.gap_fine:+.3%} (seed {w.seed})")
         print(f"time: {sum(r.dp_status == 'ok' for r in ok)} of {len(ok)} on time (status ok)")

@@ -243,3 +243,64 @@ def test_electric_plans_down_a_grade_the_electric_brake_cannot_hold_are_driven()
     assert o.ok, o.problem
     assert o.info["kernel_errors"] == [] and o.info["braking"] == "electric"
     assert abs(o.running_time_s - T) <= 0.5
+
+
+def test_ga_answer_is_held_to_the_dps_time_window():
+    """Former sweep failure (seed 1092, rec 0, 1.28 x flat-out, a start down a steep grade):
+    "GA cheaper by 6.96 %". The GA returns its best plan that is not late however early: its
+    answer (0.045 kWh) arrives 1.56 s before T, where the DP's answer would be "not
+    converged" (the window is [T - 0.5 s, T]; the kernel's 0.5 s tick quantises the start:
+    a roll arrives late, one tick of power early). The GA is compared only where its answer
+    meets T by the DP's rule, or where its coasting-termination speed lowered puts it in the
+    window (here none does: the time jumps across it); a GA answer inside the window is
+    still compared (seed 2)."""
+    r = check_case(1092, 1.2794487094456646, 0.0, length_m=(800.0, 5000.0), fine=False)
+    assert r.running_time_s - r.ga_time_s > 0.5          # the GA's answer is early ...
+    assert r.ga_kwh != r.ga_kwh and not r.failures, r.failures   # ... and not compared (nan)
+    assert r.dp_status == "ok" and r.running_time_s - 0.5 <= r.dp_time_s <= r.running_time_s
+    r2 = check_case(2, 1.02, 1.0, length_m=LENGTH_M, fine=False)
+    assert r2.ga_kwh == r2.ga_kwh and r2.running_time_s - 0.5 <= r2.ga_time_s <= r2.running_time_s
+
+
+def test_local_search_drops_a_command_the_other_grid_has_not():
+    """Former sweep failure (seed 1161, rec 1, 1.10 x flat-out, down a -20 permille hill):
+    +14.0 % from the grid twice as fine. The default grid's plan powered to 17.7 m/s, held
+    it from 339 m and coasted from 952 m (-19.9 kWh); the fine grid's powered to 19.8 m/s and
+    coasted from 110 m (-23.1 kWh). The hold command changed nothing but blocked a higher
+    first target, and no move of speeds or points removes a command: the local search drops
+    one (kept at equal energy), after which both grids reach one kernel optimum."""
+    r = check_case(1161, 1.0956896041246602, 1.0, length_m=(800.0, 5000.0), ga=False)
+    assert abs(r.gap_fine) <= 0.01, (r.dp_kwh, r.fine_kwh)
+    assert r.dp_kwh < -23.0 and r.dp_status == "ok"
+
+
+def test_local_search_drops_commands_before_its_run_budget_ends():
+    """Former sweep failure (seed 1021, rec 1, 1.04 x flat-out): +4.2 % from the grid twice as
+    fine. With the drop tried last of a command's moves the 160 kernel runs were spent on
+    speeds and points first; tried first, the default grid's plan lands within 0.1 %."""
+    r = check_case(1021, 1.0413717547253316, 1.0, length_m=(800.0, 5000.0), ga=False)
+    assert abs(r.gap_fine) <= 0.01, (r.dp_kwh, r.fine_kwh)
+
+
+def test_local_search_may_drop_the_time_knob_for_the_coasting_point_before_it():
+    """Seed 1198 (rec 0.5, 1.11 x flat-out; a -34 permille descent to the stop): the default
+    grid's plan coasted from 1996 m down the descent (2.65 kWh, +12.7 % from the grid twice as
+    fine); dropping that coast (the time knob; the coasting point before it fits T) holds the
+    power command's speed to the stop: 2.13 kWh. (The fine grid, 1.84 kWh, has a different
+    path through the 52 km/h restriction: still 5.6 % apart, a known failure.)"""
+    r = check_case(1198, 1.1061022189795768, 0.5, length_m=(800.0, 5000.0), ga=False, fine=False)
+    assert r.dp_status == "ok" and r.dp_kwh < 2.2, r.dp_kwh
+
+
+def test_an_early_ga_answer_is_fitted_into_the_dps_window_and_compared():
+    """Seed 1096 (rec 0.5, 1.06 x flat-out): the GA's answer arrives 1.21 s early (122.74 kWh);
+    its V_c lowered until the kernel's time is in [T - 0.5 s, T] it costs 120.14 kWh, and the
+    DP (116.95) is compared with that, not dropped from the GA check."""
+    from optimise.profiles.property import ga_in_window
+    from optimise.profiles.ga import optimise_ga
+    r = check_case(1096, 1.056381569758281, 0.5, length_m=(800.0, 5000.0), fine=False)
+    assert r.running_time_s - r.ga_time_s > 0.5 and r.ga_kwh == r.ga_kwh, (r.ga_time_s, r.ga_kwh)
+    assert r.ga_kwh < r.ga_any_kwh and not r.failures, r.failures
+    c = random_case(1096, (800.0, 5000.0))
+    g = optimise_ga(c.tp, c.path, r.running_time_s, 0.5)
+    assert ga_in_window(c.tp, c.path, g, 0.5) == pytest.approx(r.ga_kwh)
