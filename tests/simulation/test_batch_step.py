@@ -8,7 +8,6 @@ traces, rows and counts exactly and the energies and series to 1e-9 relative."""
 from __future__ import annotations
 
 import math
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -21,22 +20,13 @@ from netsim.planning import CoastingPlanner
 from netsim.runner import RunConfig, VehicleBook, make_planner, make_supply
 from netsim.simulation import DaySimulation, Perturbation, SimOptions
 from netsim.timetable import load_timetable, parse_timetable
+from tests.simulation.test_compiled_kernel import kernel
 
 pytestmark = pytest.mark.skipif(tps.KERNEL != "compiled", reason="numba is not installed")
 
 ROOT = Path(__file__).resolve().parents[2]
 HEADER = "service_id,trip_id,direction,stop_sequence,station,arrival_time,departure_time,vehicle,load\n"
 REL = 1e-9
-
-
-@contextmanager
-def kernel(name: str):
-    old = tps.KERNEL
-    tps.KERNEL = name
-    try:
-        yield
-    finally:
-        tps.KERNEL = old
 
 
 @pytest.fixture(scope="module")
