@@ -206,6 +206,15 @@ def max_braking_force_n_array(tp: TrainParams, v: np.ndarray, grade: float | np.
     return adhesion_mu_array(tp, v) * tp.mass_kg * G_M_PER_S2 / np.sqrt(1.0 + grade * grade)
 
 
+def braking_rate_m_per_s2(tp: TrainParams, law: str | float) -> float:
+    """The rate a braking law brakes at where adhesion and the electric brake allow [m/s^2]:
+    the comfort rate b_max, or a target rate below it (a float law)."""
+    rate = tp.max_decel_m_per_s2
+    if law != SERVICE and law != ELECTRIC and law < rate:
+        rate = law
+    return rate
+
+
 def braking_deceleration_m_per_s2(tp: TrainParams, v: float, grade: float, passive_n: float,
                                   law: str | float = SERVICE, regen: bool = True) -> float:
     """Deceleration of a braking law [m/s^2]. ``"service"``: the comfort rate b_max (000 Eq.
@@ -214,9 +223,7 @@ def braking_deceleration_m_per_s2(tp: TrainParams, v: float, grade: float, passi
     adhesion-capped), and below its minimum speed (or without ``regen``) the comfort rate.
     In every law the passive forces ``passive_n`` = R + F_g [N] alone may exceed the rate
     (then no brake)."""
-    rate = tp.max_decel_m_per_s2
-    if law != SERVICE and law != ELECTRIC and law < rate:
-        rate = law
+    rate = braking_rate_m_per_s2(tp, law)
     f_e = (electric_capacity_core(tp.regen_max_power_w, tp.regen_max_power_w, tp.regen_max_force_n,
                                   tp.regen_min_speed_m_per_s, tp.regen_efficiency, v)
            if law == ELECTRIC and regen and tp.regen_max_power_w > 0 and v >= tp.regen_min_speed_m_per_s
@@ -244,9 +251,7 @@ def braking_deceleration_m_per_s2_array(tp: TrainParams, v: np.ndarray, grade: f
                                         regen: bool = True) -> np.ndarray:
     """Array form of :func:`braking_deceleration_m_per_s2` [m/s^2]."""
     meff = tp.mass_kg * tp.rotating_mass_factor
-    rate = tp.max_decel_m_per_s2
-    if law != SERVICE and law != ELECTRIC and law < rate:
-        rate = law
+    rate = braking_rate_m_per_s2(tp, law)
     need = meff * rate - passive_n
     f = np.minimum(need, max_braking_force_n_array(tp, v, grade))
     if law == ELECTRIC and regen and tp.regen_max_power_w > 0:

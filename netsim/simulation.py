@@ -937,8 +937,7 @@ class DaySimulation:
                 t = now - dt
             self._n_series = col + m
             if n:
-                nev = self._step_batch(trains, slots, every, no_caps, col, flags, xs, ps, rk, t, dt, False,
-                                       False, (n, nev))
+                nev = self._step_batch(trains, slots, every, no_caps, col, flags, xs, ps, rk, t, dt, False, nev)
         else:
             self.ticks += 1
             track, rating, aux, volt, _, _, limits, routes = roster[:8]
@@ -952,8 +951,7 @@ class DaySimulation:
             n, nev = step(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots, every, caps, buf,
                           col, flags, xs, ps, rk, t, dt, True, restep, False, LOW_COAST_M_PER_S, CURTAIL_REPLAN_S)
             if n:
-                nev = self._step_batch(trains, slots, every, caps, col, flags, xs, ps, rk, t, dt, restep, False,
-                                       (n, nev))
+                nev = self._step_batch(trains, slots, every, caps, col, flags, xs, ps, rk, t, dt, restep, nev)
             res = self._solve(trains, track, rating, aux, restep, t, dt, limits, routes, xs, ps,
                               rk if restep else None)[0]
             if res.restep is not None:
@@ -966,8 +964,7 @@ class DaySimulation:
                                   buf, col, flags, xs, ps, rk, t, dt, True, False, True, LOW_COAST_M_PER_S,
                                   CURTAIL_REPLAN_S)
                     if n:
-                        nev = self._step_batch(trains, slots, sel, caps, col, flags, xs, ps, rk, t, dt, False,
-                                               True, (n, nev))
+                        nev = self._step_batch(trains, slots, sel, caps, col, flags, xs, ps, rk, t, dt, False, nev)
                     res = self._solve(trains, track, rating, aux, rounds_left > 0, t, dt, limits, routes, xs,
                                       ps, rk if rounds_left > 0 else None)[0]
                     if res.restep is None:
@@ -997,23 +994,15 @@ class DaySimulation:
                 tr.arrived_event.succeed()
 
     def _step_batch(self, trains, slots, sel, caps, col: int, flags, xs, ps, rk, t: float, dt: float,
-                    snapshot: bool, rewind: bool, done: tuple[int, int] | None = None) -> int:
-        """Step the trains ``sel`` (positions in ``trains``) in one compiled call (``done``: it
-        was made, these are its flagged and event counts), re-plan the ones whose re-plan is
-        due and step them, and do the Python part of the flagged ones' tick (records, traces)
-        in the trains' order, as :meth:`_step_train` would. Returns how many trains have an
-        arrival or a signal or block to look at (O_EVENT)."""
+                    snapshot: bool, nev: int) -> int:
+        """After the compiled call that stepped the trains ``sel`` (positions in ``trains``)
+        and flagged some of them (``nev``: its count of trains with an event): re-plan the ones whose re-plan is due and step
+        them, and do the Python part of the flagged ones' tick (records, traces) in the
+        trains' order, as :meth:`_step_train` would. Returns how many trains have an arrival
+        or a signal or block to look at (O_EVENT)."""
         sl = self._slots
         buf = self._series
         step = _kernels[0]
-        if done is None:
-            n, nev = step(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots, sel, caps,
-                          buf, col, flags, xs, ps, rk, t, dt, True, snapshot, rewind, LOW_COAST_M_PER_S,
-                          CURTAIL_REPLAN_S)
-            if n == 0:
-                return nev
-        else:
-            n, nev = done
         js = sel[flags[sel] != 0].tolist()
         self._raise_if_stalled(trains, flags, js)
         deferred = None

@@ -40,9 +40,9 @@ from typing import Any
 import numpy as np
 
 from netsim.line import Path
-from netsim.physics import (ELECTRIC, SERVICE, braking_deceleration_m_per_s2, check_braking_law,
-                            comfort_traction_limit_n, electric_brake_force_n, grade_force_n, max_braking_force_n,
-                            max_tractive_force_n, running_resistance_n)
+from netsim.physics import (ELECTRIC, SERVICE, braking_deceleration_m_per_s2, braking_rate_m_per_s2,
+                            check_braking_law, comfort_traction_limit_n, electric_brake_force_n, grade_force_n,
+                            max_braking_force_n, max_tractive_force_n, running_resistance_n)
 from netsim.vehicle import CURVATURE_N_PER_KG_DEG, TrainParams
 
 GRID_M = 1.0            # resolution of braking curves [m]
@@ -249,9 +249,7 @@ class Curve:
         if KERNEL == "compiled" and _compiled_kernel() is not None:
             if data is None:
                 data = _flatten_base(tp, path)
-            rate = tp.max_decel_m_per_s2
-            if law != SERVICE and law != ELECTRIC and law < rate:
-                rate = law
+            rate = braking_rate_m_per_s2(tp, law)
             out = np.empty(int((s_target + 1e-9) / h) + 2)
             n = _kernel_module.braking_curve(data, law == ELECTRIC, law == SERVICE, float(rate), bool(regen),
                                              float(s_target), v_target * v_target, v2_stop, h, out)
