@@ -78,6 +78,9 @@ def test_error_inside_writing_leaves_the_old_folder(tmp_path):
 # (during writing), or from inside the commit (signals are held back there: the new results win).
 INTERRUPT = r"""
 import os, signal, sys
+# as at a terminal: a shell that starts the tests in the background hands its children SIGINT
+# ignored, and Python then installs no KeyboardInterrupt handler
+signal.signal(signal.SIGINT, signal.default_int_handler)
 import netsim.foundation.io as io
 when = sys.argv[1]
 if when == "writing":
