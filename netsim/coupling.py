@@ -98,6 +98,10 @@ WARM_MAX_MOVE_M = 60.0
 # the numbers are those of the Snapshot path (the same compiled solve and ledger, the sums
 # in the same order). False: the Snapshot path (the reference; a railway's mesh always).
 FAST = True
+# The compiled coupled loop (NetworkSupply.tick_loop, netsim._coupled_kernel): on the fast
+# path the simulation runs many ticks per compiled call (the same calls in the same order as
+# tick by tick); False: one tick at a time from Python (the reference of the loop).
+LOOP = True
 
 # the ledger's terms a run summary reports (power.ledger.EnergyLedger.summary), in order
 RUN_SUMMARY_KEYS = ("substation_energy_kwh", "substation_loss_kwh", "line_loss_kwh", "feeder_loss_kwh",
@@ -295,6 +299,15 @@ class NetworkSupply:
             return TickResult(volt, work.wf[4, :n].copy(), work.wb[0, :n].copy())
         return TickResult(volt, _NO_CAP, None)
 
+    def tick_loop(self) -> "TickLoop | None":
+        """The optional capability of :class:`netsim.supply.Supply` behind the simulation's
+        compiled coupled loop (:mod:`netsim._coupled_kernel`): this day's arrays and state
+        for it, or None where there is none (the Snapshot path, a railway's mesh, no numba).
+        Call it after :meth:`begin_day`."""
+        if self._work is None or not LOOP:
+            return None
+        return TickLoop(self, self._work)
+
     def _failure(self, e, track, chainage_m, power_w, rating_w, t, dt) -> ConvergenceError:
         """The solve's error with what `netsim powerflow` needs to reproduce it (the
         simulation writes it)."""
@@ -444,6 +457,82 @@ class NetworkSupply:
         return {"burnt_time_s": np.asarray(self.burn_t), "burnt_chainage_m": np.asarray(self.burn_x),
                 "burnt_track": np.asarray(self.burn_track, dtype=np.int64),
                 "burnt_w": np.asarray(self.burn_w)}
+
+
+class TickLoop:
+    """A :class:`NetworkSupply`'s part of the compiled coupled loop (see
+    :meth:`NetworkSupply.tick_loop`): :meth:`prepare` makes room for a call over ``m``
+    trains and returns the network's and the booking's arrays in the kernel's order,
+    :meth:`sync` takes the call's results back into the supply (its counters, rows, sums,
+    WESS state, tick times and warm start / precap state) as the per-tick calls
+    (``solve_tick``, ``finish_tick``) would have left them."""
+
+    __slots__ = ("supply", "work", "vout", "soc", "soc_before", "_rows0")
+
+    def __init__(self, supply: NetworkSupply, work) -> None:
+        self.supply = supply
+        self.work = work
+        self.vout = np.empty(16)
+        self.soc = np.zeros(work._nw)
+        self.soc_before = np.zeros(work._nw)
+        self._rows0 = 0
+
+    def prepare(self, m: int, IS, X, volt, dt: float) -> tuple[tuple, int]:
+        """Room for ``m`` trains and at least one more tick; the supply's entries of ``IS``
+        and ``X`` (netsim._coupled_kernel layout); returns the arrays and how many ticks
+        the booking rows hold."""
+        from netsim import _coupled_kernel as ck
+        sup, work = self.supply, self.work
+        if m > work.capacity:
+            work._alloc(max(m, 2 * work.capacity))
+        if self.vout.shape[0] < m:
+            self.vout = np.empty(max(m, 2 * self.vout.shape[0]))
+        k = sup._n_rows
+        if k == len(sup._sub_rows):           # grown by doubling, as _finish_tick_fast does
+            more = max(k, 1024)
+            sup._sub_rows = np.concatenate([sup._sub_rows,
+                                            np.empty((more,) + sup._sub_rows.shape[1:])])
+            sup._soc_rows = np.concatenate([sup._soc_rows,
+                                            np.empty((more, work._nw), np.float32)])
+        self._rows0 = k
+        self.soc[:] = sup.soc
+        net = sup.net
+        IS[ck.I_ROWS] = k
+        IS[ck.I_NBURN] = sup._nburn
+        IS[ck.I_SOLVED] = sup._solved
+        IS[ck.I_ABOVE] = volt is sup._above_v
+        IS[ck.I_PRECAP] = PRECAP
+        IS[ck.I_WARM_OK] = WARM
+        X[ck.X_V_CL] = net.v_cl
+        X[ck.X_V_MIN] = net.v_min
+        X[ck.X_MAX_MOVE] = WARM_MAX_MOVE_M * (dt if dt > 1.0 else 1.0)
+        X[ck.X_TOL] = work.curtail_tol_w
+        return ((net._pack_f, net._pack_i, net._pack_m, work.wf, work.wi, work.wb, work.out,
+                 self.vout, *net._bus_cache, self.soc, self.soc_before, sup._acc, sup._sub_rows,
+                 sup._soc_rows, sup._burn), len(sup._sub_rows) - k)
+
+    def sync(self, IS, tick_t, volt, dt: float) -> None:
+        """The call's results into the supply (``volt``: the trains' voltages after the last
+        tick it finished, the roster's array)."""
+        from netsim import _coupled_kernel as ck
+        sup, work = self.supply, self.work
+        sup.solves += int(IS[ck.I_SOLVES])
+        sup.resteps += int(IS[ck.I_RESTEPS])
+        sup.iterations += int(IS[ck.I_ITERS])
+        sup.warm_starts += int(IS[ck.I_WARM])
+        sup._solved = bool(IS[ck.I_SOLVED])
+        work.code = int(IS[ck.I_CODE])
+        work._dt = dt
+        n = int(IS[ck.I_ROWS]) - self._rows0           # ticks booked
+        if n:
+            sup.t_series.extend(tick_t[:n].tolist())
+            sup._n_rows = int(IS[ck.I_ROWS])
+            sup._nburn = int(IS[ck.I_NBURN])
+            sup._above_v = volt if IS[ck.I_ABOVE] else None
+            sup._last_tick = (float(tick_t[n - 1]), dt, volt)
+            if work._nw:
+                sup.soc = self.soc.copy()
+                work._soc_before = self.soc_before.copy()
 
 
 _EMPTY = np.zeros(0)

@@ -457,6 +457,30 @@ def _batch_kernel():
     return _kernels
 
 
+# the compiled coupled loop (netsim._coupled_kernel) with a supply that offers it
+# (Supply.tick_loop: the chain network's fast path); False: a compiled call per tick and per
+# re-step round from Python (DaySimulation._tick_network, the loop's reference)
+COUPLED_LOOP = True
+_TICK_TIMES = 4096            # ticks per call of the coupled loop at most (its tick-time buffer)
+_loop: list = []
+
+
+def _loop_kernel():
+    """netsim._coupled_kernel.coupled_ticks (after its first call: the entry point of the
+    one signature the day calls it with), or None where it cannot load."""
+    if not _loop:
+        try:
+            from netsim import _coupled_kernel
+        except ImportError:
+            return None
+        _loop.append(_coupled_kernel.coupled_ticks)
+    fn = _loop[0]
+    sigs = getattr(fn, "signatures", None)
+    if sigs is not None and len(sigs) == 1:      # (skips the dispatcher's type resolution)
+        _loop[0] = fn = fn.overloads[sigs[0]].entry_point
+    return fn
+
+
 # --------------------------------------------------------------------------- perturbations
 
 @dataclass(frozen=True)
@@ -653,6 +677,7 @@ class DaySimulation:
         self._paths: dict[tuple, Path] = {}
         self._plans: dict[tuple, tuple] = {}
         self._slots = _Slots()
+        self._loop = None                # the supply's part of the compiled coupled loop
 
     # ------------------------------------------------------------------ slots
     def _join(self, tr: TrainOnLine) -> None:
@@ -898,7 +923,7 @@ class DaySimulation:
         self._roster_dirty = False
         return [track, rating, aux, volt, track.tolist(), [tr.index for tr in trains], limits, routes,
                 slots, np.zeros(n, np.int64), np.arange(n), np.full(n, math.nan), list(trains),
-                (np.empty(n), np.empty(n), np.empty(n, bool))]
+                (np.empty(n), np.empty(n), np.empty(n, bool)), None]
 
     def _tick(self, t: float, dt: float) -> None:
         trains = self.on_line
@@ -938,41 +963,12 @@ class DaySimulation:
             self._n_series = col + m
             if n:
                 nev = self._step_batch(trains, slots, every, no_caps, col, flags, xs, ps, rk, t, dt, False, nev)
+        elif self._loop is not None:
+            # the compiled coupled loop: the ticks up to the next event that needs Python
+            nev, col = self._tick_coupled(trains, roster, dt, col)
         else:
             self.ticks += 1
-            track, rating, aux, volt, _, _, limits, routes = roster[:8]
-            caps = supply.precap_w(volt, rating, aux, **limits)
-            if caps is None:
-                caps = no_caps
-            step = _kernels[0]
-            restep = supply.can_restep
-            # the chainages, powers and re-step mask the supply is given (new arrays each time)
-            xs, ps, rk = np.empty(m), np.empty(m), np.empty(m, bool)
-            n, nev = step(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots, every, caps, buf,
-                          col, flags, xs, ps, rk, t, dt, True, restep, False, LOW_COAST_M_PER_S, CURTAIL_REPLAN_S)
-            if n:
-                nev = self._step_batch(trains, slots, every, caps, col, flags, xs, ps, rk, t, dt, restep, nev)
-            res = self._solve(trains, track, rating, aux, restep, t, dt, limits, routes, xs, ps,
-                              rk if restep else None)[0]
-            if res.restep is not None:
-                # network coupling: trains the supply could not feed re-run the tick with less power
-                for rounds_left in (2, 1, 0):
-                    # (the kernel re-runs only the trains it stepped this tick)
-                    xs, ps, rk = np.empty(m), np.empty(m), np.empty(m, bool)
-                    sel, caps = np.flatnonzero(res.restep), res.power_cap_w
-                    n, nev = step(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots, sel, caps,
-                                  buf, col, flags, xs, ps, rk, t, dt, True, False, True, LOW_COAST_M_PER_S,
-                                  CURTAIL_REPLAN_S)
-                    if n:
-                        nev = self._step_batch(trains, slots, sel, caps, col, flags, xs, ps, rk, t, dt, False, nev)
-                    res = self._solve(trains, track, rating, aux, rounds_left > 0, t, dt, limits, routes, xs,
-                                      ps, rk if rounds_left > 0 else None)[0]
-                    if res.restep is None:
-                        break
-            supply.finish_tick()
-            buf[O_VOLT, col:col + m] = roster[3] = res.voltage_v
-            if self.opt.record_series:
-                self._n_series = col + m
+            nev = self._tick_network(trains, roster, t, dt, col)
         if not nev:
             return
         # arrivals (2) and trains whose head passed a signal or whose tail cleared a junction
@@ -992,6 +988,119 @@ class DaySimulation:
             for tr in arrived:
                 tr._f[F_RUNNING] = 0.0
                 tr.arrived_event.succeed()
+
+    def _tick_network(self, trains, roster, t: float, dt: float, col: int, stage: str = "step",
+                      ri: int = 0, n: int = 0, nev: int = 0, sel=None, caps=None, xs=None, ps=None,
+                      rk=None, volt=None) -> int:
+        """A tick with a supply that may cap and re-step (the network): the caps from last
+        tick's voltages, the step, the solve and up to three re-step rounds, the booking;
+        returns how many trains have an event (O_EVENT). From ``stage`` of round ``ri`` on
+        (where the compiled loop stopped, :meth:`_tick_coupled`): "step" the tick's start,
+        "flagged" round ``ri`` stepped and ``n`` trains flagged, "solve" round ``ri``'s
+        solve, "finish" solved (``volt``), the booking."""
+        supply = self.supply
+        sl = self._slots
+        slots, flags, every = roster[8:11]
+        track, rating, aux, _, _, _, limits, routes = roster[:8]
+        m = len(trains)
+        step = _kernels[0]
+        restep = supply.can_restep
+        buf = self._series
+        if stage == "step":
+            caps = supply.precap_w(roster[3], rating, aux, **limits)
+            if caps is None:
+                caps = roster[11]
+            # the chainages, powers and re-step mask the supply is given (new arrays each time)
+            xs, ps, rk = np.empty(m), np.empty(m), np.empty(m, bool)
+            n, nev = step(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots, every, caps, buf,
+                          col, flags, xs, ps, rk, t, dt, True, restep, False, LOW_COAST_M_PER_S, CURTAIL_REPLAN_S)
+            sel, stage = every, "flagged"
+        while stage != "finish":
+            if stage == "flagged":
+                if n:
+                    nev = self._step_batch(trains, slots, sel, caps, col, flags, xs, ps, rk, t, dt,
+                                           restep if ri == 0 else False, nev)
+            # the solve of round ri (0: the first; 1-3 the re-step rounds, the last without re-step)
+            may = restep if ri == 0 else ri < 3
+            res = self._solve(trains, track, rating, aux, may, t, dt, limits, routes, xs, ps,
+                              rk if may else None)[0]
+            volt = res.voltage_v
+            if res.restep is None:
+                break
+            # network coupling: trains the supply could not feed re-run the tick with less power
+            # (the kernel re-runs only the trains it stepped this tick)
+            ri += 1
+            xs, ps, rk = np.empty(m), np.empty(m), np.empty(m, bool)
+            sel, caps = np.flatnonzero(res.restep), res.power_cap_w
+            n, nev = step(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots, sel, caps,
+                          buf, col, flags, xs, ps, rk, t, dt, True, False, True, LOW_COAST_M_PER_S,
+                          CURTAIL_REPLAN_S)
+            stage = "flagged"
+        supply.finish_tick()
+        buf[O_VOLT, col:col + m] = roster[3] = volt
+        if self.opt.record_series:
+            self._n_series = col + m
+        return nev
+
+    def _tick_coupled(self, trains, roster, dt: float, col: int) -> tuple[int, int]:
+        """Ticks from now on in one compiled call (netsim._coupled_kernel.coupled_ticks: the
+        same calls as :meth:`_tick_network` tick by tick) until the next event that needs
+        Python; where it stopped inside a tick, :meth:`_tick_network` goes on from there.
+        Returns (trains with an event in the last tick, its series column)."""
+        from netsim import _coupled_kernel as ck
+        env = self.env
+        sl = self._slots
+        m = len(trains)
+        w = roster[14]
+        if w is None:                  # the loop's work arrays for this roster
+            w = roster[14] = (np.empty(m), np.empty(m), np.empty(m, bool), np.empty(m),
+                              np.empty(m, np.int64), np.zeros(ck.NI, np.int64), np.zeros(ck.NX),
+                              np.empty(_TICK_TIMES))
+        xs, ps, rk, caps, sel, IS, X, tick_t = w
+        IS[:] = 0
+        record = self.opt.record_series
+        IS[ck.I_COL] = col
+        IS[ck.I_RECORD] = record
+        dtf = float(dt)
+        X[ck.X_NOW] = env.now
+        X[ck.X_DT] = dtf
+        X[ck.X_T_STOP] = env.peek()
+        X[ck.X_LOW_COAST] = LOW_COAST_M_PER_S
+        X[ck.X_CURTAIL_REPLAN] = CURTAIL_REPLAN_S
+        loop = self._loop
+        volt = roster[3]
+        net_args, rows_room = loop.prepare(m, IS, X, volt, dtf)
+        buf = self._series
+        room = (buf.shape[1] - col) // m if record else _TICK_TIMES
+        IS[ck.I_MAX] = min(room, rows_room, _TICK_TIMES)
+        limits = roster[6]
+        _loop_kernel()(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, roster[8], roster[10],
+                       buf, roster[9], xs, ps, rk, caps, sel, roster[0], roster[1], roster[2],
+                       limits["max_current_a"], limits["cutout_v"], volt, loop.work._no_restep,
+                       *net_args, tick_t, IS, X)
+        loop.sync(IS, tick_t, volt, dtf)
+        self.ticks += int(IS[ck.I_TICKS])
+        now = float(X[ck.X_NOW])
+        if now != env.now:
+            env.skip_to(now)
+        col = int(IS[ck.I_COL])
+        stop = int(IS[ck.I_STOP])
+        nev = int(IS[ck.I_NEV])
+        if stop == ck.STOP_DONE or stop == ck.STOP_EVENTS:
+            if record:
+                self._n_series = col + m
+            return nev, col
+        # stopped inside the tick ending at now: the per-tick code goes on from there
+        t = now - dtf
+        ri = int(IS[ck.I_ROUND])
+        if stop == ck.STOP_FINISH:
+            v = loop.vout[:m].copy()
+            self.supply._last_tick = (t, dtf, v)
+            return self._tick_network(trains, roster, t, dt, col, "finish", volt=v), col
+        sel = roster[10] if ri == 0 else sel[:int(IS[ck.I_NSEL])].copy()
+        stage = "flagged" if stop == ck.STOP_FLAGGED else "solve"
+        return self._tick_network(trains, roster, t, dt, col, stage, ri, int(IS[ck.I_NFLAG]), nev, sel,
+                                  caps.copy(), xs.copy(), ps.copy(), rk.copy()), col
 
     def _step_batch(self, trains, slots, sel, caps, col: int, flags, xs, ps, rk, t: float, dt: float,
                     snapshot: bool, nev: int) -> int:
@@ -1303,6 +1412,10 @@ class DaySimulation:
         env = self.env
         self._finished: list[TrainOnLine] = []
         self.supply.begin_day()
+        # the compiled coupled loop where the supply offers it (NetworkSupply.tick_loop)
+        tick_loop = getattr(self.supply, "tick_loop", None)
+        self._loop = (tick_loop() if COUPLED_LOOP and self._batching and tick_loop is not None
+                      and not self._feeds_every_train and _loop_kernel() is not None else None)
         order = simulation_order(self.trips)
         for i, trip in enumerate(order):
             self.trip_index[trip.trip_id] = i

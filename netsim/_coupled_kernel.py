@@ -1,0 +1,149 @@
+"""The coupled tick loop of the day simulation on a chain network, compiled (issue #15).
+
+:func:`coupled_ticks` runs, tick after tick and in one compiled call, what
+``DaySimulation._tick_batch`` does per tick with a supply that has the compiled loop
+(:meth:`netsim.coupling.NetworkSupply.tick_loop`): the traction caps from the voltages the
+trains measured last tick (``netsim.coupling._precap``, with the supply's shortcut: no cap
+when last tick had no train below the current-limit voltage and none curtailed), all trains'
+step (:func:`netsim._tps_kernel.step_trains`), the network's solve
+(:func:`power._kernel.tick_solve`), up to three re-step rounds (the trains the network cut
+re-run their tick at what they were granted; the last round's solve allows no re-run), the
+booking (:func:`power._kernel.tick_finish`: ledger sums, substation and WESS rows, burnt
+regeneration), the trains' voltages into the roster and the series (``O_VOLT``), the supply's
+counters and the ticks' times. It is the same sequence of the same compiled calls as the
+per-tick path, so the day is the same to the bit.
+
+It returns to Python at the first point that needs it, in a state the per-tick code resumes
+(``DaySimulation._tick_network``): ``STOP_FLAGGED`` a step flagged trains (a re-plan, a
+departure, a signal stop, a curtailment, a stall) in round ``IS[I_ROUND]``;
+``STOP_SOLVE`` a solve did not succeed (Python solves again, with its warm / cold retry and
+failure report); ``STOP_FINISH`` the burnt-regeneration buffer is full (the tick is solved,
+its booking left to Python, which grows the buffer); ``STOP_EVENTS`` a tick is done and some
+train has an arrival or a signal or block to look at; ``STOP_DONE`` a tick is done and the
+next one would end at or after ``t_stop`` (the next SimPy event), or the buffers are full.
+
+Arguments are packed: the trains' arrays as ``step_trains`` takes them, the roster (per
+train: track, rating, auxiliaries, line-current limit, cutout, voltages), the network's
+packed constants and work area (``power.network.TickWork``), the day's booking arrays, and
+two small arrays of integer (``IS``, layout ``I_*``) and float (``FS``, ``X_*``) state.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from netsim._tps_kernel import step_trains
+from netsim.coupling import precap_kernel
+from netsim.tps import O_VOLT
+from power._kernel import O_VBUS, tick_finish, tick_solve
+
+# IS (int64): in and out
+I_COL, I_ROWS, I_NBURN, I_TICKS, I_SOLVES, I_RESTEPS, I_ITERS, I_WARM, I_STOP, I_ROUND, \
+    I_NFLAG, I_NEV, I_SOLVED, I_ABOVE, I_NSEL, I_MAX, I_RECORD, I_PRECAP, I_WARM_OK, \
+    I_CODE = range(20)
+NI = 20
+# FS (float64): in (X_NOW: out, the end of the last tick begun)
+X_NOW, X_DT, X_T_STOP, X_LOW_COAST, X_CURTAIL_REPLAN, X_V_CL, X_V_MIN, X_MAX_MOVE, X_TOL = range(9)
+NX = 9
+STOP_DONE, STOP_EVENTS, STOP_FLAGGED, STOP_SOLVE, STOP_FINISH = range(5)
+
+
+@njit(cache=True)
+def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS, PS, RK, CAPS, SEL,
+                  track, rating, aux, imax, vcut, volt, no_restep,
+                  cf, ci, mats, wf, wi, wb, wout, vout, ckey, czb, cv0b,
+                  soc, soc_before, acc, rows, soc_rows, burn, tick_t, IS, X):
+    """Ticks of the coupled day from the one ending at ``X[X_NOW]`` (see the module's
+    docstring); ``IS`` holds the state on return (the counters count from their values on
+    entry, ``I_TICKS`` the ticks begun, ``I_STOP`` why it stopped)."""
+    m = idx.shape[0]
+    nw = ci[5]
+    so = O_VBUS + ci[3] + ci[4]                 # the SoC after the tick in wout
+    now = X[X_NOW]
+    dt = X[X_DT]
+    col = IS[I_COL]
+    k = 0
+    while True:
+        t = now - dt
+        IS[I_TICKS] += 1
+        X[X_NOW] = now
+        IS[I_COL] = col
+        # the caps from last tick's voltages (NetworkSupply.precap_w)
+        if IS[I_PRECAP] != 0 and IS[I_ABOVE] == 0:
+            precap_kernel(volt, rating, aux, imax, True, vcut, X[X_V_CL], X[X_V_MIN], CAPS)
+        else:
+            CAPS[:m] = np.nan
+        for q in range(nw):
+            soc_before[q] = soc[q]
+        nflag, nev = step_trains(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, CAPS, OUT, col, FL,
+                                 XS, PS, RK, t, dt, True, True, False, X[X_LOW_COAST],
+                                 X[X_CURTAIL_REPLAN])
+        IS[I_NEV] = nev
+        IS[I_ROUND] = 0
+        if nflag != 0:
+            IS[I_NFLAG] = nflag
+            IS[I_STOP] = STOP_FLAGGED
+            return
+        ri = 0
+        while True:
+            may = ri < 3
+            code = tick_solve(cf, ci, mats, track, XS, PS, rating, imax, vcut, aux,
+                              RK if may else no_restep, soc, dt, X[X_MAX_MOVE],
+                              IS[I_WARM_OK] != 0 and IS[I_SOLVED] != 0, may, X[X_TOL], wf, wi, wb,
+                              wout, vout, ckey, czb, cv0b)
+            if code & 7 != 0:
+                IS[I_STOP] = STOP_SOLVE
+                return
+            IS[I_CODE] = code
+            IS[I_SOLVED] = 1
+            IS[I_SOLVES] += 1
+            if code & 8:
+                IS[I_WARM] += 1
+            IS[I_ITERS] += code >> 24
+            ncut = (code >> 4) & 0xFFFFF
+            if ncut == 0:
+                break
+            IS[I_RESTEPS] += ncut
+            # a re-step round: the trains cut re-run their tick at what they were granted
+            ri += 1
+            IS[I_ROUND] = ri
+            ns = 0
+            for j in range(m):
+                if wb[0, j]:
+                    SEL[ns] = j
+                    ns += 1
+                CAPS[j] = wf[4, j]
+            IS[I_NSEL] = ns
+            nflag, nev = step_trains(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, SEL[:ns], CAPS, OUT, col,
+                                     FL, XS, PS, RK, t, dt, True, False, True, X[X_LOW_COAST],
+                                     X[X_CURTAIL_REPLAN])
+            IS[I_NEV] = nev
+            if nflag != 0:
+                IS[I_NFLAG] = nflag
+                IS[I_STOP] = STOP_FLAGGED
+                return
+        nb, above = tick_finish(ci, wf, wi, wout, acc, rows, soc_rows, IS[I_ROWS], burn, IS[I_NBURN], t,
+                                dt, X[X_V_CL])
+        if nb < 0:
+            IS[I_STOP] = STOP_FINISH
+            return
+        IS[I_NBURN] = nb
+        IS[I_ROWS] += 1
+        IS[I_ABOVE] = above
+        tick_t[k] = t
+        k += 1
+        for q in range(nw):
+            soc[q] = wout[so + q]
+        for j in range(m):
+            volt[j] = vout[j]
+            OUT[O_VOLT, col + j] = vout[j]
+        if nev != 0:
+            IS[I_STOP] = STOP_EVENTS
+            return
+        if k >= IS[I_MAX] or not now + dt < X[X_T_STOP]:
+            IS[I_STOP] = STOP_DONE
+            return
+        now = now + dt
+        if IS[I_RECORD] != 0:
+            col += m
