@@ -15,7 +15,9 @@ per-tick path, so the day is the same to the bit.
 
 It returns to Python at the first point that needs it, in a state the per-tick code resumes
 (``DaySimulation._tick_network``): ``STOP_FLAGGED`` a step flagged trains (a re-plan, a
-departure, a signal stop, a curtailment, a stall) in round ``IS[I_ROUND]``;
+departure, a signal stop, a curtailment, a stall) in round ``IS[I_ROUND]`` (Python does
+their part, ``DaySimulation._step_batch``, and calls again with ``IS[I_ENTRY] = 1``: the
+tick goes on from its solve);
 ``STOP_SOLVE`` a solve did not succeed (Python solves again, with its warm / cold retry and
 failure report); ``STOP_FINISH`` the burnt-regeneration buffer is full (the tick is solved,
 its booking left to Python, which grows the buffer); ``STOP_EVENTS`` a tick is done and some
@@ -41,11 +43,12 @@ from power._kernel import O_VBUS, tick_finish, tick_solve
 # IS (int64): in and out
 I_COL, I_ROWS, I_NBURN, I_TICKS, I_SOLVES, I_RESTEPS, I_ITERS, I_WARM, I_STOP, I_ROUND, \
     I_NFLAG, I_NEV, I_SOLVED, I_ABOVE, I_NSEL, I_MAX, I_RECORD, I_PRECAP, I_WARM_OK, \
-    I_CODE = range(20)
-NI = 20
+    I_CODE, I_ENTRY = range(21)
+NI = 21
 # FS (float64): in (X_NOW: out, the end of the last tick begun)
 X_NOW, X_DT, X_T_STOP, X_LOW_COAST, X_CURTAIL_REPLAN, X_V_CL, X_V_MIN, X_MAX_MOVE, X_TOL = range(9)
 NX = 9
+MAX_TICKS = 4096          # ticks per call at most (the tick-time buffer, tick_t)
 STOP_DONE, STOP_EVENTS, STOP_FLAGGED, STOP_SOLVE, STOP_FINISH = range(5)
 
 
@@ -55,7 +58,9 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
                   cf, ci, mats, wf, wi, wb, wout, vout, ckey, czb, cv0b,
                   soc, soc_before, acc, rows, soc_rows, burn, tick_t, IS, X):
     """Ticks of the coupled day from the one ending at ``X[X_NOW]`` (see the module's
-    docstring); ``IS`` holds the state on return (the counters count from their values on
+    docstring; ``IS[I_ENTRY]`` 1: go on with the solve of round ``IS[I_ROUND]`` of the tick
+    ending at ``X[X_NOW]``, its flagged trains done in Python, ``IS[I_NEV]`` its events);
+    ``IS`` holds the state on return (the counters count from their values on
     entry, ``I_TICKS`` the ticks begun, ``I_STOP`` why it stopped)."""
     m = idx.shape[0]
     nw = ci[5]
@@ -63,29 +68,36 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
     now = X[X_NOW]
     dt = X[X_DT]
     col = IS[I_COL]
+    entry = IS[I_ENTRY]
     k = 0
     while True:
         t = now - dt
-        IS[I_TICKS] += 1
-        X[X_NOW] = now
-        IS[I_COL] = col
-        # the caps from last tick's voltages (NetworkSupply.precap_w)
-        if IS[I_PRECAP] != 0 and IS[I_ABOVE] == 0:
-            precap_kernel(volt, rating, aux, imax, True, vcut, X[X_V_CL], X[X_V_MIN], CAPS)
+        if entry != 0:
+            # resumed in the tick: its round IS[I_ROUND] stepped, the flagged trains done
+            entry = 0
+            ri = IS[I_ROUND]
+            nev = IS[I_NEV]
         else:
-            CAPS[:m] = np.nan
-        for q in range(nw):
-            soc_before[q] = soc[q]
-        nflag, nev = step_trains(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, CAPS, OUT, col, FL,
-                                 XS, PS, RK, t, dt, True, True, False, X[X_LOW_COAST],
-                                 X[X_CURTAIL_REPLAN])
-        IS[I_NEV] = nev
-        IS[I_ROUND] = 0
-        if nflag != 0:
-            IS[I_NFLAG] = nflag
-            IS[I_STOP] = STOP_FLAGGED
-            return
-        ri = 0
+            IS[I_TICKS] += 1
+            X[X_NOW] = now
+            IS[I_COL] = col
+            # the caps from last tick's voltages (NetworkSupply.precap_w)
+            if IS[I_PRECAP] != 0 and IS[I_ABOVE] == 0:
+                precap_kernel(volt, rating, aux, imax, True, vcut, X[X_V_CL], X[X_V_MIN], CAPS)
+            else:
+                CAPS[:m] = np.nan
+            for q in range(nw):
+                soc_before[q] = soc[q]
+            nflag, nev = step_trains(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, CAPS, OUT, col,
+                                     FL, XS, PS, RK, t, dt, True, True, False, X[X_LOW_COAST],
+                                     X[X_CURTAIL_REPLAN])
+            IS[I_NEV] = nev
+            IS[I_ROUND] = 0
+            if nflag != 0:
+                IS[I_NFLAG] = nflag
+                IS[I_STOP] = STOP_FLAGGED
+                return
+            ri = 0
         while True:
             may = ri < 3
             code = tick_solve(cf, ci, mats, track, XS, PS, rating, imax, vcut, aux,

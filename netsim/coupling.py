@@ -467,72 +467,88 @@ class TickLoop:
     WESS state, tick times and warm start / precap state) as the per-tick calls
     (``solve_tick``, ``finish_tick``) would have left them."""
 
-    __slots__ = ("supply", "work", "vout", "soc", "soc_before", "_rows0")
+    __slots__ = ("supply", "work", "vout", "soc", "soc_before", "_rows0", "_args", "ck", "IS", "X",
+                 "tick_t")
 
     def __init__(self, supply: NetworkSupply, work) -> None:
+        from netsim import _coupled_kernel
+        self.ck = _coupled_kernel
         self.supply = supply
         self.work = work
         self.vout = np.empty(16)
         self.soc = np.zeros(work._nw)
         self.soc_before = np.zeros(work._nw)
         self._rows0 = 0
+        self._args = ()
+        # the loop's integer and float state, and the times of the ticks it booked
+        self.IS = np.zeros(_coupled_kernel.NI, np.int64)
+        self.X = np.zeros(_coupled_kernel.NX)
+        self.tick_t = np.empty(_coupled_kernel.MAX_TICKS)
+        ck, IS, X, net = _coupled_kernel, self.IS, self.X, supply.net
+        X[ck.X_V_CL] = net.v_cl
+        X[ck.X_V_MIN] = net.v_min
+        X[ck.X_TOL] = work.curtail_tol_w
+        IS[ck.I_PRECAP] = PRECAP
+        IS[ck.I_WARM_OK] = WARM
 
-    def prepare(self, m: int, IS, X, volt, dt: float) -> tuple[tuple, int]:
+    def prepare(self, m: int, volt, dt: float) -> tuple[tuple, int]:
         """Room for ``m`` trains and at least one more tick; the supply's entries of ``IS``
         and ``X`` (netsim._coupled_kernel layout); returns the arrays and how many ticks
         the booking rows hold."""
-        from netsim import _coupled_kernel as ck
+        ck, IS, X = self.ck, self.IS, self.X
         sup, work = self.supply, self.work
         if m > work.capacity:
             work._alloc(max(m, 2 * work.capacity))
         if self.vout.shape[0] < m:
             self.vout = np.empty(max(m, 2 * self.vout.shape[0]))
         k = sup._n_rows
-        if k == len(sup._sub_rows):           # grown by doubling, as _finish_tick_fast does
+        rows = sup._sub_rows
+        if k == len(rows):                    # grown by doubling, as _finish_tick_fast does
             more = max(k, 1024)
-            sup._sub_rows = np.concatenate([sup._sub_rows,
-                                            np.empty((more,) + sup._sub_rows.shape[1:])])
-            sup._soc_rows = np.concatenate([sup._soc_rows,
-                                            np.empty((more, work._nw), np.float32)])
+            sup._sub_rows = rows = np.concatenate([rows, np.empty((more,) + rows.shape[1:])])
+            sup._soc_rows = np.concatenate([sup._soc_rows, np.empty((more, work._nw), np.float32)])
         self._rows0 = k
-        self.soc[:] = sup.soc
-        net = sup.net
+        args = self._args
+        if (not args or args[3] is not work.wf or args[6] is not work.out or args[7] is not self.vout
+                or args[14] is not rows or args[16] is not sup._burn):
+            net = sup.net
+            args = self._args = (
+                net._pack_f, net._pack_i, net._pack_m, work.wf, work.wi, work.wb, work.out,
+                self.vout, *net._bus_cache, self.soc, self.soc_before, sup._acc, rows,
+                sup._soc_rows, sup._burn)
+        if work._nw:
+            self.soc[:] = sup.soc
         IS[ck.I_ROWS] = k
         IS[ck.I_NBURN] = sup._nburn
         IS[ck.I_SOLVED] = sup._solved
         IS[ck.I_ABOVE] = volt is sup._above_v
-        IS[ck.I_PRECAP] = PRECAP
-        IS[ck.I_WARM_OK] = WARM
-        X[ck.X_V_CL] = net.v_cl
-        X[ck.X_V_MIN] = net.v_min
         X[ck.X_MAX_MOVE] = WARM_MAX_MOVE_M * (dt if dt > 1.0 else 1.0)
-        X[ck.X_TOL] = work.curtail_tol_w
-        return ((net._pack_f, net._pack_i, net._pack_m, work.wf, work.wi, work.wb, work.out,
-                 self.vout, *net._bus_cache, self.soc, self.soc_before, sup._acc, sup._sub_rows,
-                 sup._soc_rows, sup._burn), len(sup._sub_rows) - k)
+        return args, len(rows) - k
 
-    def sync(self, IS, tick_t, volt, dt: float) -> None:
+    def sync(self, volt, dt: float) -> list:
         """The call's results into the supply (``volt``: the trains' voltages after the last
-        tick it finished, the roster's array)."""
-        from netsim import _coupled_kernel as ck
+        tick it finished, the roster's array); returns ``IS`` as a list."""
+        ck, tick_t = self.ck, self.tick_t
         sup, work = self.supply, self.work
-        sup.solves += int(IS[ck.I_SOLVES])
-        sup.resteps += int(IS[ck.I_RESTEPS])
-        sup.iterations += int(IS[ck.I_ITERS])
-        sup.warm_starts += int(IS[ck.I_WARM])
-        sup._solved = bool(IS[ck.I_SOLVED])
-        work.code = int(IS[ck.I_CODE])
+        s = self.IS.tolist()
+        sup.solves += s[ck.I_SOLVES]
+        sup.resteps += s[ck.I_RESTEPS]
+        sup.iterations += s[ck.I_ITERS]
+        sup.warm_starts += s[ck.I_WARM]
+        sup._solved = s[ck.I_SOLVED] != 0
+        work.code = s[ck.I_CODE]
         work._dt = dt
-        n = int(IS[ck.I_ROWS]) - self._rows0           # ticks booked
+        n = s[ck.I_ROWS] - self._rows0           # ticks booked
         if n:
             sup.t_series.extend(tick_t[:n].tolist())
-            sup._n_rows = int(IS[ck.I_ROWS])
-            sup._nburn = int(IS[ck.I_NBURN])
-            sup._above_v = volt if IS[ck.I_ABOVE] else None
+            sup._n_rows = s[ck.I_ROWS]
+            sup._nburn = s[ck.I_NBURN]
+            sup._above_v = volt if s[ck.I_ABOVE] else None
             sup._last_tick = (float(tick_t[n - 1]), dt, volt)
             if work._nw:
                 sup.soc = self.soc.copy()
                 work._soc_before = self.soc_before.copy()
+        return s
 
 
 _EMPTY = np.zeros(0)

@@ -461,19 +461,20 @@ def _batch_kernel():
 # (Supply.tick_loop: the chain network's fast path); False: a compiled call per tick and per
 # re-step round from Python (DaySimulation._tick_network, the loop's reference)
 COUPLED_LOOP = True
-_TICK_TIMES = 4096            # ticks per call of the coupled loop at most (its tick-time buffer)
 _loop: list = []
+_ck = None                    # netsim._coupled_kernel, once loaded
 
 
 def _loop_kernel():
     """netsim._coupled_kernel.coupled_ticks (after its first call: the entry point of the
     one signature the day calls it with), or None where it cannot load."""
     if not _loop:
+        global _ck
         try:
-            from netsim import _coupled_kernel
+            from netsim import _coupled_kernel as _ck
         except ImportError:
             return None
-        _loop.append(_coupled_kernel.coupled_ticks)
+        _loop.append(_ck.coupled_ticks)
     fn = _loop[0]
     sigs = getattr(fn, "signatures", None)
     if sigs is not None and len(sigs) == 1:      # (skips the dispatcher's type resolution)
@@ -1045,62 +1046,73 @@ class DaySimulation:
     def _tick_coupled(self, trains, roster, dt: float, col: int) -> tuple[int, int]:
         """Ticks from now on in one compiled call (netsim._coupled_kernel.coupled_ticks: the
         same calls as :meth:`_tick_network` tick by tick) until the next event that needs
-        Python; where it stopped inside a tick, :meth:`_tick_network` goes on from there.
-        Returns (trains with an event in the last tick, its series column)."""
-        from netsim import _coupled_kernel as ck
+        Python: trains flagged in a step get their Python part (:meth:`_step_batch`) and the
+        call goes on with the tick's solve; where it stopped otherwise inside a tick,
+        :meth:`_tick_network` goes on from there. Returns (trains with an event in the last
+        tick, its series column)."""
+        ck = _ck
         env = self.env
         sl = self._slots
         m = len(trains)
         w = roster[14]
         if w is None:                  # the loop's work arrays for this roster
             w = roster[14] = (np.empty(m), np.empty(m), np.empty(m, bool), np.empty(m),
-                              np.empty(m, np.int64), np.zeros(ck.NI, np.int64), np.zeros(ck.NX),
-                              np.empty(_TICK_TIMES))
-        xs, ps, rk, caps, sel, IS, X, tick_t = w
-        IS[:] = 0
+                              np.empty(m, np.int64))
+        xs, ps, rk, caps, sel = w
+        loop = self._loop
+        IS, X, tick_t = loop.IS, loop.X, loop.tick_t
         record = self.opt.record_series
-        IS[ck.I_COL] = col
-        IS[ck.I_RECORD] = record
-        dtf = float(dt)
         X[ck.X_NOW] = env.now
-        X[ck.X_DT] = dtf
-        X[ck.X_T_STOP] = env.peek()
+        X[ck.X_DT] = dt
         X[ck.X_LOW_COAST] = LOW_COAST_M_PER_S
         X[ck.X_CURTAIL_REPLAN] = CURTAIL_REPLAN_S
-        loop = self._loop
-        volt = roster[3]
-        net_args, rows_room = loop.prepare(m, IS, X, volt, dtf)
-        buf = self._series
-        room = (buf.shape[1] - col) // m if record else _TICK_TIMES
-        IS[ck.I_MAX] = min(room, rows_room, _TICK_TIMES)
+        IS[ck.I_COL] = col
+        IS[ck.I_RECORD] = record
+        IS[ck.I_ENTRY] = 0
+        kernel = _loop_kernel()
         limits = roster[6]
-        _loop_kernel()(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, roster[8], roster[10],
-                       buf, roster[9], xs, ps, rk, caps, sel, roster[0], roster[1], roster[2],
-                       limits["max_current_a"], limits["cutout_v"], volt, loop.work._no_restep,
-                       *net_args, tick_t, IS, X)
-        loop.sync(IS, tick_t, volt, dtf)
-        self.ticks += int(IS[ck.I_TICKS])
-        now = float(X[ck.X_NOW])
-        if now != env.now:
-            env.skip_to(now)
-        col = int(IS[ck.I_COL])
-        stop = int(IS[ck.I_STOP])
-        nev = int(IS[ck.I_NEV])
-        if stop == ck.STOP_DONE or stop == ck.STOP_EVENTS:
-            if record:
-                self._n_series = col + m
-            return nev, col
-        # stopped inside the tick ending at now: the per-tick code goes on from there
-        t = now - dtf
-        ri = int(IS[ck.I_ROUND])
+        slots, flags, every = roster[8:11]
+        while True:
+            volt = roster[3]
+            X[ck.X_T_STOP] = env.peek()
+            IS[ck.I_TICKS:ck.I_WARM + 1] = 0              # (the counters count from 0)
+            net_args, rows_room = loop.prepare(m, volt, dt)
+            buf = self._series
+            room = (buf.shape[1] - col) // m if record else ck.MAX_TICKS
+            IS[ck.I_MAX] = min(room, rows_room, ck.MAX_TICKS)
+            kernel(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots, every, buf, flags,
+                   xs, ps, rk, caps, sel, roster[0], roster[1], roster[2], limits["max_current_a"],
+                   limits["cutout_v"], volt, loop.work._no_restep, *net_args, tick_t, IS, X)
+            s = loop.sync(volt, dt)
+            self.ticks += s[ck.I_TICKS]
+            now = X[ck.X_NOW]
+            if now != env.now:
+                env.skip_to(now)
+            col = s[ck.I_COL]
+            stop = s[ck.I_STOP]
+            nev = s[ck.I_NEV]
+            if stop == ck.STOP_DONE or stop == ck.STOP_EVENTS:
+                if record:
+                    self._n_series = col + m
+                return nev, col
+            # stopped inside the tick ending at now
+            t = now - dt
+            ri = s[ck.I_ROUND]
+            if stop != ck.STOP_FLAGGED:
+                break
+            # the flagged trains' Python part; then the call goes on with the tick's solve
+            js = every if ri == 0 else sel[:s[ck.I_NSEL]]
+            IS[ck.I_NEV] = self._step_batch(trains, slots, js, caps, col, flags, xs, ps, rk, t, dt,
+                                            ri == 0, nev)
+            IS[ck.I_ENTRY] = 1
+        # the per-tick code goes on from there
         if stop == ck.STOP_FINISH:
             v = loop.vout[:m].copy()
-            self.supply._last_tick = (t, dtf, v)
+            self.supply._last_tick = (t, dt, v)
             return self._tick_network(trains, roster, t, dt, col, "finish", volt=v), col
-        sel = roster[10] if ri == 0 else sel[:int(IS[ck.I_NSEL])].copy()
-        stage = "flagged" if stop == ck.STOP_FLAGGED else "solve"
-        return self._tick_network(trains, roster, t, dt, col, stage, ri, int(IS[ck.I_NFLAG]), nev, sel,
-                                  caps.copy(), xs.copy(), ps.copy(), rk.copy()), col
+        js = every if ri == 0 else sel[:s[ck.I_NSEL]].copy()
+        return self._tick_network(trains, roster, t, dt, col, "solve", ri, 0, nev, js, caps.copy(),
+                                  xs.copy(), ps.copy(), rk.copy()), col
 
     def _step_batch(self, trains, slots, sel, caps, col: int, flags, xs, ps, rk, t: float, dt: float,
                     snapshot: bool, nev: int) -> int:
