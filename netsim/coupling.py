@@ -102,6 +102,7 @@ FAST = True
 # path the simulation runs many ticks per compiled call (the same calls in the same order as
 # tick by tick); False: one tick at a time from Python (the reference of the loop).
 LOOP = True
+BURN_EVENTS = 256             # the burnt-regeneration events a day's buffer holds at first
 
 # the ledger's terms a run summary reports (power.ledger.EnergyLedger.summary), in order
 RUN_SUMMARY_KEYS = ("substation_energy_kwh", "substation_loss_kwh", "line_loss_kwh", "feeder_loss_kwh",
@@ -179,7 +180,7 @@ class NetworkSupply:
             self._acc = np.zeros(len(ACC_FIELDS))
             self._acc[ACC_FIELDS.index("min_train_voltage_v")] = np.inf
             self._acc[ACC_FIELDS.index("max_train_voltage_v")] = -np.inf
-            self._burn = np.zeros((4, 256))           # (time, chainage, track, W) x event
+            self._burn = np.zeros((4, BURN_EVENTS))   # (time, chainage, track, W) x event
             self._soc_rows = np.zeros((0, self._work._nw), np.float32)   # (tick, WESS)
             self._nburn = 0
             self._last_tick = None

@@ -1085,7 +1085,7 @@ class DaySimulation:
                    limits["cutout_v"], volt, loop.work._no_restep, *net_args, tick_t, IS, X)
             s = loop.sync(volt, dt)
             self.ticks += s[ck.I_TICKS]
-            now = X[ck.X_NOW]
+            now = float(X[ck.X_NOW])
             if now != env.now:
                 env.skip_to(now)
             col = s[ck.I_COL]
@@ -1109,7 +1109,7 @@ class DaySimulation:
         if stop == ck.STOP_FINISH:
             v = loop.vout[:m].copy()
             self.supply._last_tick = (t, dt, v)
-            return self._tick_network(trains, roster, t, dt, col, "finish", volt=v), col
+            return self._tick_network(trains, roster, t, dt, col, "finish", nev=nev, volt=v), col
         js = every if ri == 0 else sel[:s[ck.I_NSEL]].copy()
         return self._tick_network(trains, roster, t, dt, col, "solve", ri, 0, nev, js, caps.copy(),
                                   xs.copy(), ps.copy(), rk.copy()), col
