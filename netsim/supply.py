@@ -31,6 +31,15 @@ and are passed to ``precap_w`` and ``solve_tick`` as keywords. On a railway netw
 ``railway = True`` (:class:`netsim.coupling.RailwayNetworkSupply`) also gets each train's route
 id as ``solve_tick(..., route=[...])``; a line's supply is refused there. The energy ledger behind
 ``summary()`` is :class:`power.ledger.EnergyLedger`.
+
+Optional capability, the compiled coupled loop: a supply may offer ``tick_loop()``, returning
+an object that hands the simulation's compiled loop (:mod:`netsim._coupled_kernel`) its
+solve's and booking's arrays and takes the results back (:class:`netsim.coupling.TickLoop`:
+``prepare`` / ``sync``), or None where it has none. The simulation then runs steps 1-3 of
+many ticks in one compiled call, with the same numbers as calling the methods above tick by
+tick, and calls them itself only where the loop stops inside a tick (a solve that failed,
+a buffer to grow). The chain network's fast path offers it; the ideal supply, the railway's
+mesh supply and the Snapshot path do not (a supply without the method is not asked).
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ LAYERS = {
     "power": 2,
     # 3 simulation and optimisers (independent of each other)
     "netsim.simulation": 3, "netsim.supply": 3, "netsim.coupling": 3, "netsim.headway": 3,
-    "netsim.network_supply": 3, "netsim.interlocking": 3,
+    "netsim.network_supply": 3, "netsim.interlocking": 3, "netsim._coupled_kernel": 3,
     "optimise": 3,
     # 4 orchestration: the one place that wires planners, supplies and pricing
     "netsim.runner": 4, "netsim.plancache": 4, "netsim.studies": 4, "netsim.report": 4,
