@@ -37,10 +37,12 @@ def case(tmp_path_factory):
     return line, trips, planner
 
 
-def run(case, loop: bool, series: bool = True):
+def run(case, loop: bool, series: bool = True, max_iter: int | None = None):
     line, trips, planner = case
     book = VehicleBook("m7_10car")
     supply = NetworkSupply.from_files(None, "data/networks/babylon_wess_example.yaml", line)
+    if max_iter is not None:        # the compiled tick's Newton iterations (ci[1]) only
+        supply.net._pack_i[1] = max_iter
     old = simulation.COUPLED_LOOP
     simulation.COUPLED_LOOP = loop
     try:
@@ -113,4 +115,15 @@ def test_without_series_the_loop_is_the_per_tick_path(case):
     sref, ref = run(case, loop=False, series=False)
     sim, got = run(case, loop=True, series=False)
     assert got.series["time_s"].size == 0
+    assert_same_day(got, ref, sim, sref)
+
+
+def test_failed_solves_are_redone_in_python(case):
+    """The compiled tick's solve allowed 3 Newton iterations (the Snapshot path keeps its
+    own limit): solves fail inside the loop, which stops there; Python solves the tick again
+    (the warm start's failure, the cold retry, the Snapshot path's answer) and the loop goes
+    on -- the same day as the per-tick path meeting the same failures."""
+    sref, ref = run(case, loop=False, max_iter=3)
+    sim, got = run(case, loop=True, max_iter=3)
+    assert sim.supply.warm_failures > 10
     assert_same_day(got, ref, sim, sref)
