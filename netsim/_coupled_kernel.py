@@ -15,7 +15,8 @@ per-tick path, so the day is the same to the bit.
 
 It returns to Python at the first point that needs it, in a state the per-tick code resumes
 (``DaySimulation._tick_network``): ``STOP_FLAGGED`` a step flagged trains (a re-plan, a
-departure, a signal stop, a curtailment, a stall) in round ``IS[I_ROUND]`` (Python does
+departure, a stall; a signal stop or a curtailment when the day is traced, ``IS[I_TRACE]``:
+else their Python part is nothing) in round ``IS[I_ROUND]`` (Python does
 their part, ``DaySimulation._step_batch``, and calls again with ``IS[I_ENTRY] = 1``: the
 tick goes on from its solve);
 ``STOP_SOLVE`` a solve did not succeed (Python solves again, with its warm / cold retry and
@@ -37,19 +38,31 @@ from numba import njit
 
 from netsim._tps_kernel import step_trains
 from netsim.coupling import precap_kernel
-from netsim.tps import O_VOLT
+from netsim.tps import FL_DEPART, FL_ERROR, FL_REPLAN, O_VOLT
 from power._kernel import O_VBUS, tick_finish, tick_solve
 
 # IS (int64): in and out
 I_COL, I_ROWS, I_NBURN, I_TICKS, I_SOLVES, I_RESTEPS, I_ITERS, I_WARM, I_STOP, I_ROUND, \
     I_NFLAG, I_NEV, I_SOLVED, I_ABOVE, I_NSEL, I_MAX, I_RECORD, I_PRECAP, I_WARM_OK, \
-    I_CODE, I_ENTRY = range(21)
-NI = 21
+    I_CODE, I_ENTRY, I_TRACE = range(22)
+NI = 22
 # FS (float64): in (X_NOW: out, the end of the last tick begun)
 X_NOW, X_DT, X_T_STOP, X_LOW_COAST, X_CURTAIL_REPLAN, X_V_CL, X_V_MIN, X_MAX_MOVE, X_TOL = range(9)
 NX = 9
 MAX_TICKS = 4096          # ticks per call at most (the tick-time buffer, tick_t)
 STOP_DONE, STOP_EVENTS, STOP_FLAGGED, STOP_SOLVE, STOP_FINISH = range(5)
+
+
+@njit(cache=True)
+def _needs_python(FL, sel, n, trace):
+    """Whether a flagged train of ``sel[:n]`` needs Python: a re-plan, a departure (its
+    record), a stall; a signal stop or a curtailment only to be traced."""
+    if trace:
+        return True
+    for q in range(n):
+        if FL[sel[q]] & (FL_REPLAN | FL_DEPART | FL_ERROR) != 0:
+            return True
+    return False
 
 
 @njit(cache=True)
@@ -93,7 +106,7 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
                                      X[X_CURTAIL_REPLAN])
             IS[I_NEV] = nev
             IS[I_ROUND] = 0
-            if nflag != 0:
+            if nflag != 0 and _needs_python(FL, every, m, IS[I_TRACE] != 0):
                 IS[I_NFLAG] = nflag
                 IS[I_STOP] = STOP_FLAGGED
                 return
@@ -131,7 +144,7 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
                                      FL, XS, PS, RK, t, dt, True, False, True, X[X_LOW_COAST],
                                      X[X_CURTAIL_REPLAN])
             IS[I_NEV] = nev
-            if nflag != 0:
+            if nflag != 0 and _needs_python(FL, SEL, ns, IS[I_TRACE] != 0):
                 IS[I_NFLAG] = nflag
                 IS[I_STOP] = STOP_FLAGGED
                 return

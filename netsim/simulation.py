@@ -1054,23 +1054,17 @@ class DaySimulation:
         env = self.env
         sl = self._slots
         m = len(trains)
+        loop = self._loop
+        IS, X = loop.IS, loop.X
         w = roster[14]
         if w is None:                  # the loop's work arrays for this roster
-            w = roster[14] = (np.empty(m), np.empty(m), np.empty(m, bool), np.empty(m),
-                              np.empty(m, np.int64))
-        xs, ps, rk, caps, sel = w
-        loop = self._loop
-        IS, X, tick_t = loop.IS, loop.X, loop.tick_t
+            w = roster[14] = [np.empty(m), np.empty(m), np.empty(m, bool), np.empty(m),
+                              np.empty(m, np.int64), None, None]
+        xs, ps, rk, caps, sel = w[:5]
         record = self.opt.record_series
         X[ck.X_NOW] = env.now
-        X[ck.X_DT] = dt
-        X[ck.X_LOW_COAST] = LOW_COAST_M_PER_S
-        X[ck.X_CURTAIL_REPLAN] = CURTAIL_REPLAN_S
         IS[ck.I_COL] = col
-        IS[ck.I_RECORD] = record
         IS[ck.I_ENTRY] = 0
-        kernel = _loop_kernel()
-        limits = roster[6]
         slots, flags, every = roster[8:11]
         while True:
             volt = roster[3]
@@ -1080,9 +1074,18 @@ class DaySimulation:
             buf = self._series
             room = (buf.shape[1] - col) // m if record else ck.MAX_TICKS
             IS[ck.I_MAX] = min(room, rows_room, ck.MAX_TICKS)
-            kernel(sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots, every, buf, flags,
-                   xs, ps, rk, caps, sel, roster[0], roster[1], roster[2], limits["max_current_a"],
-                   limits["cutout_v"], volt, loop.work._no_restep, *net_args, tick_t, IS, X)
+            args = w[6]
+            if (args is None or w[5] is not net_args or args[0] is not sl.DP or args[1] is not sl.MP
+                    or args[9] is not buf or args[21] is not volt):
+                # (built again when an array was replaced: grown, or the voltages of a tick
+                # Python finished)
+                limits = roster[6]
+                args = w[6] = (sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots, every, buf,
+                               flags, xs, ps, rk, caps, sel, roster[0], roster[1], roster[2],
+                               limits["max_current_a"], limits["cutout_v"], volt, loop.work._no_restep,
+                               *net_args, loop.tick_t, IS, X)
+                w[5] = net_args
+            _loop_kernel()(*args)
             s = loop.sync(volt, dt)
             self.ticks += s[ck.I_TICKS]
             now = float(X[ck.X_NOW])
@@ -1428,6 +1431,13 @@ class DaySimulation:
         tick_loop = getattr(self.supply, "tick_loop", None)
         self._loop = (tick_loop() if COUPLED_LOOP and self._batching and tick_loop is not None
                       and not self._feeds_every_train and _loop_kernel() is not None else None)
+        if self._loop is not None:        # the loop's settings for the day
+            ck, IS, X = _ck, self._loop.IS, self._loop.X
+            X[ck.X_DT] = self.opt.tick_s
+            X[ck.X_LOW_COAST] = LOW_COAST_M_PER_S
+            X[ck.X_CURTAIL_REPLAN] = CURTAIL_REPLAN_S
+            IS[ck.I_RECORD] = self.opt.record_series
+            IS[ck.I_TRACE] = self.opt.trace
         order = simulation_order(self.trips)
         for i, trip in enumerate(order):
             self.trip_index[trip.trip_id] = i

@@ -37,7 +37,7 @@ def case(tmp_path_factory):
     return line, trips, planner
 
 
-def run(case, loop: bool, series: bool = True, max_iter: int | None = None):
+def run(case, loop: bool, series: bool = True, max_iter: int | None = None, trace: bool = True):
     line, trips, planner = case
     book = VehicleBook("m7_10car")
     supply = NetworkSupply.from_files(None, "data/networks/babylon_wess_example.yaml", line)
@@ -47,7 +47,7 @@ def run(case, loop: bool, series: bool = True, max_iter: int | None = None):
     simulation.COUPLED_LOOP = loop
     try:
         sim = DaySimulation(line, trips, lambda t: book.get(t.vehicle, t.load),
-                            SimOptions(trace=True, record_series=series), supply=supply,
+                            SimOptions(trace=trace, record_series=series), supply=supply,
                             planner=planner, service_id="weekday")
         res = sim.run()
     finally:
@@ -110,11 +110,12 @@ def test_full_buffers_stop_the_loop_and_grow(case, reference, monkeypatch):
     assert len(got.series["time_s"]) > 4096 and sim.supply._n_rows > 1024
 
 
-def test_without_series_the_loop_is_the_per_tick_path(case):
-    """Without series the loop writes every tick into the same columns."""
-    sref, ref = run(case, loop=False, series=False)
-    sim, got = run(case, loop=True, series=False)
-    assert got.series["time_s"].size == 0
+def test_without_series_or_trace_the_loop_is_the_per_tick_path(case):
+    """Without series the loop writes every tick into the same columns; untraced, it goes on
+    past signal stops and curtailments (their Python part is only the trace)."""
+    sref, ref = run(case, loop=False, series=False, trace=False)
+    sim, got = run(case, loop=True, series=False, trace=False)
+    assert got.series["time_s"].size == 0 and not got.events
     assert_same_day(got, ref, sim, sref)
 
 
