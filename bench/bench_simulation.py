@@ -2,7 +2,9 @@
 at a 1 s tick, ideal or network supply: wall and CPU time of a warm day (the best of
 ``--repeat`` runs: CPU time is the steadier figure on a shared machine), the peak memory
 of a day with its per-tick series, and with ``--profile`` where the time goes (kernel,
-re-plans, supply, the simulation's own per-tick work).
+re-plans, supply, the simulation's own per-tick work; on the network the compiled coupled
+loop, netsim._coupled_kernel, steps the trains and solves the network in one call for many
+ticks: it is a part of its own).
 Targets (#15): ideal at most 0.7 s, network at most 2.0 s wall, memory at most 150 MiB.
 Run: python bench/bench_simulation.py [--supply network] [--repeat 3] [--profile]"""
 
@@ -23,7 +25,8 @@ from netsim.simulation import DaySimulation, SimOptions  # noqa: E402
 from netsim.timetable import load_timetable  # noqa: E402
 
 
-PARTS = (("kernel (tps, physics, line)", ("netsim/tps.py", "netsim/physics.py", "netsim/line.py",
+PARTS = (("coupled loop (compiled: trains + network)", ("netsim._coupled_kernel.",)),
+         ("kernel (tps, physics, line)", ("netsim/tps.py", "netsim/physics.py", "netsim/line.py",
                                          "netsim._tps_kernel.")),
          ("re-plans (driving)", ("netsim/driving.py",)),
          ("supply (power, coupling, supply)", ("power/", "netsim/coupling.py", "netsim/supply.py",
@@ -65,9 +68,15 @@ def main() -> None:
     ap.add_argument("--profile", action="store_true", help="one more run under cProfile: time by part")
     ap.add_argument("--no-batch", action="store_true",
                     help="step the trains one at a time (SimOptions.batch=False, the reference)")
+    ap.add_argument("--per-tick", action="store_true",
+                    help="network: a compiled call per tick and re-step round from Python "
+                         "(simulation.COUPLED_LOOP = False, the coupled loop's reference)")
     ap.add_argument("--plans", default="optimal", choices=("optimal", "coasting"),
                     help="optimal: the DP plans (bundled cache in data/plans); coasting: the kernel's")
     args = ap.parse_args()
+    if args.per_tick:
+        import netsim.simulation
+        netsim.simulation.COUPLED_LOOP = False
     line = load_line("data/lines/babylon.yaml")
     tt = load_timetable("timetables/babylon_2022.csv", line)
     trips = list(tt.by_service(args.service))
@@ -99,11 +108,15 @@ def main() -> None:
     s_replans = res.summary["replans"]
     print(f"{args.service}, {args.supply} supply, tick {args.tick:g} s: {len(trips)} trips, "
           f"{sim.ticks} clock ticks, {train_ticks:,} train-ticks")
-    print(f"  {'one compiled call per tick for all trains' if sim._batching else 'one train at a time'}"
-          f" (SimOptions.batch); {s_replans} re-plans")
+    mode = ("one train at a time" if not sim._batching else
+            "the compiled coupled loop, many ticks per call" if sim._loop is not None else
+            "several quiet ticks per call" if args.supply == "ideal" else
+            "one compiled call per tick for all trains")
+    print(f"  {mode} (SimOptions.batch, simulation.COUPLED_LOOP); {s_replans} re-plans")
     print(f"  cold ({args.plans} plans, {n_plans} computed, the rest from data/plans): {cold[0]:.2f} s wall")
     print(f"  warm (plans cached, best of {len(runs)}): {warm:.2f} s wall, {warm_cpu:.2f} s CPU "
-          f"({warm_cpu / max(train_ticks, 1) * 1e6:.1f} us CPU per train-tick)")
+          f"({warm_cpu / max(train_ticks, 1) * 1e6:.1f} us CPU per train-tick, "
+          f"{warm_cpu / max(sim.ticks, 1) * 1e6:.1f} us per clock tick)")
     print(f"  peak traced memory of one day:  {peak / 2**20:.1f} MiB; process max RSS "
           f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
     if args.profile:
