@@ -1026,7 +1026,7 @@ class DaySimulation:
             res = self._solve(trains, track, rating, aux, may, t, dt, limits, routes, xs, ps,
                               rk if may else None)[0]
             volt = res.voltage_v
-            if res.restep is None:
+            if res.restep is None or ri == 3:
                 break
             # network coupling: trains the supply could not feed re-run the tick with less power
             # (the kernel re-runs only the trains it stepped this tick)
