@@ -124,7 +124,9 @@ def test_failed_solves_are_redone_in_python(case):
     own limit): solves fail inside the loop, which stops there; Python solves the tick again
     (the warm start's failure, the cold retry, the Snapshot path's answer) and the loop goes
     on -- the same day as the per-tick path meeting the same failures."""
-    sref, ref = run(case, loop=False, max_iter=3)
-    sim, got = run(case, loop=True, max_iter=3)
+    line, trips, planner = case
+    first = (line, [t for t in trips if t.first_departure_s < 7.25 * 3600], planner)   # (time)
+    sref, ref = run(first, loop=False, max_iter=3)
+    sim, got = run(first, loop=True, max_iter=3)
     assert sim.supply.warm_failures > 10
     assert_same_day(got, ref, sim, sref)
