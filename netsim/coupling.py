@@ -98,6 +98,11 @@ WARM_MAX_MOVE_M = 60.0
 # the numbers are those of the Snapshot path (the same compiled solve and ledger, the sums
 # in the same order). False: the Snapshot path (the reference; a railway's mesh always).
 FAST = True
+# The compiled coupled loop (NetworkSupply.tick_loop, netsim._coupled_kernel): on the fast
+# path the simulation runs many ticks per compiled call (the same calls in the same order as
+# tick by tick); False: one tick at a time from Python (the reference of the loop).
+LOOP = True
+BURN_EVENTS = 256             # the burnt-regeneration events a day's buffer holds at first
 
 # the ledger's terms a run summary reports (power.ledger.EnergyLedger.summary), in order
 RUN_SUMMARY_KEYS = ("substation_energy_kwh", "substation_loss_kwh", "line_loss_kwh", "feeder_loss_kwh",
@@ -175,7 +180,7 @@ class NetworkSupply:
             self._acc = np.zeros(len(ACC_FIELDS))
             self._acc[ACC_FIELDS.index("min_train_voltage_v")] = np.inf
             self._acc[ACC_FIELDS.index("max_train_voltage_v")] = -np.inf
-            self._burn = np.zeros((4, 256))           # (time, chainage, track, W) x event
+            self._burn = np.zeros((4, BURN_EVENTS))   # (time, chainage, track, W) x event
             self._soc_rows = np.zeros((0, self._work._nw), np.float32)   # (tick, WESS)
             self._nburn = 0
             self._last_tick = None
@@ -294,6 +299,15 @@ class NetworkSupply:
             self.resteps += (code >> 4) & 0xFFFFF
             return TickResult(volt, work.wf[4, :n].copy(), work.wb[0, :n].copy())
         return TickResult(volt, _NO_CAP, None)
+
+    def tick_loop(self) -> "TickLoop | None":
+        """The optional capability of :class:`netsim.supply.Supply` behind the simulation's
+        compiled coupled loop (:mod:`netsim._coupled_kernel`): this day's arrays and state
+        for it, or None where there is none (the Snapshot path, a railway's mesh, no numba).
+        Call it after :meth:`begin_day`."""
+        if self._work is None or not LOOP:
+            return None
+        return TickLoop(self, self._work)
 
     def _failure(self, e, track, chainage_m, power_w, rating_w, t, dt) -> ConvergenceError:
         """The solve's error with what `netsim powerflow` needs to reproduce it (the
@@ -444,6 +458,98 @@ class NetworkSupply:
         return {"burnt_time_s": np.asarray(self.burn_t), "burnt_chainage_m": np.asarray(self.burn_x),
                 "burnt_track": np.asarray(self.burn_track, dtype=np.int64),
                 "burnt_w": np.asarray(self.burn_w)}
+
+
+class TickLoop:
+    """A :class:`NetworkSupply`'s part of the compiled coupled loop (see
+    :meth:`NetworkSupply.tick_loop`): :meth:`prepare` makes room for a call over ``m``
+    trains and returns the network's and the booking's arrays in the kernel's order,
+    :meth:`sync` takes the call's results back into the supply (its counters, rows, sums,
+    WESS state, tick times and warm start / precap state) as the per-tick calls
+    (``solve_tick``, ``finish_tick``) would have left them."""
+
+    __slots__ = ("supply", "work", "vout", "soc", "soc_before", "_rows0", "_args", "ck", "IS", "X",
+                 "tick_t")
+
+    def __init__(self, supply: NetworkSupply, work) -> None:
+        from netsim import _coupled_kernel
+        self.ck = _coupled_kernel
+        self.supply = supply
+        self.work = work
+        self.vout = np.empty(16)
+        self.soc = np.zeros(work._nw)
+        self.soc_before = np.zeros(work._nw)
+        self._rows0 = 0
+        self._args = ()
+        # the loop's integer and float state, and the times of the ticks it booked
+        self.IS = np.zeros(_coupled_kernel.NI, np.int64)
+        self.X = np.zeros(_coupled_kernel.NX)
+        self.tick_t = np.empty(_coupled_kernel.MAX_TICKS)
+        ck, IS, X, net = _coupled_kernel, self.IS, self.X, supply.net
+        X[ck.X_V_CL] = net.v_cl
+        X[ck.X_V_MIN] = net.v_min
+        X[ck.X_TOL] = work.curtail_tol_w
+        IS[ck.I_PRECAP] = PRECAP
+        IS[ck.I_WARM_OK] = WARM
+
+    def prepare(self, m: int, volt, dt: float) -> tuple[tuple, int]:
+        """Room for ``m`` trains and at least one more tick; the supply's entries of ``IS``
+        and ``X`` (netsim._coupled_kernel layout); returns the arrays and how many ticks
+        the booking rows hold."""
+        ck, IS, X = self.ck, self.IS, self.X
+        sup, work = self.supply, self.work
+        if m > work.capacity:
+            work._alloc(max(m, 2 * work.capacity))
+        if self.vout.shape[0] < m:
+            self.vout = np.empty(max(m, 2 * self.vout.shape[0]))
+        k = sup._n_rows
+        rows = sup._sub_rows
+        if k == len(rows):                    # grown by doubling, as _finish_tick_fast does
+            more = max(k, 1024)
+            sup._sub_rows = rows = np.concatenate([rows, np.empty((more,) + rows.shape[1:])])
+            sup._soc_rows = np.concatenate([sup._soc_rows, np.empty((more, work._nw), np.float32)])
+        self._rows0 = k
+        args = self._args
+        if (not args or args[3] is not work.wf or args[6] is not work.out or args[7] is not self.vout
+                or args[14] is not rows or args[16] is not sup._burn):
+            net = sup.net
+            args = self._args = (
+                net._pack_f, net._pack_i, net._pack_m, work.wf, work.wi, work.wb, work.out,
+                self.vout, *net._bus_cache, self.soc, self.soc_before, sup._acc, rows,
+                sup._soc_rows, sup._burn)
+        if work._nw:
+            self.soc[:] = sup.soc
+        IS[ck.I_ROWS] = k
+        IS[ck.I_NBURN] = sup._nburn
+        IS[ck.I_SOLVED] = sup._solved
+        IS[ck.I_ABOVE] = volt is sup._above_v
+        X[ck.X_MAX_MOVE] = WARM_MAX_MOVE_M * (dt if dt > 1.0 else 1.0)
+        return args, len(rows) - k
+
+    def sync(self, volt, dt: float) -> list:
+        """The call's results into the supply (``volt``: the trains' voltages after the last
+        tick it finished, the roster's array); returns ``IS`` as a list."""
+        ck, tick_t = self.ck, self.tick_t
+        sup, work = self.supply, self.work
+        s = self.IS.tolist()
+        sup.solves += s[ck.I_SOLVES]
+        sup.resteps += s[ck.I_RESTEPS]
+        sup.iterations += s[ck.I_ITERS]
+        sup.warm_starts += s[ck.I_WARM]
+        sup._solved = s[ck.I_SOLVED] != 0
+        work.code = s[ck.I_CODE]
+        work._dt = dt
+        n = s[ck.I_ROWS] - self._rows0           # ticks booked
+        if n:
+            sup.t_series.extend(tick_t[:n].tolist())
+            sup._n_rows = s[ck.I_ROWS]
+            sup._nburn = s[ck.I_NBURN]
+            sup._above_v = volt if s[ck.I_ABOVE] else None
+            sup._last_tick = (float(tick_t[n - 1]), dt, volt)
+            if work._nw:
+                sup.soc = self.soc.copy()
+                work._soc_before = self.soc_before.copy()
+        return s
 
 
 _EMPTY = np.zeros(0)
