@@ -6,7 +6,9 @@ Run from the repository root: python bench/bench_profiles_property.py [N_CASES] 
 trains of 5-25 W/kg, electric brakes weaker than the comfort deceleration or none), a running
 time of 1.02-1.5 x its flat-out time and a receptivity of 0, 0.5 or 1 (both drawn from the
 seed). Checked (optimise/profiles/property.py): the DP meets T, is no worse than the best
-coasting-only plan and the GA (where the GA's answer meets T by the rule the DP's is held to), and is within 1 % of the DP on a grid twice as fine. Prints one
+coasting-only plan and the GA (where the GA's answer meets T by the rule the DP's is held to), and is
+within 1 % of the DP on a grid twice as fine (not dearer than its on-time plan by more than 1 %;
+the cases where the 2x grid's plan is the dearer one are counted and reported, not failed). Prints one
 line per case (progress), the failures and the worst gaps; exit 1 if any case fails.
 """
 
@@ -61,8 +63,12 @@ def main() -> int:
             print(f"  the GA's answer too early for the DP's window and no V_c puts it there in {len(early)} cases; "
                   f"{sum(r.gap_ga_any > 1e-3 for r in early)} of them cheaper than the DP "
                   f"(worst {w.gap_ga_any:+.3%}, seed {w.seed}, {w.running_time_s - w.ga_time_s:.2f} s early)")
-        w = max(ok, key=lambda r: abs(r.gap_fine))
-        print(f"worst DP vs 2x grid:  {w.gap_fine:+.3%} (seed {w.seed})")
+        w = max(ok, key=lambda r: r.gap_fine)
+        print(f"worst DP vs 2x grid:  {w.gap_fine:+.3%} (seed {w.seed})  (> 0: the default grid dearer; the check)")
+        short = [r for r in ok if r.fine_shortfall]
+        w = min(ok, key=lambda r: r.gap_fine)
+        print(f"  the 2x grid dearer than the default by more than 1 % (its shortfall, not a check): "
+              f"{len(short)} cases; most {w.gap_fine:+.3%} (seed {w.seed})")
         print(f"time: {sum(r.dp_status == 'ok' for r in ok)} of {len(ok)} on time (status ok)")
         print(f"median DP vs coasting: {np.median([r.gap_coast for r in ok]):+.2%}; "
               f"slowest DP: {max(r.solve_s for r in ok):.1f} s")

@@ -1135,7 +1135,9 @@ def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, 
 
 
 LOCAL_STEPS = (0.04, 0.02, 0.01, 0.005)   # relative steps of the local search (speeds; positions x L / 2)
-LOCAL_MAX_RUNS = 160                        # kernel runs the local search may use
+LOCAL_MAX_RUNS = 160                        # kernel runs the local search may use on a ...
+LOCAL_BUDGET_S = 1800.0                     # ... section of this running time [s] (more on shorter ones)
+ALT_KNOBS = 8                               # coasting points considered as the fallback time knob
 
 
 def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
@@ -1157,39 +1159,79 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
     tol_p = min(tol, POLISH_TIME_TOL_S)
     L = kern.path.length_m
     best = e
+    # the run budget in simulated time: LOCAL_MAX_RUNS runs of a 30 min section (the 50 km
+    # benchmark's, the costliest case), more runs on shorter ones (a run costs about its
+    # running time), at most 4 x (generated seed 1092, 2.8 km: the search still improving
+    # when 160 runs ran out, 0.216 kWh; with 640 runs 0.022)
+    max_runs = int(min(4 * LOCAL_MAX_RUNS, max(LOCAL_MAX_RUNS, LOCAL_MAX_RUNS * LOCAL_BUDGET_S / T)))
     runs0 = kern.calls
     moves = drops = 0
     if knob is None or knob >= len(e.plan.commands):
         return e, {"local_search_moves": 0, "local_search_runs": 0}
 
-    # the price of time at the knob in the kernel (what the re-fit trades): the knob moved by
-    # +-0.5 % of the length; the DP's lambda where that is degenerate
-    kc = e.plan.commands[knob]
-    ends = []
-    for dx in (-0.005 * L, 0.005 * L):
-        cm = list(e.plan.commands)
-        lo_k = cm[knob - 1].start_m + 0.1 if knob > 0 else 0.0
-        hi_k = cm[knob + 1].start_m - 0.1 if knob + 1 < len(cm) else L
-        cm[knob] = replace(kc, start_m=min(max(kc.start_m + dx, lo_k), hi_k))
-        ends.append(kern(replace(e.plan, commands=tuple(cm))))
-    dt_k = ends[0].time_s - ends[1].time_s
-    if math.isfinite(dt_k) and dt_k > 0.05 and math.isfinite(ends[1].energy_j - ends[0].energy_j):
-        lam = max((ends[1].energy_j - ends[0].energy_j) / dt_k, 0.0)
+    def price(plan: DrivingPlan, k: int) -> tuple[float | None, float]:
+        # the price of time at knob k in the kernel (what the re-fit trades) [J/s] and its
+        # authority over the time [s]: the knob moved by +-0.5 % of the length; the price is
+        # None where the two runs' times are within 0.05 s. Whichever of the two is faster:
+        # down a grade a hold before a coast is slower than the coast, so coasting earlier is
+        # faster (generated seed 1085: the two runs at equal energy, price 0; taken as "later
+        # is faster" it was degenerate, the DP's 1.2 MJ/s screened out every move that trades
+        # time for energy and the search moved nothing in 162 runs: 19.58 kWh, 2.4 % dearer
+        # than the 2x grid; priced at 0, 19.24)
+        kc = plan.commands[k]
+        ends = []
+        for dx in (-0.005 * L, 0.005 * L):
+            cm = list(plan.commands)
+            lo_k = cm[k - 1].start_m + 0.1 if k > 0 else 0.0
+            hi_k = cm[k + 1].start_m - 0.1 if k + 1 < len(cm) else L
+            cm[k] = replace(kc, start_m=min(max(kc.start_m + dx, lo_k), hi_k))
+            ends.append(kern(replace(plan, commands=tuple(cm))))
+        fast_k, slow_k = sorted(ends, key=lambda x: x.time_s)
+        dt_k = slow_k.time_s - fast_k.time_s
+        if not math.isfinite(dt_k):
+            return None, 0.0
+        if dt_k > 0.05 and math.isfinite(fast_k.energy_j - slow_k.energy_j):
+            return max((fast_k.energy_j - slow_k.energy_j) / dt_k, 0.0), dt_k
+        return None, dt_k
+    lam_dp = lam
+    lam_k, _ = price(e.plan, knob)
+    lam = lam_dp if lam_k is None else lam_k
+    # a fallback time knob: the coasting point (of the last ALT_KNOBS but the knob) with the
+    # most authority over the time. The knob can lose its reach (generated seed 1033: the
+    # first coast sits where the time is least, coasting earlier or later is slower, so no
+    # move that makes the run slower could be re-fitted and the search moved nothing in 171
+    # runs, -9.23 kWh against -9.99 on the 2x grid; with the coast before the climb as the
+    # fallback, -9.93); a trial the knob cannot fit is fitted by it, which then becomes the knob
+    auth = [(price(e.plan, k)[1], k) for k in _coast_knobs(e.plan)[-ALT_KNOBS:] if k != knob]
+    auth = [a for a in auth if a[0] > 0.05]
+    alt = max(auth)[1] if auth else None
 
-    def trial(cmds: list[PlanCommand], knob: int, tie: bool = False) -> _Eval | None:
+    def trial(cmds: list[PlanCommand], knob: int, tie: bool = False, alt: int | None = None):
         # tie: a move that simplifies the plan (a command dropped) is kept at equal energy
         plan = replace(best.plan, commands=tuple(cmds))
         r1 = kern(plan)
         margin = (-1.0 if tie else 1.0) * 1e-6 * max(abs(best.energy_j), 1.0)
-        if not (math.isfinite(r1.time_s) and r1.energy_j + lam * (r1.time_s - T)
-                < best.energy_j + lam * (best.time_s - T) - margin):
-            return None
-        r = _fit_coast_at_scale(kern, plan, 1.0, T, tol_p, v_cap, knob, cmds[knob].start_m,
-                                0.005 * L)
-        return r if r is not None and r.time_s <= T + 1e-9 else None
+        # the screen: better by E + price x (t - T) at the kernel's price or at the DP's (the
+        # linear price only guesses what the re-fit will cost; with the kernel's alone generated
+        # seed 1161 took the first move down, not up, and ended 11.7 % from the 2x grid). A drop
+        # is always re-fitted: it can change the time by more than a linear price covers
+        # (generated seed 1112: the second power run and its coast, dropped and re-fitted,
+        # 6.04 -> 5.96 kWh, the 2x grid's 5.96)
+        if not math.isfinite(r1.time_s):
+            return None, knob
+        if not (tie or any(r1.energy_j + p_ * (r1.time_s - T) < best.energy_j + p_ * (best.time_s - T) - margin
+                           for p_ in (lam, lam_dp))):
+            return None, knob
+        for k in (knob, alt):
+            if k is None or k >= len(cmds) or cmds[k].mode != "coast":
+                continue
+            r = _fit_coast_at_scale(kern, plan, 1.0, T, tol_p, v_cap, k, cmds[k].start_m, 0.005 * L)
+            if r is not None and r.time_s <= T + 1e-9:
+                return r, k
+        return None, knob
     for step in LOCAL_STEPS:
         improved = True
-        while improved and kern.calls - runs0 < LOCAL_MAX_RUNS:
+        while improved and kern.calls - runs0 < max_runs:
             improved = False
             n = len(best.plan.commands)
             for i in range(n):
@@ -1225,7 +1267,7 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
                     # the stop dropped, the power command's hold to the stop 20 % cheaper)
                     tries.insert(0, ("drop", None))
                 for kind, val in tries:
-                    k_new = knob
+                    k_new, a_new = knob, alt
                     cmds = list(best.plan.commands)
                     if kind == "vx":
                         nxt = cmds[i + 1]
@@ -1243,19 +1285,26 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
                         del cmds[i]
                         k_new = (knob - 1 if i < knob else knob if i > knob else
                                  max(j for j in range(1, i) if cmds[j].mode == "coast"))
+                        a_new = (None if alt is None or alt == i else alt - 1 if i < alt else alt)
                     else:
                         lo = cmds[i - 1].start_m + 1.0
                         hi = (cmds[i + 1].start_m - 1.0) if i + 1 < n else L - 1.0
                         if not lo <= val <= hi:
                             continue
                         cmds[i] = replace(c, start_m=val)
-                    r = trial(cmds, k_new, tie=kind == "drop")
+                    r, k_used = trial(cmds, k_new, tie=kind == "drop", alt=a_new if a_new != k_new else None)
                     if r is not None and r.energy_j < best.energy_j - (-1.0 if kind == "drop" else 1.0) * 1e-6 * max(abs(best.energy_j), 1.0):
-                        best, improved, knob = r, True, k_new
+                        best, improved = r, True
+                        if k_used == k_new:
+                            knob, alt = k_new, a_new
+                        else:             # the fallback knob fitted it: it is the knob now
+                            knob, alt = k_used, k_new
+                            lam_k, _ = price(best.plan, knob)
+                            lam = lam_dp if lam_k is None else lam_k
                         drops += kind == "drop"
                         moves += 1
                         break
-                if kern.calls - runs0 >= LOCAL_MAX_RUNS or len(best.plan.commands) != n:
+                if kern.calls - runs0 >= max_runs or len(best.plan.commands) != n:
                     break             # (a command dropped: the indices start again)
     return best, {"local_search_moves": moves, "local_search_runs": kern.calls - runs0,
                   "local_search_dropped_commands": drops, "time_knob_command": knob,
