@@ -88,6 +88,17 @@ class PropertyResult:
         return (a - b) / max(abs(a), abs(b), self.scale_kwh, 1e-9)
 
 
+def fine_grid_failure(res: PropertyResult) -> str:
+    """The grid check's failure message ("" if it holds): the fine grid's DP must be on time to
+    be a reference, and the default grid's plan may be dearer than its plan by at most
+    :data:`FINE_GRID_TOL` (relative); cheaper is no failure (:attr:`PropertyResult.fine_shortfall`)."""
+    if res.fine_status != "ok":
+        return f"the grid twice as fine: {res.fine_status or 'not run'} (not compared)"
+    if res.gap_fine > FINE_GRID_TOL:
+        return f"{res.gap_fine:+.2%} from the grid twice as fine"
+    return ""
+
+
 def ga_meets_time(ga: OptimisedProfile, dp: OptimisedProfile) -> bool:
     """Whether the GA's answer meets T by the rule the DP's is held to
     (:func:`optimise.profiles.dp.check_running_time`): not late, and early by at most
@@ -171,8 +182,6 @@ def check_case(seed: int, factor: float, receptivity: float, *,
         res.failures.append(f"coasting plan cheaper by {res.gap_coast:.2%}")
     if ga and res.gap_ga > NOT_WORSE_TOL:           # (False for nan: the GA's answer misses T)
         res.failures.append(f"GA cheaper by {res.gap_ga:.2%}")
-    if fine and fine_status != "ok":
-        res.failures.append(f"the grid twice as fine: {fine_status} (not compared)")
-    elif fine and res.gap_fine > FINE_GRID_TOL:
-        res.failures.append(f"{res.gap_fine:+.2%} from the grid twice as fine")
+    if fine and (msg := fine_grid_failure(res)):
+        res.failures.append(msg)
     return res

@@ -304,3 +304,62 @@ def test_an_early_ga_answer_is_fitted_into_the_dps_window_and_compared():
     c = random_case(1096, (800.0, 5000.0))
     g = optimise_ga(c.tp, c.path, r.running_time_s, 0.5)
     assert ga_in_window(c.tp, c.path, g, 0.5) == pytest.approx(r.ga_kwh)
+
+
+# ---- causes fixed in the round that brought the sweep from 8 failures of 200 (the 2x-grid
+# check) down; each test fails without its fix (figures: default grid, 0.5 s tick)
+
+def test_grid_check_fails_a_dearer_default_grid_not_a_cheaper_one():
+    """Seed 1127 (rec 0.5): the default grid's plan 0.304 kWh, the 2x grid's 0.432, both on
+    time: the check failed the default DP at -8.1 % for having found the better plan. It fails
+    a default plan dearer than the 2x grid's by more than 1 %, and a 2x grid that is not on
+    time (no reference); a 2x grid dearer than the default is its shortfall, reported."""
+    from optimise.profiles.property import PropertyResult, fine_grid_failure
+
+    def res(dp, fine, status="ok"):
+        return PropertyResult(1127, "", 1.16, 0.5, 135.6, 116.4, dp, 135.6, "ok", 0.9, float("nan"),
+                              fine, 1.0, scale_kwh=1.58, fine_status=status)
+    cheaper, dearer = res(0.304, 0.432), res(0.432, 0.304)
+    assert fine_grid_failure(cheaper) == "" and cheaper.fine_shortfall
+    assert "from the grid twice as fine" in fine_grid_failure(dearer) and not dearer.fine_shortfall
+    assert fine_grid_failure(res(0.304, 0.305)) == ""
+    assert "late" in fine_grid_failure(res(0.432, 0.304 * 0.5, "late"))
+
+
+def test_knob_price_when_coasting_earlier_is_faster():
+    """Seed 1085 (rec 0, down a limited grade): moving the last coast earlier makes the run
+    faster (the hold before it is slower than coasting) at the same energy. The kernel's price
+    of time at the knob assumed the opposite, came out degenerate, and the DP's lambda
+    screened out every move that trades time for energy: no move in 162 kernel runs,
+    19.58 kWh (the 2x grid 19.12)."""
+    factor, rec = _sweep_draw(1085)
+    r = check_case(1085, factor, rec, length_m=(800.0, 5000.0), ga=False, fine=False)
+    assert r.dp_status == "ok" and r.dp_kwh < 19.3, r.dp_kwh
+
+
+def test_local_search_budget_grows_on_short_sections():
+    """Seed 1092 (rec 0, a start down -31 permille, 2.8 km): the search was still improving the
+    rolling start when its 160 kernel runs ran out (0.216 kWh, 0.45 before the price fix); a
+    budget in simulated time (640 runs here) reaches 0.05 (the 2x grid 0.03)."""
+    factor, rec = _sweep_draw(1092)
+    r = check_case(1092, factor, rec, length_m=(800.0, 5000.0), ga=False, fine=False)
+    assert r.dp_status == "ok" and r.dp_kwh < 0.1, r.dp_kwh
+
+
+def test_dropped_command_is_refitted_not_screened():
+    """Seed 1112 (rec 1): dropping the second power run and its coast changes the time by more
+    than the linear price of the screen allows, so the drop was never re-fitted: 6.04 kWh;
+    re-fitted, 5.96 (the 2x grid's)."""
+    factor, rec = _sweep_draw(1112)
+    r = check_case(1112, factor, rec, length_m=(800.0, 5000.0), ga=False, fine=False)
+    assert r.dp_status == "ok" and r.dp_kwh < 5.99, r.dp_kwh
+
+
+def test_fallback_time_knob_when_the_knob_cannot_refit():
+    """Seed 1033 (rec 1): the time knob (the first coast) sits where the running time is least
+    (coasting earlier or later is slower), so no move that makes the run faster or slower
+    could be re-fitted by it: no move in 171 runs, -9.23 kWh (the 2x grid -9.99). The coast
+    with the most authority over the time fits those moves: -9.93."""
+    factor, rec = _sweep_draw(1033)
+    r = check_case(1033, factor, rec, length_m=(800.0, 5000.0), ga=False, fine=False)
+    assert r.dp_status == "ok" and r.dp_kwh < -9.8, r.dp_kwh
