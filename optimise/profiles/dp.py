@@ -96,6 +96,35 @@ class Resolution:
                 "brake_min_fraction": self.brake_min_fraction}
 
 
+SHORT_SECTION_M = 4000.0      # on shorter sections the stages are shortened in proportion ...
+SHORT_GRID_MAX_FACTOR = 0.75  # ... where that shortens them to this fraction or less (3 km)
+
+
+def short_section_grids(resolution: Resolution, length_m: float) -> list[Resolution]:
+    """The grids the optimiser is run on: the given one and, on a section shorter than
+    SHORT_SECTION_M, the same with its stages shortened in proportion to the length (at
+    least SHORT_SECTION_M / step_m stages: 200 at the default 20 m). The whole optimiser (DP,
+    export, fit, polish, local search) runs on each and the cheaper on-time result is kept,
+    so the shorter stages can only help. On a short section a 20 m stage is a coarse unit:
+    the exported switch points move in steps of over 1 % of the length and a feature shorter
+    than a stage (generated seed 1127: an 18 m long 40 km/h restriction) is averaged into
+    one, so the DP's path and its export land elsewhere than on finer grids (seed 1029,
+    1.8 km down -30 permille: 20 m stages -18.27 kWh after the local search, the 2x grid
+    -18.95; on 9.2 m stages -18.96). Alone, the shorter stages are not dependable (generated
+    seed 1004, 0.9 km: no export of the grid twice as fine, 2.3 m stages, arrives in time;
+    seed 1198: the 11 m grid's result 16 % dearer than the 20 m grid's), and only adding
+    their candidates to one search was worse than either (seed 1100: the local search ran on
+    another candidate, -24.94 -> -24.61 kWh), hence two full runs. The scale is the same for
+    any requested resolution, so a grid twice as fine stays twice as fine. Only where the
+    stages shrink to 3/4 or less (sections up to 3 km at the default): a grid a few per cent
+    finer is no other grid, its second run a restart that lands on another local optimum of
+    the kernel's plans (generated seed 1082, 3.9 km: 10 m stages 62.24 kWh, 9.7 m 62.03)."""
+    grids = [resolution]
+    if 0.0 < length_m <= SHORT_GRID_MAX_FACTOR * SHORT_SECTION_M:
+        grids.append(replace(resolution, step_m=resolution.step_m * length_m / SHORT_SECTION_M))
+    return grids
+
+
 # ------------------------------------------------------------------ stages
 
 @dataclass
@@ -1527,7 +1556,36 @@ def optimise_dp(tp: TrainParams, path: Path, running_time_s: float, receptivity:
     ``braking``: the kernel braking law of the plan, ``"service"`` (the comfort rate, blended),
     ``"electric"`` (the electric brake alone at its limits) or ``"auto"`` (the default): the DP
     is solved for each law the train can use (electric only with regeneration and a receptivity
-    above 0) and the plan whose kernel run costs least is kept."""
+    above 0) and the plan whose kernel run costs least is kept. On a section shorter than
+    :data:`SHORT_SECTION_M` the optimiser also runs with shorter stages and the cheaper on-time
+    result is kept (:func:`short_section_grids`; ``info["grids"]``)."""
+    t0 = _time.perf_counter()
+    grids = short_section_grids(resolution, path.length_m)
+    best = _optimise_dp_grid(tp, path, running_time_s, receptivity, resolution=grids[0], dt_s=dt_s,
+                             time_tol_s=time_tol_s, polish=polish, braking=braking)
+    if len(grids) == 1 or best.info.get("flat_out"):
+        return best
+    runs = [best]
+    for g in grids[1:]:
+        try:
+            o = _optimise_dp_grid(tp, path, running_time_s, receptivity, resolution=g, dt_s=dt_s,
+                                  time_tol_s=time_tol_s, polish=polish, braking=braking)
+        except InputError:               # (the shorter stages' arrays over the memory limit)
+            continue
+        runs.append(o)
+        if o.ok and (not best.ok or o.net_energy_j < best.net_energy_j - 1e-9 * max(abs(best.net_energy_j), 1.0)):
+            best = o
+    best.info["grids"] = [{"step_m": o.info["resolution"]["step_m"], "status": o.status,
+                           "net_energy_kwh": o.net_energy_kwh, "kept": o is best} for o in runs]
+    best.info["kernel_runs_all_grids"] = sum(o.info.get("kernel_runs", 0) for o in runs)
+    best.info["solve_time_s"] = _time.perf_counter() - t0
+    return best
+
+
+def _optimise_dp_grid(tp: TrainParams, path: Path, running_time_s: float, receptivity: float, *,
+                      resolution: Resolution, dt_s: float, time_tol_s: float, polish: bool,
+                      braking: str) -> OptimisedProfile:
+    """:func:`optimise_dp` on one grid."""
     if not 0.0 <= receptivity <= 1.0:
         raise ValueError("receptivity must be in [0, 1]")
     if braking not in ("auto", SERVICE, ELECTRIC):

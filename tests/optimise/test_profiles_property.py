@@ -363,3 +363,19 @@ def test_fallback_time_knob_when_the_knob_cannot_refit():
     factor, rec = _sweep_draw(1033)
     r = check_case(1033, factor, rec, length_m=(800.0, 5000.0), ga=False, fine=False)
     assert r.dp_status == "ok" and r.dp_kwh < -9.8, r.dp_kwh
+
+
+def test_short_sections_are_also_solved_on_shorter_stages():
+    """Seed 1029 (rec 0.5, 1.8 km down -30 permille): on 20 m stages the DP's export and the
+    local search end at -18.27 kWh, the grid twice as fine at -18.95 (3.6 %); the optimiser
+    also runs on stages shortened in proportion to the length (9.2 m here) and keeps the
+    cheaper on-time result: -18.96. The shortened grid scales with the requested one (a grid
+    twice as fine stays twice as fine) and is not added above 3 km."""
+    from optimise.profiles.dp import Resolution, short_section_grids
+    g = short_section_grids(Resolution(), 1845.0)
+    f = short_section_grids(Resolution(10.0, 0.05), 1845.0)
+    assert [x.step_m for x in f] == pytest.approx([0.5 * x.step_m for x in g]) and len(g) == 2
+    assert len(short_section_grids(Resolution(), 3100.0)) == 1
+    factor, rec = _sweep_draw(1029)
+    r = check_case(1029, factor, rec, length_m=(800.0, 5000.0), ga=False, fine=False)
+    assert r.dp_status == "ok" and r.dp_kwh < -18.9, r.dp_kwh
