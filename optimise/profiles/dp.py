@@ -1180,18 +1180,19 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
     DP put them (generated seed 1003, level track at 1.03 x the flat-out time: the default
     grid's plan 16.37 kWh, the grid twice as fine 16.20 with the first target 0.6 m/s lower
     and the hold at the restriction 300 m shorter). A move is first run once as it is and
-    scored by E + lam (t - T) (the DP's multiplier prices the time it gains or loses); only a
-    move that scores better is re-fitted to T, which saves most of the kernel runs; the price
-    is the kernel's own at the knob (its energy against its time, the knob moved by 0.5 % of
-    the length either way), the DP's lambda where that is degenerate. Returns
-    the best run and its figures."""
+    screened by E + price (t - T); only a move that scores better at the kernel's own price at
+    the knob (its energy against its time, the knob moved by 0.5 % of the length either way)
+    or at the DP's lambda is re-fitted to T (which saves most of the kernel runs), a drop
+    always; where the knob cannot re-fit a move, a fallback coasting point may. The run budget
+    grows on sections shorter than LOCAL_BUDGET_S of running time. Returns the best run and
+    its figures."""
     tol_p = min(tol, POLISH_TIME_TOL_S)
     L = kern.path.length_m
     best = e
     # the run budget in simulated time: LOCAL_MAX_RUNS runs of a 30 min section (the 50 km
     # benchmark's, the costliest case), more runs on shorter ones (a run costs about its
     # running time), at most 4 x (generated seed 1092, 2.8 km: the search still improving
-    # when 160 runs ran out, 0.216 kWh; with 640 runs 0.022)
+    # when 160 runs ran out, 0.216 kWh; with 640 runs 0.054)
     max_runs = int(min(4 * LOCAL_MAX_RUNS, max(LOCAL_MAX_RUNS, LOCAL_MAX_RUNS * LOCAL_BUDGET_S / T)))
     runs0 = kern.calls
     moves = drops = 0

@@ -379,3 +379,25 @@ def test_short_sections_are_also_solved_on_shorter_stages():
     factor, rec = _sweep_draw(1029)
     r = check_case(1029, factor, rec, length_m=(800.0, 5000.0), ga=False, fine=False)
     assert r.dp_status == "ok" and r.dp_kwh < -18.9, r.dp_kwh
+
+
+def test_shorter_stages_over_the_memory_limit_are_skipped(monkeypatch):
+    """The shortened grid of a short section has more stages than the requested one; where its
+    arrays would pass the memory limit (bad input for the requested grid, exit 2) the
+    optimiser keeps the requested grid's result instead of refusing a grid the user did not
+    ask for."""
+    import optimise.profiles.dp as dp
+    from netsim.foundation.errors import InputError
+    build = dp.build_problem
+
+    def limited(tp, path, rec, resolution, **kw):
+        if resolution.step_m < 19.0:
+            raise InputError("too much memory")
+        return build(tp, path, rec, resolution, **kw)
+    monkeypatch.setattr(dp, "build_problem", limited)
+    c = random_case(1029, (800.0, 5000.0))
+    factor, rec = _sweep_draw(1029)
+    from netsim.driving import flat_out_run
+    T = factor * flat_out_run(c.tp, c.path, regen=True).running_time_s
+    o = dp.optimise_dp(c.tp, c.path, T, rec)
+    assert o.ok and [g["step_m"] for g in o.info["grids"]] == [20.0] and o.info["grids"][0]["kept"]
