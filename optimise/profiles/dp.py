@@ -1183,7 +1183,8 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
     screened by E + price (t - T); only a move that scores better at the kernel's own price at
     the knob (its energy against its time, the knob moved by 0.5 % of the length either way)
     or at the DP's lambda is re-fitted to T (which saves most of the kernel runs), a drop
-    always; where the knob cannot re-fit a move, a fallback coasting point may. The run budget
+    always (by any coasting point if the knob and the fallback cannot); where the knob cannot
+    re-fit a move, a fallback coasting point may. The run budget
     grows on sections shorter than LOCAL_BUDGET_S of running time. Returns the best run and
     its figures."""
     tol_p = min(tol, POLISH_TIME_TOL_S)
@@ -1252,7 +1253,13 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
         if not (tie or any(r1.energy_j + p_ * (r1.time_s - T) < best.energy_j + p_ * (best.time_s - T) - margin
                            for p_ in (lam, lam_dp))):
             return None, knob
-        for k in (knob, alt):
+        ks = [knob, alt]
+        if tie:
+            # a drop changes the plan's structure: where neither the knob nor the fallback can
+            # absorb its time, any other coasting point (latest first) may (generated seed
+            # 1198: the drops that reach the 2x grid's plan, 1.834 -> 1.765 kWh, fine 1.762)
+            ks += [k for k in reversed(_coast_knobs(plan)) if k not in ks]
+        for k in ks:
             if k is None or k >= len(cmds) or cmds[k].mode != "coast":
                 continue
             r = _fit_coast_at_scale(kern, plan, 1.0, T, tol_p, v_cap, k, cmds[k].start_m, 0.005 * L)

@@ -401,3 +401,13 @@ def test_shorter_stages_over_the_memory_limit_are_skipped(monkeypatch):
     T = factor * flat_out_run(c.tp, c.path, regen=True).running_time_s
     o = dp.optimise_dp(c.tp, c.path, T, rec)
     assert o.ok and [g["step_m"] for g in o.info["grids"]] == [20.0] and o.info["grids"][0]["kept"]
+
+
+def test_a_drop_is_refitted_by_any_coasting_point():
+    """Seed 1198 (rec 0.5, a -34 permille descent to the stop): the drops that lead to the 2x
+    grid's plan could be re-fitted by neither the time knob nor the fallback knob, so they
+    were not made and the search ended on another tooth of the tick's sawtooth (1.834 kWh, the
+    2x grid 1.762: +1.36 %); re-fitted by any coasting point, 1.765."""
+    factor, rec = _sweep_draw(1198)
+    r = check_case(1198, factor, rec, length_m=(800.0, 5000.0), ga=False, fine=False)
+    assert r.dp_status == "ok" and r.dp_kwh < 1.8, r.dp_kwh
