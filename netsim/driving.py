@@ -23,7 +23,7 @@ import numpy as np
 
 from netsim.foundation.errors import InputError
 from netsim.line import Path
-from netsim.tps import (REGIMES, DrivingPlan, PathCurves, SegmentRun, StallError)
+from netsim.tps import (REGIMES, CoastTrials, DrivingPlan, PathCurves, SegmentRun, StallError)
 from netsim.foundation.units import G_M_PER_S2, J_PER_KWH, KMH_M_PER_S
 from netsim.vehicle import TrainParams
 
@@ -409,7 +409,9 @@ def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float, *, keep: boo
         t_cur = _rest_time_s(state, state.plan, dt_s, horizon)
         if t_cur is not None and -REPLAN_KEEP_EARLY_S <= t_cur - time_left_s <= REPLAN_KEEP_LATE_S:
             return Replan(state.plan, "kept", t_cur, 1)
-    t_flat = _rest_time_s(state, flat, dt_s, horizon)
+    # the flat-out run and the coasting runs differ only in the coasting point: one set-up
+    trials = CoastTrials(resume_run(state, flat))
+    t_flat = trials.time_s(None, dt_s, horizon)
     n0 = 2 if keep else 1
     if t_flat is None:         # cannot happen on a sound line; keep the kernel's message
         return Replan(flat, "flat-out", math.nan, n0)
@@ -423,7 +425,7 @@ def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float, *, keep: boo
     mk = lambda x: DrivingPlan(regen=regen, coast_start_m=x, label="re-plan")   # noqa: E731
     lo, hi = state.s, state.path.length_m
     n = n0
-    t_lo = _rest_time_s(state, mk(lo), dt_s, horizon)
+    t_lo = trials.time_s(lo, dt_s, horizon)
     n += 1
     if t_lo is not None and t_lo <= time_left_s:
         return Replan(mk(lo), "coasting", t_lo, n)
@@ -439,7 +441,7 @@ def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float, *, keep: boo
         else:
             x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
             x = min(max(x, lo + 0.5 * REPLAN_XTOL_M), hi - 0.5 * REPLAN_XTOL_M)
-        t = _rest_time_s(state, mk(x), dt_s, horizon)
+        t = trials.time_s(x, dt_s, horizon)
         n += 1
         if t is not None and t <= time_left_s:
             hi, f_hi = x, t - time_left_s

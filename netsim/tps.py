@@ -1029,6 +1029,66 @@ class SegmentRun:
         return dt - left
 
 
+class CoastTrials:
+    """Runs to the stop from one state under one plan with only its coasting point varied
+    (the search of a re-plan, :func:`netsim.driving.replan_rest`: 5-14 runs of the rest of
+    the leg from the same state).
+
+    ``run`` is a fresh run of such a plan (no coasting curve, no commands, no movement
+    authority) resumed at the state (:func:`netsim.driving.resume_run`). With the compiled
+    kernel its flattened data and start state are taken once and each trial is a copy of
+    the state, the plan's two coasting scalars set and one compiled call; a new SegmentRun
+    per trial (its plan flattened anew, its state packed and unpacked) cost a quarter of a
+    re-plan's time. The numbers are those of ``run_to_arrival`` of a run of the plan with
+    ``coast_start_m`` = x: the same kernel on the same data and state
+    (tests/simulation/test_replan_trials.py)."""
+
+    def __init__(self, run: SegmentRun) -> None:
+        plan = run.plan
+        self.run = run
+        self._kd = None
+        if (run._kd is not None and run.ma_curve is None and not plan.commands
+                and plan.coast_end_speed_m_per_s is None):
+            if not run._synced:
+                run._pack()
+            self._st0 = run._st.copy()
+            self._kd = run._kd.copy()
+            self._p = int(self._kd[_kernel_module.H_P])
+            self._st = np.empty_like(self._st0)
+
+    def time_s(self, coast_start_m: float | None, dt: float, max_time_s: float) -> float | None:
+        """Time from the state to the stop [s] with the coasting point ``coast_start_m`` (None:
+        none); None if the train would stall short of the platform or takes longer than
+        ``max_time_s``."""
+        kd = self._kd
+        if kd is None:                      # the Python kernel: a run of its own
+            from dataclasses import replace
+            run = self.run
+            trial = SegmentRun(run.tp, run.path, replace(run.plan, coast_start_m=coast_start_m),
+                               curves=run.curves)
+            trial.restore(run.snapshot())
+            t0 = trial.t
+            try:
+                if not trial.run_to_arrival(dt, max_time_s):
+                    return None
+            except StallError:
+                return None
+            return trial.t - t0
+        k = _kernel_module
+        kd[self._p + k.P_HAS_CS] = float(coast_start_m is not None)
+        kd[self._p + k.P_CS] = coast_start_m or 0.0
+        st = self._st
+        st[:] = self._st0
+        st[k.S_LIMIT] = max_time_s
+        _kernel_run(kd, st, _NO_CURVE, False, dt, False, 0.0)
+        status = st[k.S_STATUS]
+        if status == 2.0:
+            raise RuntimeError(f"TPS made no progress at s={st[k.S_S]} v={st[k.S_V]}")
+        if status != 0.0:                   # 1: a stall, 3: not arrived within max_time_s
+            return None
+        return st[k.S_T] - self._st0[k.S_T]
+
+
 class PathCurves:
     """Braking envelope of a path for one train: speed limits, the braking curves before
     every limit drop and before the stop; cached per (train, path). Signals' braking
