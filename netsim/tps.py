@@ -986,10 +986,25 @@ class SegmentRun:
         """This run flattened for the compiled kernel (layout: netsim._tps_kernel): the part
         of its train, path and curves is built once and kept on the curves, the plan's part
         (scalars, coasting curve, commands) added per run."""
-        hit = self.curves._kernel_data.get(id(self.tp))
+        cache = self.curves._kernel_data
+        hit = cache.get(id(self.tp))
         if hit is None:
-            hit = self.curves._kernel_data[id(self.tp)] = (self.tp, _flatten_base(self.tp, self.path, self.curves))
-        return _with_plan(hit[1], self)
+            hit = cache[id(self.tp)] = (self.tp, _flatten_base(self.tp, self.path, self.curves))
+        plan = self.plan
+        if not plan.commands and plan.coast_end_speed_m_per_s is None:
+            return _with_plan(hit[1], self)        # (a copy of the base and a few scalars)
+        # a plan with commands or a coasting curve (the DP's): its flat form is kept too, as
+        # the same plan is run again and again (each re-plan tries it first, and runs it on
+        # if kept). The kernel never writes into it; the entry holds the train and plan so
+        # that their ids stay theirs.
+        key = (id(self.tp), id(plan))
+        got = cache.get(key)
+        if got is None:
+            if len(cache) > _PLAN_CACHE:
+                for k in [k for k in cache if isinstance(k, tuple)]:
+                    del cache[k]
+            got = cache[key] = (self.tp, plan, _with_plan(hit[1], self))
+        return got[2]
 
     def _advance_python(self, dt: float, power_cap_w: float | None = None) -> float:
         """The reference kernel: :meth:`advance` in Python."""
@@ -1174,6 +1189,7 @@ class PathCurves:
 
 
 _NO_CURVE = np.zeros(4)
+_PLAN_CACHE = 256          # plans' flat forms kept per PathCurves at most (SegmentRun._kernel_data)
 
 
 def _flatten_base(tp: TrainParams, path: Path, pc: PathCurves | None = None) -> np.ndarray:
