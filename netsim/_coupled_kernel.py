@@ -27,7 +27,8 @@ next one would end at or after ``t_stop`` (the next SimPy event), or the buffers
 
 Arguments are packed: the trains' arrays as ``step_trains`` takes them, the roster (per
 train: track, rating, auxiliaries, line-current limit, cutout, voltages), the network's
-packed constants and work area (``power.network.TickWork``), the day's booking arrays, and
+packed constants and work area (``power.network.TickWork``), the day's booking arrays, the
+solve's scratch (``TickWork.sf``, ``si``, ``sb``: no arrays are made per solve), and
 two small arrays of integer (``IS``, layout ``I_*``) and float (``FS``, ``X_*``) state.
 """
 
@@ -69,7 +70,7 @@ def _needs_python(FL, sel, n, trace):
 def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS, PS, RK, CAPS, SEL,
                   track, rating, aux, imax, vcut, volt, no_restep,
                   cf, ci, mats, wf, wi, wb, wout, vout, ckey, czb, cv0b,
-                  soc, soc_before, acc, rows, soc_rows, burn, tick_t, IS, X):
+                  soc, soc_before, acc, rows, soc_rows, burn, sf, si, sb, tick_t, IS, X):
     """Ticks of the coupled day from the one ending at ``X[X_NOW]`` (see the module's
     docstring; ``IS[I_ENTRY]`` 1: go on with the solve of round ``IS[I_ROUND]`` of the tick
     ending at ``X[X_NOW]``, its flagged trains done in Python, ``IS[I_NEV]`` its events);
@@ -116,7 +117,7 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
             code = tick_solve(cf, ci, mats, track, XS, PS, rating, imax, vcut, aux,
                               RK if may else no_restep, soc, dt, X[X_MAX_MOVE],
                               IS[I_WARM_OK] != 0 and IS[I_SOLVED] != 0, may, X[X_TOL], wf, wi, wb,
-                              wout, vout, ckey, czb, cv0b)
+                              wout, vout, ckey, czb, cv0b, sf, si, sb)
             if code & 7 != 0:
                 IS[I_STOP] = STOP_SOLVE
                 return

@@ -511,12 +511,12 @@ class TickLoop:
         self._rows0 = k
         args = self._args
         if (not args or args[3] is not work.wf or args[6] is not work.out or args[7] is not self.vout
-                or args[14] is not rows or args[16] is not sup._burn):
+                or args[14] is not rows or args[16] is not sup._burn or args[17] is not work.sf):
             net = sup.net
             args = self._args = (
                 net._pack_f, net._pack_i, net._pack_m, work.wf, work.wi, work.wb, work.out,
                 self.vout, *net._bus_cache, self.soc, self.soc_before, sup._acc, rows,
-                sup._soc_rows, sup._burn)
+                sup._soc_rows, sup._burn, work.sf, work.si, work.sb)
         if work._nw:
             self.soc[:] = sup.soc
         IS[ck.I_ROWS] = k

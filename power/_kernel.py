@@ -135,6 +135,34 @@ def _bus(y_cond, sub_bus, g, e, conducting):
 
 
 @njit(cache=True)
+def _bus_into(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b, v0b_out, geff_out):
+    """:func:`_bus_cached` with V0_B and g_eff written into ``v0b_out`` and ``geff_out``
+    (the solve's scratch: no arrays made on a hit of the cache); returns (Z_B, island)."""
+    ns = g.shape[0]
+    nslot = ckey.shape[0] - 1
+    if nslot > 0 and ns <= 62:
+        key = 0
+        any_on = False
+        for k in range(ns):
+            if conducting[k]:
+                key |= 1 << k
+                any_on = True
+        for s in range(nslot):
+            if ckey[s] == key:
+                for k in range(ns):
+                    geff_out[k] = g[k] if conducting[k] else 0.0
+                for a in range(v0b_out.shape[0]):
+                    v0b_out[a] = cv0b[s, a]
+                return czb[s], not any_on
+    zb, v0b, geff, island = _bus_cached(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b)
+    for k in range(ns):
+        geff_out[k] = geff[k]
+    for a in range(v0b_out.shape[0]):
+        v0b_out[a] = v0b[a]
+    return zb, island
+
+
+@njit(cache=True)
 def _bus_cached(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b):
     """:func:`_bus` through a small cache of the network's rectifier patterns: ``ckey`` (K + 1)
     holds each slot's pattern as a bit mask (-1: empty) and, last, the count of stores (the
@@ -217,13 +245,46 @@ def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v,
 
 
 @njit(cache=True)
+def scratch_sizes(n, mb, ns, max_outer):
+    """(float, int, bool) lengths of the scratch a solve of ``n`` elements (trains + WESS)
+    needs (:func:`_solve_core`, :func:`_newton`)."""
+    m = n + 1
+    nf = (18 * n + 2 * n * n + 2 * n + mb * mb + 3 * mb + 2 * ns
+          + m * m + m + 8 * n + mb + mb * mb + n * n + 3 * n)
+    ni = 5 * n + n + (n + 1) + 2 * n
+    nb = 2 * ns + (max_outer + 1) * ns
+    return nf, ni, nb
+
+
+@njit(cache=True)
 def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, slot_ia, slot_ib,
                  slot_x0, slot_sign, slot_inv_len, tracks, r_own, r_common, y_cond, sub_bus, g,
                  e, reversible, wess_bus, wess_vd, wess_vc, pc, pd, vmax, vcl, vmin_net, tol_v,
                  tol_p, max_iter, max_outer,
                  zb_all, v0b_all, line_start, line_end, island_lo, island_hi,
                  warm, v_w, i_w, st_w, cond_w, ckey, czb, cv0b):
-    """Returns (status, v, i, st, vbus, isub, conducting, iterations, elem, resid).
+    """:func:`_solve_core` with a scratch of its own."""
+    nf, ni, nb = scratch_sizes(ntr + wess_bus.shape[0], bus_x.shape[0], g.shape[0], max_outer)
+    return _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, slot_ia,
+                       slot_ib, slot_x0, slot_sign, slot_inv_len, tracks, r_own, r_common, y_cond,
+                       sub_bus, g, e, reversible, wess_bus, wess_vd, wess_vc, pc, pd, vmax, vcl,
+                       vmin_net, tol_v, tol_p, max_iter, max_outer, zb_all, v0b_all, line_start,
+                       line_end, island_lo, island_hi, warm, v_w, i_w, st_w, cond_w, ckey, czb,
+                       cv0b, np.empty(nf), np.empty(ni, np.int64), np.empty(nb, np.bool_))
+
+
+@njit(cache=True)
+def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, slot_ia, slot_ib,
+                slot_x0, slot_sign, slot_inv_len, tracks, r_own, r_common, y_cond, sub_bus, g,
+                e, reversible, wess_bus, wess_vd, wess_vc, pc, pd, vmax, vcl, vmin_net, tol_v,
+                tol_p, max_iter, max_outer,
+                zb_all, v0b_all, line_start, line_end, island_lo, island_hi,
+                warm, v_w, i_w, st_w, cond_w, ckey, czb, cv0b, fw, iw, bw):
+    """The solve (see :func:`solve_kernel`) on the scratch ``fw``, ``iw``, ``bw`` (float, int,
+    bool; :func:`scratch_sizes`; made here if too short): a coupled day solves ~30k small
+    snapshots, and their thirty-odd arrays made and freed per solve were a third of it.
+
+    Returns (status, v, i, st, vbus, isub, conducting, iterations, elem, resid).
 
     ``ckey``, ``czb``, ``cv0b``: the network's cache of rectifier patterns (see
     :func:`_bus_cached`; ``ckey`` of length 1: none).
@@ -248,10 +309,19 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
                 or not (imax_in[k] > 0.0) or (vc == vc and not (0.0 <= vc < vcl))):
             return (5, np.zeros(0), np.zeros(0), np.zeros(0, np.int64), np.zeros(mb),
                     np.zeros(ns), np.ones(ns, np.bool_), 0, k, 0.0)
-    # the per-element arrays as slices of two pools (one allocation each: a small solve
-    # spent ~2 us in sixty allocations)
-    ipool = np.empty(5 * n, np.int64)
-    fpool = np.empty(18 * n)
+    nf, ni, nb = scratch_sizes(n, mb, ns, max_outer)
+    if fw.shape[0] < nf:
+        fw = np.empty(nf)
+    if iw.shape[0] < ni:
+        iw = np.empty(ni, np.int64)
+    if bw.shape[0] < nb:
+        bw = np.empty(nb, np.bool_)
+    # the per-element arrays as slices of the scratch (a small solve spent ~2 us in sixty
+    # allocations)
+    ipool = iw[0:5 * n]
+    fpool = fw[0:18 * n]
+    of = 18 * n
+    oi = 5 * n
     ia = ipool[0:n]
     ib = ipool[n:2 * n]
     seg = ipool[2 * n:3 * n]
@@ -311,7 +381,9 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
     inv_dv = fpool[11 * n:12 * n]
     for k in range(n):
         inv_dv[k] = 1.0 / (vcl - vmin[k])
-    zloc = np.zeros((n, n))
+    zloc = fw[of:of + n * n].reshape((n, n))
+    of += n * n
+    zloc[:, :] = 0.0
     for a in range(ntr):
         for b in range(ntr):
             # own conductor of the same track's chain; the cross-bonded return (r_common)
@@ -325,15 +397,19 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
     # block diagonal in these groups, each group loads two busbars (see _structured_solve)
     structured = n >= STRUCTURED_FROM
     nst = n if structured else 0
-    key = np.empty(nst, np.int64)
+    key = iw[oi:oi + nst]
+    oi += nst
     for k in range(ntr if structured else 0):
         key[k] = seg[k] // tracks
     for q in range(nw if structured else 0):
         key[ntr + q] = mb + 1 + q
     gorder = np.argsort(key, kind="mergesort")
-    gstart = np.empty(nst + 1, np.int64)
-    gia = np.empty(nst, np.int64)
-    gib = np.empty(nst, np.int64)
+    gstart = iw[oi:oi + nst + 1]
+    oi += nst + 1
+    gia = iw[oi:oi + nst]
+    oi += nst
+    gib = iw[oi:oi + nst]
+    oi += nst
     ng = 0
     for a in range(nst):
         k = gorder[a]
@@ -345,8 +421,10 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
     gstart[ng] = nst
     gstart = gstart[:ng + 1]
     # each element's share of its group's two busbars (one busbar: all in ca)
-    ca = np.empty(nst)
-    cb = np.empty(nst)
+    ca = fw[of:of + nst]
+    of += nst
+    cb = fw[of:of + nst]
+    of += nst
     for k in range(nst):
         if ia[k] == ib[k]:
             ca[k] = wa[k] + wb[k]
@@ -354,7 +432,9 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
         else:
             ca[k] = wa[k]
             cb[k] = wb[k]
-    ybus = np.empty((mb if structured else 0, mb if structured else 0))
+    nyb = mb if structured else 0
+    ybus = fw[of:of + nyb * nyb].reshape((nyb, nyb))
+    of += nyb * nyb
     if warm:
         any_on = False
         all_on = True
@@ -367,8 +447,12 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
         warm_zb = warm and not all_on      # all on: the precomputed Z_B
     else:
         warm_zb = False
-    conducting = cond_w.copy() if warm else np.ones(ns, np.bool_)
-    seen = np.zeros((max_outer + 1, ns), np.bool_)
+    conducting = bw[0:ns]
+    for k in range(ns):
+        conducting[k] = cond_w[k] if warm else True
+    cur = 0                            # conducting is bw[0:ns] (0) or bw[ns:2 ns] (1)
+    seen = bw[2 * ns:2 * ns + (max_outer + 1) * ns].reshape((max_outer + 1, ns))
+    seen[:, :] = False
     nseen = 0
     single = False
     was_island = False
@@ -376,7 +460,8 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
     by_wess = False
     last = -1
     lastv = 0.0
-    z = np.empty((n, n))
+    z = fw[of:of + n * n].reshape((n, n))
+    of += n * n
     v0 = fpool[12 * n:13 * n]
     x = fpool[13 * n:14 * n]
     st = ipool[4 * n:5 * n]
@@ -385,21 +470,34 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
     i[:] = 0.0
     di = fpool[16 * n:17 * n]
     r = fpool[17 * n:18 * n]
-    vbus = np.empty(mb)
-    isub = np.zeros(ns)
+    vbus = fw[of:of + mb]
+    of += mb
+    isub = fw[of:of + ns]
+    of += ns
+    isub[:] = 0.0
     total = 0
-    geff = np.zeros(ns)
+    geff = fw[of:of + ns]
+    of += ns
+    geff[:] = 0.0
+    v0b = fw[of:of + mb]
+    of += mb
+    c = fw[of:of + mb]
+    of += mb
+    wsp = fw[of:nf]                    # _newton's
     vref = 0.0
     iscale = 1000.0                # [Ohm] weight of an island's KCL: |sum I| <= tol_v / 1000
     for outer in range(max_outer):
         if outer == 0 and warm_zb:     # the previous solution's pattern
-            zb, v0b, geff, island = _bus_cached(y_cond, sub_bus, g, e, conducting, ckey, czb,
-                                                cv0b)
+            zb, island = _bus_into(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b, v0b, geff)
         elif outer == 0:          # all rectifiers conducting: precomputed at build time
-            zb, v0b, geff, island = zb_all, v0b_all.copy(), g, False
+            zb = zb_all
+            island = False
+            for a in range(mb):
+                v0b[a] = v0b_all[a]
+            for k in range(ns):
+                geff[k] = g[k]
         else:
-            zb, v0b, geff, island = _bus_cached(y_cond, sub_bus, g, e, conducting, ckey, czb,
-                                                cv0b)
+            zb, island = _bus_into(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b, v0b, geff)
         if island:
             for a in range(mb):
                 v0b[a] = vref
@@ -455,12 +553,12 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
             status, its, vref, worst, resid = _newton(
                 z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i, di, r, tol_v,
                 tol_p, max_iter, island, vref, iscale, give_up, island_lo, island_hi,
-                ybus, zloc, gorder, gstart, gia, gib, ca, cb)
+                ybus, zloc, gorder, gstart, gia, gib, ca, cb, wsp)
             if status != 0 and status != 3:
                 return (status, v, i, st, vbus, isub, conducting, total + its, worst, resid)
             total += its
             # rectifier diodes: busbar voltages from the currents
-            c = np.zeros(mb)
+            c[:] = 0.0
             for k in range(n):
                 c[ia[k]] += wa[k] * i[k]
                 c[ib[k]] += wb[k] * i[k]
@@ -502,7 +600,9 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
             return (0, v, i, st, vbus, isub, conducting, total, -1, 0.0)
         seen[nseen, :] = conducting
         nseen += 1
-        newc = conducting.copy()
+        newc = bw[ns:2 * ns] if cur == 0 else bw[0:ns]
+        for k in range(ns):
+            newc[k] = conducting[k]
         first = -1
         for k in range(ns):
             vs = vbus[sub_bus[k]]
@@ -519,9 +619,11 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
             # violator (Murty's least-index rule, finite for the linear complementarity
             # problem of a P-matrix such as this network's)
             single = True
-            newc = conducting.copy()
+            for k in range(ns):
+                newc[k] = conducting[k]
             newc[first] = not newc[first]
         conducting = newc
+        cur = 1 - cur
         last = first
         lastv = vbus[sub_bus[first]]
     return (4, v, i, st, vbus, isub, conducting, total, last, lastv)
@@ -578,28 +680,34 @@ def _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v,
 @njit(cache=True)
 def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i, di, r, tol_v,
             tol_p, max_iter, island, vref, iscale, give_up, island_lo, island_hi,
-            ybus, zloc, gorder, gstart, gia, gib, ca, cb):
+            ybus, zloc, gorder, gstart, gia, gib, ca, cb, wsp):
     """Newton with active sets on (1); in an island the extra unknown is V_ref and the
     extra equation is the island's KCL, sum(I) = 0.  Returns (status, its, vref, k, res);
     status 3: given up after ``give_up`` (>= 0) iterations (see power.solver.newton, also
     for the island restart band ``island_lo``, ``island_hi``)."""
     n = x.shape[0]
     m = n + 1 if island else n
-    jac = np.empty((m, m))
-    rhs = np.empty(m)
+    # (all from the scratch ``wsp``: see scratch_sizes)
+    jac = wsp[0:m * m].reshape((m, m))
+    ow = m * m
+    rhs = wsp[ow:ow + m]
+    ow += m
     structured = ybus.shape[0] > 0        # see STRUCTURED_FROM
     mb = ybus.shape[0]
     ns_ = n if structured else 0
-    fp = np.empty(3 * ns_ + mb + 5 * n)      # (one allocation for the vectors)
+    fp = wsp[ow:ow + 3 * ns_ + mb + 5 * n]
+    ow += 3 * ns_ + mb + 5 * n
     ws_y = fp[0:ns_]
     ws_qa = fp[ns_:2 * ns_]
     ws_qb = fp[2 * ns_:3 * ns_]
     o = 3 * ns_
-    ws_cap = np.empty((mb, mb))
+    ws_cap = wsp[ow:ow + mb * mb].reshape((mb, mb))
+    ow += mb * mb
     ws_rb = fp[o:o + mb]
     o += mb
-    ws_blk = np.empty((ns_, ns_))
-    ws_rhs = np.empty((ns_, 3))
+    ws_blk = wsp[ow:ow + ns_ * ns_].reshape((ns_, ns_))
+    ow += ns_ * ns_
+    ws_rhs = wsp[ow:ow + 3 * ns_].reshape((ns_, 3))
     xt = fp[o:o + n]
     vt = fp[o + n:o + 2 * n]
     it_ = fp[o + 2 * n:o + 3 * n]
@@ -1005,6 +1113,15 @@ def _seen(seen, nseen, c):
 def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed):
     """The scalar ledger terms of a snapshot in one pass (see power.results.ledger_terms)."""
     out = np.zeros(16)
+    _ledger_terms_into(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed, out)
+    return out
+
+
+@njit(cache=True)
+def _ledger_terms_into(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed,
+                       out):
+    """:func:`ledger_terms` into ``out`` (16)."""
+    out[:] = 0.0
     sub_w = 0.0
     sub_loss = 0.0
     feed = 0.0
@@ -1063,7 +1180,6 @@ def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r_loss,
     out[13] = vmin if n > 0 else np.nan
     out[14] = vmax if n > 0 else np.nan
     out[15] = feed
-    return out
 
 
 @njit(cache=True)
@@ -1072,12 +1188,19 @@ def wess_limits(soc, dt, soc_min, soc_max, energy_j, pmax, eta_c, eta_d):
     n = soc.shape[0]
     pc = np.empty(n)
     pd = np.empty(n)
+    _wess_limits_into(soc, dt, soc_min, soc_max, energy_j, pmax, eta_c, eta_d, pc, pd)
+    return pc, pd
+
+
+@njit(cache=True)
+def _wess_limits_into(soc, dt, soc_min, soc_max, energy_j, pmax, eta_c, eta_d, pc, pd):
+    """:func:`wess_limits` into ``pc``, ``pd``."""
+    n = soc.shape[0]
     for k in range(n):
         room = max(soc_max[k] - soc[k], 0.0) * energy_j[k]
         left = max(soc[k] - soc_min[k], 0.0) * energy_j[k]
         pc[k] = min(pmax[k], room / (eta_c[k] * dt))
         pd[k] = min(pmax[k], left * eta_d[k] / dt)
-    return pc, pd
 
 
 @njit(cache=True)
@@ -1086,6 +1209,14 @@ def wess_update(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d):
     n = soc.shape[0]
     loss = np.empty(n)
     out = np.empty(n)
+    _wess_update_into(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d, loss, out)
+    return loss, out
+
+
+@njit(cache=True)
+def _wess_update_into(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d, loss, out):
+    """:func:`wess_update` into ``loss``, ``out``."""
+    n = soc.shape[0]
     for k in range(n):
         if pw[k] > 0.0:
             loss[k] = (1.0 - eta_c[k]) * pw[k]
@@ -1095,7 +1226,6 @@ def wess_update(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d):
         lo = min(soc_min[k], soc[k])
         hi = max(soc_max[k], soc[k])
         out[k] = min(max(s, lo), hi)
-    return loss, out
 
 
 # ---------------------------------------------------------------------- the tick's one call
@@ -1188,15 +1318,24 @@ def _store(n, nw, mb, ns, x, track, p, v, i, st, vbus, isub, conducting, its, te
 
 @njit(cache=True)
 def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc, dt, max_move,
-               warm_ok, restep, tol_w, wf, wi, wb, out, vout, ckey, czb, cv0b):
+               warm_ok, restep, tol_w, wf, wi, wb, out, vout, ckey, czb, cv0b, sf, si, sb):
     """One tick's solve (see the layout above): 0 = solved and stored; else the status of
     solve_kernel (``out[O_ITS]``, ``out[O_ELEM]``, ``out[O_RESID]`` hold its diagnosis and the
-    stored solution is left as it was), 6 = arrays of unequal lengths."""
+    stored solution is left as it was), 6 = arrays of unequal lengths. ``sf``, ``si``,
+    ``sb``: the solve's scratch (float, int, bool; :func:`tick_scratch_sizes`, made here if
+    too short), so that a tick makes no arrays."""
     n = x.shape[0]
     if (track.shape[0] != n or p.shape[0] != n or rate.shape[0] != n or imax.shape[0] != n
             or vcut.shape[0] != n or aux.shape[0] < n or wf.shape[1] < n + ci[5]):
         return 6
     tracks, max_iter, max_outer, mb, ns, nw = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5]
+    nf, ni, nb = tick_scratch_sizes(ci, n)
+    if sf.shape[0] < nf:
+        sf = np.empty(nf)
+    if si.shape[0] < ni:
+        si = np.empty(ni, np.int64)
+    if sb.shape[0] < nb:
+        sb = np.empty(nb, np.bool_)
     o = NI_HEAD
     slot_ia = ci[o:o + mb + 1]
     o += mb + 1
@@ -1204,7 +1343,7 @@ def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc,
     o += mb + 1
     sub_bus = ci[o:o + ns]
     o += ns
-    reversible = np.empty(ns, np.bool_)
+    reversible = sb[0:ns]
     for k in range(ns):
         reversible[k] = ci[o + k] != 0
     o += ns
@@ -1238,7 +1377,14 @@ def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc,
     pmax = cf[o + 3 * nw:o + 4 * nw]
     eta_c = cf[o + 4 * nw:o + 5 * nw]
     eta_d = cf[o + 5 * nw:o + 6 * nw]
-    pc, pd = wess_limits(soc, dt, soc_min, soc_max, energy_j, pmax, eta_c, eta_d)
+    # the tick's own scratch: 16 ledger terms, then 5 per WESS; the solve's after it
+    terms = sf[0:16]
+    pc = sf[16:16 + nw]
+    pd = sf[16 + nw:16 + 2 * nw]
+    pw = sf[16 + 2 * nw:16 + 3 * nw]
+    wloss = sf[16 + 3 * nw:16 + 4 * nw]
+    soc_after = sf[16 + 4 * nw:16 + 5 * nw]
+    _wess_limits_into(soc, dt, soc_min, soc_max, energy_j, pmax, eta_c, eta_d, pc, pd)
     # the warm start: the stored solution if it holds the same trains in the same order (as
     # many, on the same tracks, none moved more than max_move)
     m = n + nw
@@ -1247,34 +1393,40 @@ def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc,
         if wi[1, k] != track[k] or abs(wf[2, k] - x[k]) > max_move:
             warm = False
             break
-    cond_w = wb[1, :ns].copy()
-    (status, v, i, st, vbus, isub, conducting, its, elem, resid) = solve_kernel(
+    cond_w = wb[1, :ns]            # (read before anything is stored: no copy)
+    (status, v, i, st, vbus, isub, conducting, its, elem, resid) = _solve_core(
         track, x, p, rate, imax, vcut, n, bus_x, slot_ia, slot_ib, slot_x0, slot_sign,
         slot_inv_len, tracks, cf[0], cf[1], mats[0], sub_bus, g, e, reversible, wess_bus,
         wess_vd, wess_vc, pc, pd, cf[2], cf[3], cf[4], cf[5], cf[6], max_iter, max_outer,
         mats[1], v0b_all, cf[7], cf[8], cf[9], cf[10],
-        warm, wf[0, :m], wf[1, :m], wi[0, :m], cond_w, ckey, czb, cv0b)
+        warm, wf[0, :m], wf[1, :m], wi[0, :m], cond_w, ckey, czb, cv0b, sf[16 + 5 * nw:],
+        si, sb[ns:])
     out[O_ITS] = its
     if status != 0:
         out[O_ELEM] = elem
         out[O_RESID] = resid
         return status + (8 if warm else 0)
-    terms = ledger_terms(p, v, i, n, e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed)
+    _ledger_terms_into(p, v, i, n, e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed, terms)
     stored = 0.0
     if nw > 0:
-        pw = np.empty(nw)
         for q in range(nw):
             pw[q] = v[n + q] * i[n + q]
-        wloss, soc_after = wess_update(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d)
+        _wess_update_into(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d, wloss, soc_after)
         for q in range(nw):
             stored += pw[q] - wloss[q]
-    else:
-        soc_after = soc
     _store(n, nw, mb, ns, x, track, p, v, i, st, vbus, isub, conducting, its, terms, soc_after,
            stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out)
     for k in range(n if vout.shape[0] >= n else 0):
         vout[k] = v[k]
     return (8 if warm else 0) + 16 * int(out[O_NCUT]) + (its << 24)
+
+
+@njit(cache=True)
+def tick_scratch_sizes(ci, n):
+    """(float, int, bool) lengths of :func:`tick_solve`'s scratch for ``n`` trains."""
+    mb, ns, nw = ci[3], ci[4], ci[5]
+    nf, ni, nb = scratch_sizes(n + nw, mb, ns, ci[2])
+    return nf + 16 + 5 * nw, ni, nb + ns
 
 
 @njit(cache=True)

@@ -677,6 +677,9 @@ class TickWork:
             wf[:, :m], wi[:, :m] = self.wf, self.wi
             wb[:, :self.wb.shape[1]] = self.wb
         self.wf, self.wi, self.wb = wf, wi, wb
+        # the solve's scratch (float, int, bool: power._kernel.tick_scratch_sizes)
+        nf, ni, nb = _kernel.tick_scratch_sizes(self.net._pack_i, cap)
+        self.sf, self.si, self.sb = np.empty(nf), np.empty(ni, np.int64), np.empty(nb, bool)
         self.capacity = cap
         self._no_restep = np.zeros(cap, bool)
 
@@ -727,7 +730,7 @@ class TickWork:
             net._pack_f, net._pack_i, net._pack_m, track, chainage_m, power_w, rate, imax, vcut,
             aux, self._no_restep if ok is None else ok, soc, float(dt_s), self.max_move_m, warm,
             ok is not None, self.curtail_tol_w, self.wf, self.wi, self.wb, self.out, volt,
-            *net._bus_cache)
+            *net._bus_cache, self.sf, self.si, self.sb)
         status = code & 7
         if status == 0:
             return self
