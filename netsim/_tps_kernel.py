@@ -751,6 +751,40 @@ def run_to_arrival(D, st, ma, has_ma, dt, has_cap, cap):
     return st[S_T] - t0
 
 
+@njit(cache=True)
+def run_recording(D, st, ma, dt, rec):
+    """:func:`run_to_arrival` without movement authority or power cap, writing the state at
+    the start of each tick into the rows of ``rec`` (as many as it holds); returns the rows
+    written (netsim.tps.CoastTrials: a re-plan's later runs start from one of them)."""
+    t0 = st[S_T]
+    nrec = 0
+    while st[S_ARR] == 0.0:
+        if nrec < rec.shape[0]:
+            rec[nrec, :] = st
+            nrec += 1
+        advance(D, st, ma, False, dt, False, 0.0)
+        if st[S_STATUS] != 0.0:
+            break
+        if st[S_T] - t0 > st[S_LIMIT]:
+            st[S_STATUS] = 3.0
+            break
+    return nrec
+
+
+@njit(cache=True)
+def run_on(D, st, ma, dt, t0):
+    """:func:`run_to_arrival` (no movement authority, no power cap) of a run that began at
+    ``t0`` [s] and is in the state ``st`` now: the limit ``st[S_LIMIT]`` counts from ``t0``."""
+    while st[S_ARR] == 0.0:
+        advance(D, st, ma, False, dt, False, 0.0)
+        if st[S_STATUS] != 0.0:
+            break
+        if st[S_T] - t0 > st[S_LIMIT]:
+            st[S_STATUS] = 3.0
+            break
+    return st[S_T] - t0
+
+
 # --------------------------------------------------------------------------- the day's batch step
 # The day simulation (netsim.simulation) steps every train on the line in one call: each train
 # has a slot, a row of the arrays below (D in DP, its movement authority's curve in MP, its

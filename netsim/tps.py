@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from netsim.foundation.units import G_M_PER_S2
 from netsim.line import Path
 from netsim.physics import (ELECTRIC, SERVICE, braking_deceleration_m_per_s2, braking_rate_m_per_s2,
                             check_braking_law, comfort_traction_limit_n, electric_brake_force_n, grade_force_n,
@@ -62,14 +63,14 @@ _PHASE_CODE = {ph: float(i) for i, ph in enumerate(_PHASES)}
 KERNEL = ("python" if os.environ.get("NETSIM_NO_NUMBA", "") not in ("", "0")
           or importlib.util.find_spec("numba") is None else "compiled")
 _kernel_module = None
-_kernel_advance = _kernel_run = None
+_kernel_advance = _kernel_run = _kernel_rec = _kernel_on = None
 _ADVANCE_SIGNATURE = "float64(float64[::1], float64[::1], float64[::1], boolean, float64, boolean, float64)"
 
 
 def _compiled_kernel():
     """netsim._tps_kernel, imported on first use (numba takes a while to load); None if
     it cannot be (then the Python kernel steps)."""
-    global _kernel_module, _kernel_advance, _kernel_run, KERNEL
+    global _kernel_module, _kernel_advance, _kernel_run, _kernel_rec, _kernel_on, KERNEL
     if _kernel_module is None:
         try:
             from netsim import _tps_kernel
@@ -78,6 +79,10 @@ def _compiled_kernel():
             return None
         _kernel_advance = _entry_point(_tps_kernel.advance)
         _kernel_run = _entry_point(_tps_kernel.run_to_arrival)
+        _kernel_rec = _entry_point(_tps_kernel.run_recording,
+                                   "int64(float64[::1], float64[::1], float64[::1], float64, float64[:, ::1])")
+        _kernel_on = _entry_point(_tps_kernel.run_on,
+                                  "float64(float64[::1], float64[::1], float64[::1], float64, float64)")
         _kernel_module = _tps_kernel
     return _kernel_module
 
@@ -1056,12 +1061,25 @@ class CoastTrials:
     per trial (its plan flattened anew, its state packed and unpacked) cost a quarter of a
     re-plan's time. The numbers are those of ``run_to_arrival`` of a run of the plan with
     ``coast_start_m`` = x: the same kernel on the same data and state
-    (tests/simulation/test_replan_trials.py)."""
+    (tests/simulation/test_replan_trials.py).
+
+    The run without a coasting point (``time_s(None)``, the first a re-plan makes) keeps its
+    state at the start of each tick; a later trial with the coasting point x starts from the
+    last of them that lies more than a tick's reach before x. The two runs are the same up
+    to there: the coasting point enters a step only through the phase test (s >= x), the
+    events of a free step within its reach (v0 tau + a tau^2 / 2, tau <= dt) and the next
+    break of an envelope step (which ends before it); s never decreases, so no step of an
+    earlier tick starts after that state, and its reach is below ``_reach_m`` (the speed at
+    most the cap or the start speed, + 1 m/s; the acceleration at most the comfort limit +
+    g |grade| + a tail wind's pull + 0.5 m/s^2). Same bits, fewer steps."""
+
+    REC_ROWS = 1024
 
     def __init__(self, run: SegmentRun) -> None:
         plan = run.plan
         self.run = run
         self._kd = None
+        self.skipped_ticks = 0         # ticks the trials did not run again (kept states)
         if (run._kd is not None and run.ma_curve is None and not plan.commands
                 and plan.coast_end_speed_m_per_s is None):
             if not run._synced:
@@ -1070,6 +1088,18 @@ class CoastTrials:
             self._kd = run._kd.copy()
             self._p = int(self._kd[_kernel_module.H_P])
             self._st = np.empty_like(self._st0)
+            self._rec = None
+            self._nrec = 0
+            self._rec_key = None
+            tp = run.tp
+            g_max = max((abs(g) for g in run.path.grade), default=0.0)
+            self._v_hi = max(run.v_cap, run.v) + 1.0
+            self._a_hi = (tp.max_accel_m_per_s2 + G_M_PER_S2 * g_max + 0.5
+                          + tp.davis_c * tp.wind_along_m_per_s ** 2 / tp.effective_mass_kg)
+
+    def _reach_m(self, dt: float) -> float:
+        """An upper bound of how far a step of a tick of ``dt`` [s] can look ahead [m]."""
+        return self._v_hi * dt + 0.5 * self._a_hi * dt * dt + 1.0
 
     def time_s(self, coast_start_m: float | None, dt: float, max_time_s: float) -> float | None:
         """Time from the state to the stop [s] with the coasting point ``coast_start_m`` (None:
@@ -1093,15 +1123,32 @@ class CoastTrials:
         kd[self._p + k.P_HAS_CS] = float(coast_start_m is not None)
         kd[self._p + k.P_CS] = coast_start_m or 0.0
         st = self._st
-        st[:] = self._st0
-        st[k.S_LIMIT] = max_time_s
-        _kernel_run(kd, st, _NO_CURVE, False, dt, False, 0.0)
+        t0 = self._st0[k.S_T]
+        if coast_start_m is None and self._rec is None:
+            # the run without a coasting point: its tick-start states kept
+            st[:] = self._st0
+            st[k.S_LIMIT] = max_time_s
+            self._rec = np.empty((self.REC_ROWS, st.shape[0]))
+            self._nrec = _kernel_rec(kd, st, _NO_CURVE, dt, self._rec)
+            self._rec_key = (dt, max_time_s)
+        elif coast_start_m is not None and self._nrec > 1 and self._rec_key == (dt, max_time_s):
+            # from the last kept state more than a tick's reach before the coasting point
+            j = int(np.searchsorted(self._rec[:self._nrec, k.S_S],
+                                    coast_start_m - 1e-6 - self._reach_m(dt), side="left")) - 1
+            j = j if j > 0 else 0
+            self.skipped_ticks += j
+            st[:] = self._rec[j]
+            _kernel_on(kd, st, _NO_CURVE, dt, t0)
+        else:
+            st[:] = self._st0
+            st[k.S_LIMIT] = max_time_s
+            _kernel_run(kd, st, _NO_CURVE, False, dt, False, 0.0)
         status = st[k.S_STATUS]
         if status == 2.0:
             raise RuntimeError(f"TPS made no progress at s={st[k.S_S]} v={st[k.S_V]}")
         if status != 0.0:                   # 1: a stall, 3: not arrived within max_time_s
             return None
-        return st[k.S_T] - self._st0[k.S_T]
+        return st[k.S_T] - t0
 
 
 class PathCurves:

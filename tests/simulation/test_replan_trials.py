@@ -46,13 +46,22 @@ def _state(kernel: str, seg: int, ticks: int, cap_w: float | None, regen: bool =
 def _check(state: SegmentRun, xs, dt: float = 2.0, horizon: float = 900.0) -> int:
     flat = DrivingPlan(regen=state.plan.regen, label="flat-out")
     trials = CoastTrials(resume_run(state, flat))
+    fresh = CoastTrials(resume_run(state, flat))
+    # first the run without a coasting point (as replan_rest): it keeps its tick-start states,
+    # from which the later trials start where the coasting point cannot have mattered yet
+    assert trials.time_s(None, dt, horizon) == _rest_time_s(state, flat, dt, horizon)
+    if trials._kd is not None:
+        assert trials._nrec >= 1
     n = 0
     for x in xs:
         ref = _rest_time_s(state, DrivingPlan(regen=state.plan.regen, coast_start_m=x), dt, horizon)
         got = trials.time_s(x, dt, horizon)
         assert got == ref, (x, got, ref)         # the same bits (or both None)
+        assert fresh.time_s(x, dt, horizon) == ref     # (from the start: nothing kept)
         n += ref is not None
-    assert trials.time_s(None, dt, horizon) == _rest_time_s(state, flat, dt, horizon)
+    if trials._kd is not None and max(xs) > state.s + 0.5 * (state.path.length_m - state.s) \
+            and trials._nrec > 20:
+        assert trials.skipped_ticks > 0            # (the kept states were used)
     return n
 
 
