@@ -3,12 +3,18 @@ with 20 trains, mixed traction and regeneration; issue 15: <= 60 us with 30 trai
 ``--trains 30``, and 20 trains ~38 us or better).
 
     python bench/bench_powerflow.py [--wess] [--snapshots 200] [--repeat 50]
+    python bench/bench_powerflow.py --replay-day [40000]
 
 Prints the median time per snapshot over many different random snapshots, the Newton
 iterations they needed, a breakdown (argument checks, compiled kernel, result object,
 ledger), the cost by number of trains, the warm start (each snapshot solved again one tick
 later, warm-started from the first: trains 20 m on, powers within 5 %), and the numpy
 reference backend for comparison.
+
+``--replay-day N``: the first N solves of a coupled Babylon weekday (optimal plans, 1 s tick)
+recorded from the per-tick path and replayed in order in one compiled loop through
+``power._kernel.tick_solve`` with one work area, as the coupled loop calls it: the time per
+solve without any Python (issue #15: the solve's fixed set-up).
 """
 
 from __future__ import annotations
@@ -63,7 +69,88 @@ def median_us(net, snaps, repeat, soc, detail=False):
     return float(np.median(t)), float(np.percentile(t, 95)), float(t.max()), again, k
 
 
+def replay_day(count: int, runs: int = 7) -> None:
+    """See the module's docstring (``--replay-day``)."""
+    import tempfile
+    from numba import njit
+    from netsim.line import load_line
+    from netsim.runner import RunConfig, VehicleBook, make_planner, make_supply
+    import netsim.simulation as sim_mod
+    from netsim.timetable import load_timetable
+    from power import _kernel
+    root = Path(__file__).resolve().parents[1]
+    sim_mod.COUPLED_LOOP = False          # (the per-tick path calls tick_solve from Python)
+    line = load_line(root / "data/lines/babylon.yaml")
+    tt = load_timetable(root / "timetables/babylon_2022.csv", line)
+    trips = list(tt.by_service("weekday"))
+    book = VehicleBook(root / "data/vehicles/m7_10car.yaml")
+    cfg = RunConfig(timetable=str(root / "timetables/babylon_2022.csv"), supply="network",
+                    tick_s=1.0, plans="optimal", plan_cache_dir=tempfile.mkdtemp())
+    rec, first = [], []
+    real = _kernel.tick_solve
+
+    def recording(*a):
+        if not first:
+            first.append(a)
+        if len(rec) < count:
+            rec.append(tuple(np.array(x) if isinstance(x, np.ndarray) else x for x in a[3:17]))
+        return real(*a)
+    _kernel.tick_solve = recording
+    try:
+        sim_mod.DaySimulation(line, trips, lambda t: book.get(t.vehicle, t.load),
+                              sim_mod.SimOptions(tick_s=1.0, record_series=False),
+                              supply=make_supply(cfg, line), planner=make_planner(cfg, line),
+                              service_id="weekday").run()
+    finally:
+        _kernel.tick_solve = real
+    a0 = first[0]
+    off = np.concatenate([[0], np.cumsum([len(r[1]) for r in rec])])
+
+    def cat(k, dt=float):
+        return np.concatenate([np.asarray(r[k], dt)[:len(r[1])] for r in rec])
+    data = (cat(0, np.int64), cat(1), cat(2), cat(3), cat(4), cat(5), cat(6), cat(7, bool),
+            np.stack([np.asarray(r[8], float) for r in rec]),
+            np.array([[r[9], r[10], float(r[11]), float(r[12]), r[13]] for r in rec]), off)
+
+    @njit
+    def loop(cf, ci, mats, tr, x, p, rate, imax, vcut, aux, ok, soc, sc, off, wf, wi, wb, out,
+             vout, ckey, czb, cv0b, sf, si, sb):
+        s = 0
+        for q in range(off.shape[0] - 1):
+            a, b = off[q], off[q + 1]
+            s += real(cf, ci, mats, tr[a:b], x[a:b], p[a:b], rate[a:b], imax[a:b], vcut[a:b],
+                      aux[a:b], ok[a:b], soc[q], sc[q, 0], sc[q, 1], sc[q, 2] != 0.0,
+                      sc[q, 3] != 0.0, sc[q, 4], wf, wi, wb, out, vout, ckey, czb, cv0b,
+                      sf, si, sb)
+        return s
+
+    def work():
+        m = 64
+        out = np.zeros(a0[20].shape[0])
+        out[_kernel.O_N] = -1.0
+        ckey = np.full(a0[22].shape[0], -1, np.int64)
+        ckey[-1] = 0
+        nf, ni, nb = _kernel.tick_scratch_sizes(a0[1], m)
+        return (np.zeros((5, m)), np.zeros((2, m), np.int64), np.zeros((2, m), bool), out,
+                np.empty(m), ckey, a0[23].copy(), a0[24].copy(), np.empty(nf),
+                np.empty(ni, np.int64), np.empty(nb, bool))
+    loop(*a0[:3], *data, *work())
+    best = np.inf
+    for _ in range(runs):
+        w = work()
+        t0 = time.perf_counter()
+        loop(*a0[:3], *data, *w)
+        best = min(best, time.perf_counter() - t0)
+    n = len(rec)
+    print(f"replay of a weekday's first {n} solves (mean {off[-1] / n:.1f} trains) in one compiled "
+          f"loop, best of {runs}: {best / n * 1e6:.2f} us a solve")
+
+
 def main() -> int:
+    if "--replay-day" in sys.argv:
+        i = sys.argv.index("--replay-day")
+        replay_day(int(sys.argv[i + 1]) if len(sys.argv) > i + 1 else 40000)
+        return 0
     ap = argparse.ArgumentParser()
     ap.add_argument("--wess", action="store_true", help="add the example WESS (3 sites)")
     ap.add_argument("--snapshots", type=int, default=200)

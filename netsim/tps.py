@@ -79,8 +79,8 @@ def _compiled_kernel():
             return None
         _kernel_advance = _entry_point(_tps_kernel.advance)
         _kernel_run = _entry_point(_tps_kernel.run_to_arrival)
-        _kernel_rec = _entry_point(_tps_kernel.run_recording,
-                                   "int64(float64[::1], float64[::1], float64[::1], float64, float64[:, ::1])")
+        _kernel_rec = _entry_point(_tps_kernel.run_recording, "int64(float64[::1], float64[::1], "
+                                   "float64[::1], float64, float64[:, ::1])")
         _kernel_on = _entry_point(_tps_kernel.run_on,
                                   "float64(float64[::1], float64[::1], float64[::1], float64, float64)")
         _kernel_module = _tps_kernel
