@@ -1128,7 +1128,11 @@ class CoastTrials:
             # the run without a coasting point: its tick-start states kept
             st[:] = self._st0
             st[k.S_LIMIT] = max_time_s
-            self._rec = np.empty((self.REC_ROWS, st.shape[0]))
+            # (rows for the ticks the limit allows, at most REC_ROWS: a small buffer each time)
+            rows = self.REC_ROWS
+            if dt > 0 and max_time_s / dt < rows:
+                rows = int(max_time_s / dt) + 2
+            self._rec = np.empty((max(rows, 1), st.shape[0]))
             self._nrec = _kernel_rec(kd, st, _NO_CURVE, dt, self._rec)
             self._rec_key = (dt, max_time_s)
         elif coast_start_m is not None and self._nrec > 1 and self._rec_key == (dt, max_time_s):

@@ -89,6 +89,9 @@ def test_a_stall_and_a_short_limit_are_none():
     # a limit shorter than the rest of the leg
     assert trials.time_s(None, 2.0, 5.0) is None
     assert trials.time_s(None, 2.0, 900.0) is not None
+    # no limit: the kept states are as many as CoastTrials.REC_ROWS
+    unbounded = CoastTrials(resume_run(state, DrivingPlan()))
+    assert unbounded.time_s(None, 2.0, math.inf) == trials.time_s(None, 2.0, 900.0)
 
 
 def test_held_then_released_state():
