@@ -1166,6 +1166,7 @@ def fit_plan_to_time(kern: _Kernel, plan: DrivingPlan, T: float, lam: float, *, 
 LOCAL_STEPS = (0.04, 0.02, 0.01, 0.005)   # relative steps of the local search (speeds; positions x L / 2)
 LOCAL_MAX_RUNS = 160                        # kernel runs the local search may use on a ...
 LOCAL_BUDGET_S = 1800.0                     # ... section of this running time [s] (more on shorter ones)
+LOCAL_COMMANDS = 8                          # ... and of up to this many commands (more runs on longer plans)
 ALT_KNOBS = 8                               # coasting points considered as the fallback time knob
 
 
@@ -1185,8 +1186,10 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
     or at the DP's lambda is re-fitted to T (which saves most of the kernel runs), a drop
     always (by any coasting point if the knob and the fallback cannot); where the knob cannot
     re-fit a move, a fallback coasting point may. The run budget
-    grows on sections shorter than LOCAL_BUDGET_S of running time. Returns the best run and
-    its figures."""
+    grows on sections shorter than LOCAL_BUDGET_S of running time and on plans of more than
+    LOCAL_COMMANDS commands; a pass goes on after a drop (not from the first command again);
+    the knob's own position is moved too, another coasting point re-fitting the time.
+    Returns the best run and its figures."""
     tol_p = min(tol, POLISH_TIME_TOL_S)
     L = kern.path.length_m
     best = e
@@ -1194,7 +1197,13 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
     # benchmark's, the costliest case), more runs on shorter ones (a run costs about its
     # running time), at most 4 x (generated seed 1092, 2.8 km: the search still improving
     # when 160 runs ran out, 0.216 kWh; with 640 runs 0.054)
-    max_runs = int(min(4 * LOCAL_MAX_RUNS, max(LOCAL_MAX_RUNS, LOCAL_MAX_RUNS * LOCAL_BUDGET_S / T)))
+    # and a pass costs in proportion to the plan's commands: more on a plan of more than
+    # LOCAL_COMMANDS (generated seed 1167, rec 1, 4.8 km: a braking ramp down 29 permille as
+    # 22 commands; the 640 runs ended in the first pass at the 10th command, the gain in the
+    # last hold and coast not reached: -19.81 kWh, the 2x grid -20.42; with 2.75 x the runs
+    # both reach one 5-command plan, -20.88)
+    max_runs = int(min(4 * LOCAL_MAX_RUNS, max(LOCAL_MAX_RUNS, LOCAL_MAX_RUNS * LOCAL_BUDGET_S / T))
+                   * max(1.0, len(e.plan.commands) / LOCAL_COMMANDS))
     runs0 = kern.calls
     moves = drops = 0
     if knob is None or knob >= len(e.plan.commands):
@@ -1237,7 +1246,8 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
     auth = [a for a in auth if a[0] > 0.05]
     alt = max(auth)[1] if auth else None
 
-    def trial(cmds: list[PlanCommand], knob: int, tie: bool = False, alt: int | None = None):
+    def trial(cmds: list[PlanCommand], knob: int, tie: bool = False, alt: int | None = None,
+              own: bool = False):
         # tie: a move that simplifies the plan (a command dropped) is kept at equal energy
         plan = replace(best.plan, commands=tuple(cmds))
         r1 = kern(plan)
@@ -1253,12 +1263,13 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
         if not (tie or any(r1.energy_j + p_ * (r1.time_s - T) < best.energy_j + p_ * (best.time_s - T) - margin
                            for p_ in (lam, lam_dp))):
             return None, knob
-        ks = [knob, alt]
-        if tie:
+        ks = [knob, alt] if not own else [alt]
+        if tie or own:
             # a drop changes the plan's structure: where neither the knob nor the fallback can
             # absorb its time, any other coasting point (latest first) may (generated seed
             # 1198: the drops that reach the 2x grid's plan, 1.834 -> 1.765 kWh, fine 1.762)
-            ks += [k for k in reversed(_coast_knobs(plan)) if k not in ks]
+            # own: the knob itself moved, its time absorbed by another coasting point
+            ks += [k for k in reversed(_coast_knobs(plan)) if k not in ks and not (own and k == knob)]
         for k in ks:
             if k is None or k >= len(cmds) or cmds[k].mode != "coast":
                 continue
@@ -1270,8 +1281,9 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
         improved = True
         while improved and kern.calls - runs0 < max_runs:
             improved = False
-            n = len(best.plan.commands)
-            for i in range(n):
+            i = 0
+            while i < len(best.plan.commands):
+                n = len(best.plan.commands)
                 c = best.plan.commands[i]
                 tries = []
                 if c.mode == "power":
@@ -1298,7 +1310,12 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
                     # drop is kept at equal energy too (a hold at the speed powered to changes
                     # nothing, but blocks a higher first target)
                     tries.insert(0, ("drop", None))
-                elif i == knob and any(cm.mode == "coast" for cm in best.plan.commands[1:i]):
+                if i == knob and i > 0:
+                    # the knob's own position is an energy coordinate too (generated seed 1167:
+                    # the coast after the DP's hold down 29 permille was the knob; coasting
+                    # earlier, the first coast re-fitting the time, -20.48 -> -20.76 kWh)
+                    tries += [("xk", c.start_m + sg * 0.5 * step * L) for sg in (1, -1)]
+                if i == knob and any(cm.mode == "coast" for cm in best.plan.commands[1:i]):
                     # the time knob dropped too, the coasting point before it the new knob
                     # (seed 1198, rec 0.5: the last coast before a -34 permille descent to
                     # the stop dropped, the power command's hold to the stop 20 % cheaper)
@@ -1329,7 +1346,8 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
                         if not lo <= val <= hi:
                             continue
                         cmds[i] = replace(c, start_m=val)
-                    r, k_used = trial(cmds, k_new, tie=kind == "drop", alt=a_new if a_new != k_new else None)
+                    r, k_used = trial(cmds, k_new, tie=kind == "drop", alt=a_new if a_new != k_new else None,
+                                      own=kind == "xk")
                     if r is not None and r.energy_j < best.energy_j - (-1.0 if kind == "drop" else 1.0) * 1e-6 * max(abs(best.energy_j), 1.0):
                         best, improved = r, True
                         if k_used == k_new:
@@ -1341,8 +1359,11 @@ def _local_search(kern: _Kernel, e: _Eval, T: float, tol: float, v_cap: float,
                         drops += kind == "drop"
                         moves += 1
                         break
-                if kern.calls - runs0 >= max_runs or len(best.plan.commands) != n:
-                    break             # (a command dropped: the indices start again)
+                if kern.calls - runs0 >= max_runs:
+                    break
+                # a command dropped: the pass goes on at the command that followed it (restarted
+                # from the first command, the budget went on the plan's head again and again)
+                i += len(best.plan.commands) == n
     return best, {"local_search_moves": moves, "local_search_runs": kern.calls - runs0,
                   "local_search_dropped_commands": drops, "time_knob_command": knob,
                   "local_search_gain_kwh": (e.energy_j - best.energy_j) / J_PER_KWH}

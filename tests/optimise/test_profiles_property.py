@@ -168,6 +168,19 @@ def test_braking_ramp_down_a_grade_is_followed_by_coast_and_hold_steps():
     assert o.net_energy_kwh < -18.0, (o.net_energy_kwh, o.info["export"])
 
 
+def test_long_plan_local_search_reaches_the_2x_grids_optimum():
+    """Seed 1167 (rec 1, 4.8 km, a braking ramp down 29 permille exported as 22 commands): the
+    local search restarted at the first command after every drop and its 640 runs ended in
+    the first pass (the last hold and coast never tried), and the time knob's own position
+    was never moved: -19.55 kWh against the 2x grid's -20.30 (+3.7 %). With a pass that goes
+    on after a drop, a budget that grows with the plan's commands and the knob moved (another
+    coast re-fitting the time) both grids reach one 5-command plan, -20.88 kWh."""
+    factor, rec = _sweep_draw(1167)
+    T, o = _dp_and_kernel(1167, factor, rec)
+    assert o.ok, o.problem
+    assert o.net_energy_kwh < -20.67, (o.net_energy_kwh, [c.__dict__ for c in o.plan.commands])
+
+
 def test_traction_never_slows_the_train_below_full_effort():
     """Seed 1036 (rec 0, 1.04 x flat-out): the DP slowed for a 52 km/h restriction on a
     39 permille climb under part traction, which the kernel drives as full power and braking
