@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from netsim import physics
@@ -736,19 +737,31 @@ def advance(D, st, ma, has_ma, dt, has_cap, cap):
 
 
 @njit(cache=True)
-def run_to_arrival(D, st, ma, has_ma, dt, has_cap, cap):
-    """Ticks of dt (:func:`advance`) until the run arrives, as the loop ``while not
-    run.arrived: run.advance(dt)`` does, stopping with status 3 once more than st[S_LIMIT]
-    seconds have passed; returns the time run [s]."""
-    t0 = st[S_T]
+def _run_from(D, st, ma, has_ma, dt, has_cap, cap, t0, rec):
+    """Ticks of dt (:func:`advance`) of a run that began at ``t0`` [s] until it arrives,
+    stopping with status 3 once more than st[S_LIMIT] seconds have passed since ``t0``; the
+    state at the start of each tick into the rows of ``rec`` (as many as it holds). Returns
+    (the time run since ``t0`` [s], the rows written)."""
+    nrec = 0
     while st[S_ARR] == 0.0:
+        if nrec < rec.shape[0]:
+            rec[nrec, :] = st
+            nrec += 1
         advance(D, st, ma, has_ma, dt, has_cap, cap)
         if st[S_STATUS] != 0.0:
             break
         if st[S_T] - t0 > st[S_LIMIT]:
             st[S_STATUS] = 3.0
             break
-    return st[S_T] - t0
+    return st[S_T] - t0, nrec
+
+
+@njit(cache=True)
+def run_to_arrival(D, st, ma, has_ma, dt, has_cap, cap):
+    """Ticks of dt (:func:`advance`) until the run arrives, as the loop ``while not
+    run.arrived: run.advance(dt)`` does, stopping with status 3 once more than st[S_LIMIT]
+    seconds have passed; returns the time run [s]."""
+    return _run_from(D, st, ma, has_ma, dt, has_cap, cap, st[S_T], np.empty((0, st.shape[0])))[0]
 
 
 @njit(cache=True)
@@ -756,33 +769,14 @@ def run_recording(D, st, ma, dt, rec):
     """:func:`run_to_arrival` without movement authority or power cap, writing the state at
     the start of each tick into the rows of ``rec`` (as many as it holds); returns the rows
     written (netsim.tps.CoastTrials: a re-plan's later runs start from one of them)."""
-    t0 = st[S_T]
-    nrec = 0
-    while st[S_ARR] == 0.0:
-        if nrec < rec.shape[0]:
-            rec[nrec, :] = st
-            nrec += 1
-        advance(D, st, ma, False, dt, False, 0.0)
-        if st[S_STATUS] != 0.0:
-            break
-        if st[S_T] - t0 > st[S_LIMIT]:
-            st[S_STATUS] = 3.0
-            break
-    return nrec
+    return _run_from(D, st, ma, False, dt, False, 0.0, st[S_T], rec)[1]
 
 
 @njit(cache=True)
 def run_on(D, st, ma, dt, t0):
     """:func:`run_to_arrival` (no movement authority, no power cap) of a run that began at
     ``t0`` [s] and is in the state ``st`` now: the limit ``st[S_LIMIT]`` counts from ``t0``."""
-    while st[S_ARR] == 0.0:
-        advance(D, st, ma, False, dt, False, 0.0)
-        if st[S_STATUS] != 0.0:
-            break
-        if st[S_T] - t0 > st[S_LIMIT]:
-            st[S_STATUS] = 3.0
-            break
-    return st[S_T] - t0
+    return _run_from(D, st, ma, False, dt, False, 0.0, t0, np.empty((0, st.shape[0])))[0]
 
 
 # --------------------------------------------------------------------------- the day's batch step

@@ -136,12 +136,18 @@ def _bus(y_cond, sub_bus, g, e, conducting):
 
 @njit(cache=True)
 def _bus_into(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b, v0b_out, geff_out):
-    """:func:`_bus_cached` with V0_B and g_eff written into ``v0b_out`` and ``geff_out``
-    (the solve's scratch: no arrays made on a hit of the cache); returns (Z_B, island)."""
+    """:func:`_bus` through a small cache of the network's rectifier patterns, with V0_B and
+    g_eff written into ``v0b_out`` and ``geff_out`` (the solve's scratch: no arrays made on a
+    hit of the cache); returns (Z_B, island). ``ckey`` (K + 1) holds each slot's pattern as a
+    bit mask (-1: empty) and, last, the count of stores (the next slot, round robin); ``czb``
+    (K, mb, mb) and ``cv0b`` (K, mb) the Z_B and V0_B of each (the same numbers _bus computes:
+    a pattern's matrices do not change). A coupled day sees few patterns and rebuilt each of
+    them (a 13 x 13 inverse, ~2 us) at every pass."""
     ns = g.shape[0]
     nslot = ckey.shape[0] - 1
-    if nslot > 0 and ns <= 62:
-        key = 0
+    cached = nslot > 0 and ns <= 62
+    key = 0
+    if cached:
         any_on = False
         for k in range(ns):
             if conducting[k]:
@@ -154,45 +160,18 @@ def _bus_into(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b, v0b_out, geff_
                 for a in range(v0b_out.shape[0]):
                     v0b_out[a] = cv0b[s, a]
                 return czb[s], not any_on
-    zb, v0b, geff, island = _bus_cached(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b)
+    zb, v0b, geff, island = _bus(y_cond, sub_bus, g, e, conducting)
+    if cached:
+        s = ckey[nslot] % nslot
+        ckey[nslot] += 1
+        ckey[s] = key
+        czb[s] = zb
+        cv0b[s] = v0b
     for k in range(ns):
         geff_out[k] = geff[k]
     for a in range(v0b_out.shape[0]):
         v0b_out[a] = v0b[a]
     return zb, island
-
-
-@njit(cache=True)
-def _bus_cached(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b):
-    """:func:`_bus` through a small cache of the network's rectifier patterns: ``ckey`` (K + 1)
-    holds each slot's pattern as a bit mask (-1: empty) and, last, the count of stores (the
-    next slot, round robin); ``czb`` (K, mb, mb) and ``cv0b`` (K, mb) the Z_B and V0_B of each
-    (the same numbers _bus computes: a pattern's matrices do not change). A coupled day sees
-    few patterns and rebuilt each of them (a 13 x 13 inverse, ~2 us) at every pass."""
-    ns = g.shape[0]
-    nslot = ckey.shape[0] - 1
-    if nslot <= 0 or ns > 62:
-        return _bus(y_cond, sub_bus, g, e, conducting)
-    key = 0
-    any_on = False
-    for k in range(ns):
-        if conducting[k]:
-            key |= 1 << k
-            any_on = True
-    for s in range(nslot):
-        if ckey[s] == key:
-            geff = np.zeros(ns)
-            for k in range(ns):
-                if conducting[k]:
-                    geff[k] = g[k]
-            return czb[s], cv0b[s].copy(), geff, not any_on
-    zb, v0b, geff, island = _bus(y_cond, sub_bus, g, e, conducting)
-    s = ckey[nslot] % nslot
-    ckey[nslot] += 1
-    ckey[s] = key
-    czb[s] = zb
-    cv0b[s] = v0b
-    return zb, v0b, geff, island
 
 
 @njit(cache=True)
@@ -287,7 +266,7 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
     Returns (status, v, i, st, vbus, isub, conducting, iterations, elem, resid).
 
     ``ckey``, ``czb``, ``cv0b``: the network's cache of rectifier patterns (see
-    :func:`_bus_cached`; ``ckey`` of length 1: none).
+    :func:`_bus_into`; ``ckey`` of length 1: none).
 
     ``warm``: start from a previous solution of the same elements (``v_w`` [V], ``i_w`` [A],
     states ``st_w`` 0..4) and its rectifier pattern ``cond_w`` instead of every rectifier

@@ -31,7 +31,7 @@ _EMPTY_I = np.zeros(0, dtype=np.int64)
 _F64 = np.dtype(np.float64)
 _I64 = np.dtype(np.int64)
 _EMPTY_F = np.zeros(0)
-# rectifier patterns whose busbar matrices the compiled solve keeps (power._kernel._bus_cached)
+# rectifier patterns whose busbar matrices the compiled solve keeps (power._kernel._bus_into)
 BUS_CACHE_SLOTS = 16
 # shares of the braking trains' offers a failed cold solve is tried again with (Network._solve_spilling)
 SPILL_SCALES = (0.9, 0.75, 0.5)
@@ -177,7 +177,7 @@ class Network:
             self.sub_r_feed, self.wess_soc_min, self.wess_soc_max, self.wess_energy_j,
             self.wess_pmax_w, self.wess_eta_c, self.wess_eta_d]).astype(float)
         self._pack_m = np.ascontiguousarray(np.stack([self.bus.y_cond, self._zb_all]), float)
-        # the compiled solve's cache of rectifier patterns (power._kernel._bus_cached)
+        # the compiled solve's cache of rectifier patterns (power._kernel._bus_into)
         k = BUS_CACHE_SLOTS
         self._bus_cache = (np.full(k + 1, -1, np.int64), np.zeros((k, mb, mb)), np.zeros((k, mb)))
         self._bus_cache[0][k] = 0
