@@ -319,15 +319,21 @@ class NetworkSupply:
                         "wess_soc": [float(v) for v in self.soc], "diagnosis": str(e)}
         return err
 
-    def _finish_tick_fast(self, work) -> None:
-        t, dt, volt = self._last_tick
+    def _room_for_a_row(self, work) -> None:
+        """At least one free row in the substation and SoC rows of the day (grown by
+        doubling, at least 1024 rows: one row copy per tick)."""
         k = self._n_rows
-        if k == len(self._sub_rows):           # grown by doubling: one row copy per tick
+        if k == len(self._sub_rows):
             more = max(k, 1024)
             self._sub_rows = np.concatenate([self._sub_rows,
                                              np.empty((more,) + self._sub_rows.shape[1:])])
             self._soc_rows = np.concatenate([self._soc_rows,
                                              np.empty((more, work._nw), np.float32)])
+
+    def _finish_tick_fast(self, work) -> None:
+        t, dt, volt = self._last_tick
+        k = self._n_rows
+        self._room_for_a_row(work)
         net = self.net
         while True:
             nb, above = _tick_finish(net._pack_i, work.wf, work.wi, work.out, self._acc,
@@ -503,11 +509,8 @@ class TickLoop:
         if self.vout.shape[0] < m:
             self.vout = np.empty(max(m, 2 * self.vout.shape[0]))
         k = sup._n_rows
+        sup._room_for_a_row(work)
         rows = sup._sub_rows
-        if k == len(rows):                    # grown by doubling, as _finish_tick_fast does
-            more = max(k, 1024)
-            sup._sub_rows = rows = np.concatenate([rows, np.empty((more,) + rows.shape[1:])])
-            sup._soc_rows = np.concatenate([sup._soc_rows, np.empty((more, work._nw), np.float32)])
         self._rows0 = k
         args = self._args
         if (not args or args[3] is not work.wf or args[6] is not work.out or args[7] is not self.vout
