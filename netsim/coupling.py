@@ -551,7 +551,10 @@ class TickLoop:
             sup._last_tick = (float(tick_t[n - 1]), dt, volt)
             if work._nw:
                 sup.soc = self.soc.copy()
-                work._soc_before = self.soc_before.copy()
+        if work._nw and s[ck.I_TICKS]:
+            # the state of charge at the start of the last tick begun (the work's snapshot()
+            # reads it), also when that tick was solved but not booked (STOP_FINISH)
+            work._soc_before = self.soc_before.copy()
         return s
 
 
