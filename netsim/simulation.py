@@ -466,8 +466,9 @@ _ck = None                    # netsim._coupled_kernel, once loaded
 
 
 def _loop_kernel():
-    """netsim._coupled_kernel.coupled_ticks (after its first call: the entry point of the
-    one signature the day calls it with), or None where it cannot load."""
+    """netsim._coupled_kernel.coupled_ticks (numba's dispatcher: it checks the arguments'
+    types; one call covers many ticks, so its entry point would save nothing measurable),
+    or None where it cannot load."""
     if not _loop:
         global _ck
         try:
@@ -475,11 +476,7 @@ def _loop_kernel():
         except ImportError:
             return None
         _loop.append(_ck.coupled_ticks)
-    fn = _loop[0]
-    sigs = getattr(fn, "signatures", None)
-    if sigs is not None and len(sigs) == 1:      # (skips the dispatcher's type resolution)
-        _loop[0] = fn = fn.overloads[sigs[0]].entry_point
-    return fn
+    return _loop[0]
 
 
 # --------------------------------------------------------------------------- perturbations
