@@ -937,7 +937,6 @@ class DaySimulation:
 
     # -- the batch step (compiled: every train of the tick in one call) ----------------------
     def _tick_batch(self, trains, roster, t: float, dt: float) -> None:
-        supply = self.supply
         env = self.env
         slots, flags, every, no_caps = roster[8:12]
         sl = self._slots
