@@ -3,7 +3,6 @@ a line file is a network with one route, and bad network files are exit-2 errors
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 
 import pytest

@@ -16,7 +16,7 @@ import sys
 import numpy as np
 
 from tests.power.conftest import babylon_recorded
-from power import WessConfig, build_network, check_invariants, load_network, with_wess
+from power import WessConfig, build_network, check_invariants, with_wess
 
 # station chainages [m] of the Babylon branch (data/lines/babylon.yaml)
 STATIONS_M = np.array([0.0, 4506.2, 11426.3, 14001.3, 16576.2, 19794.9, 21887.1, 24623.0,

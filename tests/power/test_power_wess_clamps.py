@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from tests.power.conftest import babylon_recorded
-from power import WessConfig, build_network, check_invariants, load_network, with_wess
+from power import WessConfig, build_network, check_invariants, with_wess
 from power.solver import CLAMP_DROOP_OHM
 from tests.power.conftest import wess_dict
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from tests.power.conftest import babylon_recorded
-from power import WessConfig, build_network, load_network, with_wess
+from power import WessConfig, build_network, with_wess
 from tests.power import stress
 
 

@@ -3,7 +3,6 @@ Centre, 4 trips each way, 10 min apart), coasting plans (no DP), weekday only.""
 
 from __future__ import annotations
 
-from pathlib import Path
 
 from netsim.timetable import format_time
 
