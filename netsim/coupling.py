@@ -474,8 +474,8 @@ class TickLoop:
     WESS state, tick times and warm start / precap state) as the per-tick calls
     (``solve_tick``, ``finish_tick``) would have left them."""
 
-    __slots__ = ("supply", "work", "vout", "soc", "soc_before", "_rows0", "_args", "ck", "IS", "X",
-                 "tick_t")
+    __slots__ = ("supply", "work", "vout", "soc", "soc_before", "_rows0", "_m", "_args", "ck", "IS",
+                 "X", "tick_t", "unbooked_volt")
 
     def __init__(self, supply: NetworkSupply, work) -> None:
         from netsim import _coupled_kernel
@@ -486,7 +486,11 @@ class TickLoop:
         self.soc = np.zeros(work._nw)
         self.soc_before = np.zeros(work._nw)
         self._rows0 = 0
+        self._m = 0
         self._args = ()
+        # the trains' voltages of a tick the call solved and left to Python's booking
+        # (STOP_FINISH: the burnt-regeneration buffer full), else None
+        self.unbooked_volt = None
         # the loop's integer and float state, and the times of the ticks it booked
         self.IS = np.zeros(_coupled_kernel.NI, np.int64)
         self.X = np.zeros(_coupled_kernel.NX)
@@ -512,6 +516,7 @@ class TickLoop:
         sup._room_for_a_row(work)
         rows = sup._sub_rows
         self._rows0 = k
+        self._m = m
         args = self._args
         if (not args or args[3] is not work.wf or args[6] is not work.out or args[7] is not self.vout
                 or args[14] is not rows or args[16] is not sup._burn or args[17] is not work.sf):
@@ -551,6 +556,11 @@ class TickLoop:
             sup._last_tick = (float(tick_t[n - 1]), dt, volt)
             if work._nw:
                 sup.soc = self.soc.copy()
+        self.unbooked_volt = None
+        if s[ck.I_STOP] == ck.STOP_FINISH:
+            # what _finish_tick_fast books from, as solve_tick would have left it
+            self.unbooked_volt = self.vout[:self._m].copy()
+            sup._last_tick = (float(self.X[ck.X_NOW]) - dt, dt, self.unbooked_volt)
         if work._nw and s[ck.I_TICKS]:
             # the state of charge at the start of the last tick begun (the work's snapshot()
             # reads it), also when that tick was solved but not booked (STOP_FINISH)

@@ -987,14 +987,14 @@ class DaySimulation:
                 tr.arrived_event.succeed()
 
     def _tick_network(self, trains, roster, t: float, dt: float, col: int, stage: str = "step",
-                      ri: int = 0, n: int = 0, nev: int = 0, sel=None, caps=None, xs=None, ps=None,
-                      rk=None, volt=None) -> int:
+                      ri: int = 0, nev: int = 0, sel=None, caps=None, xs=None, ps=None, rk=None,
+                      volt=None) -> int:
         """A tick with a supply that may cap and re-step (the network): the caps from last
         tick's voltages, the step, the solve and up to three re-step rounds, the booking;
         returns how many trains have an event (O_EVENT). From ``stage`` of round ``ri`` on
         (where the compiled loop stopped, :meth:`_tick_coupled`): "step" the tick's start,
-        "flagged" round ``ri`` stepped and ``n`` trains flagged, "solve" round ``ri``'s
-        solve, "finish" solved (``volt``), the booking."""
+        "solve" round ``ri``'s solve (its flagged trains done), "finish" solved (``volt``),
+        the booking."""
         supply = self.supply
         sl = self._slots
         slots, flags, every = roster[8:11]
@@ -1106,11 +1106,10 @@ class DaySimulation:
             IS[ck.I_ENTRY] = 1
         # the per-tick code goes on from there
         if stop == ck.STOP_FINISH:
-            v = loop.vout[:m].copy()
-            self.supply._last_tick = (t, dt, v)
-            return self._tick_network(trains, roster, t, dt, col, "finish", nev=nev, volt=v), col
+            return self._tick_network(trains, roster, t, dt, col, "finish", nev=nev,
+                                      volt=loop.unbooked_volt), col
         js = every if ri == 0 else sel[:s[ck.I_NSEL]].copy()
-        return self._tick_network(trains, roster, t, dt, col, "solve", ri, 0, nev, js, caps.copy(),
+        return self._tick_network(trains, roster, t, dt, col, "solve", ri, nev, js, caps.copy(),
                                   xs.copy(), ps.copy(), rk.copy()), col
 
     def _step_batch(self, trains, slots, sel, caps, col: int, flags, xs, ps, rk, t: float, dt: float,
