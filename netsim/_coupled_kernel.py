@@ -14,9 +14,10 @@ counters and the ticks' times. It is the same sequence of the same compiled call
 per-tick path, so the day is the same to the bit.
 
 It returns to Python at the first point that needs it, in a state the per-tick code resumes
-(``DaySimulation._tick_network``): ``STOP_FLAGGED`` a step flagged trains (a re-plan, a
-departure, a stall; a signal stop or a curtailment when the day is traced, ``IS[I_TRACE]``:
-else their Python part is nothing) in round ``IS[I_ROUND]`` (Python does
+(``DaySimulation._tick_network``): ``STOP_FLAGGED`` a step flagged trains (a re-plan, a stall; a
+departure, a signal stop or a curtailment when the day is traced, ``IS[I_TRACE]``: else a
+departure's Python part is its stop record, booked from ``DEP`` after the call, and the
+others' is nothing) in round ``IS[I_ROUND]`` (Python does
 their part, ``DaySimulation._step_batch``, and calls again with ``IS[I_ENTRY] = 1``: the
 tick goes on from its solve);
 ``STOP_SOLVE`` a solve did not succeed (Python solves again, with its warm / cold retry and
@@ -28,7 +29,8 @@ next one would end at or after ``t_stop`` (the next SimPy event), or the buffers
 Arguments are packed: the trains' arrays as ``step_trains`` takes them, the roster (per
 train: track, rating, auxiliaries, line-current limit, cutout, voltages), the network's
 packed constants and work area (``power.network.TickWork``), the day's booking arrays, the
-solve's scratch (``TickWork.sf``, ``si``, ``sb``: no arrays are made per solve), and
+solve's scratch (``TickWork.sf``, ``si``, ``sb``: no arrays are made per solve), the
+departures seen (``DEP``: train, time), and
 two small arrays of integer (``IS``, layout ``I_*``) and float (``FS``, ``X_*``) state.
 """
 
@@ -45,8 +47,8 @@ from power._kernel import O_VBUS, tick_finish, tick_solve
 # IS (int64): in and out
 I_COL, I_ROWS, I_NBURN, I_TICKS, I_SOLVES, I_RESTEPS, I_ITERS, I_WARM, I_STOP, I_ROUND, \
     I_NFLAG, I_NEV, I_SOLVED, I_ABOVE, I_NSEL, I_MAX, I_RECORD, I_PRECAP, I_WARM_OK, \
-    I_CODE, I_ENTRY, I_TRACE = range(22)
-NI = 22
+    I_CODE, I_ENTRY, I_TRACE, I_NDEP = range(23)
+NI = 23
 # FS (float64): in (X_NOW: out, the end of the last tick begun)
 X_NOW, X_DT, X_T_STOP, X_LOW_COAST, X_CURTAIL_REPLAN, X_V_CL, X_V_MIN, X_MAX_MOVE, X_TOL = range(9)
 NX = 9
@@ -55,14 +57,30 @@ STOP_DONE, STOP_EVENTS, STOP_FLAGGED, STOP_SOLVE, STOP_FINISH = range(5)
 
 
 @njit(cache=True)
-def _needs_python(FL, sel, n, trace):
-    """Whether a flagged train of ``sel[:n]`` needs Python: a re-plan, a departure (its
-    record), a stall; a signal stop or a curtailment only to be traced."""
+def _needs_python(FL, sel, n, trace, DEP, IS, t):
+    """Whether a flagged train of ``sel[:n]`` needs Python: a re-plan, a stall; when the day
+    is traced, any (a departure, a signal stop, a curtailment: their trace). Else the
+    departures' times go into ``DEP`` (train, tick start [s]; ``IS[I_NDEP]`` of them, booked
+    by Python on return: its stop record), or to Python if ``DEP`` is full."""
     if trace:
         return True
+    nd = IS[I_NDEP]
     for q in range(n):
-        if FL[sel[q]] & (FL_REPLAN | FL_DEPART | FL_ERROR) != 0:
+        f = FL[sel[q]]
+        if f & (FL_REPLAN | FL_ERROR) != 0:
             return True
+        if f & FL_DEPART != 0:
+            nd += 1
+    if nd > DEP.shape[1]:
+        return True
+    nd = IS[I_NDEP]
+    for q in range(n):
+        j = sel[q]
+        if FL[j] & FL_DEPART != 0:
+            DEP[0, nd] = j
+            DEP[1, nd] = t
+            nd += 1
+    IS[I_NDEP] = nd
     return False
 
 
@@ -70,7 +88,7 @@ def _needs_python(FL, sel, n, trace):
 def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS, PS, RK, CAPS, SEL,
                   track, rating, aux, imax, vcut, volt, no_restep,
                   cf, ci, mats, wf, wi, wb, wout, vout, ckey, czb, cv0b,
-                  soc, soc_before, acc, rows, soc_rows, burn, sf, si, sb, tick_t, IS, X):
+                  soc, soc_before, acc, rows, soc_rows, burn, sf, si, sb, tick_t, DEP, IS, X):
     """Ticks of the coupled day from the one ending at ``X[X_NOW]`` (see the module's
     docstring; ``IS[I_ENTRY]`` 1: go on with the solve of round ``IS[I_ROUND]`` of the tick
     ending at ``X[X_NOW]``, its flagged trains done in Python, ``IS[I_NEV]`` its events);
@@ -107,7 +125,7 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
                                      X[X_CURTAIL_REPLAN])
             IS[I_NEV] = nev
             IS[I_ROUND] = 0
-            if nflag != 0 and _needs_python(FL, every, m, IS[I_TRACE] != 0):
+            if nflag != 0 and _needs_python(FL, every, m, IS[I_TRACE] != 0, DEP, IS, t):
                 IS[I_NFLAG] = nflag
                 IS[I_STOP] = STOP_FLAGGED
                 return
@@ -145,7 +163,7 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
                                      FL, XS, PS, RK, t, dt, True, False, True, X[X_LOW_COAST],
                                      X[X_CURTAIL_REPLAN])
             IS[I_NEV] = nev
-            if nflag != 0 and _needs_python(FL, SEL, ns, IS[I_TRACE] != 0):
+            if nflag != 0 and _needs_python(FL, SEL, ns, IS[I_TRACE] != 0, DEP, IS, t):
                 IS[I_NFLAG] = nflag
                 IS[I_STOP] = STOP_FLAGGED
                 return

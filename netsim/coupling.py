@@ -103,6 +103,7 @@ FAST = True
 # tick by tick); False: one tick at a time from Python (the reference of the loop).
 LOOP = True
 BURN_EVENTS = 256             # the burnt-regeneration events a day's buffer holds at first
+DEPARTURES = 64              # the departures a call of the coupled loop books before it returns
 
 # the ledger's terms a run summary reports (power.ledger.EnergyLedger.summary), in order
 RUN_SUMMARY_KEYS = ("substation_energy_kwh", "substation_loss_kwh", "line_loss_kwh", "feeder_loss_kwh",
@@ -475,7 +476,7 @@ class TickLoop:
     (``solve_tick``, ``finish_tick``) would have left them."""
 
     __slots__ = ("supply", "work", "vout", "soc", "soc_before", "_rows0", "_m", "_args", "ck", "IS",
-                 "X", "tick_t", "unbooked_volt")
+                 "X", "tick_t", "dep", "unbooked_volt")
 
     def __init__(self, supply: NetworkSupply, work) -> None:
         from netsim import _coupled_kernel
@@ -495,6 +496,9 @@ class TickLoop:
         self.IS = np.zeros(_coupled_kernel.NI, np.int64)
         self.X = np.zeros(_coupled_kernel.NX)
         self.tick_t = np.empty(_coupled_kernel.MAX_TICKS)
+        # the trains that departed in a call (index in the call's roster, tick start [s]):
+        # their stop records, booked by the simulation on return (I_NDEP of them)
+        self.dep = np.zeros((2, DEPARTURES))
         ck, IS, X, net = _coupled_kernel, self.IS, self.X, supply.net
         X[ck.X_V_CL] = net.v_cl
         X[ck.X_V_MIN] = net.v_min

@@ -1079,10 +1079,17 @@ class DaySimulation:
                 args = w[6] = (sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots, every, buf,
                                flags, xs, ps, rk, caps, sel, roster[0], roster[1], roster[2],
                                limits["max_current_a"], limits["cutout_v"], volt, loop.work._no_restep,
-                               *net_args, loop.tick_t, IS, X)
+                               *net_args, loop.tick_t, loop.dep, IS, X)
                 w[5] = net_args
             _loop_kernel()(*args)
             s = loop.sync(volt, dt)
+            nd = s[ck.I_NDEP]
+            if nd:                 # the departures the call saw (their stop records)
+                IS[ck.I_NDEP] = 0
+                dep = loop.dep
+                for j, t_dep in zip(dep[0, :nd].tolist(), dep[1, :nd].tolist()):
+                    tr = trains[int(j)]
+                    tr.records[tr.seg].dep = t_dep
             self.ticks += s[ck.I_TICKS]
             now = float(X[ck.X_NOW])
             if now != env.now:

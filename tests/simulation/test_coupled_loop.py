@@ -110,12 +110,19 @@ def test_full_buffers_stop_the_loop_and_grow(case, reference, monkeypatch):
     assert len(got.series["time_s"]) > 4096 and sim.supply._n_rows > 1024
 
 
-def test_without_series_or_trace_the_loop_is_the_per_tick_path(case):
+def test_without_series_or_trace_the_loop_is_the_per_tick_path(case, monkeypatch):
     """Without series the loop writes every tick into the same columns; untraced, it goes on
-    past signal stops and curtailments (their Python part is only the trace)."""
+    past signal stops and curtailments (their Python part is only the trace) and departures
+    (their stop records are booked after the call), also when its departure buffer holds
+    only one."""
     sref, ref = run(case, loop=False, series=False, trace=False)
     sim, got = run(case, loop=True, series=False, trace=False)
     assert got.series["time_s"].size == 0 and not got.events
+    assert_same_day(got, ref, sim, sref)
+    assert sim._loop.dep[1].max() > 7.0 * 3600           # departures went through DEP
+    monkeypatch.setattr(coupling, "DEPARTURES", 1)
+    sim, got = run(case, loop=True, series=False, trace=False)
+    assert sim._loop.dep.shape == (2, 1) and sim._loop.dep[1, 0] > 7.0 * 3600
     assert_same_day(got, ref, sim, sref)
 
 
