@@ -5,8 +5,10 @@ of a day with its per-tick series, and with ``--profile`` where the time goes (k
 re-plans, supply, the simulation's own per-tick work; on the network the compiled coupled
 loop, netsim._coupled_kernel, steps the trains and solves the network in one call for many
 ticks: it is a part of its own).
-Targets (#15): ideal at most 0.7 s, network at most 2.0 s wall, memory at most 150 MiB.
-Run: python bench/bench_simulation.py [--supply network] [--repeat 3] [--profile]"""
+Targets (#15): ideal at most 0.7 s, network at most 2.0 s wall, memory at most 150 MiB,
+network / ideal at most 2.5 (``--ratio``: both supplies in one process, their warm runs taken
+in turn, so that both see the same machine).
+Run: python bench/bench_simulation.py [--supply network] [--repeat 3] [--profile] [--ratio]"""
 
 from __future__ import annotations
 
@@ -59,6 +61,31 @@ def profile(run) -> None:
         print(f"    {name:36s} {t:6.2f} s  {100 * t / total:5.1f} %")
 
 
+def ratio(args, line, trips, book, cfg, planner) -> None:
+    """The network and the ideal day, a warm run of each in turn (--repeat of each, the best
+    taken): the coupled / ideal ratio of #15 from one machine state."""
+    from dataclasses import replace
+
+    def once(c):
+        sim = DaySimulation(line, trips, lambda t: book.get(t.vehicle, t.load),
+                            SimOptions(tick_s=args.tick, record_series=True, batch=not args.no_batch),
+                            supply=make_supply(c, line), planner=planner, service_id=args.service)
+        t0 = time.perf_counter()
+        sim.run()
+        return time.perf_counter() - t0
+    cfgs = {"network": replace(cfg, supply="network"), "ideal": replace(cfg, supply="ideal")}
+    for c in cfgs.values():          # (plans and compiled code loaded)
+        once(c)
+    best = {k: float("inf") for k in cfgs}
+    for _ in range(max(1, args.repeat)):
+        for k, c in cfgs.items():
+            best[k] = min(best[k], once(c))
+    r = best["network"] / best["ideal"]
+    print(f"{args.service}, tick {args.tick:g} s, warm, best of {max(1, args.repeat)} each, in turn: "
+          f"network {best['network']:.3f} s, ideal {best['ideal']:.3f} s; network / ideal {r:.2f} "
+          f"(target 2.5: {'met' if r <= 2.5 else 'not met'})")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--supply", default="ideal", choices=("ideal", "network"))
@@ -73,6 +100,8 @@ def main() -> None:
                          "(simulation.COUPLED_LOOP = False, the coupled loop's reference)")
     ap.add_argument("--plans", default="optimal", choices=("optimal", "coasting"),
                     help="optimal: the DP plans (bundled cache in data/plans); coasting: the kernel's")
+    ap.add_argument("--ratio", action="store_true",
+                    help="both supplies, warm runs in turn (--repeat each): network / ideal wall")
     args = ap.parse_args()
     if args.per_tick:
         import netsim.simulation
@@ -94,6 +123,9 @@ def main() -> None:
         return (time.perf_counter() - t0, time.process_time() - c0), res, sim
 
     planner = make_planner(cfg, line)
+    if args.ratio:
+        ratio(args, line, trips, book, cfg, planner)
+        return
     cold, res, sim = once(planner)
     n_plans = getattr(planner, "computed", len(getattr(planner, "_cache", {})))
     runs = [once(planner) for _ in range(max(1, args.repeat))]
