@@ -24,11 +24,14 @@ tick goes on from its solve);
 failure report); ``STOP_FINISH`` the burnt-regeneration buffer is full (the tick is solved,
 its booking left to Python, which grows the buffer); ``STOP_EVENTS`` a tick is done and some
 train has an arrival or a signal or block to look at; ``STOP_DONE`` a tick is done and the
-next one would end at or after ``t_stop`` (the next SimPy event), or the buffers are full.
+next one would end at or after ``t_stop`` (the next SimPy event), or ``IS[I_MAX]`` ticks
+were done, or the next tick's substation row (``rows``) or series columns (``OUT``) are not
+there (Python grows them).
 
 Arguments are packed: the trains' arrays as ``step_trains`` takes them, the roster (per
 train: track, rating, auxiliaries, line-current limit, cutout, voltages), the network's
-packed constants and work area (``power.network.TickWork``), the day's booking arrays, the
+packed constants and work area (``power.network.TickWork``), the day's booking arrays
+(sums, substation and SoC rows, burnt regeneration, each row's tick start ``row_t``), the
 solve's scratch (``TickWork.sf``, ``si``, ``sb``: no arrays are made per solve), the
 departures seen (``DEP``: train, time), and
 two small arrays of integer (``IS``, layout ``I_*``) and float (``FS``, ``X_*``) state.
@@ -47,12 +50,12 @@ from power._kernel import O_VBUS, tick_finish, tick_solve
 # IS (int64): in and out
 I_COL, I_ROWS, I_NBURN, I_TICKS, I_SOLVES, I_RESTEPS, I_ITERS, I_WARM, I_STOP, I_ROUND, \
     I_NFLAG, I_NEV, I_SOLVED, I_ABOVE, I_NSEL, I_MAX, I_RECORD, I_PRECAP, I_WARM_OK, \
-    I_CODE, I_ENTRY, I_TRACE, I_NDEP = range(23)
-NI = 23
+    I_CODE, I_ENTRY, I_TRACE, I_NDEP, I_BEGUN = range(24)
+NI = 24
 # FS (float64): in (X_NOW: out, the end of the last tick begun)
 X_NOW, X_DT, X_T_STOP, X_LOW_COAST, X_CURTAIL_REPLAN, X_V_CL, X_V_MIN, X_MAX_MOVE, X_TOL = range(9)
 NX = 9
-MAX_TICKS = 4096          # ticks per call at most (the tick-time buffer, tick_t)
+MAX_TICKS = 4096          # ticks per call at most (IS[I_MAX])
 STOP_DONE, STOP_EVENTS, STOP_FLAGGED, STOP_SOLVE, STOP_FINISH = range(5)
 
 
@@ -88,12 +91,13 @@ def _needs_python(FL, sel, n, trace, DEP, IS, t):
 def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS, PS, RK, CAPS, SEL,
                   track, rating, aux, imax, vcut, volt, no_restep,
                   cf, ci, mats, wf, wi, wb, wout, vout, ckey, czb, cv0b,
-                  soc, soc_before, acc, rows, soc_rows, burn, sf, si, sb, tick_t, DEP, IS, X):
+                  soc, soc_before, acc, rows, soc_rows, burn, sf, si, sb, row_t, DEP, IS, X):
     """Ticks of the coupled day from the one ending at ``X[X_NOW]`` (see the module's
     docstring; ``IS[I_ENTRY]`` 1: go on with the solve of round ``IS[I_ROUND]`` of the tick
     ending at ``X[X_NOW]``, its flagged trains done in Python, ``IS[I_NEV]`` its events);
-    ``IS`` holds the state on return (the counters count from their values on
-    entry, ``I_TICKS`` the ticks begun, ``I_STOP`` why it stopped)."""
+    ``IS`` holds the state on return and between calls (the solve counters and
+    ``I_BEGUN`` count on from their values on entry, ``I_TICKS`` the ticks this call began,
+    ``I_STOP`` why it stopped; see netsim.coupling.TickLoop)."""
     m = idx.shape[0]
     nw = ci[5]
     so = O_VBUS + ci[3] + ci[4]                 # the SoC after the tick in wout
@@ -101,6 +105,7 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
     dt = X[X_DT]
     col = IS[I_COL]
     entry = IS[I_ENTRY]
+    IS[I_TICKS] = 0
     k = 0
     while True:
         t = now - dt
@@ -111,6 +116,7 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
             nev = IS[I_NEV]
         else:
             IS[I_TICKS] += 1
+            IS[I_BEGUN] += 1
             X[X_NOW] = now
             IS[I_COL] = col
             # the caps from last tick's voltages (NetworkSupply.precap_w)
@@ -173,9 +179,9 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
             IS[I_STOP] = STOP_FINISH
             return
         IS[I_NBURN] = nb
+        row_t[IS[I_ROWS]] = t
         IS[I_ROWS] += 1
         IS[I_ABOVE] = above
-        tick_t[k] = t
         k += 1
         for q in range(nw):
             soc[q] = wout[so + q]
@@ -185,7 +191,8 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
         if nev != 0:
             IS[I_STOP] = STOP_EVENTS
             return
-        if k >= IS[I_MAX] or not now + dt < X[X_T_STOP]:
+        if (k >= IS[I_MAX] or not now + dt < X[X_T_STOP] or IS[I_ROWS] >= rows.shape[0]
+                or (IS[I_RECORD] != 0 and col + 2 * m > OUT.shape[1])):
             IS[I_STOP] = STOP_DONE
             return
         now = now + dt

@@ -469,14 +469,21 @@ class NetworkSupply:
 
 class TickLoop:
     """A :class:`NetworkSupply`'s part of the compiled coupled loop (see
-    :meth:`NetworkSupply.tick_loop`): :meth:`prepare` makes room for a call over ``m``
-    trains and returns the network's and the booking's arrays in the kernel's order,
-    :meth:`sync` takes the call's results back into the supply (its counters, rows, sums,
-    WESS state, tick times and warm start / precap state) as the per-tick calls
-    (``solve_tick``, ``finish_tick``) would have left them."""
+    :meth:`NetworkSupply.tick_loop`).
+
+    Between calls the loop's state -- the booked rows and burnt-regeneration events, the
+    solution held for the warm start, the precap shortcut, the solve counters, the tick
+    times (``row_t``, beside the substation rows), the WESS state -- lives in the kernel's
+    ``IS`` and arrays, not in the supply's attributes: :meth:`prepare` loads it from the
+    supply when the supply holds it (the day's first call, after Python booked or solved a
+    tick itself, after a buffer was grown), and otherwise only checks what a call changes
+    (the trains' voltage array); :meth:`flush` puts it back into the supply, as the per-tick
+    calls (``solve_tick``, ``finish_tick``) would have left it. The simulation flushes where
+    Python takes over a tick, where a buffer is full and at the end of the day. (Copying it
+    both ways at every call was ~10 us of Python a call, most of the loop's glue.)"""
 
     __slots__ = ("supply", "work", "vout", "soc", "soc_before", "_rows0", "_m", "_args", "ck", "IS",
-                 "X", "tick_t", "dep", "unbooked_volt")
+                 "X", "row_t", "dep", "unbooked_volt", "live", "_volt", "_dt", "rows_cap")
 
     def __init__(self, supply: NetworkSupply, work) -> None:
         from netsim import _coupled_kernel
@@ -489,13 +496,17 @@ class TickLoop:
         self._rows0 = 0
         self._m = 0
         self._args = ()
+        self.live = False                # the kernel's IS holds the state (not the supply)
+        self._volt = None                # the trains' voltages of the last call
+        self._dt = 0.0
+        self.rows_cap = 0                # the rows the day's arrays hold
         # the trains' voltages of a tick the call solved and left to Python's booking
         # (STOP_FINISH: the burnt-regeneration buffer full), else None
         self.unbooked_volt = None
-        # the loop's integer and float state, and the times of the ticks it booked
+        # the loop's integer and float state, and the tick start times of the booked rows
         self.IS = np.zeros(_coupled_kernel.NI, np.int64)
         self.X = np.zeros(_coupled_kernel.NX)
-        self.tick_t = np.empty(_coupled_kernel.MAX_TICKS)
+        self.row_t = np.zeros(0)
         # the trains that departed in a call (index in the call's roster, tick start [s]):
         # their stop records, booked by the simulation on return (I_NDEP of them)
         self.dep = np.zeros((2, DEPARTURES))
@@ -506,10 +517,19 @@ class TickLoop:
         IS[ck.I_PRECAP] = PRECAP
         IS[ck.I_WARM_OK] = WARM
 
-    def prepare(self, m: int, volt, dt: float) -> tuple[tuple, int]:
-        """Room for ``m`` trains and at least one more tick; the supply's entries of ``IS``
-        and ``X`` (netsim._coupled_kernel layout); returns the arrays and how many ticks
-        the booking rows hold."""
+    def prepare(self, m: int, volt, dt: float) -> tuple:
+        """Ready for a call over ``m`` trains whose voltages are ``volt`` (the roster's
+        array): the state loaded into ``IS`` if the supply holds it, room for ``m`` trains
+        and at least one more tick; returns the network's and the booking's arrays in the
+        kernel's order."""
+        if self.live and m <= self._m:
+            if volt is not self._volt:
+                # a new roster: its voltages are not last tick's answer (cf. precap_w)
+                self.IS[self.ck.I_ABOVE] = 0
+                self._volt = volt
+            return self._args
+        if self.live:
+            self.flush()
         ck, IS, X = self.ck, self.IS, self.X
         sup, work = self.supply, self.work
         if m > work.capacity:
@@ -519,31 +539,47 @@ class TickLoop:
         k = sup._n_rows
         sup._room_for_a_row(work)
         rows = sup._sub_rows
+        if self.row_t.shape[0] != len(rows):
+            t = np.zeros(len(rows))
+            t[:k] = self.row_t[:k]
+            self.row_t = t
         self._rows0 = k
-        self._m = m
+        self.rows_cap = len(rows)
+        self._m = min(work.capacity, self.vout.shape[0])   # trains a call may have
         args = self._args
         if (not args or args[3] is not work.wf or args[6] is not work.out or args[7] is not self.vout
-                or args[14] is not rows or args[16] is not sup._burn or args[17] is not work.sf):
+                or args[14] is not rows or args[16] is not sup._burn or args[17] is not work.sf
+                or args[20] is not self.row_t):
             net = sup.net
             args = self._args = (
                 net._pack_f, net._pack_i, net._pack_m, work.wf, work.wi, work.wb, work.out,
                 self.vout, *net._bus_cache, self.soc, self.soc_before, sup._acc, rows,
-                sup._soc_rows, sup._burn, work.sf, work.si, work.sb)
+                sup._soc_rows, sup._burn, work.sf, work.si, work.sb, self.row_t)
         if work._nw:
             self.soc[:] = sup.soc
         IS[ck.I_ROWS] = k
         IS[ck.I_NBURN] = sup._nburn
         IS[ck.I_SOLVED] = sup._solved
         IS[ck.I_ABOVE] = volt is sup._above_v
+        IS[ck.I_SOLVES:ck.I_WARM + 1] = 0          # (the counters count from 0)
+        IS[ck.I_BEGUN] = 0
+        IS[ck.I_MAX] = ck.MAX_TICKS
         X[ck.X_MAX_MOVE] = WARM_MAX_MOVE_M * (dt if dt > 1.0 else 1.0)
-        return args, len(rows) - k
+        self._volt = volt
+        self._dt = dt
+        self.live = True
+        return args
 
-    def sync(self, volt, dt: float) -> list:
-        """The call's results into the supply (``volt``: the trains' voltages after the last
-        tick it finished, the roster's array); returns ``IS`` as a list."""
-        ck, tick_t = self.ck, self.tick_t
+    def flush(self) -> None:
+        """The loop's state into the supply (see the class): its counters, rows, sums, WESS
+        state, tick times and warm start / precap state."""
+        if not self.live:
+            return
+        self.live = False
+        ck = self.ck
         sup, work = self.supply, self.work
         s = self.IS.tolist()
+        dt, volt = self._dt, self._volt
         sup.solves += s[ck.I_SOLVES]
         sup.resteps += s[ck.I_RESTEPS]
         sup.iterations += s[ck.I_ITERS]
@@ -551,25 +587,25 @@ class TickLoop:
         sup._solved = s[ck.I_SOLVED] != 0
         work.code = s[ck.I_CODE]
         work._dt = dt
-        n = s[ck.I_ROWS] - self._rows0           # ticks booked
-        if n:
-            sup.t_series.extend(tick_t[:n].tolist())
-            sup._n_rows = s[ck.I_ROWS]
+        k = s[ck.I_ROWS]
+        if k > self._rows0:                         # ticks booked
+            sup.t_series.extend(self.row_t[self._rows0:k].tolist())
+            sup._n_rows = k
             sup._nburn = s[ck.I_NBURN]
             sup._above_v = volt if s[ck.I_ABOVE] else None
-            sup._last_tick = (float(tick_t[n - 1]), dt, volt)
+            sup._last_tick = (float(self.row_t[k - 1]), dt, volt)
             if work._nw:
                 sup.soc = self.soc.copy()
         self.unbooked_volt = None
         if s[ck.I_STOP] == ck.STOP_FINISH:
             # what _finish_tick_fast books from, as solve_tick would have left it
-            self.unbooked_volt = self.vout[:self._m].copy()
+            n = len(volt)
+            self.unbooked_volt = self.vout[:n].copy()
             sup._last_tick = (float(self.X[ck.X_NOW]) - dt, dt, self.unbooked_volt)
-        if work._nw and s[ck.I_TICKS]:
+        if work._nw and s[ck.I_BEGUN]:
             # the state of charge at the start of the last tick begun (the work's snapshot()
             # reads it), also when that tick was solved but not booked (STOP_FINISH)
             work._soc_before = self.soc_before.copy()
-        return s
 
 
 _EMPTY = np.zeros(0)

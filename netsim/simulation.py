@@ -1065,11 +1065,8 @@ class DaySimulation:
         while True:
             volt = roster[3]
             X[ck.X_T_STOP] = env.peek()
-            IS[ck.I_TICKS:ck.I_WARM + 1] = 0              # (the counters count from 0)
-            net_args, rows_room = loop.prepare(m, volt, dt)
+            net_args = loop.prepare(m, volt, dt)
             buf = self._series
-            room = (buf.shape[1] - col) // m if record else ck.MAX_TICKS
-            IS[ck.I_MAX] = min(room, rows_room, ck.MAX_TICKS)
             args = w[6]
             if (args is None or w[5] is not net_args or args[0] is not sl.DP or args[1] is not sl.MP
                     or args[9] is not buf or args[21] is not volt):
@@ -1079,10 +1076,13 @@ class DaySimulation:
                 args = w[6] = (sl.DP, sl.MP, sl.ST, sl.EN, sl.FS, sl.SNAP_ST, sl.SNAP_EN, slots, every, buf,
                                flags, xs, ps, rk, caps, sel, roster[0], roster[1], roster[2],
                                limits["max_current_a"], limits["cutout_v"], volt, loop.work._no_restep,
-                               *net_args, loop.tick_t, loop.dep, IS, X)
+                               *net_args, loop.dep, IS, X)
                 w[5] = net_args
             _loop_kernel()(*args)
-            s = loop.sync(volt, dt)
+            s = IS.tolist()
+            stop = s[ck.I_STOP]
+            if stop == ck.STOP_SOLVE or stop == ck.STOP_FINISH or s[ck.I_ROWS] >= loop.rows_cap:
+                loop.flush()       # (Python takes the tick over, or grows the rows)
             nd = s[ck.I_NDEP]
             if nd:                 # the departures the call saw (their stop records)
                 IS[ck.I_NDEP] = 0
@@ -1095,7 +1095,6 @@ class DaySimulation:
             if now != env.now:
                 env.skip_to(now)
             col = s[ck.I_COL]
-            stop = s[ck.I_STOP]
             nev = s[ck.I_NEV]
             if stop == ck.STOP_DONE or stop == ck.STOP_EVENTS:
                 if record:
@@ -1483,6 +1482,8 @@ class DaySimulation:
         return s.arrival_s if s.arrival_s is not None else s.departure_s
 
     def _result(self, order, wall0) -> DayResult:
+        if self._loop is not None:        # the coupled loop's state into the supply
+            self._loop.flush()
         stop_rows, trip_rows = [], []
         delays = []
         by_id = {tr.trip.trip_id: tr for tr in self._finished}
