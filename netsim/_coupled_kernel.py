@@ -14,21 +14,26 @@ counters and the ticks' times. It is the same sequence of the same compiled call
 per-tick path, so the day is the same to the bit.
 
 It returns to Python at the first point that needs it, in a state the per-tick code resumes
-(``DaySimulation._tick_network``): ``STOP_FLAGGED`` a step flagged trains (a re-plan, a
-departure, a stall; a signal stop or a curtailment when the day is traced, ``IS[I_TRACE]``:
-else their Python part is nothing) in round ``IS[I_ROUND]`` (Python does
+(``DaySimulation._tick_network``): ``STOP_FLAGGED`` a step flagged trains (a re-plan, a stall; a
+departure, a signal stop or a curtailment when the day is traced, ``IS[I_TRACE]``: else a
+departure's Python part is its stop record, booked from ``DEP`` after the call, and the
+others' is nothing) in round ``IS[I_ROUND]`` (Python does
 their part, ``DaySimulation._step_batch``, and calls again with ``IS[I_ENTRY] = 1``: the
 tick goes on from its solve);
 ``STOP_SOLVE`` a solve did not succeed (Python solves again, with its warm / cold retry and
 failure report); ``STOP_FINISH`` the burnt-regeneration buffer is full (the tick is solved,
 its booking left to Python, which grows the buffer); ``STOP_EVENTS`` a tick is done and some
 train has an arrival or a signal or block to look at; ``STOP_DONE`` a tick is done and the
-next one would end at or after ``t_stop`` (the next SimPy event), or the buffers are full.
+next one would end at or after ``t_stop`` (the next SimPy event), or ``IS[I_MAX]`` ticks
+were done, or the next tick's substation row (``rows``) or series columns (``OUT``) are not
+there (Python grows them).
 
 Arguments are packed: the trains' arrays as ``step_trains`` takes them, the roster (per
 train: track, rating, auxiliaries, line-current limit, cutout, voltages), the network's
-packed constants and work area (``power.network.TickWork``), the day's booking arrays, the
-solve's scratch (``TickWork.sf``, ``si``, ``sb``: no arrays are made per solve), and
+packed constants and work area (``power.network.TickWork``), the day's booking arrays
+(sums, substation and SoC rows, burnt regeneration, each row's tick start ``row_t``), the
+solve's scratch (``TickWork.sf``, ``si``, ``sb``: no arrays are made per solve), the
+departures seen (``DEP``: train, time), and
 two small arrays of integer (``IS``, layout ``I_*``) and float (``FS``, ``X_*``) state.
 """
 
@@ -45,24 +50,40 @@ from power._kernel import O_VBUS, tick_finish, tick_solve
 # IS (int64): in and out
 I_COL, I_ROWS, I_NBURN, I_TICKS, I_SOLVES, I_RESTEPS, I_ITERS, I_WARM, I_STOP, I_ROUND, \
     I_NFLAG, I_NEV, I_SOLVED, I_ABOVE, I_NSEL, I_MAX, I_RECORD, I_PRECAP, I_WARM_OK, \
-    I_CODE, I_ENTRY, I_TRACE = range(22)
-NI = 22
+    I_CODE, I_ENTRY, I_TRACE, I_NDEP, I_BEGUN = range(24)
+NI = 24
 # FS (float64): in (X_NOW: out, the end of the last tick begun)
 X_NOW, X_DT, X_T_STOP, X_LOW_COAST, X_CURTAIL_REPLAN, X_V_CL, X_V_MIN, X_MAX_MOVE, X_TOL = range(9)
 NX = 9
-MAX_TICKS = 4096          # ticks per call at most (the tick-time buffer, tick_t)
+MAX_TICKS = 4096          # ticks per call at most (IS[I_MAX])
 STOP_DONE, STOP_EVENTS, STOP_FLAGGED, STOP_SOLVE, STOP_FINISH = range(5)
 
 
 @njit(cache=True)
-def _needs_python(FL, sel, n, trace):
-    """Whether a flagged train of ``sel[:n]`` needs Python: a re-plan, a departure (its
-    record), a stall; a signal stop or a curtailment only to be traced."""
+def _needs_python(FL, sel, n, trace, DEP, IS, t):
+    """Whether a flagged train of ``sel[:n]`` needs Python: a re-plan, a stall; when the day
+    is traced, any (a departure, a signal stop, a curtailment: their trace). Else the
+    departures' times go into ``DEP`` (train, tick start [s]; ``IS[I_NDEP]`` of them, booked
+    by Python on return: its stop record), or to Python if ``DEP`` is full."""
     if trace:
         return True
+    nd = IS[I_NDEP]
     for q in range(n):
-        if FL[sel[q]] & (FL_REPLAN | FL_DEPART | FL_ERROR) != 0:
+        f = FL[sel[q]]
+        if f & (FL_REPLAN | FL_ERROR) != 0:
             return True
+        if f & FL_DEPART != 0:
+            nd += 1
+    if nd > DEP.shape[1]:
+        return True
+    nd = IS[I_NDEP]
+    for q in range(n):
+        j = sel[q]
+        if FL[j] & FL_DEPART != 0:
+            DEP[0, nd] = j
+            DEP[1, nd] = t
+            nd += 1
+    IS[I_NDEP] = nd
     return False
 
 
@@ -70,12 +91,13 @@ def _needs_python(FL, sel, n, trace):
 def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS, PS, RK, CAPS, SEL,
                   track, rating, aux, imax, vcut, volt, no_restep,
                   cf, ci, mats, wf, wi, wb, wout, vout, ckey, czb, cv0b,
-                  soc, soc_before, acc, rows, soc_rows, burn, sf, si, sb, tick_t, IS, X):
+                  soc, soc_before, acc, rows, soc_rows, burn, sf, si, sb, row_t, DEP, IS, X):
     """Ticks of the coupled day from the one ending at ``X[X_NOW]`` (see the module's
     docstring; ``IS[I_ENTRY]`` 1: go on with the solve of round ``IS[I_ROUND]`` of the tick
     ending at ``X[X_NOW]``, its flagged trains done in Python, ``IS[I_NEV]`` its events);
-    ``IS`` holds the state on return (the counters count from their values on
-    entry, ``I_TICKS`` the ticks begun, ``I_STOP`` why it stopped)."""
+    ``IS`` holds the state on return and between calls (the solve counters and
+    ``I_BEGUN`` count on from their values on entry, ``I_TICKS`` the ticks this call began,
+    ``I_STOP`` why it stopped; see netsim.coupling.TickLoop)."""
     m = idx.shape[0]
     nw = ci[5]
     so = O_VBUS + ci[3] + ci[4]                 # the SoC after the tick in wout
@@ -83,6 +105,7 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
     dt = X[X_DT]
     col = IS[I_COL]
     entry = IS[I_ENTRY]
+    IS[I_TICKS] = 0
     k = 0
     while True:
         t = now - dt
@@ -93,6 +116,7 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
             nev = IS[I_NEV]
         else:
             IS[I_TICKS] += 1
+            IS[I_BEGUN] += 1
             X[X_NOW] = now
             IS[I_COL] = col
             # the caps from last tick's voltages (NetworkSupply.precap_w)
@@ -107,7 +131,7 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
                                      X[X_CURTAIL_REPLAN])
             IS[I_NEV] = nev
             IS[I_ROUND] = 0
-            if nflag != 0 and _needs_python(FL, every, m, IS[I_TRACE] != 0):
+            if nflag != 0 and _needs_python(FL, every, m, IS[I_TRACE] != 0, DEP, IS, t):
                 IS[I_NFLAG] = nflag
                 IS[I_STOP] = STOP_FLAGGED
                 return
@@ -145,7 +169,7 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
                                      FL, XS, PS, RK, t, dt, True, False, True, X[X_LOW_COAST],
                                      X[X_CURTAIL_REPLAN])
             IS[I_NEV] = nev
-            if nflag != 0 and _needs_python(FL, SEL, ns, IS[I_TRACE] != 0):
+            if nflag != 0 and _needs_python(FL, SEL, ns, IS[I_TRACE] != 0, DEP, IS, t):
                 IS[I_NFLAG] = nflag
                 IS[I_STOP] = STOP_FLAGGED
                 return
@@ -155,9 +179,9 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
             IS[I_STOP] = STOP_FINISH
             return
         IS[I_NBURN] = nb
+        row_t[IS[I_ROWS]] = t
         IS[I_ROWS] += 1
         IS[I_ABOVE] = above
-        tick_t[k] = t
         k += 1
         for q in range(nw):
             soc[q] = wout[so + q]
@@ -167,7 +191,8 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
         if nev != 0:
             IS[I_STOP] = STOP_EVENTS
             return
-        if k >= IS[I_MAX] or not now + dt < X[X_T_STOP]:
+        if (k >= IS[I_MAX] or not now + dt < X[X_T_STOP] or IS[I_ROWS] >= rows.shape[0]
+                or (IS[I_RECORD] != 0 and col + 2 * m > OUT.shape[1])):
             IS[I_STOP] = STOP_DONE
             return
         now = now + dt
