@@ -779,6 +779,149 @@ def run_on(D, st, ma, dt, t0):
     return _run_from(D, st, ma, False, dt, False, 0.0, t0, np.empty((0, st.shape[0])))[0]
 
 
+
+# --------------------------------------------------------------------------- the re-plan's search
+# netsim.driving.replan_rest in one call (issue #15): the keep test, the flat-out run (its
+# tick-start states kept), the coast-from-here run and the Illinois iteration on the coasting
+# point, with the same runs, arithmetic and stopping rules as its Python form over
+# netsim.tps.CoastTrials (tests/simulation/test_replan_search.py). Result codes (R_KIND):
+R_KEPT, R_FLAT, R_COAST, R_NO_PROGRESS = 0, 1, 2, 3
+R_KIND, R_X, R_T, R_RUNS, R_S, R_V = range(6)     # out: kind, coasting point, predicted time,
+                                                  # runs, and where a run made no progress
+_NO_MA = np.zeros(4)                              # (no movement authority)
+
+
+@njit(cache=True)
+def _trial(D, p, st, st0, rec, nrec, reach, x, has_x, dt, horizon):
+    """netsim.tps.CoastTrials.time_s(x) after its run without a coasting point: the run with
+    the coasting point x (``has_x``) from the last kept state more than ``reach`` [m] before it
+    (from ``st0`` if fewer than two were kept); returns the run's status (0 arrived, 1 stall,
+    2 no progress, 3 over the limit) and its time from st0 [s]."""
+    D[p + P_HAS_CS] = 1.0 if has_x else 0.0
+    D[p + P_CS] = x if has_x else 0.0
+    t0 = st0[S_T]
+    if has_x and nrec > 1:
+        # numpy.searchsorted(rec[:nrec, S_S], x - 1e-6 - reach, side="left") - 1, at least 0
+        key = x - 1e-6 - reach
+        i, j = 0, nrec
+        while i < j:
+            mid = (i + j) // 2
+            if rec[mid, S_S] < key:
+                i = mid + 1
+            else:
+                j = mid
+        k = i - 1
+        if k < 0:
+            k = 0
+        st[:] = rec[k]
+    else:
+        st[:] = st0
+        st[S_LIMIT] = horizon
+    _run_from(D, st, _NO_MA, False, dt, False, 0.0, t0, rec[:0])
+    return st[S_STATUS], st[S_T] - t0
+
+
+@njit(cache=True)
+def replan_search(DK, stk, DF, st0, dt, horizon, time_left, keep, keep_early, keep_late, reach, rows,
+                  rec, xtol, early_tol, out):
+    """netsim.driving.replan_rest from a state: ``stk`` the state resumed under the current plan
+    (data ``DK``; the keep test, if ``keep``), ``st0`` resumed under the flat-out plan (data
+    ``DF``: its coasting point is set here and cleared at the end). ``rec``: room for at least
+    ``rows`` kept states (CoastTrials' buffer); ``reach``: CoastTrials._reach_m(dt). Writes
+    out[R_KIND, R_X, R_T, R_RUNS] (R_NO_PROGRESS: a run made no progress at out[R_S, R_V])."""
+    _search(DK, stk, DF, st0, dt, horizon, time_left, keep, keep_early, keep_late, reach, rows, rec,
+            xtol, early_tol, out)
+    p = int(DF[H_P])
+    DF[p + P_HAS_CS] = 0.0
+    DF[p + P_CS] = 0.0
+
+
+@njit(cache=True)
+def _search(DK, stk, DF, st0, dt, horizon, time_left, keep, keep_early, keep_late, reach, rows,
+            rec, xtol, early_tol, out):
+    """replan_search's body (its coasting point left set in DF)."""
+    p = int(DF[H_P])
+    st = np.empty(st0.shape[0])
+    out[R_X] = math.nan
+    out[R_T] = math.nan
+    n0 = 1
+    if keep:
+        n0 = 2
+        st[:] = stk
+        st[S_LIMIT] = horizon
+        t0 = stk[S_T]
+        _run_from(DK, st, _NO_MA, False, dt, False, 0.0, t0, rec[:0])
+        if st[S_STATUS] == 2.0:
+            out[R_KIND], out[R_S], out[R_V] = R_NO_PROGRESS, st[S_S], st[S_V]
+            return
+        t_cur = st[S_T] - t0
+        if st[S_STATUS] == 0.0 and -keep_early <= t_cur - time_left and t_cur - time_left <= keep_late:
+            out[R_KIND], out[R_T], out[R_RUNS] = R_KEPT, t_cur, 1.0
+            return
+    # the flat-out run, its tick-start states kept (CoastTrials.time_s(None))
+    DF[p + P_HAS_CS] = 0.0
+    DF[p + P_CS] = 0.0
+    st[:] = st0
+    st[S_LIMIT] = horizon
+    nrec = int(_run_from(DF, st, _NO_MA, False, dt, False, 0.0, st0[S_T], rec[:rows])[1])
+    status = st[S_STATUS]
+    t_flat = st[S_T] - st0[S_T]
+    out[R_KIND], out[R_RUNS] = R_FLAT, n0
+    if status == 2.0:
+        out[R_KIND], out[R_S], out[R_V] = R_NO_PROGRESS, st[S_S], st[S_V]
+        return
+    if status != 0.0:
+        return
+    out[R_T] = t_flat
+    if time_left <= t_flat + 0.5 * dt:
+        return
+    lo, hi = st0[S_S], DF[p + P_LEN]
+    n = n0
+    status, t_lo = _trial(DF, p, st, st0, rec, nrec, reach, lo, True, dt, horizon)
+    n += 1
+    if status == 2.0:
+        out[R_KIND], out[R_S], out[R_V] = R_NO_PROGRESS, st[S_S], st[S_V]
+        return
+    if status == 0.0 and t_lo <= time_left:
+        out[R_KIND], out[R_X], out[R_T], out[R_RUNS] = R_COAST, lo, t_lo, n
+        return
+    f_hi = t_flat - time_left
+    best_x, best_t = hi, t_flat
+    has_f_lo = status == 0.0
+    f_lo = t_lo - time_left if has_f_lo else 0.0
+    side = 0
+    for _ in range(30):
+        if hi - lo <= xtol or time_left - best_t <= early_tol:
+            break
+        if not has_f_lo or f_lo == f_hi:
+            x = 0.5 * (lo + hi)
+        else:
+            x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+            x = min(max(x, lo + 0.5 * xtol), hi - 0.5 * xtol)
+        status, t = _trial(DF, p, st, st0, rec, nrec, reach, x, True, dt, horizon)
+        n += 1
+        if status == 2.0:
+            out[R_KIND], out[R_S], out[R_V] = R_NO_PROGRESS, st[S_S], st[S_V]
+            return
+        if status == 0.0 and t <= time_left:
+            hi, f_hi = x, t - time_left
+            best_x, best_t = x, t
+            if side == -1 and has_f_lo:
+                f_lo *= 0.5
+            side = -1
+        else:
+            lo = x
+            has_f_lo = status == 0.0
+            f_lo = t - time_left if has_f_lo else 0.0
+            if side == 1:
+                f_hi *= 0.5
+            side = 1
+    out[R_RUNS] = n
+    if best_x >= DF[p + P_LEN]:
+        out[R_T] = t_flat
+        return
+    out[R_KIND], out[R_X], out[R_T] = R_COAST, best_x, best_t
+
 # --------------------------------------------------------------------------- the day's batch step
 # The day simulation (netsim.simulation) steps every train on the line in one call: each train
 # has a slot, a row of the arrays below (D in DP, its movement authority's curve in MP, its

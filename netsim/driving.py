@@ -22,6 +22,7 @@ from typing import Any, Callable
 import numpy as np
 
 from netsim.foundation.errors import InputError
+from netsim import tps
 from netsim.line import Path
 from netsim.tps import (REGIMES, CoastTrials, DrivingPlan, PathCurves, SegmentRun, StallError)
 from netsim.foundation.units import G_M_PER_S2, J_PER_KWH, KMH_M_PER_S
@@ -357,12 +358,7 @@ def resume_run(state: SegmentRun, plan: DrivingPlan, curves: PathCurves | None =
     speed, time and totals (the kernel's snapshot/restore), starting in the powering phase
     (the driver has just re-decided); no movement authority is set."""
     run = SegmentRun(state.tp, state.path, plan, curves=curves or state.curves)
-    snap = list(state.snapshot())
-    # snapshot layout (tps.SegmentRun.snapshot): s, v, t, phase, arrived, v_target, held, ...
-    snap[3] = "accelerate"
-    snap[5] = run.v_target
-    snap[6] = False
-    run.restore(tuple(snap))
+    run.resume_from(state)
     return run
 
 
@@ -405,6 +401,15 @@ def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float, *, keep: boo
     if keep and _is_flat_out(state.plan):
         # a disturbance only ever makes a train later, and flat-out is already the fastest
         return Replan(state.plan, "kept", math.nan, 0)
+    if state._kd is not None and tps.KERNEL == "compiled" and tps._kernel_module is not None:
+        return _replan_compiled(state, flat, time_left_s, dt_s, keep, horizon)
+    return _replan_runs(state, flat, time_left_s, dt_s, keep, horizon)
+
+
+def _replan_runs(state: SegmentRun, flat: DrivingPlan, time_left_s: float, dt_s: float, keep: bool,
+                 horizon: float) -> Replan:
+    """replan_rest's search run by run (the Python kernel's, and the reference of
+    :func:`_replan_compiled`)."""
     if keep:
         t_cur = _rest_time_s(state, state.plan, dt_s, horizon)
         if t_cur is not None and -REPLAN_KEEP_EARLY_S <= t_cur - time_left_s <= REPLAN_KEEP_LATE_S:
@@ -458,6 +463,49 @@ def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float, *, keep: boo
     if x >= state.path.length_m:
         return Replan(flat, "flat-out", t_flat, n)
     return Replan(mk(x), "coasting", t, n)
+
+
+_SEARCH_REC: list[np.ndarray] = []    # the compiled search's buffer of kept states (one, reused)
+
+
+def _replan_compiled(state: SegmentRun, flat: DrivingPlan, time_left_s: float, dt_s: float, keep: bool,
+                     horizon: float) -> Replan:
+    """:func:`_replan_runs` in one compiled call (netsim._tps_kernel.replan_search): the same
+    runs from the same states, the same arithmetic and stopping rules, so the same plan,
+    predicted time and number of runs (tests/simulation/test_replan_search.py); no
+    SegmentRun or CoastTrials is built for it. ``state`` steps in the compiled kernel."""
+    k = tps._kernel_module
+    regen = state.plan.regen
+    curves = state.curves
+    if not curves.serves(flat.braking, regen):
+        curves = curves.for_law(flat.braking, regen)
+    tp = state.tp
+    df, a_hi = curves.search_data(tp, regen)
+    v_flat = min(flat.target_speed_m_per_s, tp.max_speed_m_per_s)
+    st0 = state.resumed_state(v_flat)
+    if keep:
+        stk = state.resumed_state(state.v_cap)
+    else:
+        stk = st0
+    # CoastTrials: the kept states' rows and the reach of a tick (its _reach_m)
+    rows = CoastTrials.REC_ROWS
+    if dt_s > 0 and horizon / dt_s < rows:
+        rows = int(horizon / dt_s) + 2
+    rows = max(rows, 1)
+    if not _SEARCH_REC or _SEARCH_REC[0].shape[0] < rows:
+        _SEARCH_REC[:] = [np.empty((max(rows, CoastTrials.REC_ROWS), k.NS))]
+    reach = (max(v_flat, state.v) + 1.0) * dt_s + 0.5 * a_hi * dt_s * dt_s + 1.0
+    out = np.empty(6)
+    k.replan_search(state._kd, stk, df, st0, dt_s, horizon, time_left_s, keep, REPLAN_KEEP_EARLY_S,
+                    REPLAN_KEEP_LATE_S, reach, rows, _SEARCH_REC[0], REPLAN_XTOL_M, REPLAN_EARLY_TOL_S, out)
+    kind, x, t, runs = int(out[k.R_KIND]), float(out[k.R_X]), float(out[k.R_T]), int(out[k.R_RUNS])
+    if kind == k.R_NO_PROGRESS:
+        raise RuntimeError(f"TPS made no progress at s={float(out[k.R_S])} v={float(out[k.R_V])}")
+    if kind == k.R_KEPT:
+        return Replan(state.plan, "kept", t, runs)
+    if kind == k.R_FLAT:
+        return Replan(flat, "flat-out", t, runs)
+    return Replan(DrivingPlan(regen=regen, coast_start_m=x, label="re-plan"), "coasting", t, runs)
 
 
 def _is_flat_out(plan: DrivingPlan) -> bool:

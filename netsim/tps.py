@@ -925,13 +925,51 @@ class SegmentRun:
 
     def _pack(self) -> None:
         """The attributes into the compiled kernel's state array."""
+        self._pack_into(self._st)
+        self._synced = True
+
+    def _pack_into(self, st: np.ndarray) -> None:
         tt = self.totals
         rt, rd = tt.regime_time_s, tt.regime_dist_m
-        self._st[:27] = (self.s, self.v, self.t, _PHASE_CODE[self.phase], self.held, self.arrived,
+        st[:27] = (self.s, self.v, self.t, _PHASE_CODE[self.phase], self.held, self.arrived,
                          self.v_target, self.v_cap, tt.time_s, tt.traction_work_j, tt.traction_elec_j,
                          tt.braking_work_j, tt.regen_work_j, tt.regen_elec_j, tt.resistance_work_j,
                          tt.grade_work_j, tt.aux_j, rt[ACCELERATE], rt[COAST1], rt[CRUISE], rt[COAST],
                          rt[BRAKE], rd[ACCELERATE], rd[COAST1], rd[CRUISE], rd[COAST], rd[BRAKE])
+
+    def resumed_state(self, v_target: float) -> np.ndarray:
+        """The compiled kernel's state of a new run that continues from this one
+        (:func:`netsim.driving.resume_run`): this run's position, speed, time and totals, in
+        the powering phase, not held, the target speed and cap ``v_target`` (the new plan's)
+        [m/s], no status: what :meth:`_pack` gives a run resumed by :meth:`restore` (needs the
+        compiled kernel loaded; this run may step in either kernel)."""
+        k = _kernel_module
+        if self._kd is not None and self._synced:
+            st = self._st.copy()
+        else:
+            st = np.empty(k.NS)
+            self._pack_into(st)
+        st[k.S_PH] = 0.0                   # ACCELERATE
+        st[k.S_HELD] = 0.0
+        st[k.S_VT] = v_target
+        st[k.S_VCAP] = v_target
+        st[k.S_STATUS:] = 0.0
+        return st
+
+    def resume_from(self, state: "SegmentRun") -> None:
+        """Continue from ``state`` (:func:`netsim.driving.resume_run`), in the powering phase:
+        a compiled run takes its kernel state (:meth:`resumed_state`) and unpacks it (the
+        values a snapshot and restore round trip gives, without it)."""
+        if self._kd is None:
+            snap = list(state.snapshot())
+            # snapshot layout (snapshot): s, v, t, phase, arrived, v_target, held, ...
+            snap[3] = ACCELERATE
+            snap[5] = self.v_target
+            snap[6] = False
+            self.restore(tuple(snap))
+            return
+        self._st[:] = state.resumed_state(self.v_target)
+        self._unpack()
         self._synced = True
 
     def _unpack(self) -> tuple[float, float]:
@@ -1197,6 +1235,22 @@ class PathCurves:
             c._signal = self._signal           # signals' curves are the service brake's in all
             self._siblings[key] = c
         return c
+
+    def search_data(self, tp: TrainParams, regen: bool) -> tuple[np.ndarray, float]:
+        """For the re-plan's compiled search (:func:`netsim.driving.replan_rest`) over these
+        curves (which must serve the service brake): the kernel data of a flat-out run of
+        ``tp`` (:meth:`SegmentRun._kernel_data` of ``DrivingPlan(regen=regen)``; the search sets
+        and clears its coasting point) and CoastTrials' acceleration bound ``_a_hi``
+        [m/s^2]; built once per train and regen here."""
+        key = ("search", id(tp), regen)
+        hit = self._kernel_data.get(key)
+        if hit is None:
+            run = SegmentRun(tp, self.path, DrivingPlan(regen=regen, label="flat-out"), curves=self)
+            g_max = max((abs(g) for g in self.path.grade), default=0.0)
+            a_hi = (tp.max_accel_m_per_s2 + G_M_PER_S2 * g_max + 0.5
+                    + tp.davis_c * tp.wind_along_m_per_s ** 2 / tp.effective_mass_kg)
+            hit = self._kernel_data[key] = (tp, run._kd.copy(), a_hi)
+        return hit[1], hit[2]
 
     def serves(self, braking: str | float, regen: bool) -> bool:
         """Whether these curves are the ones of a plan with this braking law."""
