@@ -28,14 +28,23 @@ from numba import njit
 
 from netsim import physics
 
-_resistance_core = njit(cache=True)(physics.resistance_core)
-_grade_force_core = njit(cache=True)(physics.grade_force_core)
-_tractive_core = njit(cache=True)(physics.tractive_core)
-_comfort_core = njit(cache=True)(physics.comfort_core)
-_braking_core = njit(cache=True)(physics.braking_core)
-_electric_brake_core = njit(cache=True)(physics.electric_brake_core)
-_electric_capacity_core = njit(cache=True)(physics.electric_capacity_core)
-_braking_deceleration_core = njit(cache=True)(physics.braking_deceleration_core)
+# The step functions are compiled without numba's reference counting (its option _nrt=False):
+# they allocate nothing, and the reference increments and decrements numba otherwise puts
+# around every array passed from one of them to another (atomic calls through pointers, over
+# a hundred sites in advance alone) took about 40 % of a run's time (the re-plan searches of a
+# network weekday: 0.131 s with them, 0.080 s without, the same bits). The functions that
+# allocate (marked) keep them; they may call the others, which only read and write the arrays
+# they are given.
+_njit = njit(cache=True, _nrt=False)
+
+_resistance_core = _njit(physics.resistance_core)
+_grade_force_core = _njit(physics.grade_force_core)
+_tractive_core = _njit(physics.tractive_core)
+_comfort_core = _njit(physics.comfort_core)
+_braking_core = _njit(physics.braking_core)
+_electric_brake_core = _njit(physics.electric_brake_core)
+_electric_capacity_core = _njit(physics.electric_capacity_core)
+_braking_deceleration_core = _njit(physics.braking_deceleration_core)
 
 # phases (netsim.tps.ACCELERATE ... STOPPED, in that order)
 ACC, COAST1, CRUISE, COAST, BRAKE, STOPPED = 0, 1, 2, 3, 4, 5
@@ -61,7 +70,7 @@ S_LIMIT = 29            # run_to_arrival: the most time it may run [s]
 NS = 30
 
 
-@njit(cache=True)
+@_njit
 def _bisect_right(a, lo, n, x):
     """bisect.bisect_right over a[lo:lo + n], as an index into that slice."""
     i, j = 0, n
@@ -74,7 +83,7 @@ def _bisect_right(a, lo, n, x):
     return i
 
 
-@njit(cache=True)
+@_njit
 def _curve_v2(D, s0, h, s_end, off, n, s):
     """tps.Curve.v2_at for a curve stored at D[off:off + n]."""
     if s <= s0:
@@ -89,7 +98,7 @@ def _curve_v2(D, s0, h, s_end, off, n, s):
     return D[off + i] + f * (D[off + i + 1] - D[off + i])
 
 
-@njit(cache=True)
+@_njit
 def _piece(D, hn, ho, s):
     """The value of a piecewise-constant profile (breakpoints, values) at s
     (line.Path.grade_at / curvature_at)."""
@@ -101,18 +110,18 @@ def _piece(D, hn, ho, s):
     return D[o + n + i]
 
 
-@njit(cache=True)
+@_njit
 def _grade_at(D, s):
     return _piece(D, H_G_N, H_G, s)
 
 
-@njit(cache=True)
+@_njit
 def _resistance(D, p, s, v):
     return _resistance_core(D[p + P_DA], D[p + P_DB], D[p + P_DC], D[p + P_WIND], D[p + P_CURV], v,
                             _piece(D, H_C_N, H_C, s))
 
 
-@njit(cache=True)
+@_njit
 def _law_deceleration(D, p, s, v, electric, rate, regen):
     """tps.braking_deceleration: the deceleration of a braking law at path position s
     (physics.braking_deceleration_m_per_s2; ``electric``: the electric law, else the rate
@@ -126,7 +135,7 @@ def _law_deceleration(D, p, s, v, electric, rate, regen):
     return _braking_deceleration_core(D[p + P_M] * D[p + P_RHO], rate, passive, _max_braking(D, p, v, g), f_e)
 
 
-@njit(cache=True)
+@_njit
 def _curve_deceleration(D, p, s, v, electric, service, rate, regen):
     """tps.Curve.braking's deceleration at s: the law's, or where it gives none (a descent
     steeper than it holds) the service brake's; <= 0 where no brake holds the train."""
@@ -136,7 +145,7 @@ def _curve_deceleration(D, p, s, v, electric, service, rate, regen):
     return b
 
 
-@njit(cache=True)
+@_njit
 def braking_curve(D, electric, service, rate, regen, s_target, v2_target, v2_stop, h, out):
     """tps.Curve.braking compiled: the squared speeds of the braking curve into ``target``,
     integrated backward from s_target into ``out`` (target first); returns the number of
@@ -163,14 +172,14 @@ def braking_curve(D, electric, service, rate, regen, s_target, v2_target, v2_sto
     return n
 
 
-@njit(cache=True)
+@_njit
 def _power_w(D, p, has_cap, cap):
     if not has_cap:
         return D[p + P_PMAX]
     return min(D[p + P_PMAX], max(0.0, cap))
 
 
-@njit(cache=True)
+@_njit
 def _interp(D, o, n, x):
     """numpy.interp over the table xs = D[o:o + n], ys = D[o + n:o + 2 n]."""
     if x <= D[o]:
@@ -184,7 +193,7 @@ def _interp(D, o, n, x):
     return slope * (x - x0) + y0
 
 
-@njit(cache=True)
+@_njit
 def _max_tractive(D, p, v, g, has_cap, cap):
     f = _tractive_core(D[p + P_ETA], _power_w(D, p, has_cap, cap), D[p + P_MUMIN], D[p + P_MU0],
                        D[p + P_MUK], D[p + P_M], D[p + P_FMAX], v, g)
@@ -194,17 +203,17 @@ def _max_tractive(D, p, v, g, has_cap, cap):
     return f
 
 
-@njit(cache=True)
+@_njit
 def _max_braking(D, p, v, g):
     return _braking_core(D[p + P_MUMIN], D[p + P_MU0], D[p + P_MUK], D[p + P_M], v, g)
 
 
-@njit(cache=True)
+@_njit
 def _comfort(D, p, r, fg):
     return _comfort_core(D[p + P_M], D[p + P_RHO], D[p + P_AMAX], r, fg)
 
 
-@njit(cache=True)
+@_njit
 def _static_v2(D, p, s):
     """PathCurves.static_v2."""
     if s >= D[p + P_LEN]:
@@ -226,7 +235,7 @@ def _static_v2(D, p, s):
     return e
 
 
-@njit(cache=True)
+@_njit
 def _env_v2(D, p, ma, has_ma, s):
     """SegmentRun.env_v2."""
     e = _static_v2(D, p, s)
@@ -237,7 +246,7 @@ def _env_v2(D, p, ma, has_ma, s):
     return e
 
 
-@njit(cache=True)
+@_njit
 def _coast_v2(D, s):
     """CoastCurve.v2_at (the run has a coasting curve)."""
     q = int(D[H_CC])
@@ -246,20 +255,20 @@ def _coast_v2(D, s):
     return _curve_v2(D, D[q], D[q + 1], D[q + 2], int(D[q + 3]), int(D[q + 4]), s)
 
 
-@njit(cache=True)
+@_njit
 def _active_command(D, s):
     """Index of the active plan command (-1: none)."""
     return _bisect_right(D, int(D[H_CMD]), int(D[H_CMD_N]), s + 1e-9) - 1
 
 
-@njit(cache=True)
+@_njit
 def _cmd(D, i, field):
     """Field of command i: 0 start_m, 1 mode, 2 speed, 3 decel, 4 electric_only."""
     n = int(D[H_CMD_N])
     return D[int(D[H_CMD]) + field * n + i]
 
 
-@njit(cache=True)
+@_njit
 def _next_grade_break(D, s0):
     n = int(D[H_G_N])
     o = int(D[H_G])
@@ -267,7 +276,7 @@ def _next_grade_break(D, s0):
     return D[o + i] if i < n else math.inf
 
 
-@njit(cache=True)
+@_njit
 def _next_break(D, p, s0):
     """SegmentRun._next_break."""
     x = _next_grade_break(D, s0)
@@ -284,7 +293,7 @@ def _next_break(D, p, s0):
     return x
 
 
-@njit(cache=True)
+@_njit
 def _stop_point(D, p, ma, has_ma, s):
     e = D[p + P_LEN]
     if has_ma and ma[2] >= s - 1e-6:
@@ -293,7 +302,7 @@ def _stop_point(D, p, ma, has_ma, s):
     return e
 
 
-@njit(cache=True)
+@_njit
 def _update_phase(D, p, st):
     """SegmentRun._update_phase."""
     v = st[S_V]
@@ -343,7 +352,7 @@ def _update_phase(D, p, st):
     return ph
 
 
-@njit(cache=True)
+@_njit
 def _capped_force(D, p, v, r, fg, cap_w, dt):
     """SegmentRun._capped_force."""
     if cap_w <= 0:
@@ -354,7 +363,7 @@ def _capped_force(D, p, v, r, fg, cap_w, dt):
     return (-b + math.sqrt(b * b + 4.0 * a2 * c)) / (2.0 * a2)
 
 
-@njit(cache=True)
+@_njit
 def _power_force(D, p, v, r, fg, has_cap, cap, dt):
     """SegmentRun._power_force."""
     pw = _power_w(D, p, has_cap, cap)
@@ -366,7 +375,7 @@ def _power_force(D, p, v, r, fg, has_cap, cap, dt):
     return f
 
 
-@njit(cache=True)
+@_njit
 def _brake_command_forces(D, p, s, v, r, fg, g, dt):
     """SegmentRun._brake_command_forces."""
     meff = D[p + P_MEFF]
@@ -398,7 +407,7 @@ def _brake_command_forces(D, p, s, v, r, fg, g, dt):
     return 0.0, fb, r, fg, g
 
 
-@njit(cache=True)
+@_njit
 def _forces_for(D, p, mode, s, v, has_cap, cap, dt):
     """SegmentRun._forces_for: (F_t, F_b, R, F_g, grade)."""
     meff = D[p + P_MEFF]
@@ -427,7 +436,7 @@ def _forces_for(D, p, mode, s, v, has_cap, cap, dt):
     return 0.0, 0.0, r, fg, g
 
 
-@njit(cache=True)
+@_njit
 def _commit(D, p, st, dt, a, ft, fb, r, fg, regime, has_v_end, v_end, has_ds, ds):
     """SegmentRun._commit (no records)."""
     v0 = st[S_V]
@@ -463,7 +472,7 @@ def _commit(D, p, st, dt, a, ft, fb, r, fg, regime, has_v_end, v_end, has_ds, ds
     st[S_V] = v1
 
 
-@njit(cache=True)
+@_njit
 def _apply_envelope_step(D, p, st, dt, a, ds, v1, has_cap, cap):
     """SegmentRun._apply_envelope_step."""
     s, v = st[S_S], st[S_V]
@@ -487,12 +496,12 @@ def _apply_envelope_step(D, p, st, dt, a, ds, v1, has_cap, cap):
     return True
 
 
-@njit(cache=True)
+@_njit
 def _f_env(D, p, ma, has_ma, s0, v0, dt, x):
     return x - 0.5 * (v0 + math.sqrt(max(_env_v2(D, p, ma, has_ma, s0 + x), 0.0))) * dt
 
 
-@njit(cache=True)
+@_njit
 def _follow_envelope(D, p, st, ma, has_ma, dt, has_cap, cap):
     """SegmentRun._follow_envelope; -1.0 for None."""
     s0, v0 = st[S_S], st[S_V]
@@ -561,21 +570,21 @@ def _follow_envelope(D, p, st, ma, has_ma, dt, has_cap, cap):
     return dt if _apply_envelope_step(D, p, st, dt, a, ds, v1, has_cap, cap) else -1.0
 
 
-@njit(cache=True)
+@_njit
 def _over_env(D, p, ma, has_ma, s0, v0, a, x):
     v1 = v0 + a * x
     s1 = s0 + 0.5 * (v0 + v1) * x
     return v1 > math.sqrt(max(_env_v2(D, p, ma, has_ma, s1), 0.0)) + 1e-9
 
 
-@njit(cache=True)
+@_njit
 def _over_coast(D, s0, v0, a, x):
     v1 = v0 + a * x
     s1 = s0 + 0.5 * (v0 + v1) * x
     return v1 > 0.5 and v1 * v1 > _coast_v2(D, s1)
 
 
-@njit(cache=True)
+@_njit
 def _events(D, p, st, ma, has_ma, mode, drifting, s0, v0, a, dt):
     """The events closure of SegmentRun._free_step: (tau, has v_end, v_end, has snap, snap)."""
     vt = st[S_VT]
@@ -644,7 +653,7 @@ def _events(D, p, st, ma, has_ma, mode, drifting, s0, v0, a, dt):
     return tau, has_v_end, v_end, has_snap, snap
 
 
-@njit(cache=True)
+@_njit
 def _free_step(D, p, st, ma, has_ma, dt, has_cap, cap):
     """SegmentRun._free_step; a stall sets st[S_STATUS] = 1."""
     mode = _update_phase(D, p, st)
@@ -689,7 +698,7 @@ def _free_step(D, p, st, ma, has_ma, dt, has_cap, cap):
     return tau
 
 
-@njit(cache=True)
+@_njit
 def advance(D, st, ma, has_ma, dt, has_cap, cap):
     """SegmentRun.advance(dt, cap) on the flattened run; returns the time run [s]; status in
     st[S_STATUS] (0 ok, 1 stall, 2 no progress)."""
@@ -736,7 +745,7 @@ def advance(D, st, ma, has_ma, dt, has_cap, cap):
     return dt - left
 
 
-@njit(cache=True)
+@_njit
 def _run_from(D, st, ma, has_ma, dt, has_cap, cap, t0, rec):
     """Ticks of dt (:func:`advance`) of a run that began at ``t0`` [s] until it arrives,
     stopping with status 3 once more than st[S_LIMIT] seconds have passed since ``t0``; the
@@ -745,7 +754,8 @@ def _run_from(D, st, ma, has_ma, dt, has_cap, cap, t0, rec):
     nrec = 0
     while st[S_ARR] == 0.0:
         if nrec < rec.shape[0]:
-            rec[nrec, :] = st
+            for q in range(st.shape[0]):
+                rec[nrec, q] = st[q]
             nrec += 1
         advance(D, st, ma, has_ma, dt, has_cap, cap)
         if st[S_STATUS] != 0.0:
@@ -756,7 +766,7 @@ def _run_from(D, st, ma, has_ma, dt, has_cap, cap, t0, rec):
     return st[S_T] - t0, nrec
 
 
-@njit(cache=True)
+@njit(cache=True)   # (allocates: reference counted)
 def run_to_arrival(D, st, ma, has_ma, dt, has_cap, cap):
     """Ticks of dt (:func:`advance`) until the run arrives, as the loop ``while not
     run.arrived: run.advance(dt)`` does, stopping with status 3 once more than st[S_LIMIT]
@@ -764,7 +774,7 @@ def run_to_arrival(D, st, ma, has_ma, dt, has_cap, cap):
     return _run_from(D, st, ma, has_ma, dt, has_cap, cap, st[S_T], np.empty((0, st.shape[0])))[0]
 
 
-@njit(cache=True)
+@_njit
 def run_recording(D, st, ma, dt, rec):
     """:func:`run_to_arrival` without movement authority or power cap, writing the state at
     the start of each tick into the rows of ``rec`` (as many as it holds); returns the rows
@@ -772,7 +782,7 @@ def run_recording(D, st, ma, dt, rec):
     return _run_from(D, st, ma, False, dt, False, 0.0, st[S_T], rec)[1]
 
 
-@njit(cache=True)
+@njit(cache=True)   # (allocates: reference counted)
 def run_on(D, st, ma, dt, t0):
     """:func:`run_to_arrival` (no movement authority, no power cap) of a run that began at
     ``t0`` [s] and is in the state ``st`` now: the limit ``st[S_LIMIT]`` counts from ``t0``."""
@@ -791,7 +801,14 @@ R_KIND, R_X, R_T, R_RUNS, R_S, R_V = range(6)     # out: kind, coasting point, p
 _NO_MA = np.zeros(4)                              # (no movement authority)
 
 
-@njit(cache=True)
+@_njit
+def _copy(dst, src):
+    """dst[:] = src, element by element (no temporary)."""
+    for q in range(src.shape[0]):
+        dst[q] = src[q]
+
+
+@_njit
 def _trial(D, p, st, st0, rec, nrec, reach, x, has_x, dt, horizon):
     """netsim.tps.CoastTrials.time_s(x) after its run without a coasting point: the run with
     the coasting point x (``has_x``) from the last kept state more than ``reach`` [m] before it
@@ -813,15 +830,15 @@ def _trial(D, p, st, st0, rec, nrec, reach, x, has_x, dt, horizon):
         k = i - 1
         if k < 0:
             k = 0
-        st[:] = rec[k]
+        _copy(st, rec[k])
     else:
-        st[:] = st0
+        _copy(st, st0)
         st[S_LIMIT] = horizon
     _run_from(D, st, _NO_MA, False, dt, False, 0.0, t0, rec[:0])
     return st[S_STATUS], st[S_T] - t0
 
 
-@njit(cache=True)
+@njit(cache=True)   # (allocates: reference counted)
 def replan_search(DK, stk, DF, st0, dt, horizon, time_left, keep, keep_early, keep_late, reach, rows,
                   rec, xtol, early_tol, out):
     """netsim.driving.replan_rest from a state: ``stk`` the state resumed under the current plan
@@ -836,7 +853,7 @@ def replan_search(DK, stk, DF, st0, dt, horizon, time_left, keep, keep_early, ke
     DF[p + P_CS] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True)   # (allocates: reference counted)
 def _search(DK, stk, DF, st0, dt, horizon, time_left, keep, keep_early, keep_late, reach, rows,
             rec, xtol, early_tol, out):
     """replan_search's body (its coasting point left set in DF)."""
@@ -847,7 +864,7 @@ def _search(DK, stk, DF, st0, dt, horizon, time_left, keep, keep_early, keep_lat
     n0 = 1
     if keep:
         n0 = 2
-        st[:] = stk
+        _copy(st, stk)
         st[S_LIMIT] = horizon
         t0 = stk[S_T]
         _run_from(DK, st, _NO_MA, False, dt, False, 0.0, t0, rec[:0])
@@ -861,7 +878,7 @@ def _search(DK, stk, DF, st0, dt, horizon, time_left, keep, keep_early, keep_lat
     # the flat-out run, its tick-start states kept (CoastTrials.time_s(None))
     DF[p + P_HAS_CS] = 0.0
     DF[p + P_CS] = 0.0
-    st[:] = st0
+    _copy(st, st0)
     st[S_LIMIT] = horizon
     nrec = int(_run_from(DF, st, _NO_MA, False, dt, False, 0.0, st0[S_T], rec[:rows])[1])
     status = st[S_STATUS]
@@ -940,7 +957,7 @@ from netsim.tps import (E_AUX, E_CURTAILED, E_CURTAILED_S, E_DIST, E_ONBOARD, E_
 assert NS == NS_STATE
 
 
-@njit(cache=True)
+@njit(cache=True)   # (allocates: reference counted)
 def step_trains(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col, FL, XS, PS, RK, t, dt,
                 check, snapshot, rewind, low_coast_v, curtail_replan_s):
     """Step the trains ``idx[sel]`` (slots) over (t, t + dt] as DaySimulation._step_train
@@ -1075,7 +1092,7 @@ def step_trains(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col, 
     return nflag, nev
 
 
-@njit(cache=True)
+@njit(cache=True)   # (allocates: reference counted)
 def step_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col, FL, XS, PS, RK, now, dt,
                t_stop, max_ticks, low_coast_v, curtail_replan_s):
     """Ticks of a supply that feeds every train (no caps, no re-steps): :func:`step_trains` for
