@@ -839,13 +839,36 @@ def _trial(D, p, st, st0, rec, nrec, reach, x, has_x, dt, horizon):
 
 
 @njit(cache=True)   # (allocates: reference counted)
-def replan_search(DK, stk, DF, st0, dt, horizon, time_left, keep, keep_early, keep_late, reach, rows,
-                  rec, xtol, early_tol, out):
-    """netsim.driving.replan_rest from a state: ``stk`` the state resumed under the current plan
-    (data ``DK``; the keep test, if ``keep``), ``st0`` resumed under the flat-out plan (data
-    ``DF``: its coasting point is set here and cleared at the end). ``rec``: room for at least
-    ``rows`` kept states (CoastTrials' buffer); ``reach``: CoastTrials._reach_m(dt). Writes
-    out[R_KIND, R_X, R_T, R_RUNS] (R_NO_PROGRESS: a run made no progress at out[R_S, R_V])."""
+def replan_search(DK, state, v_keep, DF, v_flat, dt, horizon, time_left, keep, keep_early, keep_late,
+                  a_hi, rec, xtol, early_tol, out):
+    """netsim.driving.replan_rest from the kernel state ``state`` of a run: resumed under its
+    own plan (data ``DK``, target speed ``v_keep`` [m/s]; the keep test, if ``keep``) and under
+    the flat-out plan (data ``DF``, ``v_flat``: its coasting point is set here and cleared at
+    the end), as SegmentRun.resumed_state resumes. ``rec``: CoastTrials' buffer of kept states
+    (at least CoastTrials.REC_ROWS rows); ``a_hi``: CoastTrials' acceleration bound [m/s^2].
+    Writes out[R_KIND, R_X, R_T, R_RUNS] (R_NO_PROGRESS: a run made no progress at
+    out[R_S, R_V])."""
+    stk = np.empty(state.shape[0])
+    st0 = np.empty(state.shape[0])
+    _copy(stk, state)
+    stk[S_PH] = 0.0
+    stk[S_HELD] = 0.0
+    stk[S_VT] = v_keep
+    stk[S_VCAP] = v_keep
+    for q in range(S_STATUS, state.shape[0]):
+        stk[q] = 0.0
+    _copy(st0, stk)
+    st0[S_VT] = v_flat
+    st0[S_VCAP] = v_flat
+    # CoastTrials: the kept states' rows (a small buffer when the limit allows few ticks) and
+    # the reach of a tick (its _reach_m)
+    rows = 1024
+    if dt > 0 and horizon / dt < rows:
+        rows = int(horizon / dt) + 2
+    if rows < 1:
+        rows = 1
+    v_hi = v_flat if v_flat >= state[S_V] else state[S_V]
+    reach = (v_hi + 1.0) * dt + 0.5 * a_hi * dt * dt + 1.0
     _search(DK, stk, DF, st0, dt, horizon, time_left, keep, keep_early, keep_late, reach, rows, rec,
             xtol, early_tol, out)
     p = int(DF[H_P])

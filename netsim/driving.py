@@ -466,6 +466,19 @@ def _replan_runs(state: SegmentRun, flat: DrivingPlan, time_left_s: float, dt_s:
 
 
 _SEARCH_REC: list[np.ndarray] = []    # the compiled search's buffer of kept states (one, reused)
+_SEARCH_SIGNATURE = ("void(float64[::1], float64[::1], float64, float64[::1], float64, float64, float64, float64, "
+                     "boolean, float64, float64, float64, float64[:, ::1], float64, float64, float64[::1])")
+_search_entry: list = []
+
+
+def _search_call(*args) -> None:
+    """netsim._tps_kernel.replan_search through its entry point for the one signature it is
+    called with (:func:`netsim.tps._entry_point`: the dispatcher's type checks of its 16
+    arguments were a tenth of a kept re-plan's time); the arguments are made here, in that
+    signature's types."""
+    if not _search_entry:
+        _search_entry.append(tps._entry_point(tps._kernel_module.replan_search, _SEARCH_SIGNATURE))
+    _search_entry[0](*args)
 
 
 def _replan_compiled(state: SegmentRun, flat: DrivingPlan, time_left_s: float, dt_s: float, keep: bool,
@@ -481,23 +494,17 @@ def _replan_compiled(state: SegmentRun, flat: DrivingPlan, time_left_s: float, d
         curves = curves.for_law(flat.braking, regen)
     tp = state.tp
     df, a_hi = curves.search_data(tp, regen)
-    v_flat = min(flat.target_speed_m_per_s, tp.max_speed_m_per_s)
-    st0 = state.resumed_state(v_flat)
-    if keep:
-        stk = state.resumed_state(state.v_cap)
+    if state._synced:
+        st = state._st
     else:
-        stk = st0
-    # CoastTrials: the kept states' rows and the reach of a tick (its _reach_m)
-    rows = CoastTrials.REC_ROWS
-    if dt_s > 0 and horizon / dt_s < rows:
-        rows = int(horizon / dt_s) + 2
-    rows = max(rows, 1)
-    if not _SEARCH_REC or _SEARCH_REC[0].shape[0] < rows:
-        _SEARCH_REC[:] = [np.empty((max(rows, CoastTrials.REC_ROWS), k.NS))]
-    reach = (max(v_flat, state.v) + 1.0) * dt_s + 0.5 * a_hi * dt_s * dt_s + 1.0
+        st = np.empty(k.NS)
+        state._pack_into(st)
+    if not _SEARCH_REC:
+        _SEARCH_REC.append(np.empty((CoastTrials.REC_ROWS, k.NS)))
     out = np.empty(6)
-    k.replan_search(state._kd, stk, df, st0, dt_s, horizon, time_left_s, keep, REPLAN_KEEP_EARLY_S,
-                    REPLAN_KEEP_LATE_S, reach, rows, _SEARCH_REC[0], REPLAN_XTOL_M, REPLAN_EARLY_TOL_S, out)
+    _search_call(state._kd, st, state.v_cap, df, min(flat.target_speed_m_per_s, tp.max_speed_m_per_s), dt_s,
+                 horizon, time_left_s, keep, REPLAN_KEEP_EARLY_S, REPLAN_KEEP_LATE_S, a_hi, _SEARCH_REC[0],
+                 REPLAN_XTOL_M, REPLAN_EARLY_TOL_S, out)
     kind, x, t, runs = int(out[k.R_KIND]), float(out[k.R_X]), float(out[k.R_T]), int(out[k.R_RUNS])
     if kind == k.R_NO_PROGRESS:
         raise RuntimeError(f"TPS made no progress at s={float(out[k.R_S])} v={float(out[k.R_V])}")

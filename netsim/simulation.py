@@ -1402,7 +1402,11 @@ class DaySimulation:
         old = tr.run
         left = tr.leg_sched_arr - t
         rp = replan_rest(old, left, max(self.opt.tick_s, REPLAN_DT_S), keep=True)
-        run = resume_run(old, rp.plan)
+        if rp.plan is old.plan:
+            old.restart_plan()            # kept: the state a new run of the plan would start in
+            run = old
+        else:
+            run = resume_run(old, rp.plan)
         tr.run = run
         tr.ma_key = None
         tr.update_ma()
@@ -1411,9 +1415,10 @@ class DaySimulation:
         tr.replans += 1
         self.replan_runs += rp.runs
         self.replan_wall_s += _time.perf_counter() - w0
-        self.trace(tr.trip.trip_id, "replan",
-                   f"{tr.head_m:.0f} m {run.v * 3.6:.0f} km/h, {left:.1f} s left: {rp.kind}"
-                   f" (arrives in {rp.predicted_s:.1f} s)", at=t)
+        if self.opt.trace:
+            self.trace(tr.trip.trip_id, "replan",
+                       f"{tr.head_m:.0f} m {run.v * 3.6:.0f} km/h, {left:.1f} s left: {rp.kind}"
+                       f" (arrives in {rp.predicted_s:.1f} s)", at=t)
         return run
 
     # ------------------------------------------------------------------ results

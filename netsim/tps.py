@@ -956,6 +956,23 @@ class SegmentRun:
         st[k.S_STATUS:] = 0.0
         return st
 
+    def restart_plan(self) -> None:
+        """Start this run's plan again from where the train is, in place: the state
+        ``resume_run(self, self.plan)`` gives a new run (the powering phase, not held, the
+        plan's target speed, no movement authority; position, speed, time and totals kept),
+        without building one (a re-plan that keeps the plan)."""
+        self.phase = ACCELERATE
+        self.held = False
+        self.v_target = self.v_cap
+        self.ma_curve = None
+        if self._kd is not None and self._synced:
+            k = _kernel_module
+            st = self._st
+            st[k.S_PH] = 0.0
+            st[k.S_HELD] = 0.0
+            st[k.S_VT] = self.v_cap
+            st[k.S_STATUS:] = 0.0
+
     def resume_from(self, state: "SegmentRun") -> None:
         """Continue from ``state`` (:func:`netsim.driving.resume_run`), in the powering phase:
         a compiled run takes its kernel state (:meth:`resumed_state`) and unpacks it (the
