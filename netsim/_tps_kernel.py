@@ -502,8 +502,9 @@ def _f_env(D, p, ma, has_ma, s0, v0, dt, x):
 
 
 @_njit
-def _follow_envelope(D, p, st, ma, has_ma, dt, has_cap, cap):
-    """SegmentRun._follow_envelope; -1.0 for None."""
+def _follow_envelope(D, p, st, ma, has_ma, dt, has_cap, cap, e_here):
+    """SegmentRun._follow_envelope; -1.0 for None. ``e_here``: the envelope's v^2 at the
+    train (_env_v2 there, as the caller has it; nan: not known)."""
     s0, v0 = st[S_S], st[S_V]
     s_stop = _stop_point(D, p, ma, has_ma, s0)
     ds_max = max(0.0, s_stop - s0)
@@ -515,7 +516,7 @@ def _follow_envelope(D, p, st, ma, has_ma, dt, has_cap, cap):
         st[S_S] = s_stop
         st[S_V] = 0.0
         return max(tau, 1e-12) if tau > 0 else dt
-    e0 = _env_v2(D, p, ma, has_ma, s0)
+    e0 = e_here if e_here == e_here else _env_v2(D, p, ma, has_ma, s0)
     if _env_v2(D, p, ma, has_ma, s0 + 0.01) >= e0 - 1e-9 and \
             _env_v2(D, p, ma, has_ma, s0 + min(v0 * dt, ds_max)) < e0 - 1e-9:
         # tps._first_true(lambda m: env(m) < e0 - 1e-9, s0 + min(v0 dt, ds_max), 1e-9, lo=s0)[0]
@@ -563,7 +564,7 @@ def _follow_envelope(D, p, st, ma, has_ma, dt, has_cap, cap):
         st[S_S] = xb
         return dt
     v1 = math.sqrt(max(_env_v2(D, p, ma, has_ma, s0 + ds), 0.0))
-    if v1 > v0 + 1e-9 and v1 > math.sqrt(_env_v2(D, p, ma, has_ma, s0)) + 1e-9:
+    if v1 > v0 + 1e-9 and v1 > math.sqrt(e0) + 1e-9:
         v1 = v0
     ds = 0.5 * (v0 + v1) * dt
     a = (v1 - v0) / dt
@@ -722,10 +723,11 @@ def advance(D, st, ma, has_ma, dt, has_cap, cap):
             left = 0.0
             break
         _update_phase(D, p, st)
-        v_env = math.sqrt(max(_env_v2(D, p, ma, has_ma, st[S_S]), 0.0))
+        e_here = _env_v2(D, p, ma, has_ma, st[S_S])
+        v_env = math.sqrt(max(e_here, 0.0))
         used = -1.0
         if st[S_V] > 0 and st[S_V] >= v_env - 1e-5:
-            used = _follow_envelope(D, p, st, ma, has_ma, left, has_cap, cap)
+            used = _follow_envelope(D, p, st, ma, has_ma, left, has_cap, cap, e_here)
         if used < 0.0:
             used = _free_step(D, p, st, ma, has_ma, left, has_cap, cap)
             if st[S_STATUS] != 0.0:
@@ -735,7 +737,7 @@ def advance(D, st, ma, has_ma, dt, has_cap, cap):
                 if st[S_STATUS] != 0.0:
                     return dt - left
                 if used == 0.0 and st[S_V] > 0:
-                    used = _follow_envelope(D, p, st, ma, has_ma, left, has_cap, cap)
+                    used = _follow_envelope(D, p, st, ma, has_ma, left, has_cap, cap, math.nan)
                     if used < 0.0:
                         used = 0.0
         left -= used
