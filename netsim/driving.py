@@ -387,6 +387,9 @@ REPLAN_KEEP_LATE_S = 5.0     # the current plan is kept if it arrives at most th
 REPLAN_KEEP_EARLY_S = 10.0   # ... and at most this early [s]
 
 
+_FLAT = {regen: DrivingPlan(regen=regen, label="flat-out") for regen in (False, True)}   # (frozen)
+
+
 def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float, *, keep: bool = False) -> Replan:
     """Re-plan the rest of ``state``'s leg to arrive within ``time_left_s`` [s]: flat-out
     when that is not more than the flat-out time left (late: recover as much as possible),
@@ -396,7 +399,7 @@ def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float, *, keep: boo
     ``keep``: first try the train's current plan from its state; if it still reaches the
     platform within [-REPLAN_KEEP_EARLY_S, +REPLAN_KEEP_LATE_S] of the time left, keep it
     (kind "kept"; one run instead of about ten)."""
-    flat = DrivingPlan(regen=state.plan.regen, label="flat-out")
+    flat = _FLAT[bool(state.plan.regen)]
     horizon = max(time_left_s, 0.0) * 2.0 + 600.0
     if keep and _is_flat_out(state.plan):
         # a disturbance only ever makes a train later, and flat-out is already the fastest

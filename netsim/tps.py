@@ -985,7 +985,7 @@ class SegmentRun:
             snap[6] = False
             self.restore(tuple(snap))
             return
-        self._st[:] = state.resumed_state(self.v_target)
+        self._st = state.resumed_state(self.v_target)
         self._unpack()
         self._synced = True
 
@@ -1052,7 +1052,19 @@ class SegmentRun:
             hit = cache[id(self.tp)] = (self.tp, _flatten_base(self.tp, self.path, self.curves))
         plan = self.plan
         if not plan.commands and plan.coast_end_speed_m_per_s is None:
-            return _with_plan(hit[1], self)        # (a copy of the base and a few scalars)
+            # a copy of the base with the plan's scalars: of a template kept per (train,
+            # regen, cruise, 1st coasting speed), only the coasting point set per run (the
+            # values _with_plan gives; a re-plan makes such a run each time it coasts)
+            tkey = ("plain", id(self.tp), plan.regen, plan.cruise, plan.coast1_speed_m_per_s)
+            tmpl = cache.get(tkey)
+            if tmpl is None:
+                tmpl = cache[tkey] = (self.tp, _with_plan(hit[1], self, no_coast_point=True))
+            d = tmpl[1].copy()
+            if plan.coast_start_m is not None:
+                p = int(d[_kernel_module.H_P])
+                d[p + _kernel_module.P_HAS_CS] = 1.0
+                d[p + _kernel_module.P_CS] = plan.coast_start_m or 0.0
+            return d
         # a plan with commands or a coasting curve (the DP's): its flat form is kept too, as
         # the same plan is run again and again (each re-plan tries it first, and runs it on
         # if kept). The kernel never writes into it; the entry holds the train and plan so
@@ -1362,12 +1374,12 @@ def _flatten_base(tp: TrainParams, path: Path, pc: PathCurves | None = None) -> 
     return np.array(head + body, dtype=float)
 
 
-def _with_plan(base: np.ndarray, run: SegmentRun) -> np.ndarray:
+def _with_plan(base: np.ndarray, run: SegmentRun, no_coast_point: bool = False) -> np.ndarray:
     """``base`` (:func:`_flatten_base`) with the run's plan: its scalars, its coasting curve
-    and its commands appended."""
+    and its commands appended (``no_coast_point``: as if its coast_start_m were None)."""
     k = _kernel_module
     plan = run.plan
-    c1, cs = plan.coast1_speed_m_per_s, plan.coast_start_m
+    c1, cs = plan.coast1_speed_m_per_s, (None if no_coast_point else plan.coast_start_m)
     n0 = base.shape[0]
     extra: list[float] = []
     cc = run.coast_curve.curve if run.coast_curve is not None else None
