@@ -1,7 +1,10 @@
 """Benchmark of the TPS kernel (issues #2, #15): steps per second of the compiled kernel and of
 the Python reference (netsim.tps.KERNEL), the first call's cost (numba's cache or a compile),
-and one Jamaica - East New York profile at the default tick and at 0.01 s.
-Run: python bench/bench_tps.py"""
+and one Jamaica - East New York profile at the default tick and at 0.01 s; with --replans, the
+re-plans of a network weekday (their states captured in the day, then each re-planned again):
+the compiled search (netsim._tps_kernel.replan_search) against the run-by-run search, which
+must choose the same.
+Run: python bench/bench_tps.py [--replans]"""
 
 from __future__ import annotations
 
@@ -28,7 +31,69 @@ def best_of(fn, n=5):
     return best, out
 
 
+def replans(repeat: int = 5) -> None:
+    """The weekday's re-plans on the network (issue #15), timed outside the day."""
+    import math
+    import tempfile
+
+    from netsim import driving, simulation
+    from netsim.runner import RunConfig, VehicleBook, make_planner, make_supply
+    from netsim.simulation import DaySimulation, SimOptions
+    from netsim.timetable import load_timetable
+    line = load_line("data/lines/babylon.yaml")
+    trips = list(load_timetable("timetables/babylon_2022.csv", line).by_service("weekday"))
+    book = VehicleBook("data/vehicles/m7_10car.yaml")
+    cfg = RunConfig(timetable="timetables/babylon_2022.csv", supply="network", tick_s=1.0, plans="optimal",
+                    plan_cache_dir=tempfile.mkdtemp())
+    cases = []
+    real = driving.replan_rest
+
+    def capture(state, left, dt, keep=False):
+        cases.append((state.tp, state.path, state.plan, state.curves, state.snapshot(), left, dt, keep))
+        return real(state, left, dt, keep=keep)
+    simulation.replan_rest = capture
+    try:
+        sim = DaySimulation(line, trips, lambda t: book.get(t.vehicle, t.load), SimOptions(tick_s=1.0),
+                            supply=make_supply(cfg, line), planner=make_planner(cfg, line), service_id="weekday")
+        sim.run()
+    finally:
+        simulation.replan_rest = real
+
+    def states():
+        out = []
+        for tp, path, plan, curves, snap, *_ in cases:
+            r = SegmentRun(tp, path, plan, curves=curves)
+            r.restore(snap)
+            r._pack()                  # (in the day the run's kernel state is current)
+            out.append(r)
+        return out
+
+    def search(fn):
+        runs = states()
+        t0 = time.perf_counter()
+        got = [fn(r, driving._FLAT[bool(r.plan.regen)], c[5], c[6], c[7], max(c[5], 0.0) * 2.0 + 600.0)
+               for r, c in zip(runs, cases)]
+        return time.perf_counter() - t0, got
+    t_c = min(search(driving._replan_compiled)[0] for _ in range(repeat))
+    t_r = min(search(driving._replan_runs)[0] for _ in range(max(1, repeat // 2)))
+    a, b = search(driving._replan_compiled)[1], search(driving._replan_runs)[1]
+    same = all((x.plan, x.kind, x.runs) == (y.plan, y.kind, y.runs)
+               and (x.predicted_s == y.predicted_s or (math.isnan(x.predicted_s) and math.isnan(y.predicted_s)))
+               for x, y in zip(a, b))
+    kinds = {k: sum(1 for x in a if x.kind == k) for k in ("kept", "coasting", "flat-out")}
+    n = len(cases)
+    print(f"weekday re-plans: {n} ({kinds}), {sum(x.runs for x in a)} runs")
+    print(f"  compiled search: {t_c:.4f} s ({t_c / n * 1e6:.1f} us a re-plan)")
+    print(f"  run-by-run search (CoastTrials): {t_r:.4f} s ({t_r / n * 1e6:.1f} us a re-plan)")
+    print(f"  the same re-plans: {same}")
+    if not same:
+        raise SystemExit(1)
+
+
 def main() -> None:
+    if "--replans" in sys.argv[1:]:
+        replans()
+        return
     tp = train_params(load_vehicle("data/vehicles/m7_10car.yaml"), "peak")
     path = load_line("data/lines/jamaica_eny.yaml").path("JAM", "ENY")
     plan = DrivingPlan(regen=True)
