@@ -22,6 +22,7 @@ from typing import Any, Callable
 import numpy as np
 
 from netsim.foundation.errors import InputError
+from netsim import tps
 from netsim.line import Path
 from netsim.tps import (REGIMES, CoastTrials, DrivingPlan, PathCurves, SegmentRun, StallError)
 from netsim.foundation.units import G_M_PER_S2, J_PER_KWH, KMH_M_PER_S
@@ -357,12 +358,7 @@ def resume_run(state: SegmentRun, plan: DrivingPlan, curves: PathCurves | None =
     speed, time and totals (the kernel's snapshot/restore), starting in the powering phase
     (the driver has just re-decided); no movement authority is set."""
     run = SegmentRun(state.tp, state.path, plan, curves=curves or state.curves)
-    snap = list(state.snapshot())
-    # snapshot layout (tps.SegmentRun.snapshot): s, v, t, phase, arrived, v_target, held, ...
-    snap[3] = "accelerate"
-    snap[5] = run.v_target
-    snap[6] = False
-    run.restore(tuple(snap))
+    run.resume_from(state)
     return run
 
 
@@ -391,6 +387,9 @@ REPLAN_KEEP_LATE_S = 5.0     # the current plan is kept if it arrives at most th
 REPLAN_KEEP_EARLY_S = 10.0   # ... and at most this early [s]
 
 
+_FLAT = {regen: DrivingPlan(regen=regen, label="flat-out") for regen in (False, True)}   # (frozen)
+
+
 def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float, *, keep: bool = False) -> Replan:
     """Re-plan the rest of ``state``'s leg to arrive within ``time_left_s`` [s]: flat-out
     when that is not more than the flat-out time left (late: recover as much as possible),
@@ -400,11 +399,20 @@ def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float, *, keep: boo
     ``keep``: first try the train's current plan from its state; if it still reaches the
     platform within [-REPLAN_KEEP_EARLY_S, +REPLAN_KEEP_LATE_S] of the time left, keep it
     (kind "kept"; one run instead of about ten)."""
-    flat = DrivingPlan(regen=state.plan.regen, label="flat-out")
+    flat = _FLAT[bool(state.plan.regen)]
     horizon = max(time_left_s, 0.0) * 2.0 + 600.0
     if keep and _is_flat_out(state.plan):
         # a disturbance only ever makes a train later, and flat-out is already the fastest
         return Replan(state.plan, "kept", math.nan, 0)
+    if state._kd is not None and tps.KERNEL == "compiled" and tps._kernel_module is not None:
+        return _replan_compiled(state, flat, time_left_s, dt_s, keep, horizon)
+    return _replan_runs(state, flat, time_left_s, dt_s, keep, horizon)
+
+
+def _replan_runs(state: SegmentRun, flat: DrivingPlan, time_left_s: float, dt_s: float, keep: bool,
+                 horizon: float) -> Replan:
+    """replan_rest's search run by run (the Python kernel's, and the reference of
+    :func:`_replan_compiled`)."""
     if keep:
         t_cur = _rest_time_s(state, state.plan, dt_s, horizon)
         if t_cur is not None and -REPLAN_KEEP_EARLY_S <= t_cur - time_left_s <= REPLAN_KEEP_LATE_S:
@@ -458,6 +466,56 @@ def replan_rest(state: SegmentRun, time_left_s: float, dt_s: float, *, keep: boo
     if x >= state.path.length_m:
         return Replan(flat, "flat-out", t_flat, n)
     return Replan(mk(x), "coasting", t, n)
+
+
+_SEARCH_REC: list[np.ndarray] = []    # the compiled search's buffer of kept states (one, reused)
+_SEARCH_SIGNATURE = ("void(float64[::1], float64[::1], float64, float64[::1], float64, float64, float64, float64, "
+                     "boolean, float64, float64, float64, float64[:, ::1], float64, float64, float64[::1])")
+_search_entry: list = []
+
+
+def _search_call(*args) -> None:
+    """netsim._tps_kernel.replan_search through its entry point for the one signature it is
+    called with (:func:`netsim.tps._entry_point`: the dispatcher's type checks of its 16
+    arguments were a tenth of a kept re-plan's time); the arguments are made here, in that
+    signature's types."""
+    if not _search_entry:
+        _search_entry.append(tps._entry_point(tps._kernel_module.replan_search, _SEARCH_SIGNATURE))
+    _search_entry[0](*args)
+
+
+def _replan_compiled(state: SegmentRun, flat: DrivingPlan, time_left_s: float, dt_s: float, keep: bool,
+                     horizon: float) -> Replan:
+    """:func:`_replan_runs` in one compiled call (netsim._tps_kernel.replan_search): the same
+    runs from the same states, the same arithmetic and stopping rules, so the same plan,
+    predicted time and number of runs (tests/simulation/test_replan_search.py); no
+    SegmentRun or CoastTrials is built for it. ``state`` steps in the compiled kernel."""
+    k = tps._kernel_module
+    regen = state.plan.regen
+    curves = state.curves
+    if not curves.serves(flat.braking, regen):
+        curves = curves.for_law(flat.braking, regen)
+    tp = state.tp
+    df, a_hi = curves.search_data(tp, regen)
+    if state._synced:
+        st = state._st
+    else:
+        st = np.empty(k.NS)
+        state._pack_into(st)
+    if not _SEARCH_REC:
+        _SEARCH_REC.append(np.empty((CoastTrials.REC_ROWS, k.NS)))
+    out = np.empty(6)
+    _search_call(state._kd, st, state.v_cap, df, min(flat.target_speed_m_per_s, tp.max_speed_m_per_s), dt_s,
+                 horizon, time_left_s, keep, REPLAN_KEEP_EARLY_S, REPLAN_KEEP_LATE_S, a_hi, _SEARCH_REC[0],
+                 REPLAN_XTOL_M, REPLAN_EARLY_TOL_S, out)
+    kind, x, t, runs = int(out[k.R_KIND]), float(out[k.R_X]), float(out[k.R_T]), int(out[k.R_RUNS])
+    if kind == k.R_NO_PROGRESS:
+        raise RuntimeError(f"TPS made no progress at s={float(out[k.R_S])} v={float(out[k.R_V])}")
+    if kind == k.R_KEPT:
+        return Replan(state.plan, "kept", t, runs)
+    if kind == k.R_FLAT:
+        return Replan(flat, "flat-out", t, runs)
+    return Replan(DrivingPlan(regen=regen, coast_start_m=x, label="re-plan"), "coasting", t, runs)
 
 
 def _is_flat_out(plan: DrivingPlan) -> bool:

@@ -925,13 +925,68 @@ class SegmentRun:
 
     def _pack(self) -> None:
         """The attributes into the compiled kernel's state array."""
+        self._pack_into(self._st)
+        self._synced = True
+
+    def _pack_into(self, st: np.ndarray) -> None:
         tt = self.totals
         rt, rd = tt.regime_time_s, tt.regime_dist_m
-        self._st[:27] = (self.s, self.v, self.t, _PHASE_CODE[self.phase], self.held, self.arrived,
+        st[:27] = (self.s, self.v, self.t, _PHASE_CODE[self.phase], self.held, self.arrived,
                          self.v_target, self.v_cap, tt.time_s, tt.traction_work_j, tt.traction_elec_j,
                          tt.braking_work_j, tt.regen_work_j, tt.regen_elec_j, tt.resistance_work_j,
                          tt.grade_work_j, tt.aux_j, rt[ACCELERATE], rt[COAST1], rt[CRUISE], rt[COAST],
                          rt[BRAKE], rd[ACCELERATE], rd[COAST1], rd[CRUISE], rd[COAST], rd[BRAKE])
+
+    def resumed_state(self, v_target: float) -> np.ndarray:
+        """The compiled kernel's state of a new run that continues from this one
+        (:func:`netsim.driving.resume_run`): this run's position, speed, time and totals, in
+        the powering phase, not held, the target speed and cap ``v_target`` (the new plan's)
+        [m/s], no status: what :meth:`_pack` gives a run resumed by :meth:`restore` (needs the
+        compiled kernel loaded; this run may step in either kernel)."""
+        k = _kernel_module
+        if self._kd is not None and self._synced:
+            st = self._st.copy()
+        else:
+            st = np.empty(k.NS)
+            self._pack_into(st)
+        st[k.S_PH] = 0.0                   # ACCELERATE
+        st[k.S_HELD] = 0.0
+        st[k.S_VT] = v_target
+        st[k.S_VCAP] = v_target
+        st[k.S_STATUS:] = 0.0
+        return st
+
+    def restart_plan(self) -> None:
+        """Start this run's plan again from where the train is, in place: the state
+        ``resume_run(self, self.plan)`` gives a new run (the powering phase, not held, the
+        plan's target speed, no movement authority; position, speed, time and totals kept),
+        without building one (a re-plan that keeps the plan)."""
+        self.phase = ACCELERATE
+        self.held = False
+        self.v_target = self.v_cap
+        self.ma_curve = None
+        if self._kd is not None and self._synced:
+            k = _kernel_module
+            st = self._st
+            st[k.S_PH] = 0.0
+            st[k.S_HELD] = 0.0
+            st[k.S_VT] = self.v_cap
+            st[k.S_STATUS:] = 0.0
+
+    def resume_from(self, state: "SegmentRun") -> None:
+        """Continue from ``state`` (:func:`netsim.driving.resume_run`), in the powering phase:
+        a compiled run takes its kernel state (:meth:`resumed_state`) and unpacks it (the
+        values a snapshot and restore round trip gives, without it)."""
+        if self._kd is None:
+            snap = list(state.snapshot())
+            # snapshot layout (snapshot): s, v, t, phase, arrived, v_target, held, ...
+            snap[3] = ACCELERATE
+            snap[5] = self.v_target
+            snap[6] = False
+            self.restore(tuple(snap))
+            return
+        self._st = state.resumed_state(self.v_target)
+        self._unpack()
         self._synced = True
 
     def _unpack(self) -> tuple[float, float]:
@@ -997,7 +1052,19 @@ class SegmentRun:
             hit = cache[id(self.tp)] = (self.tp, _flatten_base(self.tp, self.path, self.curves))
         plan = self.plan
         if not plan.commands and plan.coast_end_speed_m_per_s is None:
-            return _with_plan(hit[1], self)        # (a copy of the base and a few scalars)
+            # a copy of the base with the plan's scalars: of a template kept per (train,
+            # regen, cruise, 1st coasting speed), only the coasting point set per run (the
+            # values _with_plan gives; a re-plan makes such a run each time it coasts)
+            tkey = ("plain", id(self.tp), plan.regen, plan.cruise, plan.coast1_speed_m_per_s)
+            tmpl = cache.get(tkey)
+            if tmpl is None:
+                tmpl = cache[tkey] = (self.tp, _with_plan(hit[1], self, no_coast_point=True))
+            d = tmpl[1].copy()
+            if plan.coast_start_m is not None:
+                p = int(d[_kernel_module.H_P])
+                d[p + _kernel_module.P_HAS_CS] = 1.0
+                d[p + _kernel_module.P_CS] = plan.coast_start_m or 0.0
+            return d
         # a plan with commands or a coasting curve (the DP's): its flat form is kept too, as
         # the same plan is run again and again (each re-plan tries it first, and runs it on
         # if kept). The kernel never writes into it; the entry holds the train and plan so
@@ -1198,6 +1265,22 @@ class PathCurves:
             self._siblings[key] = c
         return c
 
+    def search_data(self, tp: TrainParams, regen: bool) -> tuple[np.ndarray, float]:
+        """For the re-plan's compiled search (:func:`netsim.driving.replan_rest`) over these
+        curves (which must serve the service brake): the kernel data of a flat-out run of
+        ``tp`` (:meth:`SegmentRun._kernel_data` of ``DrivingPlan(regen=regen)``; the search sets
+        and clears its coasting point) and CoastTrials' acceleration bound ``_a_hi``
+        [m/s^2]; built once per train and regen here."""
+        key = ("search", id(tp), regen)
+        hit = self._kernel_data.get(key)
+        if hit is None:
+            run = SegmentRun(tp, self.path, DrivingPlan(regen=regen, label="flat-out"), curves=self)
+            g_max = max((abs(g) for g in self.path.grade), default=0.0)
+            a_hi = (tp.max_accel_m_per_s2 + G_M_PER_S2 * g_max + 0.5
+                    + tp.davis_c * tp.wind_along_m_per_s ** 2 / tp.effective_mass_kg)
+            hit = self._kernel_data[key] = (tp, run._kd.copy(), a_hi)
+        return hit[1], hit[2]
+
     def serves(self, braking: str | float, regen: bool) -> bool:
         """Whether these curves are the ones of a plan with this braking law."""
         return self.braking == braking and (braking != ELECTRIC or self.regen == regen)
@@ -1291,12 +1374,12 @@ def _flatten_base(tp: TrainParams, path: Path, pc: PathCurves | None = None) -> 
     return np.array(head + body, dtype=float)
 
 
-def _with_plan(base: np.ndarray, run: SegmentRun) -> np.ndarray:
+def _with_plan(base: np.ndarray, run: SegmentRun, no_coast_point: bool = False) -> np.ndarray:
     """``base`` (:func:`_flatten_base`) with the run's plan: its scalars, its coasting curve
-    and its commands appended."""
+    and its commands appended (``no_coast_point``: as if its coast_start_m were None)."""
     k = _kernel_module
     plan = run.plan
-    c1, cs = plan.coast1_speed_m_per_s, plan.coast_start_m
+    c1, cs = plan.coast1_speed_m_per_s, (None if no_coast_point else plan.coast_start_m)
     n0 = base.shape[0]
     extra: list[float] = []
     cc = run.coast_curve.curve if run.coast_curve is not None else None
