@@ -236,37 +236,130 @@ def scratch_sizes(n, mb, ns, max_outer):
 
 
 @njit(cache=True)
+def _pack_solve(bus_x, slot_ia, slot_ib, slot_x0, slot_sign, slot_inv_len, tracks, r_own,
+                r_common, y_cond, sub_bus, g, e, reversible, wess_bus, wess_vd, wess_vc, vmax,
+                vcl, vmin_net, tol_v, tol_p, max_iter, max_outer, zb_all, v0b_all, line_start,
+                line_end, island_lo, island_hi):
+    """The constants :func:`_solve_core` reads, packed as power.network.Network packs them
+    for :func:`tick_solve` (``cf``, ``ci``, ``mats``: the layout above tick_solve; the
+    ledger's and the WESS update's constants at the end of ``cf`` are not packed)."""
+    mb = bus_x.shape[0]
+    ns = g.shape[0]
+    nw = wess_bus.shape[0]
+    ci = np.empty(NI_HEAD + 2 * (mb + 1) + 2 * ns + nw, np.int64)
+    ci[0] = tracks
+    ci[1] = max_iter
+    ci[2] = max_outer
+    ci[3] = mb
+    ci[4] = ns
+    ci[5] = nw
+    o = NI_HEAD
+    for a in range(mb + 1):
+        ci[o + a] = slot_ia[a]
+        ci[o + mb + 1 + a] = slot_ib[a]
+    o += 2 * (mb + 1)
+    for k in range(ns):
+        ci[o + k] = sub_bus[k]
+        ci[o + ns + k] = 1 if reversible[k] else 0
+    o += 2 * ns
+    for q in range(nw):
+        ci[o + q] = wess_bus[q]
+    cf = np.empty(NF_HEAD + mb + 3 * (mb + 1) + 2 * ns + mb + 2 * nw)
+    cf[0] = r_own
+    cf[1] = r_common
+    cf[2] = vmax
+    cf[3] = vcl
+    cf[4] = vmin_net
+    cf[5] = tol_v
+    cf[6] = tol_p
+    cf[7] = line_start
+    cf[8] = line_end
+    cf[9] = island_lo
+    cf[10] = island_hi
+    o = NF_HEAD
+    for a in range(mb):
+        cf[o + a] = bus_x[a]
+    o += mb
+    for a in range(mb + 1):
+        cf[o + a] = slot_x0[a]
+        cf[o + mb + 1 + a] = slot_sign[a]
+        cf[o + 2 * (mb + 1) + a] = slot_inv_len[a]
+    o += 3 * (mb + 1)
+    for k in range(ns):
+        cf[o + k] = g[k]
+        cf[o + ns + k] = e[k]
+    o += 2 * ns
+    for a in range(mb):
+        cf[o + a] = v0b_all[a]
+    o += mb
+    for q in range(nw):
+        cf[o + q] = wess_vd[q]
+        cf[o + nw + q] = wess_vc[q]
+    mats = np.empty((2, mb, mb))
+    mats[0] = y_cond
+    mats[1] = zb_all
+    return cf, ci, mats
+
+
+@njit(cache=True)
 def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, slot_ia, slot_ib,
                  slot_x0, slot_sign, slot_inv_len, tracks, r_own, r_common, y_cond, sub_bus, g,
                  e, reversible, wess_bus, wess_vd, wess_vc, pc, pd, vmax, vcl, vmin_net, tol_v,
                  tol_p, max_iter, max_outer,
                  zb_all, v0b_all, line_start, line_end, island_lo, island_hi,
                  warm, v_w, i_w, st_w, cond_w, ckey, czb, cv0b):
-    """:func:`_solve_core` with a scratch of its own."""
-    nf, ni, nb = scratch_sizes(ntr + wess_bus.shape[0], bus_x.shape[0], g.shape[0], max_outer)
-    return _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, slot_ia,
-                       slot_ib, slot_x0, slot_sign, slot_inv_len, tracks, r_own, r_common, y_cond,
-                       sub_bus, g, e, reversible, wess_bus, wess_vd, wess_vc, pc, pd, vmax, vcl,
-                       vmin_net, tol_v, tol_p, max_iter, max_outer, zb_all, v0b_all, line_start,
-                       line_end, island_lo, island_hi, warm, v_w, i_w, st_w, cond_w, ckey, czb,
-                       cv0b, np.empty(nf), np.empty(ni, np.int64), np.empty(nb, np.bool_))
+    """:func:`_solve_core` with a scratch of its own. Returns (status, v, i, st, vbus, isub,
+    conducting, iterations, elem, resid); see _solve_core for ``status``, ``elem`` and
+    ``resid``."""
+    cf, ci, mats = _pack_solve(bus_x, slot_ia, slot_ib, slot_x0, slot_sign, slot_inv_len,
+                               tracks, r_own, r_common, y_cond, sub_bus, g, e, reversible,
+                               wess_bus, wess_vd, wess_vc, vmax, vcl, vmin_net, tol_v, tol_p,
+                               max_iter, max_outer, zb_all, v0b_all, line_start, line_end,
+                               island_lo, island_hi)
+    n = ntr + wess_bus.shape[0]
+    mb = bus_x.shape[0]
+    ns = g.shape[0]
+    nf, ni, nb = scratch_sizes(n, mb, ns, max_outer)
+    fw = np.empty(nf)
+    iw = np.empty(ni, np.int64)
+    bw = np.empty(nb, np.bool_)
+    status, its, elem, resid, cur = _solve_core(
+        cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, pc, pd, warm, v_w,
+        i_w, st_w, cond_w, ckey, czb, cv0b, fw, iw, bw)
+    if status == 5:
+        return (5, np.zeros(0), np.zeros(0), np.zeros(0, np.int64), np.zeros(mb),
+                np.zeros(ns), np.ones(ns, np.bool_), 0, elem, 0.0)
+    o = R_BUS * n
+    return (status, fw[R_V * n:R_V * n + n], fw[R_I * n:R_I * n + n],
+            iw[R_ST * n:R_ST * n + n], fw[o:o + mb], fw[o + mb:o + mb + ns],
+            bw[cur * ns:cur * ns + ns], its, elem, resid)
+
+
+# where _solve_core leaves its results in the scratch (n elements): voltages fw[R_V n:],
+# currents fw[R_I n:], states iw[R_ST n:], busbar voltages fw[R_BUS n:] (mb) and the
+# substations' currents after them (ns); the rectifiers conducting bw[cur ns:] (ns)
+R_V = 14
+R_I = 15
+R_ST = 4
+R_BUS = 18
 
 
 @njit(cache=True)
-def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, slot_ia, slot_ib,
-                slot_x0, slot_sign, slot_inv_len, tracks, r_own, r_common, y_cond, sub_bus, g,
-                e, reversible, wess_bus, wess_vd, wess_vc, pc, pd, vmax, vcl, vmin_net, tol_v,
-                tol_p, max_iter, max_outer,
-                zb_all, v0b_all, line_start, line_end, island_lo, island_hi,
+def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, pc, pd,
                 warm, v_w, i_w, st_w, cond_w, ckey, czb, cv0b, fw, iw, bw):
-    """The solve (see :func:`solve_kernel`) on the scratch ``fw``, ``iw``, ``bw`` (float, int,
-    bool; :func:`scratch_sizes`; made here if too short): a coupled day solves ~30k small
-    snapshots, and their thirty-odd arrays made and freed per solve were a third of it.
+    """The solve (see :func:`solve_kernel`) of the network packed in ``cf``, ``ci``, ``mats``
+    (the layout above :func:`tick_solve`) on the scratch ``fw``, ``iw``, ``bw`` (float, int,
+    bool; at least :func:`scratch_sizes` long: the caller's): a coupled day solves ~100k
+    small snapshots, and their thirty-odd arrays made and freed per solve were a third of
+    it; so were the views of the constants and the arrays passed and returned (each view a
+    reference count up and down), hence packed constants and results at known places.
 
-    Returns (status, v, i, st, vbus, isub, conducting, iterations, elem, resid).
+    Returns (status, iterations, elem, resid, cur); the solution is in the scratch (R_V,
+    R_I, R_ST, R_BUS; the rectifiers conducting in ``bw[cur ns:(cur + 1) ns]``).
 
     ``ckey``, ``czb``, ``cv0b``: the network's cache of rectifier patterns (see
-    :func:`_bus_into`; ``ckey`` of length 1: none).
+    :func:`_bus_into`; ``ckey`` of length 1: none). ``pc``, ``pd``: the WESS charge and
+    discharge limits [W].
 
     ``warm``: start from a previous solution of the same elements (``v_w`` [V], ``i_w`` [A],
     states ``st_w`` 0..4) and its rectifier pattern ``cond_w`` instead of every rectifier
@@ -277,29 +370,37 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
     4 = rectifier passes exhausted (elem = a substation still changing, resid = its
     busbar voltage).
     """
-    nw = wess_bus.shape[0]
+    tracks, max_iter, max_outer, mb, ns, nw = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5]
+    oia = NI_HEAD                  # slot_ia (mb + 1), slot_ib (mb + 1)
+    oib = oia + mb + 1
+    osb = oib + mb + 1             # sub_bus (ns), reversible (ns), wess_bus (nw)
+    orv = osb + ns
+    owb = orv + ns
+    r_own, r_common, vmax, vcl, vmin_net = cf[0], cf[1], cf[2], cf[3], cf[4]
+    tol_v, tol_p, line_start, line_end = cf[5], cf[6], cf[7], cf[8]
+    island_lo, island_hi = cf[9], cf[10]
+    obx = NF_HEAD                  # bus_x (mb), slot_x0, slot_sign, slot_inv_len (mb + 1)
+    ox0 = obx + mb
+    osg = ox0 + mb + 1
+    oil = osg + mb + 1
+    og = oil + mb + 1              # g, e (ns), v0b_all (mb), wess_vd, wess_vc (nw)
+    oe = og + ns
+    ov0 = oe + ns
+    ovd = ov0 + mb
+    ovc = ovd + nw
     n = ntr + nw
-    mb = bus_x.shape[0]
-    ns = g.shape[0]
     for k in range(ntr):
         vc = vcut_in[k]
         if (track[k] < 0 or track[k] >= tracks or not (xpos[k] >= line_start)
                 or not (xpos[k] <= line_end) or not np.isfinite(preq_in[k])
                 or not (imax_in[k] > 0.0) or (vc == vc and not (0.0 <= vc < vcl))):
-            return (5, np.zeros(0), np.zeros(0), np.zeros(0, np.int64), np.zeros(mb),
-                    np.zeros(ns), np.ones(ns, np.bool_), 0, k, 0.0)
+            return 5, 0, k, 0.0, 0
     nf, ni, nb = scratch_sizes(n, mb, ns, max_outer)
-    if fw.shape[0] < nf:
-        fw = np.empty(nf)
-    if iw.shape[0] < ni:
-        iw = np.empty(ni, np.int64)
-    if bw.shape[0] < nb:
-        bw = np.empty(nb, np.bool_)
     # the per-element arrays as slices of the scratch (a small solve spent ~2 us in sixty
     # allocations)
     ipool = iw[0:5 * n]
     fpool = fw[0:18 * n]
-    of = 18 * n
+    of = 18 * n + mb + ns          # (R_BUS: vbus, isub)
     oi = 5 * n
     ia = ipool[0:n]
     ib = ipool[n:2 * n]
@@ -322,12 +423,13 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
     vmin[:] = vmin_net
     imax = fpool[10 * n:11 * n]          # per element: line-current limit [A]
     imax[:] = np.inf
+    bus_x = cf[obx:obx + mb]
     for k in range(ntr):
         s = np.searchsorted(bus_x, xpos[k], side="right")
-        ia[k] = slot_ia[s]
-        ib[k] = slot_ib[s]
-        u[k] = (xpos[k] - slot_x0[s]) * slot_sign[s]
-        invl[k] = slot_inv_len[s]
+        ia[k] = ci[oia + s]
+        ib[k] = ci[oib + s]
+        u[k] = (xpos[k] - cf[ox0 + s]) * cf[osg + s]
+        invl[k] = cf[oil + s]
         wb[k] = u[k] * invl[k]
         wa[k] = 1.0 - wb[k]
         seg[k] = s * tracks + track[k]
@@ -345,8 +447,8 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
         vb[k] = np.inf
     for q in range(nw):
         k = ntr + q
-        ia[k] = wess_bus[q]
-        ib[k] = wess_bus[q]
+        ia[k] = ci[owb + q]
+        ib[k] = ci[owb + q]
         wa[k] = 1.0
         wb[k] = 0.0
         u[k] = 0.0
@@ -355,8 +457,8 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
         kind[k] = 1
         plo[k] = -pd[q]
         phi[k] = pc[q]
-        va[k] = wess_vd[q] if pd[q] > 0.0 else -np.inf
-        vb[k] = wess_vc[q] if pc[q] > 0.0 else np.inf
+        va[k] = cf[ovd + q] if pd[q] > 0.0 else -np.inf
+        vb[k] = cf[ovc + q] if pc[q] > 0.0 else np.inf
     inv_dv = fpool[11 * n:12 * n]
     for k in range(n):
         inv_dv[k] = 1.0 / (vcl - vmin[k])
@@ -449,10 +551,8 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
     i[:] = 0.0
     di = fpool[16 * n:17 * n]
     r = fpool[17 * n:18 * n]
-    vbus = fw[of:of + mb]
-    of += mb
-    isub = fw[of:of + ns]
-    of += ns
+    vbus = fw[R_BUS * n:R_BUS * n + mb]
+    isub = fw[R_BUS * n + mb:R_BUS * n + mb + ns]
     isub[:] = 0.0
     total = 0
     geff = fw[of:of + ns]
@@ -466,17 +566,16 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
     vref = 0.0
     iscale = 1000.0                # [Ohm] weight of an island's KCL: |sum I| <= tol_v / 1000
     for outer in range(max_outer):
-        if outer == 0 and warm_zb:     # the previous solution's pattern
-            zb, island = _bus_into(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b, v0b, geff)
-        elif outer == 0:          # all rectifiers conducting: precomputed at build time
-            zb = zb_all
+        if outer == 0 and not warm_zb:     # all rectifiers conducting: precomputed
+            zb = mats[1]
             island = False
             for a in range(mb):
-                v0b[a] = v0b_all[a]
+                v0b[a] = cf[ov0 + a]
             for k in range(ns):
-                geff[k] = g[k]
-        else:
-            zb, island = _bus_into(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b, v0b, geff)
+                geff[k] = cf[og + k]
+        else:                     # (outer 0: the previous solution's pattern)
+            zb, island = _bus_into(mats[0], ci[osb:osb + ns], cf[og:og + ns], cf[oe:oe + ns],
+                                   conducting, ckey, czb, cv0b, v0b, geff)
         if island:
             for a in range(mb):
                 v0b[a] = vref
@@ -484,9 +583,9 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
             # the busbar admittance matrix of this pattern: Z_B^-1 (see _structured_solve)
             for a in range(mb):
                 for b in range(mb):
-                    ybus[a, b] = y_cond[a, b]
+                    ybus[a, b] = mats[0, a, b]
             for k in range(ns):
-                ybus[sub_bus[k], sub_bus[k]] += geff[k]
+                ybus[ci[osb + k], ci[osb + k]] += geff[k]
         for a in range(n):
             v0[a] = wa[a] * v0b[ia[a]] + wb[a] * v0b[ib[a]]
             for b in range(a, n):
@@ -521,7 +620,7 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
                     room += pc[q]
             by_wess = (room > 0.0 and surplus <= room) != (entries % 2 == 1)
             entries += 1
-            vref = _island_start(x, st, kind, plo, pc, wess_vc, ntr, vmax, by_wess)
+            vref = _island_start(x, st, kind, plo, pc, cf[ovc:ovc + nw], ntr, vmax, by_wess)
         was_island = island
         # an island may have no solution (a deficit only the blocked rectifiers can
         # supply): after ISLAND_GIVE_UP iterations the rectifier test is made on the
@@ -534,7 +633,7 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
                 tol_p, max_iter, island, vref, iscale, give_up, island_lo, island_hi,
                 ybus, zloc, gorder, gstart, gia, gib, ca, cb, wsp)
             if status != 0 and status != 3:
-                return (status, v, i, st, vbus, isub, conducting, total + its, worst, resid)
+                return status, total + its, worst, resid, cur
             total += its
             # rectifier diodes: busbar voltages from the currents
             c[:] = 0.0
@@ -548,17 +647,19 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
                 vbus[a] = acc
             change = False
             for k in range(ns):
-                vs = vbus[sub_bus[k]]
-                if conducting[k] and (not reversible[k]) and vs > e[k] + tol_v:
+                vs = vbus[ci[osb + k]]
+                ek = cf[oe + k]
+                if conducting[k] and ci[orv + k] == 0 and vs > ek + tol_v:
                     change = True
-                elif (not conducting[k]) and vs < e[k] - tol_v:
+                elif (not conducting[k]) and vs < ek - tol_v:
                     change = True
             if status == 0 or change:
                 break
             if alt:
                 alt = False
                 by_wess = not by_wess
-                vref = _island_start(x, st, kind, plo, pc, wess_vc, ntr, vmax, by_wess)
+                vref = _island_start(x, st, kind, plo, pc, cf[ovc:ovc + nw], ntr, vmax,
+                                     by_wess)
             else:
                 give_up = -1
         if island:
@@ -569,14 +670,14 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
         vref = vbus[0]
         if not change:
             for k in range(ns):
-                isub[k] = geff[k] * (e[k] - vbus[sub_bus[k]])
+                isub[k] = geff[k] * (cf[oe + k] - vbus[ci[osb + k]])
             # node voltages from the linear map (exact Kirchhoff for these currents)
             for a in range(n):
                 acc = v0[a]
                 for b in range(n):
                     acc -= z[a, b] * i[b]
                 v[a] = acc
-            return (0, v, i, st, vbus, isub, conducting, total, -1, 0.0)
+            return 0, total, -1, 0.0, cur
         seen[nseen, :] = conducting
         nseen += 1
         newc = bw[ns:2 * ns] if cur == 0 else bw[0:ns]
@@ -584,12 +685,13 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
             newc[k] = conducting[k]
         first = -1
         for k in range(ns):
-            vs = vbus[sub_bus[k]]
-            if conducting[k] and (not reversible[k]) and vs > e[k] + tol_v:
+            vs = vbus[ci[osb + k]]
+            ek = cf[oe + k]
+            if conducting[k] and ci[orv + k] == 0 and vs > ek + tol_v:
                 newc[k] = False
                 if first < 0:
                     first = k
-            elif (not conducting[k]) and vs < e[k] - tol_v:
+            elif (not conducting[k]) and vs < ek - tol_v:
                 newc[k] = True
                 if first < 0:
                     first = k
@@ -604,8 +706,8 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
         conducting = newc
         cur = 1 - cur
         last = first
-        lastv = vbus[sub_bus[first]]
-    return (4, v, i, st, vbus, isub, conducting, total, last, lastv)
+        lastv = vbus[ci[osb + first]]
+    return 4, total, last, lastv, cur
 
 
 @njit(cache=True)
@@ -1307,94 +1409,84 @@ def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc,
     if (track.shape[0] != n or p.shape[0] != n or rate.shape[0] != n or imax.shape[0] != n
             or vcut.shape[0] != n or aux.shape[0] < n or wf.shape[1] < n + ci[5]):
         return 6
-    tracks, max_iter, max_outer, mb, ns, nw = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5]
     nf, ni, nb = tick_scratch_sizes(ci, n)
-    if sf.shape[0] < nf:
-        sf = np.empty(nf)
-    if si.shape[0] < ni:
-        si = np.empty(ni, np.int64)
-    if sb.shape[0] < nb:
-        sb = np.empty(nb, np.bool_)
-    o = NI_HEAD
-    slot_ia = ci[o:o + mb + 1]
-    o += mb + 1
-    slot_ib = ci[o:o + mb + 1]
-    o += mb + 1
-    sub_bus = ci[o:o + ns]
-    o += ns
-    reversible = sb[0:ns]
-    for k in range(ns):
-        reversible[k] = ci[o + k] != 0
-    o += ns
-    wess_bus = ci[o:o + nw]
-    o = NF_HEAD
-    bus_x = cf[o:o + mb]
-    o += mb
-    slot_x0 = cf[o:o + mb + 1]
-    o += mb + 1
-    slot_sign = cf[o:o + mb + 1]
-    o += mb + 1
-    slot_inv_len = cf[o:o + mb + 1]
-    o += mb + 1
-    g = cf[o:o + ns]
-    o += ns
-    e = cf[o:o + ns]
-    o += ns
-    v0b_all = cf[o:o + mb]
-    o += mb
-    wess_vd = cf[o:o + nw]
-    o += nw
-    wess_vc = cf[o:o + nw]
-    o += nw
-    r_loss = cf[o:o + ns]
-    o += ns
-    r_feed = cf[o:o + ns]
-    o += ns
-    soc_min = cf[o:o + nw]
-    soc_max = cf[o + nw:o + 2 * nw]
-    energy_j = cf[o + 2 * nw:o + 3 * nw]
-    pmax = cf[o + 3 * nw:o + 4 * nw]
-    eta_c = cf[o + 4 * nw:o + 5 * nw]
-    eta_d = cf[o + 5 * nw:o + 6 * nw]
-    # the tick's own scratch: 16 ledger terms, then 5 per WESS; the solve's after it
-    terms = sf[0:16]
-    pc = sf[16:16 + nw]
-    pd = sf[16 + nw:16 + 2 * nw]
-    pw = sf[16 + 2 * nw:16 + 3 * nw]
-    wloss = sf[16 + 3 * nw:16 + 4 * nw]
-    soc_after = sf[16 + 4 * nw:16 + 5 * nw]
-    _wess_limits_into(soc, dt, soc_min, soc_max, energy_j, pmax, eta_c, eta_d, pc, pd)
+    if sf.shape[0] < nf or si.shape[0] < ni or sb.shape[0] < nb:
+        # (a call of its own: a scratch made here in a branch would cost every call
+        # reference counting of each view of it)
+        return _tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc,
+                           dt, max_move, warm_ok, restep, tol_w, wf, wi, wb, out, vout, ckey,
+                           czb, cv0b, np.empty(nf), np.empty(ni, np.int64),
+                           np.empty(nb, np.bool_))
+    return _tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc, dt,
+                       max_move, warm_ok, restep, tol_w, wf, wi, wb, out, vout, ckey, czb, cv0b,
+                       sf, si, sb)
+
+
+@njit(cache=True)
+def _tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc, dt, max_move,
+                warm_ok, restep, tol_w, wf, wi, wb, out, vout, ckey, czb, cv0b, sf, si, sb):
+    """:func:`tick_solve` on a scratch long enough."""
+    n = x.shape[0]
+    mb, ns, nw = ci[3], ci[4], ci[5]
+    m = n + nw
+    osb = NI_HEAD + 2 * (mb + 1)
+    oe = NF_HEAD + mb + 3 * (mb + 1) + ns
+    o = oe + ns + mb + 2 * nw      # r_loss, r_feed (ns each), the WESS (nw each)
+    # the tick's own scratch (16 ledger terms, then 5 per WESS) after the solve's
+    nf0 = scratch_sizes(m, mb, ns, ci[2])[0]
+    terms = sf[nf0:nf0 + 16]
+    t = nf0 + 16
+    pc = sf[t:t + nw]
+    pd = sf[t + nw:t + 2 * nw]
+    if nw > 0:
+        _wess_limits_into(soc, dt, cf[o + 2 * ns:o + 2 * ns + nw],
+                          cf[o + 2 * ns + nw:o + 2 * ns + 2 * nw],
+                          cf[o + 2 * ns + 2 * nw:o + 2 * ns + 3 * nw],
+                          cf[o + 2 * ns + 3 * nw:o + 2 * ns + 4 * nw],
+                          cf[o + 2 * ns + 4 * nw:o + 2 * ns + 5 * nw],
+                          cf[o + 2 * ns + 5 * nw:o + 2 * ns + 6 * nw], pc, pd)
     # the warm start: the stored solution if it holds the same trains in the same order (as
     # many, on the same tracks, none moved more than max_move)
-    m = n + nw
     warm = warm_ok and n > 0 and out[O_N] == n
     for k in range(n if warm else 0):
         if wi[1, k] != track[k] or abs(wf[2, k] - x[k]) > max_move:
             warm = False
             break
-    cond_w = wb[1, :ns]            # (read before anything is stored: no copy)
-    (status, v, i, st, vbus, isub, conducting, its, elem, resid) = _solve_core(
-        track, x, p, rate, imax, vcut, n, bus_x, slot_ia, slot_ib, slot_x0, slot_sign,
-        slot_inv_len, tracks, cf[0], cf[1], mats[0], sub_bus, g, e, reversible, wess_bus,
-        wess_vd, wess_vc, pc, pd, cf[2], cf[3], cf[4], cf[5], cf[6], max_iter, max_outer,
-        mats[1], v0b_all, cf[7], cf[8], cf[9], cf[10],
-        warm, wf[0, :m], wf[1, :m], wi[0, :m], cond_w, ckey, czb, cv0b, sf[16 + 5 * nw:],
-        si, sb[ns:])
+    # (wb[1] read before anything is stored: no copy)
+    status, its, elem, resid, cur = _solve_core(
+        cf, ci, mats, track, x, p, rate, imax, vcut, n, pc, pd, warm, wf[0, :m], wf[1, :m],
+        wi[0, :m], wb[1, :ns], ckey, czb, cv0b, sf, si, sb)
     out[O_ITS] = its
     if status != 0:
         out[O_ELEM] = elem
         out[O_RESID] = resid
         return status + (8 if warm else 0)
-    _ledger_terms_into(p, v, i, n, e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed, terms)
+    v = sf[R_V * m:R_V * m + m]
+    i = sf[R_I * m:R_I * m + m]
+    vbus = sf[R_BUS * m:R_BUS * m + mb]
+    isub = sf[R_BUS * m + mb:R_BUS * m + mb + ns]
+    sub_bus = ci[osb:osb + ns]
+    _ledger_terms_into(p, v, i, n, cf[oe:oe + ns], isub, vbus, sub_bus,
+                       cf[o + 2 * ns + 4 * nw:o + 2 * ns + 5 * nw],
+                       cf[o + 2 * ns + 5 * nw:o + 2 * ns + 6 * nw], cf[o:o + ns],
+                       cf[o + ns:o + 2 * ns], terms)
     stored = 0.0
+    soc_after = sf[t + 4 * nw:t + 5 * nw]
     if nw > 0:
+        pw = sf[t + 2 * nw:t + 3 * nw]
+        wloss = sf[t + 3 * nw:t + 4 * nw]
         for q in range(nw):
             pw[q] = v[n + q] * i[n + q]
-        _wess_update_into(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d, wloss, soc_after)
+        _wess_update_into(pw, soc, dt, cf[o + 2 * ns:o + 2 * ns + nw],
+                          cf[o + 2 * ns + nw:o + 2 * ns + 2 * nw],
+                          cf[o + 2 * ns + 2 * nw:o + 2 * ns + 3 * nw],
+                          cf[o + 2 * ns + 4 * nw:o + 2 * ns + 5 * nw],
+                          cf[o + 2 * ns + 5 * nw:o + 2 * ns + 6 * nw], wloss, soc_after)
         for q in range(nw):
             stored += pw[q] - wloss[q]
-    _store(n, nw, mb, ns, x, track, p, v, i, st, vbus, isub, conducting, its, terms, soc_after,
-           stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out)
+    _store(n, nw, mb, ns, x, track, p, v, i, si[R_ST * m:R_ST * m + m], vbus, isub,
+           sb[cur * ns:cur * ns + ns], its, terms, soc_after, stored, aux, restep_ok, restep,
+           tol_w, wf, wi, wb, out)
     for k in range(n if vout.shape[0] >= n else 0):
         vout[k] = v[k]
     return (8 if warm else 0) + 16 * int(out[O_NCUT]) + (its << 24)
@@ -1405,7 +1497,7 @@ def tick_scratch_sizes(ci, n):
     """(float, int, bool) lengths of :func:`tick_solve`'s scratch for ``n`` trains."""
     mb, ns, nw = ci[3], ci[4], ci[5]
     nf, ni, nb = scratch_sizes(n + nw, mb, ns, ci[2])
-    return nf + 16 + 5 * nw, ni, nb + ns
+    return nf + 16 + 5 * nw, ni, nb
 
 
 @njit(cache=True)
