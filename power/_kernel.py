@@ -30,6 +30,32 @@ STRUCTURED_FROM = 14
 STALL_FACTOR = 0.5
 
 
+# The solve's per-element arrays are rows of two matrices at the start of its scratch
+# (_solve_core: F = fw[:NROW_F n] as (NROW_F, n), I = iw[:NROW_I n] as (NROW_I, n)), passed
+# down with row numbers instead of as some twenty arrays: each view numba makes costs a
+# reference count up and down, and a small solve made some sixty of them.
+# F: the element's two busbars' weights w_a, w_b, its place in the slot u [m] and the
+# slot's 1/length [1/m], the traction request [W], the clamp voltages V_a, V_b [V], the
+# power band p_lo, p_hi [W], the traction cutout [V], the line-current limit [A], 1 / (V_cl
+# - cutout) [1/V], the no-load voltage V0 [V]; the iterate x (V or A), its V [V], I [A],
+# dI/dV [A/V] and residual [V]; the line search's trial of each of these five.
+F_WA, F_WB, F_U, F_INVL, F_PREQ, F_VA, F_VB, F_PLO, F_PHI, F_VMIN = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
+F_IMAX, F_INVDV, F_V0, F_X, F_V, F_I, F_DI, F_R = 10, 11, 12, 13, 14, 15, 16, 17
+F_XT, F_VT, F_IT, F_DIT, F_RT = 18, 19, 20, 21, 22
+NROW_F = 23
+# I: the two busbars, the chain (slot x tracks + track; WESS: -1 - q), the kind (0
+# traction, 1 clamped: regeneration or WESS), the state 0..4 (see power.solver)
+I_IA, I_IB, I_SEG, I_KIND, I_ST = 0, 1, 2, 3, 4
+NROW_I = 5
+# where _solve_core leaves its results in the scratch (n elements): voltages fw[R_V n:],
+# currents fw[R_I n:], states iw[R_ST n:], busbar voltages fw[R_BUS n:] (mb) and the
+# substations' currents after them (ns); the rectifiers conducting bw[cur ns:] (ns)
+R_V = F_V
+R_I = F_I
+R_ST = I_ST
+R_BUS = NROW_F
+
+
 @njit(cache=True)
 def _inverse(a):
     """Inverse of a small SPD matrix by Gauss-Jordan with partial pivoting."""
@@ -175,49 +201,52 @@ def _bus_into(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b, v0b_out, geff_
 
 
 @njit(cache=True)
-def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r):
-    n = x.shape[0]
+def _evaluate(F, I, z, rx, rv, ri, rdi, rr):
+    """Voltages, currents, dI/dV and the residual (1) of the iterate ``F[rx]`` into the
+    rows ``rv``, ``ri``, ``rdi``, ``rr`` of ``F`` (the element rows: F_*, I_*); returns
+    max|R| [V]."""
+    n = F.shape[1]
     for k in range(n):
-        s = st[k]
+        s = I[I_ST, k]
         if s == 1 or s == 3:
-            v[k] = (va[k] if s == 1 else vb[k]) + CLAMP_DROOP_OHM * x[k]
-            i[k] = x[k]
-            di[k] = 1.0
+            F[rv, k] = (F[F_VA, k] if s == 1 else F[F_VB, k]) + CLAMP_DROOP_OHM * F[rx, k]
+            F[ri, k] = F[rx, k]
+            F[rdi, k] = 1.0
         else:
-            vk = x[k]
-            v[k] = vk
+            vk = F[rx, k]
+            F[rv, k] = vk
             vs = vk if vk > V_FLOOR else V_FLOOR
             dp = 0.0
-            if kind[k] == 0:
+            if I[I_KIND, k] == 0:
                 # traction: current limit caps the power at rating x f (rating in phi),
-                # f falling to zero at the train's cutout vmin[k]
-                f = (vk - vmin[k]) * inv_dv[k]
+                # f falling to zero at the train's cutout F[F_VMIN, k]
+                f = (vk - F[F_VMIN, k]) * F[F_INVDV, k]
                 if f <= 0.0:
                     pk = 0.0
                 elif f >= 1.0:
-                    pk = preq[k]
+                    pk = F[F_PREQ, k]
                 else:
-                    cap = phi[k] * f
-                    if cap < preq[k]:
+                    cap = F[F_PHI, k] * f
+                    if cap < F[F_PREQ, k]:
                         pk = cap
-                        dp = phi[k] * inv_dv[k]
+                        dp = F[F_PHI, k] * F[F_INVDV, k]
                     else:
-                        pk = preq[k]
+                        pk = F[F_PREQ, k]
                 # the train's line-current limit: p <= I_max V (I = I_max, dI/dV = 0)
-                pi = imax[k] * vs
+                pi = F[F_IMAX, k] * vs
                 if pi < pk:
                     pk = pi
-                    dp = imax[k] if vk > V_FLOOR else 0.0
+                    dp = F[F_IMAX, k] if vk > V_FLOOR else 0.0
             else:
-                pk = plo[k] if s == 0 else (0.0 if s == 2 else phi[k])
-            i[k] = pk / vs
-            di[k] = (dp - pk / vs) / vs
+                pk = F[F_PLO, k] if s == 0 else (0.0 if s == 2 else F[F_PHI, k])
+            F[ri, k] = pk / vs
+            F[rdi, k] = (dp - pk / vs) / vs
     rn = 0.0
     for a in range(n):
-        acc = v[a] - v0[a]
+        acc = F[rv, a] - F[F_V0, a]
         for b in range(n):
-            acc += z[a, b] * i[b]
-        r[a] = acc
+            acc += z[a, b] * F[ri, b]
+        F[rr, a] = acc
         if abs(acc) > rn:
             rn = abs(acc)
     return rn
@@ -228,9 +257,12 @@ def scratch_sizes(n, mb, ns, max_outer):
     """(float, int, bool) lengths of the scratch a solve of ``n`` elements (trains + WESS)
     needs (:func:`_solve_core`, :func:`_newton`)."""
     m = n + 1
-    nf = (18 * n + 2 * n * n + 2 * n + mb * mb + 3 * mb + 2 * ns
-          + m * m + m + 8 * n + mb + mb * mb + n * n + 3 * n)
-    ni = 5 * n + n + (n + 1) + 2 * n
+    # F, vbus, isub; zloc, the groups' ca, cb, Y_B; z; geff, v0b, c; _newton's jac, rhs
+    # and _structured_step's
+    nf = (NROW_F * n + mb + ns + n * n + 2 * n + mb * mb + n * n + ns + 2 * mb
+          + m * m + m + 3 * n + mb + mb * mb + n * n + 3 * n)
+    # I; the groups' order, starts and busbars, the sort key (_group)
+    ni = NROW_I * n + 5 * n + 1
     nb = 2 * ns + (max_outer + 1) * ns
     return nf, ni, nb
 
@@ -335,13 +367,6 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
             bw[cur * ns:cur * ns + ns], its, elem, resid)
 
 
-# where _solve_core leaves its results in the scratch (n elements): voltages fw[R_V n:],
-# currents fw[R_I n:], states iw[R_ST n:], busbar voltages fw[R_BUS n:] (mb) and the
-# substations' currents after them (ns); the rectifiers conducting bw[cur ns:] (ns)
-R_V = 14
-R_I = 15
-R_ST = 4
-R_BUS = 18
 
 
 @njit(cache=True)
@@ -395,73 +420,58 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
                 or not (xpos[k] <= line_end) or not np.isfinite(preq_in[k])
                 or not (imax_in[k] > 0.0) or (vc == vc and not (0.0 <= vc < vcl))):
             return 5, 0, k, 0.0, 0
-    nf, ni, nb = scratch_sizes(n, mb, ns, max_outer)
-    # the per-element arrays as slices of the scratch (a small solve spent ~2 us in sixty
-    # allocations)
-    ipool = iw[0:5 * n]
-    fpool = fw[0:18 * n]
-    of = 18 * n + mb + ns          # (R_BUS: vbus, isub)
-    oi = 5 * n
-    ia = ipool[0:n]
-    ib = ipool[n:2 * n]
-    seg = ipool[2 * n:3 * n]
-    kind = ipool[3 * n:4 * n]
-    kind[:] = 0
-    wa = fpool[0:n]
-    wb = fpool[n:2 * n]
-    u = fpool[2 * n:3 * n]
-    invl = fpool[3 * n:4 * n]
-    preq = fpool[4 * n:5 * n]
-    preq[:] = 0.0
-    va = fpool[5 * n:6 * n]
-    vb = fpool[6 * n:7 * n]
-    plo = fpool[7 * n:8 * n]
-    plo[:] = 0.0
-    phi = fpool[8 * n:9 * n]
-    phi[:] = 0.0
-    vmin = fpool[9 * n:10 * n]           # per element: traction power zero here [V]
-    vmin[:] = vmin_net
-    imax = fpool[10 * n:11 * n]          # per element: line-current limit [A]
-    imax[:] = np.inf
+    # the per-element arrays as rows of the scratch (F_*, I_*: a small solve spent ~2 us in
+    # sixty allocations, then ~1 us in the reference counts of sixty views)
+    F = fw[0:NROW_F * n].reshape((NROW_F, n))
+    I = iw[0:NROW_I * n].reshape((NROW_I, n))
+    of = NROW_F * n + mb + ns      # (R_BUS: vbus, isub)
+    oi = NROW_I * n
+    for k in range(n):
+        I[I_KIND, k] = 0
+        F[F_PREQ, k] = 0.0
+        F[F_PLO, k] = 0.0
+        F[F_PHI, k] = 0.0
+        F[F_VMIN, k] = vmin_net      # traction power zero here [V]
+        F[F_IMAX, k] = np.inf        # line-current limit [A]
+        F[F_I, k] = 0.0
     bus_x = cf[obx:obx + mb]
     for k in range(ntr):
         s = np.searchsorted(bus_x, xpos[k], side="right")
-        ia[k] = ci[oia + s]
-        ib[k] = ci[oib + s]
-        u[k] = (xpos[k] - cf[ox0 + s]) * cf[osg + s]
-        invl[k] = cf[oil + s]
-        wb[k] = u[k] * invl[k]
-        wa[k] = 1.0 - wb[k]
-        seg[k] = s * tracks + track[k]
+        I[I_IA, k] = ci[oia + s]
+        I[I_IB, k] = ci[oib + s]
+        F[F_U, k] = (xpos[k] - cf[ox0 + s]) * cf[osg + s]
+        F[F_INVL, k] = cf[oil + s]
+        F[F_WB, k] = F[F_U, k] * F[F_INVL, k]
+        F[F_WA, k] = 1.0 - F[F_WB, k]
+        I[I_SEG, k] = s * tracks + track[k]
         if preq_in[k] < 0.0:
-            kind[k] = 1
-            plo[k] = preq_in[k]
-            va[k] = vmax
+            I[I_KIND, k] = 1
+            F[F_PLO, k] = preq_in[k]
+            F[F_VA, k] = vmax
         else:
-            preq[k] = preq_in[k]
-            phi[k] = prate_in[k] if prate_in[k] > preq_in[k] else preq_in[k]
+            F[F_PREQ, k] = preq_in[k]
+            F[F_PHI, k] = prate_in[k] if prate_in[k] > preq_in[k] else preq_in[k]
             if vcut_in[k] == vcut_in[k]:        # nan: the network's min_voltage_v
-                vmin[k] = vcut_in[k]
-            imax[k] = imax_in[k]
-            va[k] = -np.inf
-        vb[k] = np.inf
+                F[F_VMIN, k] = vcut_in[k]
+            F[F_IMAX, k] = imax_in[k]
+            F[F_VA, k] = -np.inf
+        F[F_VB, k] = np.inf
     for q in range(nw):
         k = ntr + q
-        ia[k] = ci[owb + q]
-        ib[k] = ci[owb + q]
-        wa[k] = 1.0
-        wb[k] = 0.0
-        u[k] = 0.0
-        invl[k] = 0.0
-        seg[k] = -1 - q
-        kind[k] = 1
-        plo[k] = -pd[q]
-        phi[k] = pc[q]
-        va[k] = cf[ovd + q] if pd[q] > 0.0 else -np.inf
-        vb[k] = cf[ovc + q] if pc[q] > 0.0 else np.inf
-    inv_dv = fpool[11 * n:12 * n]
+        I[I_IA, k] = ci[owb + q]
+        I[I_IB, k] = ci[owb + q]
+        F[F_WA, k] = 1.0
+        F[F_WB, k] = 0.0
+        F[F_U, k] = 0.0
+        F[F_INVL, k] = 0.0
+        I[I_SEG, k] = -1 - q
+        I[I_KIND, k] = 1
+        F[F_PLO, k] = -pd[q]
+        F[F_PHI, k] = pc[q]
+        F[F_VA, k] = cf[ovd + q] if pd[q] > 0.0 else -np.inf
+        F[F_VB, k] = cf[ovc + q] if pc[q] > 0.0 else np.inf
     for k in range(n):
-        inv_dv[k] = 1.0 / (vcl - vmin[k])
+        F[F_INVDV, k] = 1.0 / (vcl - F[F_VMIN, k])
     zloc = fw[of:of + n * n].reshape((n, n))
     of += n * n
     zloc[:, :] = 0.0
@@ -469,53 +479,22 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
         for b in range(ntr):
             # own conductor of the same track's chain; the cross-bonded return (r_common)
             # is shared by every track's chain of the same slot
-            if seg[a] // tracks == seg[b] // tracks:
-                umin = u[a] if u[a] < u[b] else u[b]
-                umax = u[a] if u[a] > u[b] else u[b]
-                gg = umin * (1.0 - umax * invl[a])
-                zloc[a, b] = (r_own + r_common) * gg if seg[a] == seg[b] else r_common * gg
+            if I[I_SEG, a] // tracks == I[I_SEG, b] // tracks:
+                umin = F[F_U, a] if F[F_U, a] < F[F_U, b] else F[F_U, b]
+                umax = F[F_U, a] if F[F_U, a] > F[F_U, b] else F[F_U, b]
+                gg = umin * (1.0 - umax * F[F_INVL, a])
+                zloc[a, b] = ((r_own + r_common) * gg if I[I_SEG, a] == I[I_SEG, b]
+                              else r_common * gg)
     # elements grouped by slot (trains of one chain, all tracks; each WESS alone): Z_loc is
     # block diagonal in these groups, each group loads two busbars (see _structured_solve)
     structured = n >= STRUCTURED_FROM
-    nst = n if structured else 0
-    key = iw[oi:oi + nst]
-    oi += nst
-    for k in range(ntr if structured else 0):
-        key[k] = seg[k] // tracks
-    for q in range(nw if structured else 0):
-        key[ntr + q] = mb + 1 + q
-    gorder = np.argsort(key, kind="mergesort")
-    gstart = iw[oi:oi + nst + 1]
-    oi += nst + 1
-    gia = iw[oi:oi + nst]
-    oi += nst
-    gib = iw[oi:oi + nst]
-    oi += nst
     ng = 0
-    for a in range(nst):
-        k = gorder[a]
-        if a == 0 or key[k] != key[gorder[a - 1]]:
-            gstart[ng] = a
-            gia[ng] = ia[k]
-            gib[ng] = ib[k]
-            ng += 1
-    gstart[ng] = nst
-    gstart = gstart[:ng + 1]
-    # each element's share of its group's two busbars (one busbar: all in ca)
-    ca = fw[of:of + nst]
-    of += nst
-    cb = fw[of:of + nst]
-    of += nst
-    for k in range(nst):
-        if ia[k] == ib[k]:
-            ca[k] = wa[k] + wb[k]
-            cb[k] = 0.0
-        else:
-            ca[k] = wa[k]
-            cb[k] = wb[k]
-    nyb = mb if structured else 0
-    ybus = fw[of:of + nyb * nyb].reshape((nyb, nyb))
-    of += nyb * nyb
+    ofs = of                       # the groups' (see _structured_step)
+    ois = oi
+    if structured:
+        ng = _group(F, I, ntr, nw, tracks, mb, fw, iw, ofs, ois)
+        of += 2 * n + mb * mb
+        oi += 5 * n + 1
     if warm:
         any_on = False
         all_on = True
@@ -543,14 +522,6 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
     lastv = 0.0
     z = fw[of:of + n * n].reshape((n, n))
     of += n * n
-    v0 = fpool[12 * n:13 * n]
-    x = fpool[13 * n:14 * n]
-    st = ipool[4 * n:5 * n]
-    v = fpool[14 * n:15 * n]
-    i = fpool[15 * n:16 * n]
-    i[:] = 0.0
-    di = fpool[16 * n:17 * n]
-    r = fpool[17 * n:18 * n]
     vbus = fw[R_BUS * n:R_BUS * n + mb]
     isub = fw[R_BUS * n + mb:R_BUS * n + mb + ns]
     isub[:] = 0.0
@@ -562,7 +533,6 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
     of += mb
     c = fw[of:of + mb]
     of += mb
-    wsp = fw[of:nf]                    # _newton's
     vref = 0.0
     iscale = 1000.0                # [Ohm] weight of an island's KCL: |sum I| <= tol_v / 1000
     for outer in range(max_outer):
@@ -581,32 +551,35 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
                 v0b[a] = vref
         elif structured:
             # the busbar admittance matrix of this pattern: Z_B^-1 (see _structured_solve)
+            ybus = fw[ofs + 2 * n:ofs + 2 * n + mb * mb].reshape((mb, mb))
             for a in range(mb):
                 for b in range(mb):
                     ybus[a, b] = mats[0, a, b]
             for k in range(ns):
                 ybus[ci[osb + k], ci[osb + k]] += geff[k]
         for a in range(n):
-            v0[a] = wa[a] * v0b[ia[a]] + wb[a] * v0b[ib[a]]
+            wa, wb, pa, qa = F[F_WA, a], F[F_WB, a], I[I_IA, a], I[I_IB, a]
+            F[F_V0, a] = wa * v0b[pa] + wb * v0b[qa]
             for b in range(a, n):
-                zz = (wa[a] * (wa[b] * zb[ia[a], ia[b]] + wb[b] * zb[ia[a], ib[b]])
-                      + wb[a] * (wa[b] * zb[ib[a], ia[b]] + wb[b] * zb[ib[a], ib[b]]))
+                pb, qb = I[I_IA, b], I[I_IB, b]
+                zz = (wa * (F[F_WA, b] * zb[pa, pb] + F[F_WB, b] * zb[pa, qb])
+                      + wb * (F[F_WA, b] * zb[qa, pb] + F[F_WB, b] * zb[qa, qb]))
                 zz += zloc[a, b]
                 z[a, b] = zz
                 z[b, a] = zz
         if outer == 0 and warm:
-            _warm_start(x, st, kind, va, vb, v_w, i_w, st_w)
+            _warm_start(F, I, v_w, i_w, st_w)
         elif outer == 0:
             for k in range(n):
-                x[k] = v0[k]
-                if kind[k] == 0:
-                    st[k] = 2
-                elif v0[k] < va[k]:
-                    st[k] = 0
-                elif v0[k] > vb[k]:
-                    st[k] = 4
+                F[F_X, k] = F[F_V0, k]
+                if I[I_KIND, k] == 0:
+                    I[I_ST, k] = 2
+                elif F[F_V0, k] < F[F_VA, k]:
+                    I[I_ST, k] = 0
+                elif F[F_V0, k] > F[F_VB, k]:
+                    I[I_ST, k] = 4
                 else:
-                    st[k] = 2
+                    I[I_ST, k] = 2
         if island and not was_island:
             # entering an island (every rectifier blocked): start from its physical branch
             # (see power.network.Network._island_start); each further entry tries the
@@ -620,7 +593,7 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
                     room += pc[q]
             by_wess = (room > 0.0 and surplus <= room) != (entries % 2 == 1)
             entries += 1
-            vref = _island_start(x, st, kind, plo, pc, cf[ovc:ovc + nw], ntr, vmax, by_wess)
+            vref = _island_start(F, I, pc, cf[ovc:ovc + nw], ntr, vmax, by_wess)
         was_island = island
         # an island may have no solution (a deficit only the blocked rectifiers can
         # supply): after ISLAND_GIVE_UP iterations the rectifier test is made on the
@@ -629,17 +602,16 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
         alt = island
         while True:
             status, its, vref, worst, resid = _newton(
-                z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i, di, r, tol_v,
-                tol_p, max_iter, island, vref, iscale, give_up, island_lo, island_hi,
-                ybus, zloc, gorder, gstart, gia, gib, ca, cb, wsp)
+                z, F, I, tol_v, tol_p, max_iter, island, vref, iscale, give_up, island_lo,
+                island_hi, zloc, mb, ng, fw, iw, ofs, ois, of)
             if status != 0 and status != 3:
                 return status, total + its, worst, resid, cur
             total += its
             # rectifier diodes: busbar voltages from the currents
             c[:] = 0.0
             for k in range(n):
-                c[ia[k]] += wa[k] * i[k]
-                c[ib[k]] += wb[k] * i[k]
+                c[I[I_IA, k]] += F[F_WA, k] * F[F_I, k]
+                c[I[I_IB, k]] += F[F_WB, k] * F[F_I, k]
             for a in range(mb):
                 acc = vref if island else v0b[a]
                 for b in range(mb):
@@ -658,25 +630,24 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
             if alt:
                 alt = False
                 by_wess = not by_wess
-                vref = _island_start(x, st, kind, plo, pc, cf[ovc:ovc + nw], ntr, vmax,
-                                     by_wess)
+                vref = _island_start(F, I, pc, cf[ovc:ovc + nw], ntr, vmax, by_wess)
             else:
                 give_up = -1
         if island:
             for a in range(mb):
                 v0b[a] = vref
             for a in range(n):
-                v0[a] = vref
+                F[F_V0, a] = vref
         vref = vbus[0]
         if not change:
             for k in range(ns):
                 isub[k] = geff[k] * (cf[oe + k] - vbus[ci[osb + k]])
             # node voltages from the linear map (exact Kirchhoff for these currents)
             for a in range(n):
-                acc = v0[a]
+                acc = F[F_V0, a]
                 for b in range(n):
-                    acc -= z[a, b] * i[b]
-                v[a] = acc
+                    acc -= z[a, b] * F[F_I, b]
+                F[F_V, a] = acc
             return 0, total, -1, 0.0, cur
         seen[nseen, :] = conducting
         nseen += 1
@@ -711,8 +682,51 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
 
 
 @njit(cache=True)
-def _island_start(x, st, kind, plo, pc, wess_vc, ntr, vmax, by_wess):
-    """Set the island start in ``x``, ``st``; returns V_ref (see
+def _group(F, I, ntr, nw, tracks, mb, fw, iw, ofs, ois):
+    """The elements grouped by slot (trains of one chain, all tracks; each WESS alone): Z_loc
+    is block diagonal in these groups, each group loads two busbars (see _structured_solve).
+    Writes the arrays of :func:`_structured_step` (ca, cb from ``fw[ofs:]``; the order, the
+    groups' starts and busbars from ``iw[ois:]``, a sort key after them); returns the
+    number of groups."""
+    n = F.shape[1]
+    key = iw[ois + 4 * n + 1:ois + 5 * n + 1]
+    for k in range(ntr):
+        key[k] = I[I_SEG, k] // tracks
+    for q in range(nw):
+        key[ntr + q] = mb + 1 + q
+    gorder = iw[ois:ois + n]
+    gorder[:] = np.argsort(key, kind="mergesort")
+    gstart = iw[ois + n:ois + 2 * n + 1]
+    ng = 0
+    for a in range(n):
+        k = gorder[a]
+        if a == 0 or key[k] != key[gorder[a - 1]]:
+            gstart[ng] = a
+            ng += 1
+    gstart[ng] = n
+    # each group's two busbars after its starts
+    gia = iw[ois + n + ng + 1:ois + n + 2 * ng + 1]
+    gib = iw[ois + n + 2 * ng + 1:ois + n + 3 * ng + 1]
+    for q in range(ng):
+        k = gorder[gstart[q]]
+        gia[q] = I[I_IA, k]
+        gib[q] = I[I_IB, k]
+    # each element's share of its group's two busbars (one busbar: all in ca)
+    ca = fw[ofs:ofs + n]
+    cb = fw[ofs + n:ofs + 2 * n]
+    for k in range(n):
+        if I[I_IA, k] == I[I_IB, k]:
+            ca[k] = F[F_WA, k] + F[F_WB, k]
+            cb[k] = 0.0
+        else:
+            ca[k] = F[F_WA, k]
+            cb[k] = F[F_WB, k]
+    return ng
+
+
+@njit(cache=True)
+def _island_start(F, I, pc, wess_vc, ntr, vmax, by_wess):
+    """Set the island start in ``F[F_X]``, ``I[I_ST]``; returns V_ref (see
     power.network.Network._island_start)."""
     nw = pc.shape[0]
     vlow = np.inf
@@ -723,79 +737,62 @@ def _island_start(x, st, kind, plo, pc, wess_vc, ntr, vmax, by_wess):
         by_wess = False
     vref = vlow if by_wess else vmax
     for k in range(ntr):
-        if kind[k] == 1:
+        if I[I_KIND, k] == 1:
             if by_wess:
-                x[k] = vref
-                st[k] = 0
+                F[F_X, k] = vref
+                I[I_ST, k] = 0
             else:
-                x[k] = 0.5 * plo[k] / vmax    # a current inside the clamp's band
-                st[k] = 1
+                F[F_X, k] = 0.5 * F[F_PLO, k] / vmax    # a current inside the clamp's band
+                I[I_ST, k] = 1
     for q in range(nw):
         if pc[q] > 0.0:
             k = ntr + q
             if by_wess:
-                x[k] = 0.5 * pc[q] / wess_vc[q]
-                st[k] = 3
+                F[F_X, k] = 0.5 * pc[q] / wess_vc[q]
+                I[I_ST, k] = 3
             else:
-                x[k] = vmax
-                st[k] = 4
+                F[F_X, k] = vmax
+                I[I_ST, k] = 4
     return vref
 
 
 @njit(cache=True)
-def _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r, island,
-              vref, iscale):
+def _residual(F, I, z, rx, rv, ri, rdi, rr, island, vref, iscale):
+    n = F.shape[1]
     if island:
-        for a in range(v0.shape[0]):
-            v0[a] = vref
-    rn = _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r)
+        for a in range(n):
+            F[F_V0, a] = vref
+    rn = _evaluate(F, I, z, rx, rv, ri, rdi, rr)
     s = 0.0
     if island:
-        for a in range(i.shape[0]):
-            s += i[a]
+        for a in range(n):
+            s += F[ri, a]
         if abs(s) * iscale > rn:
             rn = abs(s) * iscale
     return rn, s
 
 
 @njit(cache=True)
-def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i, di, r, tol_v,
-            tol_p, max_iter, island, vref, iscale, give_up, island_lo, island_hi,
-            ybus, zloc, gorder, gstart, gia, gib, ca, cb, wsp):
+def _newton(z, F, I, tol_v, tol_p, max_iter, island, vref, iscale, give_up, island_lo,
+            island_hi, zloc, mb, ng, fw, iw, ofs, ois, ow0):
     """Newton with active sets on (1); in an island the extra unknown is V_ref and the
     extra equation is the island's KCL, sum(I) = 0.  Returns (status, its, vref, k, res);
     status 3: given up after ``give_up`` (>= 0) iterations (see power.solver.newton, also
-    for the island restart band ``island_lo``, ``island_hi``)."""
-    n = x.shape[0]
+    for the island restart band ``island_lo``, ``island_hi``).
+
+    The elements' rows ``F``, ``I`` (F_*, I_*: _solve_core's); ``ng`` > 0: the Newton step
+    by _structured_solve over ``ng`` groups (see STRUCTURED_FROM; their arrays in the
+    scratch ``fw`` from ``ofs`` and ``iw`` from ``ois``, see :func:`_structured_step`);
+    ``fw[ow0:]``: this function's scratch (see scratch_sizes). (Rows and offsets, not an
+    array each: every view made costs a reference count up and down, and a small solve
+    made some sixty.)"""
+    n = F.shape[1]
     m = n + 1 if island else n
-    # (all from the scratch ``wsp``: see scratch_sizes)
-    jac = wsp[0:m * m].reshape((m, m))
-    ow = m * m
-    rhs = wsp[ow:ow + m]
-    ow += m
-    structured = ybus.shape[0] > 0        # see STRUCTURED_FROM
-    mb = ybus.shape[0]
-    ns_ = n if structured else 0
-    fp = wsp[ow:ow + 3 * ns_ + mb + 5 * n]
-    ow += 3 * ns_ + mb + 5 * n
-    ws_y = fp[0:ns_]
-    ws_qa = fp[ns_:2 * ns_]
-    ws_qb = fp[2 * ns_:3 * ns_]
-    o = 3 * ns_
-    ws_cap = wsp[ow:ow + mb * mb].reshape((mb, mb))
-    ow += mb * mb
-    ws_rb = fp[o:o + mb]
-    o += mb
-    ws_blk = wsp[ow:ow + ns_ * ns_].reshape((ns_, ns_))
-    ow += ns_ * ns_
-    ws_rhs = wsp[ow:ow + 3 * ns_].reshape((ns_, 3))
-    xt = fp[o:o + n]
-    vt = fp[o + n:o + 2 * n]
-    it_ = fp[o + 2 * n:o + 3 * n]
-    dit = fp[o + 3 * n:o + 4 * n]
-    rt = fp[o + 4 * n:o + 5 * n]
-    rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r,
-                      island, vref, iscale)
+    jac = fw[ow0:ow0 + m * m].reshape((m, m))
+    rhs = fw[ow0 + m * m:ow0 + m * m + m]
+    ows = ow0 + m * m + m              # _structured_step's
+    structured = ng > 0
+    rn, s = _residual(F, I, z, F_X, F_V, F_I, F_DI, F_R, island, vref, iscale)
     its = 0
     n_changes = 0
     restarted = False
@@ -817,38 +814,38 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i
         best_ns = 0
         best_down = False
         for k in range(n):
-            if kind[k] == 0 or (safe and (changed or rn > tol_v)):
+            if I[I_KIND, k] == 0 or (safe and (changed or rn > tol_v)):
                 continue
-            sk = st[k]
+            sk = I[I_ST, k]
             ns_ = sk
             ex = 0.0
             if sk == 0:
-                if v[k] > va[k] + tol_v:
+                if F[F_V, k] > F[F_VA, k] + tol_v:
                     ns_ = 1
             elif sk == 2:
-                if v[k] < va[k] - tol_v:
+                if F[F_V, k] < F[F_VA, k] - tol_v:
                     ns_ = 1
-                elif v[k] > vb[k] + tol_v:
+                elif F[F_V, k] > F[F_VB, k] + tol_v:
                     ns_ = 3
             elif sk == 4:
-                if v[k] < vb[k] - tol_v:
+                if F[F_V, k] < F[F_VB, k] - tol_v:
                     ns_ = 3
             elif sk == 1:
-                q = i[k] * v[k]
-                if q < plo[k] - tol_p:
+                q = F[F_I, k] * F[F_V, k]
+                if q < F[F_PLO, k] - tol_p:
                     ns_ = 0
-                    ex = plo[k] - q
+                    ex = F[F_PLO, k] - q
                 elif q > tol_p:
                     ns_ = 2
                     ex = q
             else:
-                q = i[k] * v[k]
+                q = F[F_I, k] * F[F_V, k]
                 if q < -tol_p:
                     ns_ = 2
                     ex = -q
-                elif q > phi[k] + tol_p:
+                elif q > F[F_PHI, k] + tol_p:
                     ns_ = 4
-                    ex = q - phi[k]
+                    ex = q - F[F_PHI, k]
             if ns_ != sk:
                 if sk == 1 or sk == 3:
                     # over-suppliers (released down) before over-absorbers (up), see
@@ -862,26 +859,24 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i
                         best = k
                         best_ns = ns_
                 else:
-                    x[k] = i[k]
-                    st[k] = ns_
+                    F[F_X, k] = F[F_I, k]
+                    I[I_ST, k] = ns_
                     changed = True
         if best >= 0 and not (safe and changed) and (rn <= RELEASE_TOL_V or not island):
-            x[best] = v[best]
-            st[best] = best_ns
+            F[F_X, best] = F[F_V, best]
+            I[I_ST, best] = best_ns
             changed = True
         if changed:
             n_changes += 1
-            rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i,
-                              di, r, island, vref, iscale)
+            rn, s = _residual(F, I, z, F_X, F_V, F_I, F_DI, F_R, island, vref, iscale)
         if (not changed) and rn <= tol_v:
             if island or cold or det_sign > 0.0:
                 return 0, its, vref, -1, 0.0
             # converged onto the low-voltage branch (det J < 0, see power.solver.LOW_BRANCH):
             # restart once from the no-load voltages
             cold = True
-            _cold_start(x, st, kind, va, vb, v0)
-            rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i,
-                              di, r, island, vref, iscale)
+            _cold_start(F, I)
+            rn, s = _residual(F, I, z, F_X, F_V, F_I, F_DI, F_R, island, vref, iscale)
             best_rn = rn
             since = 0
             n_changes = 0
@@ -892,29 +887,27 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i
         if its >= max_iter:
             worst = 0
             for k in range(n):
-                if abs(r[k]) > abs(r[worst]):
+                if abs(F[F_R, k]) > abs(F[F_R, worst]):
                     worst = k
-            return 1, its, vref, worst, r[worst]
+            return 1, its, vref, worst, F[F_R, worst]
         its += 1
         if structured and not island:
-            dx, info, det_sign = _structured_solve(
-                di, st, r, zloc, ybus, gorder, gstart, gia, gib, ca, cb, ws_y, ws_qa, ws_qb,
-                ws_cap, ws_rb, ws_blk, ws_rhs)
+            dx, info, det_sign = _structured_step(F, I, zloc, mb, ng, fw, iw, ofs, ois, ows)
         else:
             info = 1
         for a in range(n if info != 0 else 0):
             for b in range(n):
-                jac[a, b] = z[a, b] * di[b]
-            if not (st[a] == 1 or st[a] == 3):
+                jac[a, b] = z[a, b] * F[F_DI, b]
+            if not (I[I_ST, a] == 1 or I[I_ST, a] == 3):
                 jac[a, a] += 1.0
             else:
                 jac[a, a] += CLAMP_DROOP_OHM
-            rhs[a] = r[a]
+            rhs[a] = F[F_R, a]
         if info != 0:
             if island:
                 for a in range(n):
                     jac[a, n] = -1.0
-                    jac[n, a] = di[a] * iscale
+                    jac[n, a] = F[F_DI, a] * iscale
                 jac[n, n] = 0.0
                 rhs[n] = s * iscale
             dx, info, det_sign = _lu_solve(jac, rhs)
@@ -923,8 +916,8 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i
         # line search on max|R|, an island's KCL weighted by MERIT_KCL_OHM
         m0 = 0.0
         for k in range(n):
-            if abs(r[k]) > m0:
-                m0 = abs(r[k])
+            if abs(F[F_R, k]) > m0:
+                m0 = abs(F[F_R, k])
         if island and abs(s) * MERIT_KCL_OHM > m0:
             m0 = abs(s) * MERIT_KCL_OHM
         step = 1.0
@@ -933,30 +926,30 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i
         vreft = vref
         for _ in range(30):
             for k in range(n):
-                xv = x[k] - step * dx[k]
-                if not (st[k] == 1 or st[k] == 3):
+                xv = F[F_X, k] - step * dx[k]
+                if not (I[I_ST, k] == 1 or I[I_ST, k] == 3):
                     if xv < V_FLOOR:
                         xv = V_FLOOR
-                xt[k] = xv
+                F[F_XT, k] = xv
             if island:
                 vreft = vref - step * dx[n]
-            rnt, st_ = _residual(xt, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, vt,
-                                 it_, dit, rt, island, vreft, iscale)
+            rnt, st_ = _residual(F, I, z, F_XT, F_VT, F_IT, F_DIT, F_RT, island, vreft,
+                                 iscale)
             mt = 0.0
             for k in range(n):
-                if abs(rt[k]) > mt:
-                    mt = abs(rt[k])
+                if abs(F[F_RT, k]) > mt:
+                    mt = abs(F[F_RT, k])
             if island and abs(st_) * MERIT_KCL_OHM > mt:
                 mt = abs(st_) * MERIT_KCL_OHM
             if mt < m0 or rnt <= tol_v:
                 break
             step *= 0.5
         for k in range(n):
-            x[k] = xt[k]
-            v[k] = vt[k]
-            i[k] = it_[k]
-            di[k] = dit[k]
-            r[k] = rt[k]
+            F[F_X, k] = F[F_XT, k]
+            F[F_V, k] = F[F_VT, k]
+            F[F_I, k] = F[F_IT, k]
+            F[F_DI, k] = F[F_DIT, k]
+            F[F_R, k] = F[F_RT, k]
         vref = vreft
         rn = rnt
         s = st_
@@ -969,10 +962,9 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i
             # stuck at a kink off the solution: restart once from the no-load voltages
             # of this conduction pattern, in the states they imply
             cold = True
-            _cold_start(x, st, kind, va, vb, v0)
+            _cold_start(F, I)
             det_sign = 1.0
-            rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i,
-                              di, r, island, vref, iscale)
+            rn, s = _residual(F, I, z, F_X, F_V, F_I, F_DI, F_R, island, vref, iscale)
             best_rn = rn
             since = 0
             n_changes = 0
@@ -984,36 +976,34 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i
             # back onto their thresholds (see power.solver.STEP_DOWN_AFTER)
             vhold = np.inf
             for k in range(n):
-                if kind[k] == 1 and st[k] == 4 and vb[k] < vhold:
-                    vhold = vb[k]
+                if I[I_KIND, k] == 1 and I[I_ST, k] == 4 and F[F_VB, k] < vhold:
+                    vhold = F[F_VB, k]
             if vhold < np.inf:
                 stepped = True
                 for k in range(n):
-                    if kind[k] == 1 and st[k] == 4:
-                        st[k] = 3
-                        x[k] = i[k]
-                    elif not (st[k] == 1 or st[k] == 3):
-                        x[k] = vhold
+                    if I[I_KIND, k] == 1 and I[I_ST, k] == 4:
+                        I[I_ST, k] = 3
+                        F[F_X, k] = F[F_I, k]
+                    elif not (I[I_ST, k] == 1 or I[I_ST, k] == 3):
+                        F[F_X, k] = vhold
                 vref = vhold
-                rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0,
-                                  z, v, i, di, r, island, vref, iscale)
+                rn, s = _residual(F, I, z, F_X, F_V, F_I, F_DI, F_R, island, vref, iscale)
                 n_changes = 0
                 continue
         if runaway:
             # then restart low (see power.solver.newton)
             for k in range(n):
-                x[k] = island_lo
-                if kind[k] == 0:
-                    st[k] = 2
-                elif island_lo < va[k]:
-                    st[k] = 0
-                elif island_lo > vb[k]:
-                    st[k] = 4
+                F[F_X, k] = island_lo
+                if I[I_KIND, k] == 0:
+                    I[I_ST, k] = 2
+                elif island_lo < F[F_VA, k]:
+                    I[I_ST, k] = 0
+                elif island_lo > F[F_VB, k]:
+                    I[I_ST, k] = 4
                 else:
-                    st[k] = 2
+                    I[I_ST, k] = 2
             vref = island_lo
-            rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i,
-                              di, r, island, vref, iscale)
+            rn, s = _residual(F, I, z, F_X, F_V, F_I, F_DI, F_R, island, vref, iscale)
             if restarted and give_up >= 0:
                 return 3, its, vref, -1, 0.0
             restarted = True
@@ -1057,6 +1047,34 @@ def _lu_multi(a, b, g):
                 acc -= a[r, q] * b[q, k]
             b[r, k] = acc / a[r, r]
     return 0, sign
+
+
+@njit(cache=True)
+def _structured_step(F, I, zloc, mb, ng, fw, iw, ofs, ois, ow):
+    """:func:`_structured_solve` on the arrays _solve_core grouped (``fw[ofs:]``: ca, cb (n
+    each), Y_B (mb x mb); ``iw[ois:]``: the order (n), the groups' starts (ng + 1) and their
+    two busbars (ng each)) with its work arrays from ``fw[ow:]``."""
+    n = F.shape[1]
+    ca = fw[ofs:ofs + n]
+    cb = fw[ofs + n:ofs + 2 * n]
+    ybus = fw[ofs + 2 * n:ofs + 2 * n + mb * mb].reshape((mb, mb))
+    gorder = iw[ois:ois + n]
+    gstart = iw[ois + n:ois + n + ng + 1]
+    gia = iw[ois + n + ng + 1:ois + n + 2 * ng + 1]
+    gib = iw[ois + n + 2 * ng + 1:ois + n + 3 * ng + 1]
+    y = fw[ow:ow + n]
+    qa = fw[ow + n:ow + 2 * n]
+    qb = fw[ow + 2 * n:ow + 3 * n]
+    ow += 3 * n
+    rb = fw[ow:ow + mb]
+    ow += mb
+    cap = fw[ow:ow + mb * mb].reshape((mb, mb))
+    ow += mb * mb
+    blk = fw[ow:ow + n * n].reshape((n, n))
+    ow += n * n
+    rhs = fw[ow:ow + 3 * n].reshape((n, 3))
+    return _structured_solve(F[F_DI], I[I_ST], F[F_R], zloc, ybus, gorder, gstart, gia, gib, ca,
+                             cb, y, qa, qb, cap, rb, blk, rhs)
 
 
 @njit(cache=True)
@@ -1140,41 +1158,41 @@ def same_trains(track_a, x_a, track_b, x_b, max_move):
 
 
 @njit(cache=True)
-def _warm_start(x, st, kind, va, vb, v_w, i_w, st_w):
+def _warm_start(F, I, v_w, i_w, st_w):
     """Start from a previous solution: a clamp that still exists stays clamped at its
     previous current; every other element starts free at its previous voltage, in the state
     that voltage implies (traction trains are always free)."""
-    for k in range(x.shape[0]):
+    for k in range(F.shape[1]):
         s = st_w[k]
-        if kind[k] == 0:
-            st[k] = 2
-            x[k] = v_w[k]
-        elif (s == 1 and va[k] > -np.inf) or (s == 3 and vb[k] < np.inf):
-            st[k] = s
-            x[k] = i_w[k]
+        if I[I_KIND, k] == 0:
+            I[I_ST, k] = 2
+            F[F_X, k] = v_w[k]
+        elif (s == 1 and F[F_VA, k] > -np.inf) or (s == 3 and F[F_VB, k] < np.inf):
+            I[I_ST, k] = s
+            F[F_X, k] = i_w[k]
         else:
-            x[k] = v_w[k]
-            if v_w[k] < va[k]:
-                st[k] = 0
-            elif v_w[k] > vb[k]:
-                st[k] = 4
+            F[F_X, k] = v_w[k]
+            if v_w[k] < F[F_VA, k]:
+                I[I_ST, k] = 0
+            elif v_w[k] > F[F_VB, k]:
+                I[I_ST, k] = 4
             else:
-                st[k] = 2
+                I[I_ST, k] = 2
 
 
 @njit(cache=True)
-def _cold_start(x, st, kind, va, vb, v0):
+def _cold_start(F, I):
     """Every element free at its no-load voltage, in the state that voltage implies."""
-    for k in range(x.shape[0]):
-        x[k] = v0[k]
-        if kind[k] == 0:
-            st[k] = 2
-        elif v0[k] < va[k]:
-            st[k] = 0
-        elif v0[k] > vb[k]:
-            st[k] = 4
+    for k in range(F.shape[1]):
+        F[F_X, k] = F[F_V0, k]
+        if I[I_KIND, k] == 0:
+            I[I_ST, k] = 2
+        elif F[F_V0, k] < F[F_VA, k]:
+            I[I_ST, k] = 0
+        elif F[F_V0, k] > F[F_VB, k]:
+            I[I_ST, k] = 4
         else:
-            st[k] = 2
+            I[I_ST, k] = 2
 
 
 @njit(cache=True)
