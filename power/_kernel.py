@@ -351,13 +351,28 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
     n = ntr + wess_bus.shape[0]
     mb = bus_x.shape[0]
     ns = g.shape[0]
+    nw = wess_bus.shape[0]
     nf, ni, nb = scratch_sizes(n, mb, ns, max_outer)
-    fw = np.empty(nf)
+    fw = np.empty(nf + 2 * nw)
     iw = np.empty(ni, np.int64)
     bw = np.empty(nb, np.bool_)
+    for q in range(nw):
+        fw[nf + q] = pc[q]
+        fw[nf + nw + q] = pd[q]
+    # the warm start as tick_solve's work area holds it
+    m = v_w.shape[0]
+    wf = np.empty((2, m))
+    wi = np.empty((1, m), np.int64)
+    for k in range(m):
+        wf[0, k] = v_w[k]
+        wf[1, k] = i_w[k]
+        wi[0, k] = st_w[k]
+    wb = np.empty((2, ns), np.bool_)
+    for k in range(ns):
+        wb[1, k] = cond_w[k]
     status, its, elem, resid, cur = _solve_core(
-        cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, pc, pd, warm, v_w,
-        i_w, st_w, cond_w, ckey, czb, cv0b, fw, iw, bw)
+        cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, nf, warm, wf, wi,
+        wb, ckey, czb, cv0b, fw, iw, bw)
     if status == 5:
         return (5, np.zeros(0), np.zeros(0), np.zeros(0, np.int64), np.zeros(mb),
                 np.zeros(ns), np.ones(ns, np.bool_), 0, elem, 0.0)
@@ -370,8 +385,8 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
 
 
 @njit(cache=True)
-def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, pc, pd,
-                warm, v_w, i_w, st_w, cond_w, ckey, czb, cv0b, fw, iw, bw):
+def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, opw, warm,
+                wf, wi, wb, ckey, czb, cv0b, fw, iw, bw):
     """The solve (see :func:`solve_kernel`) of the network packed in ``cf``, ``ci``, ``mats``
     (the layout above :func:`tick_solve`) on the scratch ``fw``, ``iw``, ``bw`` (float, int,
     bool; at least :func:`scratch_sizes` long: the caller's): a coupled day solves ~100k
@@ -383,12 +398,13 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
     R_I, R_ST, R_BUS; the rectifiers conducting in ``bw[cur ns:(cur + 1) ns]``).
 
     ``ckey``, ``czb``, ``cv0b``: the network's cache of rectifier patterns (see
-    :func:`_bus_into`; ``ckey`` of length 1: none). ``pc``, ``pd``: the WESS charge and
-    discharge limits [W].
+    :func:`_bus_into`; ``ckey`` of length 1: none). ``fw[opw:opw + nw]``,
+    ``fw[opw + nw:opw + 2 nw]``: the WESS charge and discharge limits [W] (after the solve's
+    scratch).
 
-    ``warm``: start from a previous solution of the same elements (``v_w`` [V], ``i_w`` [A],
-    states ``st_w`` 0..4) and its rectifier pattern ``cond_w`` instead of every rectifier
-    conducting at no load (an island's pattern: the cold start).
+    ``warm``: start from a previous solution of the same elements (voltages ``wf[0]`` [V],
+    currents ``wf[1]`` [A], states ``wi[0]`` 0..4) and its rectifier pattern ``wb[1]``
+    instead of every rectifier conducting at no load (an island's pattern: the cold start).
 
     status 0 = converged; 1 = Newton not converged; 2 = singular Jacobian;
     5 = bad input (elem = the train);
@@ -434,9 +450,17 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
         F[F_VMIN, k] = vmin_net      # traction power zero here [V]
         F[F_IMAX, k] = np.inf        # line-current limit [A]
         F[F_I, k] = 0.0
-    bus_x = cf[obx:obx + mb]
     for k in range(ntr):
-        s = np.searchsorted(bus_x, xpos[k], side="right")
+        # the slot: np.searchsorted(bus_x, x, side="right") (xpos is finite: checked above)
+        lo = 0
+        hi = mb
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if cf[obx + mid] <= xpos[k]:
+                lo = mid + 1
+            else:
+                hi = mid
+        s = lo
         I[I_IA, k] = ci[oia + s]
         I[I_IB, k] = ci[oib + s]
         F[F_U, k] = (xpos[k] - cf[ox0 + s]) * cf[osg + s]
@@ -466,10 +490,10 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
         F[F_INVL, k] = 0.0
         I[I_SEG, k] = -1 - q
         I[I_KIND, k] = 1
-        F[F_PLO, k] = -pd[q]
-        F[F_PHI, k] = pc[q]
-        F[F_VA, k] = cf[ovd + q] if pd[q] > 0.0 else -np.inf
-        F[F_VB, k] = cf[ovc + q] if pc[q] > 0.0 else np.inf
+        F[F_PLO, k] = -fw[opw + nw + q]
+        F[F_PHI, k] = fw[opw + q]
+        F[F_VA, k] = cf[ovd + q] if fw[opw + nw + q] > 0.0 else -np.inf
+        F[F_VB, k] = cf[ovc + q] if fw[opw + q] > 0.0 else np.inf
     for k in range(n):
         F[F_INVDV, k] = 1.0 / (vcl - F[F_VMIN, k])
     zloc = fw[of:of + n * n].reshape((n, n))
@@ -499,7 +523,7 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
         any_on = False
         all_on = True
         for k in range(ns):
-            if cond_w[k]:
+            if wb[1, k]:
                 any_on = True
             else:
                 all_on = False
@@ -507,12 +531,11 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
         warm_zb = warm and not all_on      # all on: the precomputed Z_B
     else:
         warm_zb = False
-    conducting = bw[0:ns]
     for k in range(ns):
-        conducting[k] = cond_w[k] if warm else True
-    cur = 0                            # conducting is bw[0:ns] (0) or bw[ns:2 ns] (1)
-    seen = bw[2 * ns:2 * ns + (max_outer + 1) * ns].reshape((max_outer + 1, ns))
-    seen[:, :] = False
+        bw[k] = wb[1, k] if warm else True
+    cur = 0                            # conducting: bw[0:ns] (0) or bw[ns:2 ns] (1)
+    oc = 0                             # (cur ns)
+    osn = 2 * ns                       # the patterns seen, (max_outer + 1) x ns
     nseen = 0
     single = False
     was_island = False
@@ -522,17 +545,16 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
     lastv = 0.0
     z = fw[of:of + n * n].reshape((n, n))
     of += n * n
-    vbus = fw[R_BUS * n:R_BUS * n + mb]
-    isub = fw[R_BUS * n + mb:R_BUS * n + mb + ns]
-    isub[:] = 0.0
+    ovb = R_BUS * n                # vbus (mb), isub (ns)
+    osu = ovb + mb
+    oge = of                       # geff (ns), v0b, c (mb each)
+    ov0b = oge + ns
+    occ = ov0b + mb
+    of = occ + mb
+    for k in range(ns):
+        fw[osu + k] = 0.0
+        fw[oge + k] = 0.0
     total = 0
-    geff = fw[of:of + ns]
-    of += ns
-    geff[:] = 0.0
-    v0b = fw[of:of + mb]
-    of += mb
-    c = fw[of:of + mb]
-    of += mb
     vref = 0.0
     iscale = 1000.0                # [Ohm] weight of an island's KCL: |sum I| <= tol_v / 1000
     for outer in range(max_outer):
@@ -540,15 +562,16 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
             zb = mats[1]
             island = False
             for a in range(mb):
-                v0b[a] = cf[ov0 + a]
+                fw[ov0b + a] = cf[ov0 + a]
             for k in range(ns):
-                geff[k] = cf[og + k]
+                fw[oge + k] = cf[og + k]
         else:                     # (outer 0: the previous solution's pattern)
             zb, island = _bus_into(mats[0], ci[osb:osb + ns], cf[og:og + ns], cf[oe:oe + ns],
-                                   conducting, ckey, czb, cv0b, v0b, geff)
+                                   bw[oc:oc + ns], ckey, czb, cv0b, fw[ov0b:ov0b + mb],
+                                   fw[oge:oge + ns])
         if island:
             for a in range(mb):
-                v0b[a] = vref
+                fw[ov0b + a] = vref
         elif structured:
             # the busbar admittance matrix of this pattern: Z_B^-1 (see _structured_solve)
             ybus = fw[ofs + 2 * n:ofs + 2 * n + mb * mb].reshape((mb, mb))
@@ -556,10 +579,10 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
                 for b in range(mb):
                     ybus[a, b] = mats[0, a, b]
             for k in range(ns):
-                ybus[ci[osb + k], ci[osb + k]] += geff[k]
+                ybus[ci[osb + k], ci[osb + k]] += fw[oge + k]
         for a in range(n):
             wa, wb, pa, qa = F[F_WA, a], F[F_WB, a], I[I_IA, a], I[I_IB, a]
-            F[F_V0, a] = wa * v0b[pa] + wb * v0b[qa]
+            F[F_V0, a] = wa * fw[ov0b + pa] + wb * fw[ov0b + qa]
             for b in range(a, n):
                 pb, qb = I[I_IA, b], I[I_IB, b]
                 zz = (wa * (F[F_WA, b] * zb[pa, pb] + F[F_WB, b] * zb[pa, qb])
@@ -568,7 +591,7 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
                 z[a, b] = zz
                 z[b, a] = zz
         if outer == 0 and warm:
-            _warm_start(F, I, v_w, i_w, st_w)
+            _warm_start(F, I, wf, wi)
         elif outer == 0:
             for k in range(n):
                 F[F_X, k] = F[F_V0, k]
@@ -589,11 +612,11 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
                 surplus -= preq_in[k]
             room = 0.0
             for q in range(nw):
-                if pc[q] > 0.0:
-                    room += pc[q]
+                if fw[opw + q] > 0.0:
+                    room += fw[opw + q]
             by_wess = (room > 0.0 and surplus <= room) != (entries % 2 == 1)
             entries += 1
-            vref = _island_start(F, I, pc, cf[ovc:ovc + nw], ntr, vmax, by_wess)
+            vref = _island_start(F, I, fw[opw:opw + nw], cf[ovc:ovc + nw], ntr, vmax, by_wess)
         was_island = island
         # an island may have no solution (a deficit only the blocked rectifiers can
         # supply): after ISLAND_GIVE_UP iterations the rectifier test is made on the
@@ -608,40 +631,42 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
                 return status, total + its, worst, resid, cur
             total += its
             # rectifier diodes: busbar voltages from the currents
-            c[:] = 0.0
-            for k in range(n):
-                c[I[I_IA, k]] += F[F_WA, k] * F[F_I, k]
-                c[I[I_IB, k]] += F[F_WB, k] * F[F_I, k]
             for a in range(mb):
-                acc = vref if island else v0b[a]
+                fw[occ + a] = 0.0
+            for k in range(n):
+                fw[occ + I[I_IA, k]] += F[F_WA, k] * F[F_I, k]
+                fw[occ + I[I_IB, k]] += F[F_WB, k] * F[F_I, k]
+            for a in range(mb):
+                acc = vref if island else fw[ov0b + a]
                 for b in range(mb):
-                    acc -= zb[a, b] * c[b]
-                vbus[a] = acc
+                    if fw[occ + b] != 0.0:        # (most busbars carry no element: c = 0)
+                        acc -= zb[a, b] * fw[occ + b]
+                fw[ovb + a] = acc
             change = False
             for k in range(ns):
-                vs = vbus[ci[osb + k]]
+                vs = fw[ovb + ci[osb + k]]
                 ek = cf[oe + k]
-                if conducting[k] and ci[orv + k] == 0 and vs > ek + tol_v:
+                if bw[oc + k] and ci[orv + k] == 0 and vs > ek + tol_v:
                     change = True
-                elif (not conducting[k]) and vs < ek - tol_v:
+                elif (not bw[oc + k]) and vs < ek - tol_v:
                     change = True
             if status == 0 or change:
                 break
             if alt:
                 alt = False
                 by_wess = not by_wess
-                vref = _island_start(F, I, pc, cf[ovc:ovc + nw], ntr, vmax, by_wess)
+                vref = _island_start(F, I, fw[opw:opw + nw], cf[ovc:ovc + nw], ntr, vmax, by_wess)
             else:
                 give_up = -1
         if island:
             for a in range(mb):
-                v0b[a] = vref
+                fw[ov0b + a] = vref
             for a in range(n):
                 F[F_V0, a] = vref
-        vref = vbus[0]
+        vref = fw[ovb + 0]
         if not change:
             for k in range(ns):
-                isub[k] = geff[k] * (cf[oe + k] - vbus[ci[osb + k]])
+                fw[osu + k] = fw[oge + k] * (cf[oe + k] - fw[ovb + ci[osb + k]])
             # node voltages from the linear map (exact Kirchhoff for these currents)
             for a in range(n):
                 acc = F[F_V0, a]
@@ -649,35 +674,35 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
                     acc -= z[a, b] * F[F_I, b]
                 F[F_V, a] = acc
             return 0, total, -1, 0.0, cur
-        seen[nseen, :] = conducting
-        nseen += 1
-        newc = bw[ns:2 * ns] if cur == 0 else bw[0:ns]
+        on = ns - oc                   # the next pattern's (the other half)
         for k in range(ns):
-            newc[k] = conducting[k]
+            bw[osn + nseen * ns + k] = bw[oc + k]
+            bw[on + k] = bw[oc + k]
+        nseen += 1
         first = -1
         for k in range(ns):
-            vs = vbus[ci[osb + k]]
+            vs = fw[ovb + ci[osb + k]]
             ek = cf[oe + k]
-            if conducting[k] and ci[orv + k] == 0 and vs > ek + tol_v:
-                newc[k] = False
+            if bw[oc + k] and ci[orv + k] == 0 and vs > ek + tol_v:
+                bw[on + k] = False
                 if first < 0:
                     first = k
-            elif (not conducting[k]) and vs < ek - tol_v:
-                newc[k] = True
+            elif (not bw[oc + k]) and vs < ek - tol_v:
+                bw[on + k] = True
                 if first < 0:
                     first = k
-        if single or _seen(seen, nseen, newc):
+        if single or _seen(bw, osn, nseen, on, ns):
             # the all-at-once update cycles: from now on change only the lowest-index
             # violator (Murty's least-index rule, finite for the linear complementarity
             # problem of a P-matrix such as this network's)
             single = True
             for k in range(ns):
-                newc[k] = conducting[k]
-            newc[first] = not newc[first]
-        conducting = newc
+                bw[on + k] = bw[oc + k]
+            bw[on + first] = not bw[on + first]
         cur = 1 - cur
+        oc = on
         last = first
-        lastv = vbus[ci[osb + first]]
+        lastv = fw[ovb + ci[osb + first]]
     return 4, total, last, lastv, cur
 
 
@@ -1158,23 +1183,24 @@ def same_trains(track_a, x_a, track_b, x_b, max_move):
 
 
 @njit(cache=True)
-def _warm_start(F, I, v_w, i_w, st_w):
-    """Start from a previous solution: a clamp that still exists stays clamped at its
-    previous current; every other element starts free at its previous voltage, in the state
-    that voltage implies (traction trains are always free)."""
+def _warm_start(F, I, wf, wi):
+    """Start from a previous solution (voltages ``wf[0]``, currents ``wf[1]``, states
+    ``wi[0]``): a clamp that still exists stays clamped at its previous current; every other
+    element starts free at its previous voltage, in the state that voltage implies (traction
+    trains are always free)."""
     for k in range(F.shape[1]):
-        s = st_w[k]
+        s = wi[0, k]
         if I[I_KIND, k] == 0:
             I[I_ST, k] = 2
-            F[F_X, k] = v_w[k]
+            F[F_X, k] = wf[0, k]
         elif (s == 1 and F[F_VA, k] > -np.inf) or (s == 3 and F[F_VB, k] < np.inf):
             I[I_ST, k] = s
-            F[F_X, k] = i_w[k]
+            F[F_X, k] = wf[1, k]
         else:
-            F[F_X, k] = v_w[k]
-            if v_w[k] < F[F_VA, k]:
+            F[F_X, k] = wf[0, k]
+            if wf[0, k] < F[F_VA, k]:
                 I[I_ST, k] = 0
-            elif v_w[k] > F[F_VB, k]:
+            elif wf[0, k] > F[F_VB, k]:
                 I[I_ST, k] = 4
             else:
                 I[I_ST, k] = 2
@@ -1196,11 +1222,12 @@ def _cold_start(F, I):
 
 
 @njit(cache=True)
-def _seen(seen, nseen, c):
+def _seen(bw, osn, nseen, oc, ns):
+    """Whether the pattern ``bw[oc:oc + ns]`` is one of the ``nseen`` at ``bw[osn:]``."""
     for q in range(nseen):
         same = True
-        for k in range(c.shape[0]):
-            if seen[q, k] != c[k]:
+        for k in range(ns):
+            if bw[osn + q * ns + k] != bw[oc + k]:
                 same = False
                 break
         if same:
@@ -1454,9 +1481,9 @@ def _tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc
     nf0 = scratch_sizes(m, mb, ns, ci[2])[0]
     terms = sf[nf0:nf0 + 16]
     t = nf0 + 16
-    pc = sf[t:t + nw]
-    pd = sf[t + nw:t + 2 * nw]
     if nw > 0:
+        pc = sf[t:t + nw]
+        pd = sf[t + nw:t + 2 * nw]
         _wess_limits_into(soc, dt, cf[o + 2 * ns:o + 2 * ns + nw],
                           cf[o + 2 * ns + nw:o + 2 * ns + 2 * nw],
                           cf[o + 2 * ns + 2 * nw:o + 2 * ns + 3 * nw],
@@ -1470,10 +1497,10 @@ def _tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc
         if wi[1, k] != track[k] or abs(wf[2, k] - x[k]) > max_move:
             warm = False
             break
-    # (wb[1] read before anything is stored: no copy)
+    # (the stored solution is read before anything is stored: no copy)
     status, its, elem, resid, cur = _solve_core(
-        cf, ci, mats, track, x, p, rate, imax, vcut, n, pc, pd, warm, wf[0, :m], wf[1, :m],
-        wi[0, :m], wb[1, :ns], ckey, czb, cv0b, sf, si, sb)
+        cf, ci, mats, track, x, p, rate, imax, vcut, n, t, warm, wf, wi, wb, ckey, czb, cv0b,
+        sf, si, sb)
     out[O_ITS] = its
     if status != 0:
         out[O_ELEM] = elem
