@@ -44,9 +44,10 @@ F_IMAX, F_INVDV, F_V0, F_X, F_V, F_I, F_DI, F_R = 10, 11, 12, 13, 14, 15, 16, 17
 F_XT, F_VT, F_IT, F_DIT, F_RT = 18, 19, 20, 21, 22
 NROW_F = 23
 # I: the two busbars, the chain (slot x tracks + track; WESS: -1 - q), the kind (0
-# traction, 1 clamped: regeneration or WESS), the state 0..4 (see power.solver)
-I_IA, I_IB, I_SEG, I_KIND, I_ST = 0, 1, 2, 3, 4
-NROW_I = 5
+# traction, 1 clamped: regeneration or WESS), the state 0..4 (see power.solver), the slot
+# (trains only)
+I_IA, I_IB, I_SEG, I_KIND, I_ST, I_SLOT = 0, 1, 2, 3, 4, 5
+NROW_I = 6
 # where _solve_core leaves its results in the scratch (n elements): voltages fw[R_V n:],
 # currents fw[R_I n:], states iw[R_ST n:], busbar voltages fw[R_BUS n:] (mb) and the
 # substations' currents after them (ns); the rectifiers conducting bw[cur ns:] (ns)
@@ -88,9 +89,9 @@ def _inverse(a):
 
 
 @njit(cache=True)
-def _lu_solve(a, b):
-    """Solve a x = b in place (a, b overwritten); returns (x, info, sign) with info = 0 if ok
-    and sign the sign of det(a) (see power.solver.LOW_BRANCH)."""
+def _lu_into(a, b):
+    """Solve a x = b in place (a overwritten, x into b); returns (info, sign) with info = 0
+    if ok and sign the sign of det(a) (see power.solver.LOW_BRANCH)."""
     n = a.shape[0]
     sign = 1.0
     for c in range(n):
@@ -101,7 +102,7 @@ def _lu_solve(a, b):
                 best = abs(a[r, c])
                 piv = r
         if best == 0.0:
-            return b, c + 1, 0.0
+            return c + 1, 0.0
         if piv != c:
             sign = -sign
             for k in range(c, n):
@@ -121,7 +122,15 @@ def _lu_solve(a, b):
         for k in range(r + 1, n):
             s -= a[r, k] * b[k]
         b[r] = s / a[r, r]
-    return b, 0, sign
+    return 0, sign
+
+
+@njit(cache=True)
+def _lu_solve(a, b):
+    """Solve a x = b in place (a, b overwritten); returns (x, info, sign): :func:`_lu_into`
+    with x (= b) returned."""
+    info, sign = _lu_into(a, b)
+    return b, info, sign
 
 
 @njit(cache=True)
@@ -200,7 +209,7 @@ def _bus_into(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b, v0b_out, geff_
     return zb, island
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _evaluate(F, I, z, rx, rv, ri, rdi, rr):
     """Voltages, currents, dI/dV and the residual (1) of the iterate ``F[rx]`` into the
     rows ``rv``, ``ri``, ``rdi``, ``rr`` of ``F`` (the element rows: F_*, I_*); returns
@@ -468,6 +477,7 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
         F[F_WB, k] = F[F_U, k] * F[F_INVL, k]
         F[F_WA, k] = 1.0 - F[F_WB, k]
         I[I_SEG, k] = s * tracks + track[k]
+        I[I_SLOT, k] = s
         if preq_in[k] < 0.0:
             I[I_KIND, k] = 1
             F[F_PLO, k] = preq_in[k]
@@ -503,7 +513,7 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
         for b in range(ntr):
             # own conductor of the same track's chain; the cross-bonded return (r_common)
             # is shared by every track's chain of the same slot
-            if I[I_SEG, a] // tracks == I[I_SEG, b] // tracks:
+            if I[I_SLOT, a] == I[I_SLOT, b]:
                 umin = F[F_U, a] if F[F_U, a] < F[F_U, b] else F[F_U, b]
                 umax = F[F_U, a] if F[F_U, a] > F[F_U, b] else F[F_U, b]
                 gg = umin * (1.0 - umax * F[F_INVL, a])
@@ -516,7 +526,7 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
     ofs = of                       # the groups' (see _structured_step)
     ois = oi
     if structured:
-        ng = _group(F, I, ntr, nw, tracks, mb, fw, iw, ofs, ois)
+        ng = _group(F, I, ntr, nw, mb, fw, iw, ofs, ois)
         of += 2 * n + mb * mb
         oi += 5 * n + 1
     if warm:
@@ -636,12 +646,15 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
             for k in range(n):
                 fw[occ + I[I_IA, k]] += F[F_WA, k] * F[F_I, k]
                 fw[occ + I[I_IB, k]] += F[F_WB, k] * F[F_I, k]
+            # (V_B = V0_B - Z_B c, column by column, skipping the busbars that carry no
+            # element, c = 0: each V_B[a] is the same sum in the same order)
             for a in range(mb):
-                acc = vref if island else fw[ov0b + a]
-                for b in range(mb):
-                    if fw[occ + b] != 0.0:        # (most busbars carry no element: c = 0)
-                        acc -= zb[a, b] * fw[occ + b]
-                fw[ovb + a] = acc
+                fw[ovb + a] = vref if island else fw[ov0b + a]
+            for b in range(mb):
+                cb_ = fw[occ + b]
+                if cb_ != 0.0:
+                    for a in range(mb):
+                        fw[ovb + a] -= zb[a, b] * cb_
             change = False
             for k in range(ns):
                 vs = fw[ovb + ci[osb + k]]
@@ -707,7 +720,7 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
 
 
 @njit(cache=True)
-def _group(F, I, ntr, nw, tracks, mb, fw, iw, ofs, ois):
+def _group(F, I, ntr, nw, mb, fw, iw, ofs, ois):
     """The elements grouped by slot (trains of one chain, all tracks; each WESS alone): Z_loc
     is block diagonal in these groups, each group loads two busbars (see _structured_solve).
     Writes the arrays of :func:`_structured_step` (ca, cb from ``fw[ofs:]``; the order, the
@@ -716,7 +729,7 @@ def _group(F, I, ntr, nw, tracks, mb, fw, iw, ofs, ois):
     n = F.shape[1]
     key = iw[ois + 4 * n + 1:ois + 5 * n + 1]
     for k in range(ntr):
-        key[k] = I[I_SEG, k] // tracks
+        key[k] = I[I_SLOT, k]
     for q in range(nw):
         key[ntr + q] = mb + 1 + q
     gorder = iw[ois:ois + n]
@@ -816,6 +829,7 @@ def _newton(z, F, I, tol_v, tol_p, max_iter, island, vref, iscale, give_up, isla
     jac = fw[ow0:ow0 + m * m].reshape((m, m))
     rhs = fw[ow0 + m * m:ow0 + m * m + m]
     ows = ow0 + m * m + m              # _structured_step's
+    odx = ows                          # where the Newton step is
     structured = ng > 0
     rn, s = _residual(F, I, z, F_X, F_V, F_I, F_DI, F_R, island, vref, iscale)
     its = 0
@@ -917,7 +931,8 @@ def _newton(z, F, I, tol_v, tol_p, max_iter, island, vref, iscale, give_up, isla
             return 1, its, vref, worst, F[F_R, worst]
         its += 1
         if structured and not island:
-            dx, info, det_sign = _structured_step(F, I, zloc, mb, ng, fw, iw, ofs, ois, ows)
+            info, det_sign = _structured_step(F, I, zloc, mb, ng, fw, iw, ofs, ois, ows)
+            odx = ows                  # the step dx in fw[odx:]
         else:
             info = 1
         for a in range(n if info != 0 else 0):
@@ -935,7 +950,8 @@ def _newton(z, F, I, tol_v, tol_p, max_iter, island, vref, iscale, give_up, isla
                     jac[n, a] = F[F_DI, a] * iscale
                 jac[n, n] = 0.0
                 rhs[n] = s * iscale
-            dx, info, det_sign = _lu_solve(jac, rhs)
+            info, det_sign = _lu_into(jac, rhs)
+            odx = ow0 + m * m          # (rhs)
             if info != 0:
                 return 2, its, vref, min(info - 1, n - 1), np.nan
         # line search on max|R|, an island's KCL weighted by MERIT_KCL_OHM
@@ -951,13 +967,13 @@ def _newton(z, F, I, tol_v, tol_p, max_iter, island, vref, iscale, give_up, isla
         vreft = vref
         for _ in range(30):
             for k in range(n):
-                xv = F[F_X, k] - step * dx[k]
+                xv = F[F_X, k] - step * fw[odx + k]
                 if not (I[I_ST, k] == 1 or I[I_ST, k] == 3):
                     if xv < V_FLOOR:
                         xv = V_FLOOR
                 F[F_XT, k] = xv
             if island:
-                vreft = vref - step * dx[n]
+                vreft = vref - step * fw[odx + n]
             rnt, st_ = _residual(F, I, z, F_XT, F_VT, F_IT, F_DIT, F_RT, island, vreft,
                                  iscale)
             mt = 0.0
@@ -1078,7 +1094,8 @@ def _lu_multi(a, b, g):
 def _structured_step(F, I, zloc, mb, ng, fw, iw, ofs, ois, ow):
     """:func:`_structured_solve` on the arrays _solve_core grouped (``fw[ofs:]``: ca, cb (n
     each), Y_B (mb x mb); ``iw[ois:]``: the order (n), the groups' starts (ng + 1) and their
-    two busbars (ng each)) with its work arrays from ``fw[ow:]``."""
+    two busbars (ng each)) with its work arrays from ``fw[ow:]``; returns (info, sign), the
+    step in ``fw[ow:ow + n]``."""
     n = F.shape[1]
     ca = fw[ofs:ofs + n]
     cb = fw[ofs + n:ofs + 2 * n]
@@ -1112,8 +1129,8 @@ def _structured_solve(di, st, r, zloc, ybus, gorder, gstart, gia, gib, ca, cb, y
     V = W^T diag(dI).  Woodbury: dx = y - Q (Y_B + V Q)^-1 V y with y = A^-1 r, Q = A^-1 W and
     Y_B = Z_B^-1 the busbar admittance matrix; every block loads at most two busbars, so the
     cost is the blocks plus one mb x mb solve instead of an n x n one.  det J has the sign of
-    det(A) det(Y_B + V Q) (det Z_B > 0).  Returns (dx, info, sign); info != 0: use the dense
-    solve."""
+    det(A) det(Y_B + V Q) (det Z_B > 0).  Returns (info, sign), dx in ``y``; info != 0: use
+    the dense solve."""
     mb = ybus.shape[0]
     for a in range(mb):
         rb[a] = 0.0
@@ -1134,7 +1151,7 @@ def _structured_solve(di, st, r, zloc, ybus, gorder, gstart, gia, gib, ca, cb, y
             rhs[a, 2] = cb[ka]
         info, sg = _lu_multi(blk, rhs, gg)
         if info != 0:
-            return y, info, 0.0
+            return info, 0.0
         sign *= sg
         p = gia[g]
         q = gib[g]
@@ -1158,16 +1175,16 @@ def _structured_solve(di, st, r, zloc, ybus, gorder, gstart, gia, gib, ca, cb, y
         cap[q, q] += sbb
         rb[p] += sa
         rb[q] += sb
-    zz, info, sc = _lu_solve(cap, rb)
+    info, sc = _lu_into(cap, rb)
     if info != 0:
-        return y, info, 0.0
+        return info, 0.0
     for g in range(gstart.shape[0] - 1):
         p = gia[g]
         q = gib[g]
         for a in range(gstart[g], gstart[g + 1]):
             k = gorder[a]
-            y[k] = y[k] - qa[k] * zz[p] - qb[k] * zz[q]
-    return y, 0, sign * sc
+            y[k] = y[k] - qa[k] * rb[p] - qb[k] * rb[q]
+    return 0, sign * sc
 
 
 @njit(cache=True)
@@ -1238,45 +1255,64 @@ def _seen(bw, osn, nseen, oc, ns):
 @njit(cache=True)
 def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed):
     """The scalar ledger terms of a snapshot in one pass (see power.results.ledger_terms)."""
+    m = v.shape[0]
+    mb = vbus.shape[0]
+    ns = sub_e.shape[0]
+    nw = m - n
+    sf = np.empty(2 * m + mb + ns)
+    sf[0:m] = v
+    sf[m:2 * m] = i
+    sf[2 * m:2 * m + mb] = vbus
+    sf[2 * m + mb:] = isub
+    cf = np.empty(2 * ns + 2 * nw)
+    cf[0:ns] = r_loss
+    cf[ns:2 * ns] = r_feed
+    cf[2 * ns:2 * ns + nw] = eta_c[:nw]
+    cf[2 * ns + nw:] = eta_d[:nw]
     out = np.zeros(16)
-    _ledger_terms_into(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed, out)
+    _ledger_terms_into(req, n, m, sf, 0, 2 * m, mb, cf, 0, 2 * ns, sub_bus, 0, ns, nw, out)
     return out
 
 
 @njit(cache=True)
-def _ledger_terms_into(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed,
-                       out):
-    """:func:`ledger_terms` into ``out`` (16)."""
-    out[:] = 0.0
+def _ledger_terms_into(req, n, m, sf, ov, ovb, mb, cf, orl, oec, ci, osb, ns, nw, out):
+    """:func:`ledger_terms` into ``out`` (16) from a solution and constants at offsets (no
+    array views: tick_solve's): voltages ``sf[ov:ov + m]`` then currents (m), busbar voltages
+    ``sf[ovb:ovb + mb]`` then substation currents (ns); ``cf``: the substations'
+    rectifier then feeder resistances from ``orl`` (ns each), WESS charge then discharge
+    efficiencies from ``oec`` (nw each); busbars of the substations ``ci[osb:osb + ns]``."""
+    for k in range(16):
+        out[k] = 0.0
     sub_w = 0.0
     sub_loss = 0.0
     feed = 0.0
     back = 0.0
     bus_w = 0.0
-    for k in range(sub_e.shape[0]):
-        vb = vbus[sub_bus[k]]
-        ik = isub[k]
+    for k in range(ns):
+        vb = sf[ovb + ci[osb + k]]
+        ik = sf[ovb + mb + k]
         # from the supply: busbar power + rectifier loss + feeder loss (the lossless part of
         # the regulation drops voltage without taking power)
-        pk = (vb + (r_loss[k] + r_feed[k]) * ik) * ik
+        pk = (vb + (cf[orl + k] + cf[orl + ns + k]) * ik) * ik
         sub_w += pk
-        sub_loss += r_loss[k] * ik * ik
-        feed += r_feed[k] * ik * ik
+        sub_loss += cf[orl + k] * ik * ik
+        feed += cf[orl + ns + k] * ik * ik
         bus_w += vb * ik
         if pk < 0.0:
             back -= pk
     pts = 0.0
     vmin = np.inf
     vmax = -np.inf
-    for k in range(v.shape[0]):
-        pk = v[k] * i[k]
+    for k in range(m):
+        pk = sf[ov + k] * sf[ov + m + k]
         pts += pk
         if k < n:
             rk = req[k]
-            if v[k] < vmin:
-                vmin = v[k]
-            if v[k] > vmax:
-                vmax = v[k]
+            vk = sf[ov + k]
+            if vk < vmin:
+                vmin = vk
+            if vk > vmax:
+                vmax = vk
             if rk > 0.0:
                 out[2] += rk
                 if pk > 0.0:
@@ -1295,10 +1331,10 @@ def _ledger_terms_into(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r
             q = k - n
             if pk > 0.0:
                 out[9] += pk
-                out[11] += (1.0 - eta_c[q]) * pk
+                out[11] += (1.0 - cf[oec + q]) * pk
             else:
                 out[10] -= pk
-                out[11] += (1.0 / eta_d[q] - 1.0) * (-pk)
+                out[11] += (1.0 / cf[oec + nw + q] - 1.0) * (-pk)
     out[0] = sub_w
     out[1] = sub_loss
     out[8] = bus_w - pts
@@ -1393,36 +1429,40 @@ NI_HEAD = 6
 
 
 @njit(cache=True)
-def _store(n, nw, mb, ns, x, track, p, v, i, st, vbus, isub, conducting, its, terms, soc_after,
-           stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out):
+def _store(n, nw, mb, ns, x, track, p, sf, ov, ovb, oterms, osoc, si, ost, sb, oc, its, stored,
+           aux, restep_ok, restep, tol_w, wf, wi, wb, out):
     """A solved tick into the work area, with the re-step decision of
     netsim.coupling.NetworkSupply.solve_tick (a train whose traction is cut by more than
-    max(tol_w, 1e-5 |p|) re-runs at its granted power less its auxiliaries)."""
+    max(tol_w, 1e-5 |p|) re-runs at its granted power less its auxiliaries). The solution
+    at offsets (no array views: tick_solve's): voltages ``sf[ov:]`` then currents (n + nw
+    each), busbar voltages ``sf[ovb:]`` (mb) then substation currents (ns), the 16 ledger
+    terms ``sf[oterms:]``, the WESS SoC after the tick ``sf[osoc:]`` (nw), the states
+    ``si[ost:]``, the rectifiers conducting ``sb[oc:]``."""
     m = n + nw
     for k in range(m):
-        wf[0, k] = v[k]
-        wf[1, k] = i[k]
-        wi[0, k] = st[k]
+        wf[0, k] = sf[ov + k]
+        wf[1, k] = sf[ov + m + k]
+        wi[0, k] = si[ost + k]
     for k in range(n):
         wf[2, k] = x[k]
         wf[3, k] = p[k]
         wi[1, k] = track[k]
     for k in range(16):
-        out[k] = terms[k]
+        out[k] = sf[oterms + k]
     out[O_N] = n
     out[O_ITS] = its
     out[O_STORED] = stored
     for a in range(mb):
-        out[O_VBUS + a] = vbus[a]
+        out[O_VBUS + a] = sf[ovb + a]
     for k in range(ns):
-        out[O_VBUS + mb + k] = isub[k]
-        wb[1, k] = conducting[k]
+        out[O_VBUS + mb + k] = sf[ovb + mb + k]
+        wb[1, k] = sb[oc + k]
     for q in range(nw):
-        out[O_VBUS + mb + ns + q] = soc_after[q]
+        out[O_VBUS + mb + ns + q] = sf[osoc + q]
     ncut = 0
-    if restep and terms[4] > tol_w:
+    if restep and sf[oterms + 4] > tol_w:
         for k in range(n):
-            g = v[k] * i[k]
+            g = sf[ov + k] * sf[ov + m + k]
             c = 0.0
             if p[k] > 0.0:
                 c = p[k] - g
@@ -1455,23 +1495,12 @@ def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc,
             or vcut.shape[0] != n or aux.shape[0] < n or wf.shape[1] < n + ci[5]):
         return 6
     nf, ni, nb = tick_scratch_sizes(ci, n)
-    if sf.shape[0] < nf or si.shape[0] < ni or sb.shape[0] < nb:
-        # (a call of its own: a scratch made here in a branch would cost every call
-        # reference counting of each view of it)
-        return _tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc,
-                           dt, max_move, warm_ok, restep, tol_w, wf, wi, wb, out, vout, ckey,
-                           czb, cv0b, np.empty(nf), np.empty(ni, np.int64),
-                           np.empty(nb, np.bool_))
-    return _tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc, dt,
-                       max_move, warm_ok, restep, tol_w, wf, wi, wb, out, vout, ckey, czb, cv0b,
-                       sf, si, sb)
-
-
-@njit(cache=True)
-def _tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc, dt, max_move,
-                warm_ok, restep, tol_w, wf, wi, wb, out, vout, ckey, czb, cv0b, sf, si, sb):
-    """:func:`tick_solve` on a scratch long enough."""
-    n = x.shape[0]
+    if sf.shape[0] < nf:
+        sf = np.empty(nf)
+    if si.shape[0] < ni:
+        si = np.empty(ni, np.int64)
+    if sb.shape[0] < nb:
+        sb = np.empty(nb, np.bool_)
     mb, ns, nw = ci[3], ci[4], ci[5]
     m = n + nw
     osb = NI_HEAD + 2 * (mb + 1)
@@ -1479,7 +1508,6 @@ def _tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc
     o = oe + ns + mb + 2 * nw      # r_loss, r_feed (ns each), the WESS (nw each)
     # the tick's own scratch (16 ledger terms, then 5 per WESS) after the solve's
     nf0 = scratch_sizes(m, mb, ns, ci[2])[0]
-    terms = sf[nf0:nf0 + 16]
     t = nf0 + 16
     if nw > 0:
         pc = sf[t:t + nw]
@@ -1506,22 +1534,15 @@ def _tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc
         out[O_ELEM] = elem
         out[O_RESID] = resid
         return status + (8 if warm else 0)
-    v = sf[R_V * m:R_V * m + m]
-    i = sf[R_I * m:R_I * m + m]
-    vbus = sf[R_BUS * m:R_BUS * m + mb]
-    isub = sf[R_BUS * m + mb:R_BUS * m + mb + ns]
-    sub_bus = ci[osb:osb + ns]
-    _ledger_terms_into(p, v, i, n, cf[oe:oe + ns], isub, vbus, sub_bus,
-                       cf[o + 2 * ns + 4 * nw:o + 2 * ns + 5 * nw],
-                       cf[o + 2 * ns + 5 * nw:o + 2 * ns + 6 * nw], cf[o:o + ns],
-                       cf[o + ns:o + 2 * ns], terms)
+    _ledger_terms_into(p, n, m, sf, R_V * m, R_BUS * m, mb, cf, o, o + 2 * ns + 4 * nw, ci, osb,
+                       ns, nw, sf[nf0:nf0 + 16])
     stored = 0.0
-    soc_after = sf[t + 4 * nw:t + 5 * nw]
     if nw > 0:
+        soc_after = sf[t + 4 * nw:t + 5 * nw]
         pw = sf[t + 2 * nw:t + 3 * nw]
         wloss = sf[t + 3 * nw:t + 4 * nw]
         for q in range(nw):
-            pw[q] = v[n + q] * i[n + q]
+            pw[q] = sf[R_V * m + n + q] * sf[R_I * m + n + q]
         _wess_update_into(pw, soc, dt, cf[o + 2 * ns:o + 2 * ns + nw],
                           cf[o + 2 * ns + nw:o + 2 * ns + 2 * nw],
                           cf[o + 2 * ns + 2 * nw:o + 2 * ns + 3 * nw],
@@ -1529,11 +1550,10 @@ def _tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc
                           cf[o + 2 * ns + 5 * nw:o + 2 * ns + 6 * nw], wloss, soc_after)
         for q in range(nw):
             stored += pw[q] - wloss[q]
-    _store(n, nw, mb, ns, x, track, p, v, i, si[R_ST * m:R_ST * m + m], vbus, isub,
-           sb[cur * ns:cur * ns + ns], its, terms, soc_after, stored, aux, restep_ok, restep,
-           tol_w, wf, wi, wb, out)
+    _store(n, nw, mb, ns, x, track, p, sf, R_V * m, R_BUS * m, nf0, t + 4 * nw, si, R_ST * m, sb,
+           cur * ns, its, stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out)
     for k in range(n if vout.shape[0] >= n else 0):
-        vout[k] = v[k]
+        vout[k] = sf[R_V * m + k]
     return (8 if warm else 0) + 16 * int(out[O_NCUT]) + (its << 24)
 
 
@@ -1550,8 +1570,20 @@ def tick_store(ci, x, track, p, v, i, st, vbus, isub, conducting, its, terms, so
                aux, restep_ok, dt, restep, tol_w, wf, wi, wb, out):
     """A tick solved elsewhere (a power.results.Snapshot) into the work area (as tick_solve
     stores its own)."""
-    _store(x.shape[0], ci[5], ci[3], ci[4], x, track, p, v, i, st, vbus, isub, conducting, its,
-           terms, soc_after, stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out)
+    nw = ci[5]
+    m = x.shape[0] + nw
+    mb = ci[3]
+    ns = ci[4]
+    sf = np.empty(2 * m + mb + ns + 16 + nw)
+    sf[0:m] = v[:m]
+    sf[m:2 * m] = i[:m]
+    sf[2 * m:2 * m + mb] = vbus[:mb]
+    sf[2 * m + mb:2 * m + mb + ns] = isub[:ns]
+    o = 2 * m + mb + ns
+    sf[o:o + 16] = terms[:16]
+    sf[o + 16:] = soc_after[:nw]
+    _store(x.shape[0], ci[5], ci[3], ci[4], x, track, p, sf, 0, 2 * m, o, o + 16, st, 0,
+           conducting, 0, its, stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out)
 
 
 # acc (float), the day's sums in the order of power.ledger.EnergyLedger.add_terms [J]:
