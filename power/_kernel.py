@@ -30,6 +30,33 @@ STRUCTURED_FROM = 14
 STALL_FACTOR = 0.5
 
 
+# The solve's per-element arrays are rows of two matrices at the start of its scratch
+# (_solve_core: F = fw[:NROW_F n] as (NROW_F, n), I = iw[:NROW_I n] as (NROW_I, n)), passed
+# down with row numbers instead of as some twenty arrays: each view numba makes costs a
+# reference count up and down, and a small solve made some sixty of them.
+# F: the element's two busbars' weights w_a, w_b, its place in the slot u [m] and the
+# slot's 1/length [1/m], the traction request [W], the clamp voltages V_a, V_b [V], the
+# power band p_lo, p_hi [W], the traction cutout [V], the line-current limit [A], 1 / (V_cl
+# - cutout) [1/V], the no-load voltage V0 [V]; the iterate x (V or A), its V [V], I [A],
+# dI/dV [A/V] and residual [V]; the line search's trial of each of these five.
+F_WA, F_WB, F_U, F_INVL, F_PREQ, F_VA, F_VB, F_PLO, F_PHI, F_VMIN = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
+F_IMAX, F_INVDV, F_V0, F_X, F_V, F_I, F_DI, F_R = 10, 11, 12, 13, 14, 15, 16, 17
+F_XT, F_VT, F_IT, F_DIT, F_RT = 18, 19, 20, 21, 22
+NROW_F = 23
+# I: the two busbars, the chain (slot x tracks + track; WESS: -1 - q), the kind (0
+# traction, 1 clamped: regeneration or WESS), the state 0..4 (see power.solver), the slot
+# (trains only)
+I_IA, I_IB, I_SEG, I_KIND, I_ST, I_SLOT = 0, 1, 2, 3, 4, 5
+NROW_I = 6
+# where _solve_core leaves its results in the scratch (n elements): voltages fw[R_V n:],
+# currents fw[R_I n:], states iw[R_ST n:], busbar voltages fw[R_BUS n:] (mb) and the
+# substations' currents after them (ns); the rectifiers conducting bw[cur ns:] (ns)
+R_V = F_V
+R_I = F_I
+R_ST = I_ST
+R_BUS = NROW_F
+
+
 @njit(cache=True)
 def _inverse(a):
     """Inverse of a small SPD matrix by Gauss-Jordan with partial pivoting."""
@@ -62,9 +89,9 @@ def _inverse(a):
 
 
 @njit(cache=True)
-def _lu_solve(a, b):
-    """Solve a x = b in place (a, b overwritten); returns (x, info, sign) with info = 0 if ok
-    and sign the sign of det(a) (see power.solver.LOW_BRANCH)."""
+def _lu_into(a, b):
+    """Solve a x = b in place (a overwritten, x into b); returns (info, sign) with info = 0
+    if ok and sign the sign of det(a) (see power.solver.LOW_BRANCH)."""
     n = a.shape[0]
     sign = 1.0
     for c in range(n):
@@ -75,7 +102,7 @@ def _lu_solve(a, b):
                 best = abs(a[r, c])
                 piv = r
         if best == 0.0:
-            return b, c + 1, 0.0
+            return c + 1, 0.0
         if piv != c:
             sign = -sign
             for k in range(c, n):
@@ -95,7 +122,15 @@ def _lu_solve(a, b):
         for k in range(r + 1, n):
             s -= a[r, k] * b[k]
         b[r] = s / a[r, r]
-    return b, 0, sign
+    return 0, sign
+
+
+@njit(cache=True)
+def _lu_solve(a, b):
+    """Solve a x = b in place (a, b overwritten); returns (x, info, sign): :func:`_lu_into`
+    with x (= b) returned."""
+    info, sign = _lu_into(a, b)
+    return b, info, sign
 
 
 @njit(cache=True)
@@ -174,50 +209,53 @@ def _bus_into(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b, v0b_out, geff_
     return zb, island
 
 
-@njit(cache=True)
-def _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r):
-    n = x.shape[0]
+@njit(cache=True, inline="always")
+def _evaluate(F, I, z, rx, rv, ri, rdi, rr):
+    """Voltages, currents, dI/dV and the residual (1) of the iterate ``F[rx]`` into the
+    rows ``rv``, ``ri``, ``rdi``, ``rr`` of ``F`` (the element rows: F_*, I_*); returns
+    max|R| [V]."""
+    n = F.shape[1]
     for k in range(n):
-        s = st[k]
+        s = I[I_ST, k]
         if s == 1 or s == 3:
-            v[k] = (va[k] if s == 1 else vb[k]) + CLAMP_DROOP_OHM * x[k]
-            i[k] = x[k]
-            di[k] = 1.0
+            F[rv, k] = (F[F_VA, k] if s == 1 else F[F_VB, k]) + CLAMP_DROOP_OHM * F[rx, k]
+            F[ri, k] = F[rx, k]
+            F[rdi, k] = 1.0
         else:
-            vk = x[k]
-            v[k] = vk
+            vk = F[rx, k]
+            F[rv, k] = vk
             vs = vk if vk > V_FLOOR else V_FLOOR
             dp = 0.0
-            if kind[k] == 0:
+            if I[I_KIND, k] == 0:
                 # traction: current limit caps the power at rating x f (rating in phi),
-                # f falling to zero at the train's cutout vmin[k]
-                f = (vk - vmin[k]) * inv_dv[k]
+                # f falling to zero at the train's cutout F[F_VMIN, k]
+                f = (vk - F[F_VMIN, k]) * F[F_INVDV, k]
                 if f <= 0.0:
                     pk = 0.0
                 elif f >= 1.0:
-                    pk = preq[k]
+                    pk = F[F_PREQ, k]
                 else:
-                    cap = phi[k] * f
-                    if cap < preq[k]:
+                    cap = F[F_PHI, k] * f
+                    if cap < F[F_PREQ, k]:
                         pk = cap
-                        dp = phi[k] * inv_dv[k]
+                        dp = F[F_PHI, k] * F[F_INVDV, k]
                     else:
-                        pk = preq[k]
+                        pk = F[F_PREQ, k]
                 # the train's line-current limit: p <= I_max V (I = I_max, dI/dV = 0)
-                pi = imax[k] * vs
+                pi = F[F_IMAX, k] * vs
                 if pi < pk:
                     pk = pi
-                    dp = imax[k] if vk > V_FLOOR else 0.0
+                    dp = F[F_IMAX, k] if vk > V_FLOOR else 0.0
             else:
-                pk = plo[k] if s == 0 else (0.0 if s == 2 else phi[k])
-            i[k] = pk / vs
-            di[k] = (dp - pk / vs) / vs
+                pk = F[F_PLO, k] if s == 0 else (0.0 if s == 2 else F[F_PHI, k])
+            F[ri, k] = pk / vs
+            F[rdi, k] = (dp - pk / vs) / vs
     rn = 0.0
     for a in range(n):
-        acc = v[a] - v0[a]
+        acc = F[rv, a] - F[F_V0, a]
         for b in range(n):
-            acc += z[a, b] * i[b]
-        r[a] = acc
+            acc += z[a, b] * F[ri, b]
+        F[rr, a] = acc
         if abs(acc) > rn:
             rn = abs(acc)
     return rn
@@ -228,11 +266,80 @@ def scratch_sizes(n, mb, ns, max_outer):
     """(float, int, bool) lengths of the scratch a solve of ``n`` elements (trains + WESS)
     needs (:func:`_solve_core`, :func:`_newton`)."""
     m = n + 1
-    nf = (18 * n + 2 * n * n + 2 * n + mb * mb + 3 * mb + 2 * ns
-          + m * m + m + 8 * n + mb + mb * mb + n * n + 3 * n)
-    ni = 5 * n + n + (n + 1) + 2 * n
+    # F, vbus, isub; zloc, the groups' ca, cb, Y_B; z; geff, v0b, c; _newton's jac, rhs
+    # and _structured_step's
+    nf = (NROW_F * n + mb + ns + n * n + 2 * n + mb * mb + n * n + ns + 2 * mb
+          + m * m + m + 3 * n + mb + mb * mb + n * n + 3 * n)
+    # I; the groups' order, starts and busbars, the sort key (_group)
+    ni = NROW_I * n + 5 * n + 1
     nb = 2 * ns + (max_outer + 1) * ns
     return nf, ni, nb
+
+
+@njit(cache=True)
+def _pack_solve(bus_x, slot_ia, slot_ib, slot_x0, slot_sign, slot_inv_len, tracks, r_own,
+                r_common, y_cond, sub_bus, g, e, reversible, wess_bus, wess_vd, wess_vc, vmax,
+                vcl, vmin_net, tol_v, tol_p, max_iter, max_outer, zb_all, v0b_all, line_start,
+                line_end, island_lo, island_hi):
+    """The constants :func:`_solve_core` reads, packed as power.network.Network packs them
+    for :func:`tick_solve` (``cf``, ``ci``, ``mats``: the layout above tick_solve; the
+    ledger's and the WESS update's constants at the end of ``cf`` are not packed)."""
+    mb = bus_x.shape[0]
+    ns = g.shape[0]
+    nw = wess_bus.shape[0]
+    ci = np.empty(NI_HEAD + 2 * (mb + 1) + 2 * ns + nw, np.int64)
+    ci[0] = tracks
+    ci[1] = max_iter
+    ci[2] = max_outer
+    ci[3] = mb
+    ci[4] = ns
+    ci[5] = nw
+    o = NI_HEAD
+    for a in range(mb + 1):
+        ci[o + a] = slot_ia[a]
+        ci[o + mb + 1 + a] = slot_ib[a]
+    o += 2 * (mb + 1)
+    for k in range(ns):
+        ci[o + k] = sub_bus[k]
+        ci[o + ns + k] = 1 if reversible[k] else 0
+    o += 2 * ns
+    for q in range(nw):
+        ci[o + q] = wess_bus[q]
+    cf = np.empty(NF_HEAD + mb + 3 * (mb + 1) + 2 * ns + mb + 2 * nw)
+    cf[0] = r_own
+    cf[1] = r_common
+    cf[2] = vmax
+    cf[3] = vcl
+    cf[4] = vmin_net
+    cf[5] = tol_v
+    cf[6] = tol_p
+    cf[7] = line_start
+    cf[8] = line_end
+    cf[9] = island_lo
+    cf[10] = island_hi
+    o = NF_HEAD
+    for a in range(mb):
+        cf[o + a] = bus_x[a]
+    o += mb
+    for a in range(mb + 1):
+        cf[o + a] = slot_x0[a]
+        cf[o + mb + 1 + a] = slot_sign[a]
+        cf[o + 2 * (mb + 1) + a] = slot_inv_len[a]
+    o += 3 * (mb + 1)
+    for k in range(ns):
+        cf[o + k] = g[k]
+        cf[o + ns + k] = e[k]
+    o += 2 * ns
+    for a in range(mb):
+        cf[o + a] = v0b_all[a]
+    o += mb
+    for q in range(nw):
+        cf[o + q] = wess_vd[q]
+        cf[o + nw + q] = wess_vc[q]
+    mats = np.empty((2, mb, mb))
+    mats[0] = y_cond
+    mats[1] = zb_all
+    return cf, ci, mats
 
 
 @njit(cache=True)
@@ -242,124 +349,163 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
                  tol_p, max_iter, max_outer,
                  zb_all, v0b_all, line_start, line_end, island_lo, island_hi,
                  warm, v_w, i_w, st_w, cond_w, ckey, czb, cv0b):
-    """:func:`_solve_core` with a scratch of its own."""
-    nf, ni, nb = scratch_sizes(ntr + wess_bus.shape[0], bus_x.shape[0], g.shape[0], max_outer)
-    return _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, slot_ia,
-                       slot_ib, slot_x0, slot_sign, slot_inv_len, tracks, r_own, r_common, y_cond,
-                       sub_bus, g, e, reversible, wess_bus, wess_vd, wess_vc, pc, pd, vmax, vcl,
-                       vmin_net, tol_v, tol_p, max_iter, max_outer, zb_all, v0b_all, line_start,
-                       line_end, island_lo, island_hi, warm, v_w, i_w, st_w, cond_w, ckey, czb,
-                       cv0b, np.empty(nf), np.empty(ni, np.int64), np.empty(nb, np.bool_))
+    """:func:`_solve_core` with a scratch of its own. Returns (status, v, i, st, vbus, isub,
+    conducting, iterations, elem, resid); see _solve_core for ``status``, ``elem`` and
+    ``resid``."""
+    cf, ci, mats = _pack_solve(bus_x, slot_ia, slot_ib, slot_x0, slot_sign, slot_inv_len,
+                               tracks, r_own, r_common, y_cond, sub_bus, g, e, reversible,
+                               wess_bus, wess_vd, wess_vc, vmax, vcl, vmin_net, tol_v, tol_p,
+                               max_iter, max_outer, zb_all, v0b_all, line_start, line_end,
+                               island_lo, island_hi)
+    n = ntr + wess_bus.shape[0]
+    mb = bus_x.shape[0]
+    ns = g.shape[0]
+    nw = wess_bus.shape[0]
+    nf, ni, nb = scratch_sizes(n, mb, ns, max_outer)
+    fw = np.empty(nf + 2 * nw)
+    iw = np.empty(ni, np.int64)
+    bw = np.empty(nb, np.bool_)
+    for q in range(nw):
+        fw[nf + q] = pc[q]
+        fw[nf + nw + q] = pd[q]
+    # the warm start as tick_solve's work area holds it
+    m = v_w.shape[0]
+    wf = np.empty((2, m))
+    wi = np.empty((1, m), np.int64)
+    for k in range(m):
+        wf[0, k] = v_w[k]
+        wf[1, k] = i_w[k]
+        wi[0, k] = st_w[k]
+    wb = np.empty((2, ns), np.bool_)
+    for k in range(ns):
+        wb[1, k] = cond_w[k]
+    status, its, elem, resid, cur = _solve_core(
+        cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, nf, warm, wf, wi,
+        wb, ckey, czb, cv0b, fw, iw, bw)
+    if status == 5:
+        return (5, np.zeros(0), np.zeros(0), np.zeros(0, np.int64), np.zeros(mb),
+                np.zeros(ns), np.ones(ns, np.bool_), 0, elem, 0.0)
+    o = R_BUS * n
+    return (status, fw[R_V * n:R_V * n + n], fw[R_I * n:R_I * n + n],
+            iw[R_ST * n:R_ST * n + n], fw[o:o + mb], fw[o + mb:o + mb + ns],
+            bw[cur * ns:cur * ns + ns], its, elem, resid)
+
+
 
 
 @njit(cache=True)
-def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, slot_ia, slot_ib,
-                slot_x0, slot_sign, slot_inv_len, tracks, r_own, r_common, y_cond, sub_bus, g,
-                e, reversible, wess_bus, wess_vd, wess_vc, pc, pd, vmax, vcl, vmin_net, tol_v,
-                tol_p, max_iter, max_outer,
-                zb_all, v0b_all, line_start, line_end, island_lo, island_hi,
-                warm, v_w, i_w, st_w, cond_w, ckey, czb, cv0b, fw, iw, bw):
-    """The solve (see :func:`solve_kernel`) on the scratch ``fw``, ``iw``, ``bw`` (float, int,
-    bool; :func:`scratch_sizes`; made here if too short): a coupled day solves ~30k small
-    snapshots, and their thirty-odd arrays made and freed per solve were a third of it.
+def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, opw, warm,
+                wf, wi, wb, ckey, czb, cv0b, fw, iw, bw):
+    """The solve (see :func:`solve_kernel`) of the network packed in ``cf``, ``ci``, ``mats``
+    (the layout above :func:`tick_solve`) on the scratch ``fw``, ``iw``, ``bw`` (float, int,
+    bool; at least :func:`scratch_sizes` long: the caller's): a coupled day solves ~100k
+    small snapshots, and their thirty-odd arrays made and freed per solve were a third of
+    it; so were the views of the constants and the arrays passed and returned (each view a
+    reference count up and down), hence packed constants and results at known places.
 
-    Returns (status, v, i, st, vbus, isub, conducting, iterations, elem, resid).
+    Returns (status, iterations, elem, resid, cur); the solution is in the scratch (R_V,
+    R_I, R_ST, R_BUS; the rectifiers conducting in ``bw[cur ns:(cur + 1) ns]``).
 
     ``ckey``, ``czb``, ``cv0b``: the network's cache of rectifier patterns (see
-    :func:`_bus_into`; ``ckey`` of length 1: none).
+    :func:`_bus_into`; ``ckey`` of length 1: none). ``fw[opw:opw + nw]``,
+    ``fw[opw + nw:opw + 2 nw]``: the WESS charge and discharge limits [W] (after the solve's
+    scratch).
 
-    ``warm``: start from a previous solution of the same elements (``v_w`` [V], ``i_w`` [A],
-    states ``st_w`` 0..4) and its rectifier pattern ``cond_w`` instead of every rectifier
-    conducting at no load (an island's pattern: the cold start).
+    ``warm``: start from a previous solution of the same elements (voltages ``wf[0]`` [V],
+    currents ``wf[1]`` [A], states ``wi[0]`` 0..4) and its rectifier pattern ``wb[1]``
+    instead of every rectifier conducting at no load (an island's pattern: the cold start).
 
     status 0 = converged; 1 = Newton not converged; 2 = singular Jacobian;
     5 = bad input (elem = the train);
     4 = rectifier passes exhausted (elem = a substation still changing, resid = its
     busbar voltage).
     """
-    nw = wess_bus.shape[0]
+    tracks, max_iter, max_outer, mb, ns, nw = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5]
+    oia = NI_HEAD                  # slot_ia (mb + 1), slot_ib (mb + 1)
+    oib = oia + mb + 1
+    osb = oib + mb + 1             # sub_bus (ns), reversible (ns), wess_bus (nw)
+    orv = osb + ns
+    owb = orv + ns
+    r_own, r_common, vmax, vcl, vmin_net = cf[0], cf[1], cf[2], cf[3], cf[4]
+    tol_v, tol_p, line_start, line_end = cf[5], cf[6], cf[7], cf[8]
+    island_lo, island_hi = cf[9], cf[10]
+    obx = NF_HEAD                  # bus_x (mb), slot_x0, slot_sign, slot_inv_len (mb + 1)
+    ox0 = obx + mb
+    osg = ox0 + mb + 1
+    oil = osg + mb + 1
+    og = oil + mb + 1              # g, e (ns), v0b_all (mb), wess_vd, wess_vc (nw)
+    oe = og + ns
+    ov0 = oe + ns
+    ovd = ov0 + mb
+    ovc = ovd + nw
     n = ntr + nw
-    mb = bus_x.shape[0]
-    ns = g.shape[0]
     for k in range(ntr):
         vc = vcut_in[k]
         if (track[k] < 0 or track[k] >= tracks or not (xpos[k] >= line_start)
                 or not (xpos[k] <= line_end) or not np.isfinite(preq_in[k])
                 or not (imax_in[k] > 0.0) or (vc == vc and not (0.0 <= vc < vcl))):
-            return (5, np.zeros(0), np.zeros(0), np.zeros(0, np.int64), np.zeros(mb),
-                    np.zeros(ns), np.ones(ns, np.bool_), 0, k, 0.0)
-    nf, ni, nb = scratch_sizes(n, mb, ns, max_outer)
-    if fw.shape[0] < nf:
-        fw = np.empty(nf)
-    if iw.shape[0] < ni:
-        iw = np.empty(ni, np.int64)
-    if bw.shape[0] < nb:
-        bw = np.empty(nb, np.bool_)
-    # the per-element arrays as slices of the scratch (a small solve spent ~2 us in sixty
-    # allocations)
-    ipool = iw[0:5 * n]
-    fpool = fw[0:18 * n]
-    of = 18 * n
-    oi = 5 * n
-    ia = ipool[0:n]
-    ib = ipool[n:2 * n]
-    seg = ipool[2 * n:3 * n]
-    kind = ipool[3 * n:4 * n]
-    kind[:] = 0
-    wa = fpool[0:n]
-    wb = fpool[n:2 * n]
-    u = fpool[2 * n:3 * n]
-    invl = fpool[3 * n:4 * n]
-    preq = fpool[4 * n:5 * n]
-    preq[:] = 0.0
-    va = fpool[5 * n:6 * n]
-    vb = fpool[6 * n:7 * n]
-    plo = fpool[7 * n:8 * n]
-    plo[:] = 0.0
-    phi = fpool[8 * n:9 * n]
-    phi[:] = 0.0
-    vmin = fpool[9 * n:10 * n]           # per element: traction power zero here [V]
-    vmin[:] = vmin_net
-    imax = fpool[10 * n:11 * n]          # per element: line-current limit [A]
-    imax[:] = np.inf
+            return 5, 0, k, 0.0, 0
+    # the per-element arrays as rows of the scratch (F_*, I_*: a small solve spent ~2 us in
+    # sixty allocations, then ~1 us in the reference counts of sixty views)
+    F = fw[0:NROW_F * n].reshape((NROW_F, n))
+    I = iw[0:NROW_I * n].reshape((NROW_I, n))
+    of = NROW_F * n + mb + ns      # (R_BUS: vbus, isub)
+    oi = NROW_I * n
+    for k in range(n):
+        I[I_KIND, k] = 0
+        F[F_PREQ, k] = 0.0
+        F[F_PLO, k] = 0.0
+        F[F_PHI, k] = 0.0
+        F[F_VMIN, k] = vmin_net      # traction power zero here [V]
+        F[F_IMAX, k] = np.inf        # line-current limit [A]
+        F[F_I, k] = 0.0
     for k in range(ntr):
-        s = np.searchsorted(bus_x, xpos[k], side="right")
-        ia[k] = slot_ia[s]
-        ib[k] = slot_ib[s]
-        u[k] = (xpos[k] - slot_x0[s]) * slot_sign[s]
-        invl[k] = slot_inv_len[s]
-        wb[k] = u[k] * invl[k]
-        wa[k] = 1.0 - wb[k]
-        seg[k] = s * tracks + track[k]
+        # the slot: np.searchsorted(bus_x, x, side="right") (xpos is finite: checked above)
+        lo = 0
+        hi = mb
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if cf[obx + mid] <= xpos[k]:
+                lo = mid + 1
+            else:
+                hi = mid
+        s = lo
+        I[I_IA, k] = ci[oia + s]
+        I[I_IB, k] = ci[oib + s]
+        F[F_U, k] = (xpos[k] - cf[ox0 + s]) * cf[osg + s]
+        F[F_INVL, k] = cf[oil + s]
+        F[F_WB, k] = F[F_U, k] * F[F_INVL, k]
+        F[F_WA, k] = 1.0 - F[F_WB, k]
+        I[I_SEG, k] = s * tracks + track[k]
+        I[I_SLOT, k] = s
         if preq_in[k] < 0.0:
-            kind[k] = 1
-            plo[k] = preq_in[k]
-            va[k] = vmax
+            I[I_KIND, k] = 1
+            F[F_PLO, k] = preq_in[k]
+            F[F_VA, k] = vmax
         else:
-            preq[k] = preq_in[k]
-            phi[k] = prate_in[k] if prate_in[k] > preq_in[k] else preq_in[k]
+            F[F_PREQ, k] = preq_in[k]
+            F[F_PHI, k] = prate_in[k] if prate_in[k] > preq_in[k] else preq_in[k]
             if vcut_in[k] == vcut_in[k]:        # nan: the network's min_voltage_v
-                vmin[k] = vcut_in[k]
-            imax[k] = imax_in[k]
-            va[k] = -np.inf
-        vb[k] = np.inf
+                F[F_VMIN, k] = vcut_in[k]
+            F[F_IMAX, k] = imax_in[k]
+            F[F_VA, k] = -np.inf
+        F[F_VB, k] = np.inf
     for q in range(nw):
         k = ntr + q
-        ia[k] = wess_bus[q]
-        ib[k] = wess_bus[q]
-        wa[k] = 1.0
-        wb[k] = 0.0
-        u[k] = 0.0
-        invl[k] = 0.0
-        seg[k] = -1 - q
-        kind[k] = 1
-        plo[k] = -pd[q]
-        phi[k] = pc[q]
-        va[k] = wess_vd[q] if pd[q] > 0.0 else -np.inf
-        vb[k] = wess_vc[q] if pc[q] > 0.0 else np.inf
-    inv_dv = fpool[11 * n:12 * n]
+        I[I_IA, k] = ci[owb + q]
+        I[I_IB, k] = ci[owb + q]
+        F[F_WA, k] = 1.0
+        F[F_WB, k] = 0.0
+        F[F_U, k] = 0.0
+        F[F_INVL, k] = 0.0
+        I[I_SEG, k] = -1 - q
+        I[I_KIND, k] = 1
+        F[F_PLO, k] = -fw[opw + nw + q]
+        F[F_PHI, k] = fw[opw + q]
+        F[F_VA, k] = cf[ovd + q] if fw[opw + nw + q] > 0.0 else -np.inf
+        F[F_VB, k] = cf[ovc + q] if fw[opw + q] > 0.0 else np.inf
     for k in range(n):
-        inv_dv[k] = 1.0 / (vcl - vmin[k])
+        F[F_INVDV, k] = 1.0 / (vcl - F[F_VMIN, k])
     zloc = fw[of:of + n * n].reshape((n, n))
     of += n * n
     zloc[:, :] = 0.0
@@ -367,58 +513,27 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
         for b in range(ntr):
             # own conductor of the same track's chain; the cross-bonded return (r_common)
             # is shared by every track's chain of the same slot
-            if seg[a] // tracks == seg[b] // tracks:
-                umin = u[a] if u[a] < u[b] else u[b]
-                umax = u[a] if u[a] > u[b] else u[b]
-                gg = umin * (1.0 - umax * invl[a])
-                zloc[a, b] = (r_own + r_common) * gg if seg[a] == seg[b] else r_common * gg
+            if I[I_SLOT, a] == I[I_SLOT, b]:
+                umin = F[F_U, a] if F[F_U, a] < F[F_U, b] else F[F_U, b]
+                umax = F[F_U, a] if F[F_U, a] > F[F_U, b] else F[F_U, b]
+                gg = umin * (1.0 - umax * F[F_INVL, a])
+                zloc[a, b] = ((r_own + r_common) * gg if I[I_SEG, a] == I[I_SEG, b]
+                              else r_common * gg)
     # elements grouped by slot (trains of one chain, all tracks; each WESS alone): Z_loc is
     # block diagonal in these groups, each group loads two busbars (see _structured_solve)
     structured = n >= STRUCTURED_FROM
-    nst = n if structured else 0
-    key = iw[oi:oi + nst]
-    oi += nst
-    for k in range(ntr if structured else 0):
-        key[k] = seg[k] // tracks
-    for q in range(nw if structured else 0):
-        key[ntr + q] = mb + 1 + q
-    gorder = np.argsort(key, kind="mergesort")
-    gstart = iw[oi:oi + nst + 1]
-    oi += nst + 1
-    gia = iw[oi:oi + nst]
-    oi += nst
-    gib = iw[oi:oi + nst]
-    oi += nst
     ng = 0
-    for a in range(nst):
-        k = gorder[a]
-        if a == 0 or key[k] != key[gorder[a - 1]]:
-            gstart[ng] = a
-            gia[ng] = ia[k]
-            gib[ng] = ib[k]
-            ng += 1
-    gstart[ng] = nst
-    gstart = gstart[:ng + 1]
-    # each element's share of its group's two busbars (one busbar: all in ca)
-    ca = fw[of:of + nst]
-    of += nst
-    cb = fw[of:of + nst]
-    of += nst
-    for k in range(nst):
-        if ia[k] == ib[k]:
-            ca[k] = wa[k] + wb[k]
-            cb[k] = 0.0
-        else:
-            ca[k] = wa[k]
-            cb[k] = wb[k]
-    nyb = mb if structured else 0
-    ybus = fw[of:of + nyb * nyb].reshape((nyb, nyb))
-    of += nyb * nyb
+    ofs = of                       # the groups' (see _structured_step)
+    ois = oi
+    if structured:
+        ng = _group(F, I, ntr, nw, mb, fw, iw, ofs, ois)
+        of += 2 * n + mb * mb
+        oi += 5 * n + 1
     if warm:
         any_on = False
         all_on = True
         for k in range(ns):
-            if cond_w[k]:
+            if wb[1, k]:
                 any_on = True
             else:
                 all_on = False
@@ -426,12 +541,11 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
         warm_zb = warm and not all_on      # all on: the precomputed Z_B
     else:
         warm_zb = False
-    conducting = bw[0:ns]
     for k in range(ns):
-        conducting[k] = cond_w[k] if warm else True
-    cur = 0                            # conducting is bw[0:ns] (0) or bw[ns:2 ns] (1)
-    seen = bw[2 * ns:2 * ns + (max_outer + 1) * ns].reshape((max_outer + 1, ns))
-    seen[:, :] = False
+        bw[k] = wb[1, k] if warm else True
+    cur = 0                            # conducting: bw[0:ns] (0) or bw[ns:2 ns] (1)
+    oc = 0                             # (cur ns)
+    osn = 2 * ns                       # the patterns seen, (max_outer + 1) x ns
     nseen = 0
     single = False
     was_island = False
@@ -441,73 +555,64 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
     lastv = 0.0
     z = fw[of:of + n * n].reshape((n, n))
     of += n * n
-    v0 = fpool[12 * n:13 * n]
-    x = fpool[13 * n:14 * n]
-    st = ipool[4 * n:5 * n]
-    v = fpool[14 * n:15 * n]
-    i = fpool[15 * n:16 * n]
-    i[:] = 0.0
-    di = fpool[16 * n:17 * n]
-    r = fpool[17 * n:18 * n]
-    vbus = fw[of:of + mb]
-    of += mb
-    isub = fw[of:of + ns]
-    of += ns
-    isub[:] = 0.0
+    ovb = R_BUS * n                # vbus (mb), isub (ns)
+    osu = ovb + mb
+    oge = of                       # geff (ns), v0b, c (mb each)
+    ov0b = oge + ns
+    occ = ov0b + mb
+    of = occ + mb
+    for k in range(ns):
+        fw[osu + k] = 0.0
+        fw[oge + k] = 0.0
     total = 0
-    geff = fw[of:of + ns]
-    of += ns
-    geff[:] = 0.0
-    v0b = fw[of:of + mb]
-    of += mb
-    c = fw[of:of + mb]
-    of += mb
-    wsp = fw[of:nf]                    # _newton's
     vref = 0.0
     iscale = 1000.0                # [Ohm] weight of an island's KCL: |sum I| <= tol_v / 1000
     for outer in range(max_outer):
-        if outer == 0 and warm_zb:     # the previous solution's pattern
-            zb, island = _bus_into(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b, v0b, geff)
-        elif outer == 0:          # all rectifiers conducting: precomputed at build time
-            zb = zb_all
+        if outer == 0 and not warm_zb:     # all rectifiers conducting: precomputed
+            zb = mats[1]
             island = False
             for a in range(mb):
-                v0b[a] = v0b_all[a]
+                fw[ov0b + a] = cf[ov0 + a]
             for k in range(ns):
-                geff[k] = g[k]
-        else:
-            zb, island = _bus_into(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b, v0b, geff)
+                fw[oge + k] = cf[og + k]
+        else:                     # (outer 0: the previous solution's pattern)
+            zb, island = _bus_into(mats[0], ci[osb:osb + ns], cf[og:og + ns], cf[oe:oe + ns],
+                                   bw[oc:oc + ns], ckey, czb, cv0b, fw[ov0b:ov0b + mb],
+                                   fw[oge:oge + ns])
         if island:
             for a in range(mb):
-                v0b[a] = vref
+                fw[ov0b + a] = vref
         elif structured:
             # the busbar admittance matrix of this pattern: Z_B^-1 (see _structured_solve)
+            ybus = fw[ofs + 2 * n:ofs + 2 * n + mb * mb].reshape((mb, mb))
             for a in range(mb):
                 for b in range(mb):
-                    ybus[a, b] = y_cond[a, b]
+                    ybus[a, b] = mats[0, a, b]
             for k in range(ns):
-                ybus[sub_bus[k], sub_bus[k]] += geff[k]
+                ybus[ci[osb + k], ci[osb + k]] += fw[oge + k]
         for a in range(n):
-            v0[a] = wa[a] * v0b[ia[a]] + wb[a] * v0b[ib[a]]
+            wa, wb, pa, qa = F[F_WA, a], F[F_WB, a], I[I_IA, a], I[I_IB, a]
+            F[F_V0, a] = wa * fw[ov0b + pa] + wb * fw[ov0b + qa]
             for b in range(a, n):
-                zz = (wa[a] * (wa[b] * zb[ia[a], ia[b]] + wb[b] * zb[ia[a], ib[b]])
-                      + wb[a] * (wa[b] * zb[ib[a], ia[b]] + wb[b] * zb[ib[a], ib[b]]))
+                pb, qb = I[I_IA, b], I[I_IB, b]
+                zz = (wa * (F[F_WA, b] * zb[pa, pb] + F[F_WB, b] * zb[pa, qb])
+                      + wb * (F[F_WA, b] * zb[qa, pb] + F[F_WB, b] * zb[qa, qb]))
                 zz += zloc[a, b]
                 z[a, b] = zz
                 z[b, a] = zz
         if outer == 0 and warm:
-            _warm_start(x, st, kind, va, vb, v_w, i_w, st_w)
+            _warm_start(F, I, wf, wi)
         elif outer == 0:
             for k in range(n):
-                x[k] = v0[k]
-                if kind[k] == 0:
-                    st[k] = 2
-                elif v0[k] < va[k]:
-                    st[k] = 0
-                elif v0[k] > vb[k]:
-                    st[k] = 4
+                F[F_X, k] = F[F_V0, k]
+                if I[I_KIND, k] == 0:
+                    I[I_ST, k] = 2
+                elif F[F_V0, k] < F[F_VA, k]:
+                    I[I_ST, k] = 0
+                elif F[F_V0, k] > F[F_VB, k]:
+                    I[I_ST, k] = 4
                 else:
-                    st[k] = 2
+                    I[I_ST, k] = 2
         if island and not was_island:
             # entering an island (every rectifier blocked): start from its physical branch
             # (see power.network.Network._island_start); each further entry tries the
@@ -517,11 +622,11 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
                 surplus -= preq_in[k]
             room = 0.0
             for q in range(nw):
-                if pc[q] > 0.0:
-                    room += pc[q]
+                if fw[opw + q] > 0.0:
+                    room += fw[opw + q]
             by_wess = (room > 0.0 and surplus <= room) != (entries % 2 == 1)
             entries += 1
-            vref = _island_start(x, st, kind, plo, pc, wess_vc, ntr, vmax, by_wess)
+            vref = _island_start(F, I, fw[opw:opw + nw], cf[ovc:ovc + nw], ntr, vmax, by_wess)
         was_island = island
         # an island may have no solution (a deficit only the blocked rectifiers can
         # supply): after ISLAND_GIVE_UP iterations the rectifier test is made on the
@@ -530,87 +635,136 @@ def _solve_core(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, sl
         alt = island
         while True:
             status, its, vref, worst, resid = _newton(
-                z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i, di, r, tol_v,
-                tol_p, max_iter, island, vref, iscale, give_up, island_lo, island_hi,
-                ybus, zloc, gorder, gstart, gia, gib, ca, cb, wsp)
+                z, F, I, tol_v, tol_p, max_iter, island, vref, iscale, give_up, island_lo,
+                island_hi, zloc, mb, ng, fw, iw, ofs, ois, of)
             if status != 0 and status != 3:
-                return (status, v, i, st, vbus, isub, conducting, total + its, worst, resid)
+                return status, total + its, worst, resid, cur
             total += its
             # rectifier diodes: busbar voltages from the currents
-            c[:] = 0.0
-            for k in range(n):
-                c[ia[k]] += wa[k] * i[k]
-                c[ib[k]] += wb[k] * i[k]
             for a in range(mb):
-                acc = vref if island else v0b[a]
-                for b in range(mb):
-                    acc -= zb[a, b] * c[b]
-                vbus[a] = acc
+                fw[occ + a] = 0.0
+            for k in range(n):
+                fw[occ + I[I_IA, k]] += F[F_WA, k] * F[F_I, k]
+                fw[occ + I[I_IB, k]] += F[F_WB, k] * F[F_I, k]
+            # (V_B = V0_B - Z_B c, column by column, skipping the busbars that carry no
+            # element, c = 0: each V_B[a] is the same sum in the same order)
+            for a in range(mb):
+                fw[ovb + a] = vref if island else fw[ov0b + a]
+            for b in range(mb):
+                cb_ = fw[occ + b]
+                if cb_ != 0.0:
+                    for a in range(mb):
+                        fw[ovb + a] -= zb[a, b] * cb_
             change = False
             for k in range(ns):
-                vs = vbus[sub_bus[k]]
-                if conducting[k] and (not reversible[k]) and vs > e[k] + tol_v:
+                vs = fw[ovb + ci[osb + k]]
+                ek = cf[oe + k]
+                if bw[oc + k] and ci[orv + k] == 0 and vs > ek + tol_v:
                     change = True
-                elif (not conducting[k]) and vs < e[k] - tol_v:
+                elif (not bw[oc + k]) and vs < ek - tol_v:
                     change = True
             if status == 0 or change:
                 break
             if alt:
                 alt = False
                 by_wess = not by_wess
-                vref = _island_start(x, st, kind, plo, pc, wess_vc, ntr, vmax, by_wess)
+                vref = _island_start(F, I, fw[opw:opw + nw], cf[ovc:ovc + nw], ntr, vmax, by_wess)
             else:
                 give_up = -1
         if island:
             for a in range(mb):
-                v0b[a] = vref
+                fw[ov0b + a] = vref
             for a in range(n):
-                v0[a] = vref
-        vref = vbus[0]
+                F[F_V0, a] = vref
+        vref = fw[ovb + 0]
         if not change:
             for k in range(ns):
-                isub[k] = geff[k] * (e[k] - vbus[sub_bus[k]])
+                fw[osu + k] = fw[oge + k] * (cf[oe + k] - fw[ovb + ci[osb + k]])
             # node voltages from the linear map (exact Kirchhoff for these currents)
             for a in range(n):
-                acc = v0[a]
+                acc = F[F_V0, a]
                 for b in range(n):
-                    acc -= z[a, b] * i[b]
-                v[a] = acc
-            return (0, v, i, st, vbus, isub, conducting, total, -1, 0.0)
-        seen[nseen, :] = conducting
-        nseen += 1
-        newc = bw[ns:2 * ns] if cur == 0 else bw[0:ns]
+                    acc -= z[a, b] * F[F_I, b]
+                F[F_V, a] = acc
+            return 0, total, -1, 0.0, cur
+        on = ns - oc                   # the next pattern's (the other half)
         for k in range(ns):
-            newc[k] = conducting[k]
+            bw[osn + nseen * ns + k] = bw[oc + k]
+            bw[on + k] = bw[oc + k]
+        nseen += 1
         first = -1
         for k in range(ns):
-            vs = vbus[sub_bus[k]]
-            if conducting[k] and (not reversible[k]) and vs > e[k] + tol_v:
-                newc[k] = False
+            vs = fw[ovb + ci[osb + k]]
+            ek = cf[oe + k]
+            if bw[oc + k] and ci[orv + k] == 0 and vs > ek + tol_v:
+                bw[on + k] = False
                 if first < 0:
                     first = k
-            elif (not conducting[k]) and vs < e[k] - tol_v:
-                newc[k] = True
+            elif (not bw[oc + k]) and vs < ek - tol_v:
+                bw[on + k] = True
                 if first < 0:
                     first = k
-        if single or _seen(seen, nseen, newc):
+        if single or _seen(bw, osn, nseen, on, ns):
             # the all-at-once update cycles: from now on change only the lowest-index
             # violator (Murty's least-index rule, finite for the linear complementarity
             # problem of a P-matrix such as this network's)
             single = True
             for k in range(ns):
-                newc[k] = conducting[k]
-            newc[first] = not newc[first]
-        conducting = newc
+                bw[on + k] = bw[oc + k]
+            bw[on + first] = not bw[on + first]
         cur = 1 - cur
+        oc = on
         last = first
-        lastv = vbus[sub_bus[first]]
-    return (4, v, i, st, vbus, isub, conducting, total, last, lastv)
+        lastv = fw[ovb + ci[osb + first]]
+    return 4, total, last, lastv, cur
 
 
 @njit(cache=True)
-def _island_start(x, st, kind, plo, pc, wess_vc, ntr, vmax, by_wess):
-    """Set the island start in ``x``, ``st``; returns V_ref (see
+def _group(F, I, ntr, nw, mb, fw, iw, ofs, ois):
+    """The elements grouped by slot (trains of one chain, all tracks; each WESS alone): Z_loc
+    is block diagonal in these groups, each group loads two busbars (see _structured_solve).
+    Writes the arrays of :func:`_structured_step` (ca, cb from ``fw[ofs:]``; the order, the
+    groups' starts and busbars from ``iw[ois:]``, a sort key after them); returns the
+    number of groups."""
+    n = F.shape[1]
+    key = iw[ois + 4 * n + 1:ois + 5 * n + 1]
+    for k in range(ntr):
+        key[k] = I[I_SLOT, k]
+    for q in range(nw):
+        key[ntr + q] = mb + 1 + q
+    gorder = iw[ois:ois + n]
+    gorder[:] = np.argsort(key, kind="mergesort")
+    gstart = iw[ois + n:ois + 2 * n + 1]
+    ng = 0
+    for a in range(n):
+        k = gorder[a]
+        if a == 0 or key[k] != key[gorder[a - 1]]:
+            gstart[ng] = a
+            ng += 1
+    gstart[ng] = n
+    # each group's two busbars after its starts
+    gia = iw[ois + n + ng + 1:ois + n + 2 * ng + 1]
+    gib = iw[ois + n + 2 * ng + 1:ois + n + 3 * ng + 1]
+    for q in range(ng):
+        k = gorder[gstart[q]]
+        gia[q] = I[I_IA, k]
+        gib[q] = I[I_IB, k]
+    # each element's share of its group's two busbars (one busbar: all in ca)
+    ca = fw[ofs:ofs + n]
+    cb = fw[ofs + n:ofs + 2 * n]
+    for k in range(n):
+        if I[I_IA, k] == I[I_IB, k]:
+            ca[k] = F[F_WA, k] + F[F_WB, k]
+            cb[k] = 0.0
+        else:
+            ca[k] = F[F_WA, k]
+            cb[k] = F[F_WB, k]
+    return ng
+
+
+@njit(cache=True)
+def _island_start(F, I, pc, wess_vc, ntr, vmax, by_wess):
+    """Set the island start in ``F[F_X]``, ``I[I_ST]``; returns V_ref (see
     power.network.Network._island_start)."""
     nw = pc.shape[0]
     vlow = np.inf
@@ -621,79 +775,63 @@ def _island_start(x, st, kind, plo, pc, wess_vc, ntr, vmax, by_wess):
         by_wess = False
     vref = vlow if by_wess else vmax
     for k in range(ntr):
-        if kind[k] == 1:
+        if I[I_KIND, k] == 1:
             if by_wess:
-                x[k] = vref
-                st[k] = 0
+                F[F_X, k] = vref
+                I[I_ST, k] = 0
             else:
-                x[k] = 0.5 * plo[k] / vmax    # a current inside the clamp's band
-                st[k] = 1
+                F[F_X, k] = 0.5 * F[F_PLO, k] / vmax    # a current inside the clamp's band
+                I[I_ST, k] = 1
     for q in range(nw):
         if pc[q] > 0.0:
             k = ntr + q
             if by_wess:
-                x[k] = 0.5 * pc[q] / wess_vc[q]
-                st[k] = 3
+                F[F_X, k] = 0.5 * pc[q] / wess_vc[q]
+                I[I_ST, k] = 3
             else:
-                x[k] = vmax
-                st[k] = 4
+                F[F_X, k] = vmax
+                I[I_ST, k] = 4
     return vref
 
 
 @njit(cache=True)
-def _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r, island,
-              vref, iscale):
+def _residual(F, I, z, rx, rv, ri, rdi, rr, island, vref, iscale):
+    n = F.shape[1]
     if island:
-        for a in range(v0.shape[0]):
-            v0[a] = vref
-    rn = _evaluate(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r)
+        for a in range(n):
+            F[F_V0, a] = vref
+    rn = _evaluate(F, I, z, rx, rv, ri, rdi, rr)
     s = 0.0
     if island:
-        for a in range(i.shape[0]):
-            s += i[a]
+        for a in range(n):
+            s += F[ri, a]
         if abs(s) * iscale > rn:
             rn = abs(s) * iscale
     return rn, s
 
 
 @njit(cache=True)
-def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i, di, r, tol_v,
-            tol_p, max_iter, island, vref, iscale, give_up, island_lo, island_hi,
-            ybus, zloc, gorder, gstart, gia, gib, ca, cb, wsp):
+def _newton(z, F, I, tol_v, tol_p, max_iter, island, vref, iscale, give_up, island_lo,
+            island_hi, zloc, mb, ng, fw, iw, ofs, ois, ow0):
     """Newton with active sets on (1); in an island the extra unknown is V_ref and the
     extra equation is the island's KCL, sum(I) = 0.  Returns (status, its, vref, k, res);
     status 3: given up after ``give_up`` (>= 0) iterations (see power.solver.newton, also
-    for the island restart band ``island_lo``, ``island_hi``)."""
-    n = x.shape[0]
+    for the island restart band ``island_lo``, ``island_hi``).
+
+    The elements' rows ``F``, ``I`` (F_*, I_*: _solve_core's); ``ng`` > 0: the Newton step
+    by _structured_solve over ``ng`` groups (see STRUCTURED_FROM; their arrays in the
+    scratch ``fw`` from ``ofs`` and ``iw`` from ``ois``, see :func:`_structured_step`);
+    ``fw[ow0:]``: this function's scratch (see scratch_sizes). (Rows and offsets, not an
+    array each: every view made costs a reference count up and down, and a small solve
+    made some sixty.)"""
+    n = F.shape[1]
     m = n + 1 if island else n
-    # (all from the scratch ``wsp``: see scratch_sizes)
-    jac = wsp[0:m * m].reshape((m, m))
-    ow = m * m
-    rhs = wsp[ow:ow + m]
-    ow += m
-    structured = ybus.shape[0] > 0        # see STRUCTURED_FROM
-    mb = ybus.shape[0]
-    ns_ = n if structured else 0
-    fp = wsp[ow:ow + 3 * ns_ + mb + 5 * n]
-    ow += 3 * ns_ + mb + 5 * n
-    ws_y = fp[0:ns_]
-    ws_qa = fp[ns_:2 * ns_]
-    ws_qb = fp[2 * ns_:3 * ns_]
-    o = 3 * ns_
-    ws_cap = wsp[ow:ow + mb * mb].reshape((mb, mb))
-    ow += mb * mb
-    ws_rb = fp[o:o + mb]
-    o += mb
-    ws_blk = wsp[ow:ow + ns_ * ns_].reshape((ns_, ns_))
-    ow += ns_ * ns_
-    ws_rhs = wsp[ow:ow + 3 * ns_].reshape((ns_, 3))
-    xt = fp[o:o + n]
-    vt = fp[o + n:o + 2 * n]
-    it_ = fp[o + 2 * n:o + 3 * n]
-    dit = fp[o + 3 * n:o + 4 * n]
-    rt = fp[o + 4 * n:o + 5 * n]
-    rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i, di, r,
-                      island, vref, iscale)
+    jac = fw[ow0:ow0 + m * m].reshape((m, m))
+    rhs = fw[ow0 + m * m:ow0 + m * m + m]
+    ows = ow0 + m * m + m              # _structured_step's
+    odx = ows                          # where the Newton step is
+    structured = ng > 0
+    rn, s = _residual(F, I, z, F_X, F_V, F_I, F_DI, F_R, island, vref, iscale)
     its = 0
     n_changes = 0
     restarted = False
@@ -715,38 +853,38 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i
         best_ns = 0
         best_down = False
         for k in range(n):
-            if kind[k] == 0 or (safe and (changed or rn > tol_v)):
+            if I[I_KIND, k] == 0 or (safe and (changed or rn > tol_v)):
                 continue
-            sk = st[k]
+            sk = I[I_ST, k]
             ns_ = sk
             ex = 0.0
             if sk == 0:
-                if v[k] > va[k] + tol_v:
+                if F[F_V, k] > F[F_VA, k] + tol_v:
                     ns_ = 1
             elif sk == 2:
-                if v[k] < va[k] - tol_v:
+                if F[F_V, k] < F[F_VA, k] - tol_v:
                     ns_ = 1
-                elif v[k] > vb[k] + tol_v:
+                elif F[F_V, k] > F[F_VB, k] + tol_v:
                     ns_ = 3
             elif sk == 4:
-                if v[k] < vb[k] - tol_v:
+                if F[F_V, k] < F[F_VB, k] - tol_v:
                     ns_ = 3
             elif sk == 1:
-                q = i[k] * v[k]
-                if q < plo[k] - tol_p:
+                q = F[F_I, k] * F[F_V, k]
+                if q < F[F_PLO, k] - tol_p:
                     ns_ = 0
-                    ex = plo[k] - q
+                    ex = F[F_PLO, k] - q
                 elif q > tol_p:
                     ns_ = 2
                     ex = q
             else:
-                q = i[k] * v[k]
+                q = F[F_I, k] * F[F_V, k]
                 if q < -tol_p:
                     ns_ = 2
                     ex = -q
-                elif q > phi[k] + tol_p:
+                elif q > F[F_PHI, k] + tol_p:
                     ns_ = 4
-                    ex = q - phi[k]
+                    ex = q - F[F_PHI, k]
             if ns_ != sk:
                 if sk == 1 or sk == 3:
                     # over-suppliers (released down) before over-absorbers (up), see
@@ -760,26 +898,24 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i
                         best = k
                         best_ns = ns_
                 else:
-                    x[k] = i[k]
-                    st[k] = ns_
+                    F[F_X, k] = F[F_I, k]
+                    I[I_ST, k] = ns_
                     changed = True
         if best >= 0 and not (safe and changed) and (rn <= RELEASE_TOL_V or not island):
-            x[best] = v[best]
-            st[best] = best_ns
+            F[F_X, best] = F[F_V, best]
+            I[I_ST, best] = best_ns
             changed = True
         if changed:
             n_changes += 1
-            rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i,
-                              di, r, island, vref, iscale)
+            rn, s = _residual(F, I, z, F_X, F_V, F_I, F_DI, F_R, island, vref, iscale)
         if (not changed) and rn <= tol_v:
             if island or cold or det_sign > 0.0:
                 return 0, its, vref, -1, 0.0
             # converged onto the low-voltage branch (det J < 0, see power.solver.LOW_BRANCH):
             # restart once from the no-load voltages
             cold = True
-            _cold_start(x, st, kind, va, vb, v0)
-            rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i,
-                              di, r, island, vref, iscale)
+            _cold_start(F, I)
+            rn, s = _residual(F, I, z, F_X, F_V, F_I, F_DI, F_R, island, vref, iscale)
             best_rn = rn
             since = 0
             n_changes = 0
@@ -790,39 +926,39 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i
         if its >= max_iter:
             worst = 0
             for k in range(n):
-                if abs(r[k]) > abs(r[worst]):
+                if abs(F[F_R, k]) > abs(F[F_R, worst]):
                     worst = k
-            return 1, its, vref, worst, r[worst]
+            return 1, its, vref, worst, F[F_R, worst]
         its += 1
         if structured and not island:
-            dx, info, det_sign = _structured_solve(
-                di, st, r, zloc, ybus, gorder, gstart, gia, gib, ca, cb, ws_y, ws_qa, ws_qb,
-                ws_cap, ws_rb, ws_blk, ws_rhs)
+            info, det_sign = _structured_step(F, I, zloc, mb, ng, fw, iw, ofs, ois, ows)
+            odx = ows                  # the step dx in fw[odx:]
         else:
             info = 1
         for a in range(n if info != 0 else 0):
             for b in range(n):
-                jac[a, b] = z[a, b] * di[b]
-            if not (st[a] == 1 or st[a] == 3):
+                jac[a, b] = z[a, b] * F[F_DI, b]
+            if not (I[I_ST, a] == 1 or I[I_ST, a] == 3):
                 jac[a, a] += 1.0
             else:
                 jac[a, a] += CLAMP_DROOP_OHM
-            rhs[a] = r[a]
+            rhs[a] = F[F_R, a]
         if info != 0:
             if island:
                 for a in range(n):
                     jac[a, n] = -1.0
-                    jac[n, a] = di[a] * iscale
+                    jac[n, a] = F[F_DI, a] * iscale
                 jac[n, n] = 0.0
                 rhs[n] = s * iscale
-            dx, info, det_sign = _lu_solve(jac, rhs)
+            info, det_sign = _lu_into(jac, rhs)
+            odx = ow0 + m * m          # (rhs)
             if info != 0:
                 return 2, its, vref, min(info - 1, n - 1), np.nan
         # line search on max|R|, an island's KCL weighted by MERIT_KCL_OHM
         m0 = 0.0
         for k in range(n):
-            if abs(r[k]) > m0:
-                m0 = abs(r[k])
+            if abs(F[F_R, k]) > m0:
+                m0 = abs(F[F_R, k])
         if island and abs(s) * MERIT_KCL_OHM > m0:
             m0 = abs(s) * MERIT_KCL_OHM
         step = 1.0
@@ -831,30 +967,30 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i
         vreft = vref
         for _ in range(30):
             for k in range(n):
-                xv = x[k] - step * dx[k]
-                if not (st[k] == 1 or st[k] == 3):
+                xv = F[F_X, k] - step * fw[odx + k]
+                if not (I[I_ST, k] == 1 or I[I_ST, k] == 3):
                     if xv < V_FLOOR:
                         xv = V_FLOOR
-                xt[k] = xv
+                F[F_XT, k] = xv
             if island:
-                vreft = vref - step * dx[n]
-            rnt, st_ = _residual(xt, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, vt,
-                                 it_, dit, rt, island, vreft, iscale)
+                vreft = vref - step * fw[odx + n]
+            rnt, st_ = _residual(F, I, z, F_XT, F_VT, F_IT, F_DIT, F_RT, island, vreft,
+                                 iscale)
             mt = 0.0
             for k in range(n):
-                if abs(rt[k]) > mt:
-                    mt = abs(rt[k])
+                if abs(F[F_RT, k]) > mt:
+                    mt = abs(F[F_RT, k])
             if island and abs(st_) * MERIT_KCL_OHM > mt:
                 mt = abs(st_) * MERIT_KCL_OHM
             if mt < m0 or rnt <= tol_v:
                 break
             step *= 0.5
         for k in range(n):
-            x[k] = xt[k]
-            v[k] = vt[k]
-            i[k] = it_[k]
-            di[k] = dit[k]
-            r[k] = rt[k]
+            F[F_X, k] = F[F_XT, k]
+            F[F_V, k] = F[F_VT, k]
+            F[F_I, k] = F[F_IT, k]
+            F[F_DI, k] = F[F_DIT, k]
+            F[F_R, k] = F[F_RT, k]
         vref = vreft
         rn = rnt
         s = st_
@@ -867,10 +1003,9 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i
             # stuck at a kink off the solution: restart once from the no-load voltages
             # of this conduction pattern, in the states they imply
             cold = True
-            _cold_start(x, st, kind, va, vb, v0)
+            _cold_start(F, I)
             det_sign = 1.0
-            rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i,
-                              di, r, island, vref, iscale)
+            rn, s = _residual(F, I, z, F_X, F_V, F_I, F_DI, F_R, island, vref, iscale)
             best_rn = rn
             since = 0
             n_changes = 0
@@ -882,36 +1017,34 @@ def _newton(z, v0, x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v, i
             # back onto their thresholds (see power.solver.STEP_DOWN_AFTER)
             vhold = np.inf
             for k in range(n):
-                if kind[k] == 1 and st[k] == 4 and vb[k] < vhold:
-                    vhold = vb[k]
+                if I[I_KIND, k] == 1 and I[I_ST, k] == 4 and F[F_VB, k] < vhold:
+                    vhold = F[F_VB, k]
             if vhold < np.inf:
                 stepped = True
                 for k in range(n):
-                    if kind[k] == 1 and st[k] == 4:
-                        st[k] = 3
-                        x[k] = i[k]
-                    elif not (st[k] == 1 or st[k] == 3):
-                        x[k] = vhold
+                    if I[I_KIND, k] == 1 and I[I_ST, k] == 4:
+                        I[I_ST, k] = 3
+                        F[F_X, k] = F[F_I, k]
+                    elif not (I[I_ST, k] == 1 or I[I_ST, k] == 3):
+                        F[F_X, k] = vhold
                 vref = vhold
-                rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0,
-                                  z, v, i, di, r, island, vref, iscale)
+                rn, s = _residual(F, I, z, F_X, F_V, F_I, F_DI, F_R, island, vref, iscale)
                 n_changes = 0
                 continue
         if runaway:
             # then restart low (see power.solver.newton)
             for k in range(n):
-                x[k] = island_lo
-                if kind[k] == 0:
-                    st[k] = 2
-                elif island_lo < va[k]:
-                    st[k] = 0
-                elif island_lo > vb[k]:
-                    st[k] = 4
+                F[F_X, k] = island_lo
+                if I[I_KIND, k] == 0:
+                    I[I_ST, k] = 2
+                elif island_lo < F[F_VA, k]:
+                    I[I_ST, k] = 0
+                elif island_lo > F[F_VB, k]:
+                    I[I_ST, k] = 4
                 else:
-                    st[k] = 2
+                    I[I_ST, k] = 2
             vref = island_lo
-            rn, s = _residual(x, st, kind, preq, va, vb, plo, phi, vmin, inv_dv, imax, v0, z, v, i,
-                              di, r, island, vref, iscale)
+            rn, s = _residual(F, I, z, F_X, F_V, F_I, F_DI, F_R, island, vref, iscale)
             if restarted and give_up >= 0:
                 return 3, its, vref, -1, 0.0
             restarted = True
@@ -958,6 +1091,35 @@ def _lu_multi(a, b, g):
 
 
 @njit(cache=True)
+def _structured_step(F, I, zloc, mb, ng, fw, iw, ofs, ois, ow):
+    """:func:`_structured_solve` on the arrays _solve_core grouped (``fw[ofs:]``: ca, cb (n
+    each), Y_B (mb x mb); ``iw[ois:]``: the order (n), the groups' starts (ng + 1) and their
+    two busbars (ng each)) with its work arrays from ``fw[ow:]``; returns (info, sign), the
+    step in ``fw[ow:ow + n]``."""
+    n = F.shape[1]
+    ca = fw[ofs:ofs + n]
+    cb = fw[ofs + n:ofs + 2 * n]
+    ybus = fw[ofs + 2 * n:ofs + 2 * n + mb * mb].reshape((mb, mb))
+    gorder = iw[ois:ois + n]
+    gstart = iw[ois + n:ois + n + ng + 1]
+    gia = iw[ois + n + ng + 1:ois + n + 2 * ng + 1]
+    gib = iw[ois + n + 2 * ng + 1:ois + n + 3 * ng + 1]
+    y = fw[ow:ow + n]
+    qa = fw[ow + n:ow + 2 * n]
+    qb = fw[ow + 2 * n:ow + 3 * n]
+    ow += 3 * n
+    rb = fw[ow:ow + mb]
+    ow += mb
+    cap = fw[ow:ow + mb * mb].reshape((mb, mb))
+    ow += mb * mb
+    blk = fw[ow:ow + n * n].reshape((n, n))
+    ow += n * n
+    rhs = fw[ow:ow + 3 * n].reshape((n, 3))
+    return _structured_solve(F[F_DI], I[I_ST], F[F_R], zloc, ybus, gorder, gstart, gia, gib, ca,
+                             cb, y, qa, qb, cap, rb, blk, rhs)
+
+
+@njit(cache=True)
 def _structured_solve(di, st, r, zloc, ybus, gorder, gstart, gia, gib, ca, cb, y, qa, qb, cap,
                       rb, blk, rhs):
     """The Newton step J dx = r without forming J (a rectifier conducting).
@@ -967,8 +1129,8 @@ def _structured_solve(di, st, r, zloc, ybus, gorder, gstart, gia, gib, ca, cb, y
     V = W^T diag(dI).  Woodbury: dx = y - Q (Y_B + V Q)^-1 V y with y = A^-1 r, Q = A^-1 W and
     Y_B = Z_B^-1 the busbar admittance matrix; every block loads at most two busbars, so the
     cost is the blocks plus one mb x mb solve instead of an n x n one.  det J has the sign of
-    det(A) det(Y_B + V Q) (det Z_B > 0).  Returns (dx, info, sign); info != 0: use the dense
-    solve."""
+    det(A) det(Y_B + V Q) (det Z_B > 0).  Returns (info, sign), dx in ``y``; info != 0: use
+    the dense solve."""
     mb = ybus.shape[0]
     for a in range(mb):
         rb[a] = 0.0
@@ -989,7 +1151,7 @@ def _structured_solve(di, st, r, zloc, ybus, gorder, gstart, gia, gib, ca, cb, y
             rhs[a, 2] = cb[ka]
         info, sg = _lu_multi(blk, rhs, gg)
         if info != 0:
-            return y, info, 0.0
+            return info, 0.0
         sign *= sg
         p = gia[g]
         q = gib[g]
@@ -1013,16 +1175,16 @@ def _structured_solve(di, st, r, zloc, ybus, gorder, gstart, gia, gib, ca, cb, y
         cap[q, q] += sbb
         rb[p] += sa
         rb[q] += sb
-    zz, info, sc = _lu_solve(cap, rb)
+    info, sc = _lu_into(cap, rb)
     if info != 0:
-        return y, info, 0.0
+        return info, 0.0
     for g in range(gstart.shape[0] - 1):
         p = gia[g]
         q = gib[g]
         for a in range(gstart[g], gstart[g + 1]):
             k = gorder[a]
-            y[k] = y[k] - qa[k] * zz[p] - qb[k] * zz[q]
-    return y, 0, sign * sc
+            y[k] = y[k] - qa[k] * rb[p] - qb[k] * rb[q]
+    return 0, sign * sc
 
 
 @njit(cache=True)
@@ -1038,49 +1200,51 @@ def same_trains(track_a, x_a, track_b, x_b, max_move):
 
 
 @njit(cache=True)
-def _warm_start(x, st, kind, va, vb, v_w, i_w, st_w):
-    """Start from a previous solution: a clamp that still exists stays clamped at its
-    previous current; every other element starts free at its previous voltage, in the state
-    that voltage implies (traction trains are always free)."""
-    for k in range(x.shape[0]):
-        s = st_w[k]
-        if kind[k] == 0:
-            st[k] = 2
-            x[k] = v_w[k]
-        elif (s == 1 and va[k] > -np.inf) or (s == 3 and vb[k] < np.inf):
-            st[k] = s
-            x[k] = i_w[k]
+def _warm_start(F, I, wf, wi):
+    """Start from a previous solution (voltages ``wf[0]``, currents ``wf[1]``, states
+    ``wi[0]``): a clamp that still exists stays clamped at its previous current; every other
+    element starts free at its previous voltage, in the state that voltage implies (traction
+    trains are always free)."""
+    for k in range(F.shape[1]):
+        s = wi[0, k]
+        if I[I_KIND, k] == 0:
+            I[I_ST, k] = 2
+            F[F_X, k] = wf[0, k]
+        elif (s == 1 and F[F_VA, k] > -np.inf) or (s == 3 and F[F_VB, k] < np.inf):
+            I[I_ST, k] = s
+            F[F_X, k] = wf[1, k]
         else:
-            x[k] = v_w[k]
-            if v_w[k] < va[k]:
-                st[k] = 0
-            elif v_w[k] > vb[k]:
-                st[k] = 4
+            F[F_X, k] = wf[0, k]
+            if wf[0, k] < F[F_VA, k]:
+                I[I_ST, k] = 0
+            elif wf[0, k] > F[F_VB, k]:
+                I[I_ST, k] = 4
             else:
-                st[k] = 2
+                I[I_ST, k] = 2
 
 
 @njit(cache=True)
-def _cold_start(x, st, kind, va, vb, v0):
+def _cold_start(F, I):
     """Every element free at its no-load voltage, in the state that voltage implies."""
-    for k in range(x.shape[0]):
-        x[k] = v0[k]
-        if kind[k] == 0:
-            st[k] = 2
-        elif v0[k] < va[k]:
-            st[k] = 0
-        elif v0[k] > vb[k]:
-            st[k] = 4
+    for k in range(F.shape[1]):
+        F[F_X, k] = F[F_V0, k]
+        if I[I_KIND, k] == 0:
+            I[I_ST, k] = 2
+        elif F[F_V0, k] < F[F_VA, k]:
+            I[I_ST, k] = 0
+        elif F[F_V0, k] > F[F_VB, k]:
+            I[I_ST, k] = 4
         else:
-            st[k] = 2
+            I[I_ST, k] = 2
 
 
 @njit(cache=True)
-def _seen(seen, nseen, c):
+def _seen(bw, osn, nseen, oc, ns):
+    """Whether the pattern ``bw[oc:oc + ns]`` is one of the ``nseen`` at ``bw[osn:]``."""
     for q in range(nseen):
         same = True
-        for k in range(c.shape[0]):
-            if seen[q, k] != c[k]:
+        for k in range(ns):
+            if bw[osn + q * ns + k] != bw[oc + k]:
                 same = False
                 break
         if same:
@@ -1091,45 +1255,64 @@ def _seen(seen, nseen, c):
 @njit(cache=True)
 def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed):
     """The scalar ledger terms of a snapshot in one pass (see power.results.ledger_terms)."""
+    m = v.shape[0]
+    mb = vbus.shape[0]
+    ns = sub_e.shape[0]
+    nw = m - n
+    sf = np.empty(2 * m + mb + ns)
+    sf[0:m] = v
+    sf[m:2 * m] = i
+    sf[2 * m:2 * m + mb] = vbus
+    sf[2 * m + mb:] = isub
+    cf = np.empty(2 * ns + 2 * nw)
+    cf[0:ns] = r_loss
+    cf[ns:2 * ns] = r_feed
+    cf[2 * ns:2 * ns + nw] = eta_c[:nw]
+    cf[2 * ns + nw:] = eta_d[:nw]
     out = np.zeros(16)
-    _ledger_terms_into(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed, out)
+    _ledger_terms_into(req, n, m, sf, 0, 2 * m, mb, cf, 0, 2 * ns, sub_bus, 0, ns, nw, out)
     return out
 
 
 @njit(cache=True)
-def _ledger_terms_into(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed,
-                       out):
-    """:func:`ledger_terms` into ``out`` (16)."""
-    out[:] = 0.0
+def _ledger_terms_into(req, n, m, sf, ov, ovb, mb, cf, orl, oec, ci, osb, ns, nw, out):
+    """:func:`ledger_terms` into ``out`` (16) from a solution and constants at offsets (no
+    array views: tick_solve's): voltages ``sf[ov:ov + m]`` then currents (m), busbar voltages
+    ``sf[ovb:ovb + mb]`` then substation currents (ns); ``cf``: the substations'
+    rectifier then feeder resistances from ``orl`` (ns each), WESS charge then discharge
+    efficiencies from ``oec`` (nw each); busbars of the substations ``ci[osb:osb + ns]``."""
+    for k in range(16):
+        out[k] = 0.0
     sub_w = 0.0
     sub_loss = 0.0
     feed = 0.0
     back = 0.0
     bus_w = 0.0
-    for k in range(sub_e.shape[0]):
-        vb = vbus[sub_bus[k]]
-        ik = isub[k]
+    for k in range(ns):
+        vb = sf[ovb + ci[osb + k]]
+        ik = sf[ovb + mb + k]
         # from the supply: busbar power + rectifier loss + feeder loss (the lossless part of
         # the regulation drops voltage without taking power)
-        pk = (vb + (r_loss[k] + r_feed[k]) * ik) * ik
+        pk = (vb + (cf[orl + k] + cf[orl + ns + k]) * ik) * ik
         sub_w += pk
-        sub_loss += r_loss[k] * ik * ik
-        feed += r_feed[k] * ik * ik
+        sub_loss += cf[orl + k] * ik * ik
+        feed += cf[orl + ns + k] * ik * ik
         bus_w += vb * ik
         if pk < 0.0:
             back -= pk
     pts = 0.0
     vmin = np.inf
     vmax = -np.inf
-    for k in range(v.shape[0]):
-        pk = v[k] * i[k]
+    for k in range(m):
+        pk = sf[ov + k] * sf[ov + m + k]
         pts += pk
         if k < n:
             rk = req[k]
-            if v[k] < vmin:
-                vmin = v[k]
-            if v[k] > vmax:
-                vmax = v[k]
+            vk = sf[ov + k]
+            if vk < vmin:
+                vmin = vk
+            if vk > vmax:
+                vmax = vk
             if rk > 0.0:
                 out[2] += rk
                 if pk > 0.0:
@@ -1148,10 +1331,10 @@ def _ledger_terms_into(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r
             q = k - n
             if pk > 0.0:
                 out[9] += pk
-                out[11] += (1.0 - eta_c[q]) * pk
+                out[11] += (1.0 - cf[oec + q]) * pk
             else:
                 out[10] -= pk
-                out[11] += (1.0 / eta_d[q] - 1.0) * (-pk)
+                out[11] += (1.0 / cf[oec + nw + q] - 1.0) * (-pk)
     out[0] = sub_w
     out[1] = sub_loss
     out[8] = bus_w - pts
@@ -1246,36 +1429,40 @@ NI_HEAD = 6
 
 
 @njit(cache=True)
-def _store(n, nw, mb, ns, x, track, p, v, i, st, vbus, isub, conducting, its, terms, soc_after,
-           stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out):
+def _store(n, nw, mb, ns, x, track, p, sf, ov, ovb, oterms, osoc, si, ost, sb, oc, its, stored,
+           aux, restep_ok, restep, tol_w, wf, wi, wb, out):
     """A solved tick into the work area, with the re-step decision of
     netsim.coupling.NetworkSupply.solve_tick (a train whose traction is cut by more than
-    max(tol_w, 1e-5 |p|) re-runs at its granted power less its auxiliaries)."""
+    max(tol_w, 1e-5 |p|) re-runs at its granted power less its auxiliaries). The solution
+    at offsets (no array views: tick_solve's): voltages ``sf[ov:]`` then currents (n + nw
+    each), busbar voltages ``sf[ovb:]`` (mb) then substation currents (ns), the 16 ledger
+    terms ``sf[oterms:]``, the WESS SoC after the tick ``sf[osoc:]`` (nw), the states
+    ``si[ost:]``, the rectifiers conducting ``sb[oc:]``."""
     m = n + nw
     for k in range(m):
-        wf[0, k] = v[k]
-        wf[1, k] = i[k]
-        wi[0, k] = st[k]
+        wf[0, k] = sf[ov + k]
+        wf[1, k] = sf[ov + m + k]
+        wi[0, k] = si[ost + k]
     for k in range(n):
         wf[2, k] = x[k]
         wf[3, k] = p[k]
         wi[1, k] = track[k]
     for k in range(16):
-        out[k] = terms[k]
+        out[k] = sf[oterms + k]
     out[O_N] = n
     out[O_ITS] = its
     out[O_STORED] = stored
     for a in range(mb):
-        out[O_VBUS + a] = vbus[a]
+        out[O_VBUS + a] = sf[ovb + a]
     for k in range(ns):
-        out[O_VBUS + mb + k] = isub[k]
-        wb[1, k] = conducting[k]
+        out[O_VBUS + mb + k] = sf[ovb + mb + k]
+        wb[1, k] = sb[oc + k]
     for q in range(nw):
-        out[O_VBUS + mb + ns + q] = soc_after[q]
+        out[O_VBUS + mb + ns + q] = sf[osoc + q]
     ncut = 0
-    if restep and terms[4] > tol_w:
+    if restep and sf[oterms + 4] > tol_w:
         for k in range(n):
-            g = v[k] * i[k]
+            g = sf[ov + k] * sf[ov + m + k]
             c = 0.0
             if p[k] > 0.0:
                 c = p[k] - g
@@ -1307,7 +1494,6 @@ def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc,
     if (track.shape[0] != n or p.shape[0] != n or rate.shape[0] != n or imax.shape[0] != n
             or vcut.shape[0] != n or aux.shape[0] < n or wf.shape[1] < n + ci[5]):
         return 6
-    tracks, max_iter, max_outer, mb, ns, nw = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5]
     nf, ni, nb = tick_scratch_sizes(ci, n)
     if sf.shape[0] < nf:
         sf = np.empty(nf)
@@ -1315,88 +1501,59 @@ def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc,
         si = np.empty(ni, np.int64)
     if sb.shape[0] < nb:
         sb = np.empty(nb, np.bool_)
-    o = NI_HEAD
-    slot_ia = ci[o:o + mb + 1]
-    o += mb + 1
-    slot_ib = ci[o:o + mb + 1]
-    o += mb + 1
-    sub_bus = ci[o:o + ns]
-    o += ns
-    reversible = sb[0:ns]
-    for k in range(ns):
-        reversible[k] = ci[o + k] != 0
-    o += ns
-    wess_bus = ci[o:o + nw]
-    o = NF_HEAD
-    bus_x = cf[o:o + mb]
-    o += mb
-    slot_x0 = cf[o:o + mb + 1]
-    o += mb + 1
-    slot_sign = cf[o:o + mb + 1]
-    o += mb + 1
-    slot_inv_len = cf[o:o + mb + 1]
-    o += mb + 1
-    g = cf[o:o + ns]
-    o += ns
-    e = cf[o:o + ns]
-    o += ns
-    v0b_all = cf[o:o + mb]
-    o += mb
-    wess_vd = cf[o:o + nw]
-    o += nw
-    wess_vc = cf[o:o + nw]
-    o += nw
-    r_loss = cf[o:o + ns]
-    o += ns
-    r_feed = cf[o:o + ns]
-    o += ns
-    soc_min = cf[o:o + nw]
-    soc_max = cf[o + nw:o + 2 * nw]
-    energy_j = cf[o + 2 * nw:o + 3 * nw]
-    pmax = cf[o + 3 * nw:o + 4 * nw]
-    eta_c = cf[o + 4 * nw:o + 5 * nw]
-    eta_d = cf[o + 5 * nw:o + 6 * nw]
-    # the tick's own scratch: 16 ledger terms, then 5 per WESS; the solve's after it
-    terms = sf[0:16]
-    pc = sf[16:16 + nw]
-    pd = sf[16 + nw:16 + 2 * nw]
-    pw = sf[16 + 2 * nw:16 + 3 * nw]
-    wloss = sf[16 + 3 * nw:16 + 4 * nw]
-    soc_after = sf[16 + 4 * nw:16 + 5 * nw]
-    _wess_limits_into(soc, dt, soc_min, soc_max, energy_j, pmax, eta_c, eta_d, pc, pd)
+    mb, ns, nw = ci[3], ci[4], ci[5]
+    m = n + nw
+    osb = NI_HEAD + 2 * (mb + 1)
+    oe = NF_HEAD + mb + 3 * (mb + 1) + ns
+    o = oe + ns + mb + 2 * nw      # r_loss, r_feed (ns each), the WESS (nw each)
+    # the tick's own scratch (16 ledger terms, then 5 per WESS) after the solve's
+    nf0 = scratch_sizes(m, mb, ns, ci[2])[0]
+    t = nf0 + 16
+    if nw > 0:
+        pc = sf[t:t + nw]
+        pd = sf[t + nw:t + 2 * nw]
+        _wess_limits_into(soc, dt, cf[o + 2 * ns:o + 2 * ns + nw],
+                          cf[o + 2 * ns + nw:o + 2 * ns + 2 * nw],
+                          cf[o + 2 * ns + 2 * nw:o + 2 * ns + 3 * nw],
+                          cf[o + 2 * ns + 3 * nw:o + 2 * ns + 4 * nw],
+                          cf[o + 2 * ns + 4 * nw:o + 2 * ns + 5 * nw],
+                          cf[o + 2 * ns + 5 * nw:o + 2 * ns + 6 * nw], pc, pd)
     # the warm start: the stored solution if it holds the same trains in the same order (as
     # many, on the same tracks, none moved more than max_move)
-    m = n + nw
     warm = warm_ok and n > 0 and out[O_N] == n
     for k in range(n if warm else 0):
         if wi[1, k] != track[k] or abs(wf[2, k] - x[k]) > max_move:
             warm = False
             break
-    cond_w = wb[1, :ns]            # (read before anything is stored: no copy)
-    (status, v, i, st, vbus, isub, conducting, its, elem, resid) = _solve_core(
-        track, x, p, rate, imax, vcut, n, bus_x, slot_ia, slot_ib, slot_x0, slot_sign,
-        slot_inv_len, tracks, cf[0], cf[1], mats[0], sub_bus, g, e, reversible, wess_bus,
-        wess_vd, wess_vc, pc, pd, cf[2], cf[3], cf[4], cf[5], cf[6], max_iter, max_outer,
-        mats[1], v0b_all, cf[7], cf[8], cf[9], cf[10],
-        warm, wf[0, :m], wf[1, :m], wi[0, :m], cond_w, ckey, czb, cv0b, sf[16 + 5 * nw:],
-        si, sb[ns:])
+    # (the stored solution is read before anything is stored: no copy)
+    status, its, elem, resid, cur = _solve_core(
+        cf, ci, mats, track, x, p, rate, imax, vcut, n, t, warm, wf, wi, wb, ckey, czb, cv0b,
+        sf, si, sb)
     out[O_ITS] = its
     if status != 0:
         out[O_ELEM] = elem
         out[O_RESID] = resid
         return status + (8 if warm else 0)
-    _ledger_terms_into(p, v, i, n, e, isub, vbus, sub_bus, eta_c, eta_d, r_loss, r_feed, terms)
+    _ledger_terms_into(p, n, m, sf, R_V * m, R_BUS * m, mb, cf, o, o + 2 * ns + 4 * nw, ci, osb,
+                       ns, nw, sf[nf0:nf0 + 16])
     stored = 0.0
     if nw > 0:
+        soc_after = sf[t + 4 * nw:t + 5 * nw]
+        pw = sf[t + 2 * nw:t + 3 * nw]
+        wloss = sf[t + 3 * nw:t + 4 * nw]
         for q in range(nw):
-            pw[q] = v[n + q] * i[n + q]
-        _wess_update_into(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d, wloss, soc_after)
+            pw[q] = sf[R_V * m + n + q] * sf[R_I * m + n + q]
+        _wess_update_into(pw, soc, dt, cf[o + 2 * ns:o + 2 * ns + nw],
+                          cf[o + 2 * ns + nw:o + 2 * ns + 2 * nw],
+                          cf[o + 2 * ns + 2 * nw:o + 2 * ns + 3 * nw],
+                          cf[o + 2 * ns + 4 * nw:o + 2 * ns + 5 * nw],
+                          cf[o + 2 * ns + 5 * nw:o + 2 * ns + 6 * nw], wloss, soc_after)
         for q in range(nw):
             stored += pw[q] - wloss[q]
-    _store(n, nw, mb, ns, x, track, p, v, i, st, vbus, isub, conducting, its, terms, soc_after,
-           stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out)
+    _store(n, nw, mb, ns, x, track, p, sf, R_V * m, R_BUS * m, nf0, t + 4 * nw, si, R_ST * m, sb,
+           cur * ns, its, stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out)
     for k in range(n if vout.shape[0] >= n else 0):
-        vout[k] = v[k]
+        vout[k] = sf[R_V * m + k]
     return (8 if warm else 0) + 16 * int(out[O_NCUT]) + (its << 24)
 
 
@@ -1405,7 +1562,7 @@ def tick_scratch_sizes(ci, n):
     """(float, int, bool) lengths of :func:`tick_solve`'s scratch for ``n`` trains."""
     mb, ns, nw = ci[3], ci[4], ci[5]
     nf, ni, nb = scratch_sizes(n + nw, mb, ns, ci[2])
-    return nf + 16 + 5 * nw, ni, nb + ns
+    return nf + 16 + 5 * nw, ni, nb
 
 
 @njit(cache=True)
@@ -1413,8 +1570,20 @@ def tick_store(ci, x, track, p, v, i, st, vbus, isub, conducting, its, terms, so
                aux, restep_ok, dt, restep, tol_w, wf, wi, wb, out):
     """A tick solved elsewhere (a power.results.Snapshot) into the work area (as tick_solve
     stores its own)."""
-    _store(x.shape[0], ci[5], ci[3], ci[4], x, track, p, v, i, st, vbus, isub, conducting, its,
-           terms, soc_after, stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out)
+    nw = ci[5]
+    m = x.shape[0] + nw
+    mb = ci[3]
+    ns = ci[4]
+    sf = np.empty(2 * m + mb + ns + 16 + nw)
+    sf[0:m] = v[:m]
+    sf[m:2 * m] = i[:m]
+    sf[2 * m:2 * m + mb] = vbus[:mb]
+    sf[2 * m + mb:2 * m + mb + ns] = isub[:ns]
+    o = 2 * m + mb + ns
+    sf[o:o + 16] = terms[:16]
+    sf[o + 16:] = soc_after[:nw]
+    _store(x.shape[0], ci[5], ci[3], ci[4], x, track, p, sf, 0, 2 * m, o, o + 16, st, 0,
+           conducting, 0, its, stored, aux, restep_ok, restep, tol_w, wf, wi, wb, out)
 
 
 # acc (float), the day's sums in the order of power.ledger.EnergyLedger.add_terms [J]:
