@@ -88,7 +88,7 @@ def _inverse(a):
     return inv
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _lu_into(a, b):
     """Solve a x = b in place (a overwritten, x into b); returns (info, sign) with info = 0
     if ok and sign the sign of det(a) (see power.solver.LOW_BRANCH)."""
@@ -762,7 +762,7 @@ def _group(F, I, ntr, nw, mb, fw, iw, ofs, ois):
     return ng
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _island_start(F, I, pc, wess_vc, ntr, vmax, by_wess):
     """Set the island start in ``F[F_X]``, ``I[I_ST]``; returns V_ref (see
     power.network.Network._island_start)."""
@@ -794,7 +794,7 @@ def _island_start(F, I, pc, wess_vc, ntr, vmax, by_wess):
     return vref
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _residual(F, I, z, rx, rv, ri, rdi, rr, island, vref, iscale):
     n = F.shape[1]
     if island:
@@ -810,7 +810,7 @@ def _residual(F, I, z, rx, rv, ri, rdi, rr, island, vref, iscale):
     return rn, s
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _newton(z, F, I, tol_v, tol_p, max_iter, island, vref, iscale, give_up, island_lo,
             island_hi, zloc, mb, ng, fw, iw, ofs, ois, ow0):
     """Newton with active sets on (1); in an island the extra unknown is V_ref and the
@@ -1051,7 +1051,7 @@ def _newton(z, F, I, tol_v, tol_p, max_iter, island, vref, iscale, give_up, isla
             n_changes = 0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _lu_multi(a, b, g):
     """Solve the leading g x g block of ``a`` for the g x 3 right-hand sides ``b`` in place
     (partial pivoting); returns (info, sign of det)."""
@@ -1090,7 +1090,7 @@ def _lu_multi(a, b, g):
     return 0, sign
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _structured_step(F, I, zloc, mb, ng, fw, iw, ofs, ois, ow):
     """:func:`_structured_solve` on the arrays _solve_core grouped (``fw[ofs:]``: ca, cb (n
     each), Y_B (mb x mb); ``iw[ois:]``: the order (n), the groups' starts (ng + 1) and their
@@ -1119,7 +1119,7 @@ def _structured_step(F, I, zloc, mb, ng, fw, iw, ofs, ois, ow):
                              cb, y, qa, qb, cap, rb, blk, rhs)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _structured_solve(di, st, r, zloc, ybus, gorder, gstart, gia, gib, ca, cb, y, qa, qb, cap,
                       rb, blk, rhs):
     """The Newton step J dx = r without forming J (a rectifier conducting).
@@ -1199,7 +1199,7 @@ def same_trains(track_a, x_a, track_b, x_b, max_move):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _warm_start(F, I, wf, wi):
     """Start from a previous solution (voltages ``wf[0]``, currents ``wf[1]``, states
     ``wi[0]``): a clamp that still exists stays clamped at its previous current; every other
@@ -1223,7 +1223,7 @@ def _warm_start(F, I, wf, wi):
                 I[I_ST, k] = 2
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _cold_start(F, I):
     """Every element free at its no-load voltage, in the state that voltage implies."""
     for k in range(F.shape[1]):
@@ -1238,7 +1238,7 @@ def _cold_start(F, I):
             I[I_ST, k] = 2
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _seen(bw, osn, nseen, oc, ns):
     """Whether the pattern ``bw[oc:oc + ns]`` is one of the ``nseen`` at ``bw[osn:]``."""
     for q in range(nseen):
@@ -1274,7 +1274,7 @@ def ledger_terms(req, v, i, n, sub_e, isub, vbus, sub_bus, eta_c, eta_d, r_loss,
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _ledger_terms_into(req, n, m, sf, ov, ovb, mb, cf, orl, oec, ci, osb, ns, nw, out):
     """:func:`ledger_terms` into ``out`` (16) from a solution and constants at offsets (no
     array views: tick_solve's): voltages ``sf[ov:ov + m]`` then currents (m), busbar voltages
@@ -1354,7 +1354,7 @@ def wess_limits(soc, dt, soc_min, soc_max, energy_j, pmax, eta_c, eta_d):
     return pc, pd
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _wess_limits_into(soc, dt, soc_min, soc_max, energy_j, pmax, eta_c, eta_d, pc, pd):
     """:func:`wess_limits` into ``pc``, ``pd``."""
     n = soc.shape[0]
@@ -1375,7 +1375,7 @@ def wess_update(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d):
     return loss, out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _wess_update_into(pw, soc, dt, soc_min, soc_max, energy_j, eta_c, eta_d, loss, out):
     """:func:`wess_update` into ``loss``, ``out``."""
     n = soc.shape[0]
@@ -1428,7 +1428,7 @@ NF_HEAD = 11
 NI_HEAD = 6
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _store(n, nw, mb, ns, x, track, p, sf, ov, ovb, oterms, osoc, si, ost, sb, oc, its, stored,
            aux, restep_ok, restep, tol_w, wf, wi, wb, out):
     """A solved tick into the work area, with the re-step decision of
@@ -1593,7 +1593,7 @@ def tick_store(ci, x, track, p, v, i, st, vbus, isub, conducting, its, terms, so
 N_ACC = 21
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def tick_finish(ci, wf, wi, out, acc, rows, soc_rows, k, burn, nburn, t, dt, v_cl):
     """Book the stored solution of a tick held for ``dt`` [s] starting at ``t`` [s]: its
     ledger terms into ``acc`` (as power.ledger.EnergyLedger.add), the substations' currents and
