@@ -69,18 +69,14 @@ def _needs_python(FL, sel, n, trace, DEP, IS, t):
         return True
     nd = IS[I_NDEP]
     for q in range(n):
-        f = FL[sel[q]]
+        j = sel[q]
+        f = FL[j]
         if f & (FL_REPLAN | FL_ERROR) != 0:
             return True
         if f & FL_DEPART != 0:
-            nd += 1
-    if nd > DEP.shape[1]:
-        return True
-    nd = IS[I_NDEP]
-    for q in range(n):
-        j = sel[q]
-        if FL[j] & FL_DEPART != 0:
-            DEP[0, nd] = j
+            if nd == DEP.shape[1]:
+                return True
+            DEP[0, nd] = j          # (counted only if no train of sel needs Python)
             DEP[1, nd] = t
             nd += 1
     IS[I_NDEP] = nd

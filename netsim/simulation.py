@@ -467,7 +467,7 @@ _ck = None                    # netsim._coupled_kernel, once loaded
 
 def _loop_kernel():
     """netsim._coupled_kernel.coupled_ticks (numba's dispatcher: it checks the arguments'
-    types; one call covers many ticks, so its entry point would save nothing measurable),
+    types; its compiled entry point was slower in the day, 1.00 against 0.88 s a weekday),
     or None where it cannot load."""
     if not _loop:
         global _ck
