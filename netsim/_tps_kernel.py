@@ -982,7 +982,7 @@ from netsim.tps import (E_AUX, E_CURTAILED, E_CURTAILED_S, E_DIST, E_ONBOARD, E_
 assert NS == NS_STATE
 
 
-@njit(cache=True)   # (allocates: reference counted)
+@_njit
 def step_trains(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col, FL, XS, PS, RK, t, dt,
                 check, snapshot, rewind, low_coast_v, curtail_replan_s):
     """Step the trains ``idx[sel]`` (slots) over (t, t + dt] as DaySimulation._step_train
@@ -1008,8 +1008,8 @@ def step_trains(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col, 
         if rewind:
             if f[F_SNAPPED] == 0.0:                  # not stepped this tick: nothing to re-run
                 continue
-            st[:] = SNAP_ST[i]
-            en[:] = SNAP_EN[i]
+            _copy(st, SNAP_ST[i])
+            _copy(en, SNAP_EN[i])
             f[F_FSP] = f[F_SNAP_FSP]
         else:
             f[F_SNAPPED] = 0.0
@@ -1034,8 +1034,8 @@ def step_trains(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, sel, caps, OUT, col, 
                     nflag += 1
                     continue
             if snapshot:
-                SNAP_ST[i, :] = st
-                SNAP_EN[i, :] = en
+                _copy(SNAP_ST[i], st)
+                _copy(SNAP_EN[i], en)
                 f[F_SNAP_FSP] = f[F_FSP]
                 f[F_SNAPPED] = 1.0
             e_tr0, e_rg0, s0 = st[S_TOT + 2], st[S_TOT + 5], st[S_S]

@@ -72,7 +72,7 @@ try:                                   # (as the chain solver's kernel: numba wh
     if _os.environ.get("NETSIM_NO_NUMBA"):
         raise ImportError("disabled by NETSIM_NO_NUMBA")
     from numba import njit as _njit
-    precap_kernel = _njit(cache=True)(_precap)
+    precap_kernel = _njit(cache=True, _nrt=False)(_precap)   # (allocates nothing)
 except ImportError:
     precap_kernel = _precap
 
