@@ -88,13 +88,16 @@ def replay_day(count: int, runs: int = 7) -> None:
                     tick_s=1.0, plans="optimal", plan_cache_dir=tempfile.mkdtemp())
     rec, first = [], []
     real = _kernel.tick_solve
+    fill, O_ELEM = _kernel.bus_fill, _kernel.O_ELEM
 
     def recording(*a):
         if not first:
             first.append(a)
-        if len(rec) < count:
-            rec.append(tuple(np.array(x) if isinstance(x, np.ndarray) else x for x in a[3:17]))
-        return real(*a)
+        r = tuple(np.array(x) if isinstance(x, np.ndarray) else x for x in a[3:17])
+        c = real(*a)
+        if len(rec) < count and c & 7 != 7:     # (7: filled and called again, kept then)
+            rec.append(r)
+        return c
     _kernel.tick_solve = recording
     try:
         sim_mod.DaySimulation(line, trips, lambda t: book.get(t.vehicle, t.load),
@@ -118,10 +121,16 @@ def replay_day(count: int, runs: int = 7) -> None:
         s = 0
         for q in range(off.shape[0] - 1):
             a, b = off[q], off[q + 1]
-            s += real(cf, ci, mats, tr[a:b], x[a:b], p[a:b], rate[a:b], imax[a:b], vcut[a:b],
-                      aux[a:b], ok[a:b], soc[q], sc[q, 0], sc[q, 1], sc[q, 2] != 0.0,
-                      sc[q, 3] != 0.0, sc[q, 4], wf, wi, wb, out, vout, ckey, czb, cv0b,
-                      sf, si, sb)
+            while True:
+                c = real(cf, ci, mats, tr[a:b], x[a:b], p[a:b], rate[a:b], imax[a:b],
+                         vcut[a:b], aux[a:b], ok[a:b], soc[q], sc[q, 0], sc[q, 1],
+                         sc[q, 2] != 0.0, sc[q, 3] != 0.0, sc[q, 4], wf, wi, wb, out, vout,
+                         ckey, czb, cv0b, sf, si, sb)
+                if c & 7 != 7:
+                    break
+                # (a rectifier pattern not in the cache: filled, the solve again)
+                fill(cf, ci, mats, sb, int(out[O_ELEM]), ckey, czb, cv0b)
+            s += c
         return s
 
     def work():

@@ -20,8 +20,8 @@ departure's Python part is its stop record, booked from ``DEP`` after the call, 
 others' is nothing) in round ``IS[I_ROUND]`` (Python does
 their part, ``DaySimulation._step_batch``, and calls again with ``IS[I_ENTRY] = 1``: the
 tick goes on from its solve);
-``STOP_SOLVE`` a solve did not succeed (Python solves again, with its warm / cold retry and
-failure report); ``STOP_FINISH`` the burnt-regeneration buffer is full (the tick is solved,
+``STOP_SOLVE`` a solve did not succeed or met a rectifier pattern not in the network's cache
+(Python solves again: its warm / cold retry and failure report, the pattern filled); ``STOP_FINISH`` the burnt-regeneration buffer is full (the tick is solved,
 its booking left to Python, which grows the buffer); ``STOP_EVENTS`` a tick is done and some
 train has an arrival or a signal or block to look at; ``STOP_DONE`` a tick is done and the
 next one would end at or after ``t_stop`` (the next SimPy event), or ``IS[I_MAX]`` ticks
@@ -35,6 +35,11 @@ packed constants and work area (``power.network.TickWork``), the day's booking a
 solve's scratch (``TickWork.sf``, ``si``, ``sb``: no arrays are made per solve), the
 departures seen (``DEP``: train, time), and
 two small arrays of integer (``IS``, layout ``I_*``) and float (``FS``, ``X_*``) state.
+
+The loop and everything it calls are compiled without numba's reference counting
+(``_nrt=False``): none of them makes an array, and the counts numba otherwise keeps on
+every array passed or viewed (an atomic increment and decrement each) were ~7 % of a
+network weekday's time.
 """
 
 from __future__ import annotations
@@ -59,7 +64,7 @@ MAX_TICKS = 4096          # ticks per call at most (IS[I_MAX])
 STOP_DONE, STOP_EVENTS, STOP_FLAGGED, STOP_SOLVE, STOP_FINISH = range(5)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _needs_python(FL, sel, n, trace, DEP, IS, t):
     """Whether a flagged train of ``sel[:n]`` needs Python: a re-plan, a stall; when the day
     is traced, any (a departure, a signal stop, a curtailment: their trace). Else the
@@ -83,7 +88,7 @@ def _needs_python(FL, sel, n, trace, DEP, IS, t):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS, PS, RK, CAPS, SEL,
                   track, rating, aux, imax, vcut, volt, no_restep,
                   cf, ci, mats, wf, wi, wb, wout, vout, ckey, czb, cv0b,

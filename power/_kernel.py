@@ -169,44 +169,72 @@ def _bus(y_cond, sub_bus, g, e, conducting):
     return zb, v0b, geff, not any_on
 
 
+def bus_cache_layout(ns, max_outer, slots):
+    """(words per pattern, slots) of the cache of rectifier patterns for ``ns`` substations:
+    a pattern is a bit mask in (ns + 61) // 62 int64 words; a solve uses at most
+    ``max_outer`` patterns and fills a missing one before it starts again (see
+    :func:`bus_fill`), so the cache holds at least max_outer + 1 of them (no solve evicts a
+    pattern it has just filled)."""
+    return max(1, (ns + 61) // 62), max(int(slots), int(max_outer) + 1)
+
+
+@njit(cache=True, _nrt=False)
+def _bus_find(bw, oc, ns, ckey, words):
+    """The slot of the cache of rectifier patterns holding the pattern ``bw[oc:oc + ns]``, -1
+    if none. ``ckey`` (slots x words + 1): each slot's pattern as ``words`` bit masks of 62
+    substations (-1: empty), and last the count of stores (the next slot, round robin; see
+    :func:`bus_fill`); ``czb`` (slots, mb, mb) and ``cv0b`` (slots, mb) their Z_B and V0_B
+    (the numbers :func:`_bus` computes: a pattern's matrices do not change). A coupled day
+    sees few patterns and rebuilt each of them (a 13 x 13 inverse, ~2 us) at every pass."""
+    nslot = (ckey.shape[0] - 1) // words
+    for s in range(nslot):
+        same = True
+        for w in range(words):
+            key = 0
+            k0 = 62 * w
+            k1 = k0 + 62 if k0 + 62 < ns else ns
+            for k in range(k0, k1):
+                if bw[oc + k]:
+                    key |= 1 << (k - k0)
+            if ckey[s * words + w] != key:
+                same = False
+                break
+        if same:
+            return s
+    return -1
+
+
 @njit(cache=True)
-def _bus_into(y_cond, sub_bus, g, e, conducting, ckey, czb, cv0b, v0b_out, geff_out):
-    """:func:`_bus` through a small cache of the network's rectifier patterns, with V0_B and
-    g_eff written into ``v0b_out`` and ``geff_out`` (the solve's scratch: no arrays made on a
-    hit of the cache); returns (Z_B, island). ``ckey`` (K + 1) holds each slot's pattern as a
-    bit mask (-1: empty) and, last, the count of stores (the next slot, round robin); ``czb``
-    (K, mb, mb) and ``cv0b`` (K, mb) the Z_B and V0_B of each (the same numbers _bus computes:
-    a pattern's matrices do not change). A coupled day sees few patterns and rebuilt each of
-    them (a 13 x 13 inverse, ~2 us) at every pass."""
-    ns = g.shape[0]
-    nslot = ckey.shape[0] - 1
-    cached = nslot > 0 and ns <= 62
-    key = 0
-    if cached:
-        any_on = False
-        for k in range(ns):
-            if conducting[k]:
-                key |= 1 << k
-                any_on = True
-        for s in range(nslot):
-            if ckey[s] == key:
-                for k in range(ns):
-                    geff_out[k] = g[k] if conducting[k] else 0.0
-                for a in range(v0b_out.shape[0]):
-                    v0b_out[a] = cv0b[s, a]
-                return czb[s], not any_on
-    zb, v0b, geff, island = _bus(y_cond, sub_bus, g, e, conducting)
-    if cached:
-        s = ckey[nslot] % nslot
-        ckey[nslot] += 1
-        ckey[s] = key
-        czb[s] = zb
-        cv0b[s] = v0b
+def bus_fill(cf, ci, mats, bw, oc, ckey, czb, cv0b):
+    """Compute (:func:`_bus`) the Z_B and V0_B of the rectifier pattern ``bw[oc:oc + ns]`` of
+    the network packed in ``cf``, ``ci``, ``mats`` and store them in the next slot of its
+    cache (round robin; see :func:`_bus_find`). The solve allocates nothing (it is compiled
+    without reference counting), so a pattern it does not find ends it (status 7) and its
+    caller fills the pattern here and solves again: the same numbers as a solve that built
+    the matrices itself."""
+    ns = ci[4]
+    mb = ci[3]
+    words = 1 if ns <= 62 else (ns + 61) // 62
+    nslot = (ckey.shape[0] - 1) // words
+    osb = NI_HEAD + 2 * (mb + 1)
+    og = NF_HEAD + mb + 3 * (mb + 1)
+    conducting = np.empty(ns, np.bool_)
     for k in range(ns):
-        geff_out[k] = geff[k]
-    for a in range(v0b_out.shape[0]):
-        v0b_out[a] = v0b[a]
-    return zb, island
+        conducting[k] = bw[oc + k]
+    zb, v0b, geff, island = _bus(mats[0], ci[osb:osb + ns], cf[og:og + ns],
+                                 cf[og + ns:og + 2 * ns], conducting)
+    s = ckey[nslot * words] % nslot
+    ckey[nslot * words] += 1
+    for w in range(words):
+        key = 0
+        k0 = 62 * w
+        k1 = k0 + 62 if k0 + 62 < ns else ns
+        for k in range(k0, k1):
+            if conducting[k]:
+                key |= 1 << (k - k0)
+        ckey[s * words + w] = key
+    czb[s] = zb
+    cv0b[s] = v0b
 
 
 @njit(cache=True, inline="always")
@@ -379,9 +407,13 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
     wb = np.empty((2, ns), np.bool_)
     for k in range(ns):
         wb[1, k] = cond_w[k]
-    status, its, elem, resid, cur = _solve_core(
-        cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, nf, warm, wf, wi,
-        wb, ckey, czb, cv0b, fw, iw, bw)
+    for _ in range(czb.shape[0] + 1):
+        status, its, elem, resid, cur = _solve_core(
+            cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, nf, warm, wf,
+            wi, wb, ckey, czb, cv0b, fw, iw, bw)
+        if status != 7:
+            break
+        bus_fill(cf, ci, mats, bw, elem, ckey, czb, cv0b)
     if status == 5:
         return (5, np.zeros(0), np.zeros(0), np.zeros(0, np.int64), np.zeros(mb),
                 np.zeros(ns), np.ones(ns, np.bool_), 0, elem, 0.0)
@@ -393,7 +425,7 @@ def solve_kernel(track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, bus_x, s
 
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, ntr, opw, warm,
                 wf, wi, wb, ckey, czb, cv0b, fw, iw, bw):
     """The solve (see :func:`solve_kernel`) of the network packed in ``cf``, ``ci``, ``mats``
@@ -407,7 +439,9 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
     R_I, R_ST, R_BUS; the rectifiers conducting in ``bw[cur ns:(cur + 1) ns]``).
 
     ``ckey``, ``czb``, ``cv0b``: the network's cache of rectifier patterns (see
-    :func:`_bus_into`; ``ckey`` of length 1: none). ``fw[opw:opw + nw]``,
+    :func:`_bus_find`; compiled without reference counting, the solve makes no arrays: a
+    pattern not in the cache ends it with status 7, the caller fills it, :func:`bus_fill`,
+    and solves again). ``fw[opw:opw + nw]``,
     ``fw[opw + nw:opw + 2 nw]``: the WESS charge and discharge limits [W] (after the solve's
     scratch).
 
@@ -418,9 +452,10 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
     status 0 = converged; 1 = Newton not converged; 2 = singular Jacobian;
     5 = bad input (elem = the train);
     4 = rectifier passes exhausted (elem = a substation still changing, resid = its
-    busbar voltage).
+    busbar voltage); 7 = a rectifier pattern not in the cache (elem = its place in ``bw``).
     """
     tracks, max_iter, max_outer, mb, ns, nw = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5]
+    words = 1 if ns <= 62 else (ns + 61) // 62      # (bus_cache_layout)
     oia = NI_HEAD                  # slot_ia (mb + 1), slot_ib (mb + 1)
     oib = oia + mb + 1
     osb = oib + mb + 1             # sub_bus (ns), reversible (ns), wess_bus (nw)
@@ -576,9 +611,20 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
             for k in range(ns):
                 fw[oge + k] = cf[og + k]
         else:                     # (outer 0: the previous solution's pattern)
-            zb, island = _bus_into(mats[0], ci[osb:osb + ns], cf[og:og + ns], cf[oe:oe + ns],
-                                   bw[oc:oc + ns], ckey, czb, cv0b, fw[ov0b:ov0b + mb],
-                                   fw[oge:oge + ns])
+            slot = _bus_find(bw, oc, ns, ckey, words)
+            if slot < 0:
+                # not in the cache: the caller fills it (bus_fill) and solves again
+                return 7, total, oc, 0.0, cur
+            zb = czb[slot]
+            island = True
+            for k in range(ns):
+                if bw[oc + k]:
+                    island = False
+                    fw[oge + k] = cf[og + k]
+                else:
+                    fw[oge + k] = 0.0
+            for a in range(mb):
+                fw[ov0b + a] = cv0b[slot, a]
         if island:
             for a in range(mb):
                 fw[ov0b + a] = vref
@@ -719,7 +765,7 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
     return 4, total, last, lastv, cur
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _group(F, I, ntr, nw, mb, fw, iw, ofs, ois):
     """The elements grouped by slot (trains of one chain, all tracks; each WESS alone): Z_loc
     is block diagonal in these groups, each group loads two busbars (see _structured_solve).
@@ -733,7 +779,14 @@ def _group(F, I, ntr, nw, mb, fw, iw, ofs, ois):
     for q in range(nw):
         key[ntr + q] = mb + 1 + q
     gorder = iw[ois:ois + n]
-    gorder[:] = np.argsort(key, kind="mergesort")
+    # np.argsort(key, kind="mergesort") (stable) by insertion: no array made, and the keys
+    # (the trains' slots in the roster's order) come nearly sorted
+    for a in range(n):
+        k = a
+        while k > 0 and key[gorder[k - 1]] > key[a]:
+            gorder[k] = gorder[k - 1]
+            k -= 1
+        gorder[k] = a
     gstart = iw[ois + n:ois + 2 * n + 1]
     ng = 0
     for a in range(n):
@@ -1482,25 +1535,23 @@ def _store(n, nw, mb, ns, x, track, p, sf, ov, ovb, oterms, osoc, si, ost, sb, o
     out[O_NCUT] = ncut
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def tick_solve(cf, ci, mats, track, x, p, rate, imax, vcut, aux, restep_ok, soc, dt, max_move,
                warm_ok, restep, tol_w, wf, wi, wb, out, vout, ckey, czb, cv0b, sf, si, sb):
     """One tick's solve (see the layout above): 0 = solved and stored; else the status of
     solve_kernel (``out[O_ITS]``, ``out[O_ELEM]``, ``out[O_RESID]`` hold its diagnosis and the
-    stored solution is left as it was), 6 = arrays of unequal lengths. ``sf``, ``si``,
-    ``sb``: the solve's scratch (float, int, bool; :func:`tick_scratch_sizes`, made here if
-    too short), so that a tick makes no arrays."""
+    stored solution is left as it was; 7: fill the pattern at ``sb[out[O_ELEM]:]``,
+    :func:`bus_fill`, and call again), 6 = arrays of unequal lengths or a scratch too short.
+    ``sf``, ``si``, ``sb``: the solve's scratch (float, int, bool; at least
+    :func:`tick_scratch_sizes` long): a tick makes no arrays (compiled without reference
+    counting: each array passed or viewed cost an atomic count up and down)."""
     n = x.shape[0]
     if (track.shape[0] != n or p.shape[0] != n or rate.shape[0] != n or imax.shape[0] != n
             or vcut.shape[0] != n or aux.shape[0] < n or wf.shape[1] < n + ci[5]):
         return 6
     nf, ni, nb = tick_scratch_sizes(ci, n)
-    if sf.shape[0] < nf:
-        sf = np.empty(nf)
-    if si.shape[0] < ni:
-        si = np.empty(ni, np.int64)
-    if sb.shape[0] < nb:
-        sb = np.empty(nb, np.bool_)
+    if sf.shape[0] < nf or si.shape[0] < ni or sb.shape[0] < nb:
+        return 6
     mb, ns, nw = ci[3], ci[4], ci[5]
     m = n + nw
     osb = NI_HEAD + 2 * (mb + 1)

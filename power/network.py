@@ -31,7 +31,8 @@ _EMPTY_I = np.zeros(0, dtype=np.int64)
 _F64 = np.dtype(np.float64)
 _I64 = np.dtype(np.int64)
 _EMPTY_F = np.zeros(0)
-# rectifier patterns whose busbar matrices the compiled solve keeps (power._kernel._bus_into)
+# rectifier patterns whose busbar matrices the compiled solve keeps at least (power._kernel.
+# _bus_find; more if a solve may use more: max_outer + 1, power._kernel.bus_cache_layout)
 BUS_CACHE_SLOTS = 16
 # shares of the braking trains' offers a failed cold solve is tried again with (Network._solve_spilling)
 SPILL_SCALES = (0.9, 0.75, 0.5)
@@ -177,10 +178,12 @@ class Network:
             self.sub_r_feed, self.wess_soc_min, self.wess_soc_max, self.wess_energy_j,
             self.wess_pmax_w, self.wess_eta_c, self.wess_eta_d]).astype(float)
         self._pack_m = np.ascontiguousarray(np.stack([self.bus.y_cond, self._zb_all]), float)
-        # the compiled solve's cache of rectifier patterns (power._kernel._bus_into)
-        k = BUS_CACHE_SLOTS
-        self._bus_cache = (np.full(k + 1, -1, np.int64), np.zeros((k, mb, mb)), np.zeros((k, mb)))
-        self._bus_cache[0][k] = 0
+        # the compiled solve's cache of rectifier patterns (power._kernel._bus_find)
+        words, k = _kernel.bus_cache_layout(ns, self.max_outer, BUS_CACHE_SLOTS) \
+            if _kernel is not None else (1, BUS_CACHE_SLOTS)
+        self._bus_cache = (np.full(k * words + 1, -1, np.int64), np.zeros((k, mb, mb)),
+                           np.zeros((k, mb)))
+        self._bus_cache[0][-1] = 0
 
     # ------------------------------------------------------------------ geometry
     def locate(self, track: np.ndarray, chainage_m: np.ndarray):
@@ -446,6 +449,8 @@ class Network:
             self.island_band[0], self.island_band[1], *w, *self._bus_cache)
         if status == 5:
             raise ValueError(self._bad_input(track, x, p, imax, vcut))
+        if status == 7:               # (solve_kernel fills the cache up to its size: unreachable)
+            raise RuntimeError("power flow: the cache of rectifier patterns does not settle")
         if status != 0:
             if status == 1:
                 msg = (f"power flow did not converge in {its} iterations: worst element "
@@ -726,12 +731,23 @@ class TickWork:
         self._soc_before = soc
         self._dt = dt_s
         self.volt = volt = np.empty(n)
-        self.code = code = _kernel.tick_solve(
-            net._pack_f, net._pack_i, net._pack_m, track, chainage_m, power_w, rate, imax, vcut,
-            aux, self._no_restep if ok is None else ok, soc, float(dt_s), self.max_move_m, warm,
-            ok is not None, self.curtail_tol_w, self.wf, self.wi, self.wb, self.out, volt,
-            *net._bus_cache, self.sf, self.si, self.sb)
+        args = (net._pack_f, net._pack_i, net._pack_m, track, chainage_m, power_w, rate, imax,
+                vcut, aux, self._no_restep if ok is None else ok, soc, float(dt_s),
+                self.max_move_m, warm, ok is not None, self.curtail_tol_w, self.wf, self.wi,
+                self.wb, self.out, volt, *net._bus_cache, self.sf, self.si, self.sb)
+        self.code = code = _kernel.tick_solve(*args)
         status = code & 7
+        fills = 0
+        while status == 7:
+            # a rectifier pattern the cache does not hold: computed and stored, then the same
+            # solve again (at most max_outer patterns a solve: bus_cache_layout)
+            fills += 1
+            if fills > net._bus_cache[1].shape[0]:
+                raise RuntimeError("power flow: the cache of rectifier patterns does not settle")
+            _kernel.bus_fill(net._pack_f, net._pack_i, net._pack_m, self.sb,
+                             int(self.out[_kernel.O_ELEM]), *net._bus_cache)
+            self.code = code = _kernel.tick_solve(*args)
+            status = code & 7
         if status == 0:
             return self
         if status == 6:

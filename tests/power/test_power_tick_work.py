@@ -279,3 +279,73 @@ def test_a_failed_compiled_solve_goes_to_the_snapshot_path(monkeypatch):
     assert sup.warm_failures == 1 and sup.solves == 2
     np.testing.assert_array_equal(res.voltage_v, net.solve(tr, x, p, rating_w=args[3])
                                   .train_voltage_v)
+
+
+def _regen_ticks(rng, net, count):
+    """Ticks where braking trains block rectifiers (patterns other than all conducting)."""
+    for _ in range(count):
+        n = int(rng.integers(1, 12))
+        tr = rng.integers(0, net.tracks, n)
+        x = rng.uniform(net.line_start_m, net.line_end_m, n)
+        p = np.where(rng.random(n) < 0.7, -rng.uniform(1e6, 6e6, n), rng.uniform(1e5, 2e6, n))
+        yield tr, x, p
+
+
+@pytest.mark.parametrize("subs", [12, 70])
+def test_a_rectifier_pattern_missing_from_the_cache_is_filled_and_the_solve_repeated(subs):
+    """The compiled solve makes no arrays: a rectifier pattern its cache lacks ends it (status
+    7, the pattern's place in the scratch), the caller computes it (bus_fill) and solves
+    again. The answers are the Snapshot path's on a network of its own cache, bit for bit;
+    70 substations need two 62-bit words a pattern."""
+    from power import _kernel
+    cfg = make_cfg([(1000.0 * k, 830.0 - 3.0 * (k % 4), 0.02, False) for k in range(subs)],
+                   tracks=2, line=(0.0, 1000.0 * subs))
+    net, ref = build_network(cfg, backend="numba"), build_network(cfg, backend="numba")
+    ckey = net._bus_cache[0]
+    words = (subs + 61) // 62
+    assert ckey.shape[0] == words * net._bus_cache[1].shape[0] + 1
+    assert net._bus_cache[1].shape[0] >= net.max_outer + 1
+    work = net.tick_work()
+    rng = np.random.default_rng(subs)
+    solves = 0
+    for tr, x, p in _regen_ticks(rng, net, 40):
+        snap = ref.solve(tr, x, p, None, 1.0)
+        work.aux_w, work.restep_ok, work.curtail_tol_w = np.zeros(len(p)), None, TOL_W
+        net.solve(tr, x, p, None, 1.0, out=work)
+        assert_same(work, snap)
+        solves += 1
+    fills = int(ckey[-1])
+    assert 0 < fills < solves * net.max_outer
+    # the last tick's patterns are in the cache now: found again, not filled again
+    net.solve(tr, x, p, None, 1.0, out=work)
+    assert int(ckey[-1]) == fills
+    assert_same(work, snap)
+    # the raw call on an empty cache: status 7 and where the pattern is
+    fresh = build_network(cfg, backend="numba")
+    w2 = fresh.tick_work()
+    tr, x, p = np.zeros(3, np.int64), np.array([2500.0, 2600.0, 2700.0]), np.full(3, -6e6)
+    n = 3
+    args = (fresh._pack_f, fresh._pack_i, fresh._pack_m, tr, x, p, p, np.full(n, np.inf),
+            np.full(n, np.nan), np.zeros(n), w2._no_restep, fresh.initial_state(), 1.0, 60.0,
+            False, False, TOL_W, w2.wf, w2.wi, w2.wb, w2.out, np.empty(n), *fresh._bus_cache,
+            w2.sf, w2.si, w2.sb)
+    code = _kernel.tick_solve(*args)
+    assert code & 7 == 7
+    oc = int(w2.out[_kernel.O_ELEM])
+    ns = len(fresh.sub_names)
+    pattern = w2.sb[oc:oc + ns].copy()
+    assert not pattern.all()                  # (the first pass, all conducting: precomputed)
+    fkey = fresh._bus_cache[0]
+    before = int(fkey[-1])
+    assert _kernel._bus_find(pattern, 0, ns, fkey, words) == -1
+    _kernel.bus_fill(fresh._pack_f, fresh._pack_i, fresh._pack_m, w2.sb, oc, *fresh._bus_cache)
+    assert int(fkey[-1]) == before + 1         # stored in the next slot, round robin
+    assert _kernel._bus_find(pattern, 0, ns, fkey, words) == before % fresh._bus_cache[1].shape[0]
+    while code & 7 == 7:
+        oc = int(w2.out[_kernel.O_ELEM])
+        _kernel.bus_fill(fresh._pack_f, fresh._pack_i, fresh._pack_m, w2.sb, oc,
+                         *fresh._bus_cache)
+        code = _kernel.tick_solve(*args)
+    assert code & 7 == 0
+    snap = ref.solve(tr, x, p, None, 1.0)
+    np.testing.assert_array_equal(w2.wf[0, :n], snap.voltage_v)
