@@ -138,7 +138,7 @@ def replay_day(count: int, runs: int = 7) -> None:
         out = np.zeros(a0[20].shape[0])
         out[_kernel.O_N] = -1.0
         ckey = np.full(a0[22].shape[0], -1, np.int64)
-        ckey[-1] = 0
+        ckey[-2:] = 0
         nf, ni, nb = _kernel.tick_scratch_sizes(a0[1], m)
         return (np.zeros((5, m)), np.zeros((2, m), np.int64), np.zeros((2, m), bool), out,
                 np.empty(m), ckey, a0[23].copy(), a0[24].copy(), np.empty(nf),

@@ -20,8 +20,10 @@ departure's Python part is its stop record, booked from ``DEP`` after the call, 
 others' is nothing) in round ``IS[I_ROUND]`` (Python does
 their part, ``DaySimulation._step_batch``, and calls again with ``IS[I_ENTRY] = 1``: the
 tick goes on from its solve);
-``STOP_SOLVE`` a solve did not succeed or met a rectifier pattern not in the network's cache
-(Python solves again: its warm / cold retry and failure report, the pattern filled); ``STOP_FINISH`` the burnt-regeneration buffer is full (the tick is solved,
+``STOP_SOLVE`` a solve did not succeed (its code in ``IS[I_FAIL]``; Python solves again, with
+its warm / cold retry and failure report), or met a rectifier pattern not in the network's
+cache (status 7: Python fills it, ``TickLoop.fill_pattern``, and calls again with
+``IS[I_ENTRY] = 1``); ``STOP_FINISH`` the burnt-regeneration buffer is full (the tick is solved,
 its booking left to Python, which grows the buffer); ``STOP_EVENTS`` a tick is done and some
 train has an arrival or a signal or block to look at; ``STOP_DONE`` a tick is done and the
 next one would end at or after ``t_stop`` (the next SimPy event), or ``IS[I_MAX]`` ticks
@@ -55,8 +57,8 @@ from power._kernel import O_VBUS, tick_finish, tick_solve
 # IS (int64): in and out
 I_COL, I_ROWS, I_NBURN, I_TICKS, I_SOLVES, I_RESTEPS, I_ITERS, I_WARM, I_STOP, I_ROUND, \
     I_NFLAG, I_NEV, I_SOLVED, I_ABOVE, I_NSEL, I_MAX, I_RECORD, I_PRECAP, I_WARM_OK, \
-    I_CODE, I_ENTRY, I_TRACE, I_NDEP, I_BEGUN = range(24)
-NI = 24
+    I_CODE, I_ENTRY, I_TRACE, I_NDEP, I_BEGUN, I_FAIL = range(25)
+NI = 25
 # FS (float64): in (X_NOW: out, the end of the last tick begun)
 X_NOW, X_DT, X_T_STOP, X_LOW_COAST, X_CURTAIL_REPLAN, X_V_CL, X_V_MIN, X_MAX_MOVE, X_TOL = range(9)
 NX = 9
@@ -144,6 +146,7 @@ def coupled_ticks(DP, MP, ST, EN, FS, SNAP_ST, SNAP_EN, idx, every, OUT, FL, XS,
                               IS[I_WARM_OK] != 0 and IS[I_SOLVED] != 0, may, X[X_TOL], wf, wi, wb,
                               wout, vout, ckey, czb, cv0b, sf, si, sb)
             if code & 7 != 0:
+                IS[I_FAIL] = code
                 IS[I_STOP] = STOP_SOLVE
                 return
             IS[I_CODE] = code

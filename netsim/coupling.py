@@ -36,8 +36,10 @@ try:                                   # the chain snapshot's compiled ledger, w
     from power._kernel import same_trains as _same_trains
     from power._kernel import O_N as _O_N
     from power._kernel import tick_finish as _tick_finish
+    from power._kernel import bus_fill as _bus_fill
+    from power._kernel import O_ELEM as _O_ELEM
 except ImportError:                    # (numba missing: power._kernel cannot load)
-    _ledger_kernel = _same_trains = None
+    _ledger_kernel = _same_trains = _bus_fill = _O_ELEM = None
     _O_N, _tick_finish = 16, None       # (unused without the compiled kernel)
 
 
@@ -569,6 +571,13 @@ class TickLoop:
         self._dt = dt
         self.live = True
         return args
+
+    def fill_pattern(self) -> None:
+        """Compute and cache the rectifier pattern a call's solve did not find (it stopped
+        with status 7; see power._kernel.bus_fill): the call then goes on with that solve."""
+        net, work = self.supply.net, self.work
+        _bus_fill(net._pack_f, net._pack_i, net._pack_m, work.sb, int(work.out[_O_ELEM]),
+                  *net._bus_cache)
 
     def flush(self) -> None:
         """The loop's state into the supply (see the class): its counters, rows, sums, WESS

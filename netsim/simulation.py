@@ -1081,7 +1081,10 @@ class DaySimulation:
             _loop_kernel()(*args)
             s = IS.tolist()
             stop = s[ck.I_STOP]
-            if stop == ck.STOP_SOLVE or stop == ck.STOP_FINISH or s[ck.I_ROWS] >= loop.rows_cap:
+            # (a rectifier pattern the network's cache lacks: filled, and the solve again)
+            refill = stop == ck.STOP_SOLVE and s[ck.I_FAIL] & 7 == 7
+            if ((stop == ck.STOP_SOLVE and not refill) or stop == ck.STOP_FINISH
+                    or s[ck.I_ROWS] >= loop.rows_cap):
                 loop.flush()       # (Python takes the tick over, or grows the rows)
             nd = s[ck.I_NDEP]
             if nd:                 # the departures the call saw (their stop records)
@@ -1096,6 +1099,10 @@ class DaySimulation:
                 env.skip_to(now)
             col = s[ck.I_COL]
             nev = s[ck.I_NEV]
+            if refill:
+                loop.fill_pattern()
+                IS[ck.I_ENTRY] = 1
+                continue
             if stop == ck.STOP_DONE or stop == ck.STOP_EVENTS:
                 if record:
                     self._n_series = col + m

@@ -169,53 +169,90 @@ def _bus(y_cond, sub_bus, g, e, conducting):
     return zb, v0b, geff, not any_on
 
 
-def bus_cache_layout(ns, max_outer, slots):
-    """(words per pattern, slots) of the cache of rectifier patterns for ``ns`` substations:
-    a pattern is a bit mask in (ns + 61) // 62 int64 words; a solve uses at most
-    ``max_outer`` patterns and fills a missing one before it starts again (see
-    :func:`bus_fill`), so the cache holds at least max_outer + 1 of them (no solve evicts a
-    pattern it has just filled)."""
-    return max(1, (ns + 61) // 62), max(int(slots), int(max_outer) + 1)
+def bus_cache_layout(ns, mb, max_outer, slots, max_bytes=16 << 20):
+    """(words per pattern, slots) of the cache of rectifier patterns of a network of ``ns``
+    substations and ``mb`` busbars: a pattern is a bit mask in (ns + 61) // 62 int64 words;
+    the slots are a power of two, ``slots`` or fewer if their matrices would pass
+    ``max_bytes``, but at least 2 max_outer: a solve uses at most ``max_outer`` patterns and
+    the cache is emptied when half full (see :func:`bus_fill`), so a solve that fills its
+    missing patterns one by one and starts again finishes."""
+    need = 2 * max(int(max_outer), 1)
+    fit = max(1, int(max_bytes) // max(1, 8 * int(mb) * int(mb)))
+    want = min(int(slots), fit)
+    k = 1
+    while 2 * k <= want:
+        k *= 2
+    while k < need:
+        k *= 2
+    return max(1, (ns + 61) // 62), k
+
+
+@njit(cache=True, _nrt=False)
+def _bus_word(bw, oc, ns, w):
+    """Word ``w`` of the bit mask of the rectifier pattern ``bw[oc:oc + ns]`` (62 each)."""
+    key = 0
+    k0 = 62 * w
+    k1 = k0 + 62 if k0 + 62 < ns else ns
+    for k in range(k0, k1):
+        if bw[oc + k]:
+            key |= 1 << (k - k0)
+    return key
+
+
+@njit(cache=True, _nrt=False)
+def _bus_home(bw, oc, ns, words, nslot):
+    """The first slot a pattern's probe looks at (a multiplicative hash of its words)."""
+    h = 0
+    for w in range(words):
+        h = (h * 1000003) ^ _bus_word(bw, oc, ns, w)
+    h = h * 0x2545F4914F6CDD1D              # (int64, wrapping)
+    return (h >> 29) & (nslot - 1)
 
 
 @njit(cache=True, _nrt=False)
 def _bus_find(bw, oc, ns, ckey, words):
     """The slot of the cache of rectifier patterns holding the pattern ``bw[oc:oc + ns]``, -1
-    if none. ``ckey`` (slots x words + 1): each slot's pattern as ``words`` bit masks of 62
-    substations (-1: empty), and last the count of stores (the next slot, round robin; see
-    :func:`bus_fill`); ``czb`` (slots, mb, mb) and ``cv0b`` (slots, mb) their Z_B and V0_B
-    (the numbers :func:`_bus` computes: a pattern's matrices do not change). A coupled day
-    sees few patterns and rebuilt each of them (a 13 x 13 inverse, ~2 us) at every pass."""
-    nslot = (ckey.shape[0] - 1) // words
-    for s in range(nslot):
+    if none. ``ckey`` (slots x words + 2; slots a power of two): each slot's pattern as
+    ``words`` bit masks of 62 substations (-1: empty), found by linear probing from its
+    home (:func:`_bus_home`), then the patterns stored since the cache was last emptied and
+    all stores (see :func:`bus_fill`); ``czb`` (slots, mb, mb) and ``cv0b`` (slots, mb) their
+    Z_B and V0_B (the numbers :func:`_bus` computes: a pattern's matrices do not change).
+    A coupled day sees some 150 patterns and rebuilt each of them (a 13 x 13 inverse, ~2 us)
+    at every pass before there was a cache."""
+    nslot = (ckey.shape[0] - 2) // words
+    s = _bus_home(bw, oc, ns, words, nslot)
+    for _ in range(nslot):
+        if ckey[s * words] == -1:
+            return -1
         same = True
         for w in range(words):
-            key = 0
-            k0 = 62 * w
-            k1 = k0 + 62 if k0 + 62 < ns else ns
-            for k in range(k0, k1):
-                if bw[oc + k]:
-                    key |= 1 << (k - k0)
-            if ckey[s * words + w] != key:
+            if ckey[s * words + w] != _bus_word(bw, oc, ns, w):
                 same = False
                 break
         if same:
             return s
+        s = (s + 1) & (nslot - 1)
     return -1
 
 
 @njit(cache=True)
 def bus_fill(cf, ci, mats, bw, oc, ckey, czb, cv0b):
     """Compute (:func:`_bus`) the Z_B and V0_B of the rectifier pattern ``bw[oc:oc + ns]`` of
-    the network packed in ``cf``, ``ci``, ``mats`` and store them in the next slot of its
-    cache (round robin; see :func:`_bus_find`). The solve allocates nothing (it is compiled
-    without reference counting), so a pattern it does not find ends it (status 7) and its
-    caller fills the pattern here and solves again: the same numbers as a solve that built
-    the matrices itself."""
+    the network packed in ``cf``, ``ci``, ``mats`` and store them in its cache (see
+    :func:`_bus_find`; a cache half full is emptied first, which changes no number). The
+    solve allocates nothing (it is compiled without reference counting), so a pattern it
+    does not find ends it (status 7) and its caller fills the pattern here and solves again:
+    the same numbers as a solve that built the matrices itself."""
     ns = ci[4]
     mb = ci[3]
     words = 1 if ns <= 62 else (ns + 61) // 62
-    nslot = (ckey.shape[0] - 1) // words
+    nslot = (ckey.shape[0] - 2) // words
+    if _bus_find(bw, oc, ns, ckey, words) >= 0:
+        return
+    if 2 * ckey[nslot * words] >= nslot:
+        for q in range(nslot * words):
+            ckey[q] = -1
+        ckey[nslot * words] = 0
     osb = NI_HEAD + 2 * (mb + 1)
     og = NF_HEAD + mb + 3 * (mb + 1)
     conducting = np.empty(ns, np.bool_)
@@ -223,16 +260,13 @@ def bus_fill(cf, ci, mats, bw, oc, ckey, czb, cv0b):
         conducting[k] = bw[oc + k]
     zb, v0b, geff, island = _bus(mats[0], ci[osb:osb + ns], cf[og:og + ns],
                                  cf[og + ns:og + 2 * ns], conducting)
-    s = ckey[nslot * words] % nslot
-    ckey[nslot * words] += 1
+    s = _bus_home(bw, oc, ns, words, nslot)
+    while ckey[s * words] != -1:
+        s = (s + 1) & (nslot - 1)
     for w in range(words):
-        key = 0
-        k0 = 62 * w
-        k1 = k0 + 62 if k0 + 62 < ns else ns
-        for k in range(k0, k1):
-            if conducting[k]:
-                key |= 1 << (k - k0)
-        ckey[s * words + w] = key
+        ckey[s * words + w] = _bus_word(bw, oc, ns, w)
+    ckey[nslot * words] += 1
+    ckey[nslot * words + 1] += 1
     czb[s] = zb
     cv0b[s] = v0b
 

@@ -31,9 +31,10 @@ _EMPTY_I = np.zeros(0, dtype=np.int64)
 _F64 = np.dtype(np.float64)
 _I64 = np.dtype(np.int64)
 _EMPTY_F = np.zeros(0)
-# rectifier patterns whose busbar matrices the compiled solve keeps at least (power._kernel.
-# _bus_find; more if a solve may use more: max_outer + 1, power._kernel.bus_cache_layout)
-BUS_CACHE_SLOTS = 16
+# rectifier patterns whose busbar matrices the compiled solve keeps (power._kernel._bus_find,
+# bus_cache_layout: fewer for a network of many busbars, at least 2 x max_outer); a Babylon
+# weekday sees ~150
+BUS_CACHE_SLOTS = 512
 # shares of the braking trains' offers a failed cold solve is tried again with (Network._solve_spilling)
 SPILL_SCALES = (0.9, 0.75, 0.5)
 
@@ -179,11 +180,11 @@ class Network:
             self.wess_pmax_w, self.wess_eta_c, self.wess_eta_d]).astype(float)
         self._pack_m = np.ascontiguousarray(np.stack([self.bus.y_cond, self._zb_all]), float)
         # the compiled solve's cache of rectifier patterns (power._kernel._bus_find)
-        words, k = _kernel.bus_cache_layout(ns, self.max_outer, BUS_CACHE_SLOTS) \
-            if _kernel is not None else (1, BUS_CACHE_SLOTS)
-        self._bus_cache = (np.full(k * words + 1, -1, np.int64), np.zeros((k, mb, mb)),
+        words, k = _kernel.bus_cache_layout(ns, mb, self.max_outer, BUS_CACHE_SLOTS) \
+            if _kernel is not None else (1, 1)
+        self._bus_cache = (np.full(k * words + 2, -1, np.int64), np.zeros((k, mb, mb)),
                            np.zeros((k, mb)))
-        self._bus_cache[0][-1] = 0
+        self._bus_cache[0][-2:] = 0
 
     # ------------------------------------------------------------------ geometry
     def locate(self, track: np.ndarray, chainage_m: np.ndarray):

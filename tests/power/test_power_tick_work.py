@@ -303,8 +303,9 @@ def test_a_rectifier_pattern_missing_from_the_cache_is_filled_and_the_solve_repe
     net, ref = build_network(cfg, backend="numba"), build_network(cfg, backend="numba")
     ckey = net._bus_cache[0]
     words = (subs + 61) // 62
-    assert ckey.shape[0] == words * net._bus_cache[1].shape[0] + 1
-    assert net._bus_cache[1].shape[0] >= net.max_outer + 1
+    slots = net._bus_cache[1].shape[0]
+    assert ckey.shape[0] == words * slots + 2 and slots & (slots - 1) == 0
+    assert slots >= 2 * net.max_outer
     work = net.tick_work()
     rng = np.random.default_rng(subs)
     solves = 0
@@ -339,8 +340,8 @@ def test_a_rectifier_pattern_missing_from_the_cache_is_filled_and_the_solve_repe
     before = int(fkey[-1])
     assert _kernel._bus_find(pattern, 0, ns, fkey, words) == -1
     _kernel.bus_fill(fresh._pack_f, fresh._pack_i, fresh._pack_m, w2.sb, oc, *fresh._bus_cache)
-    assert int(fkey[-1]) == before + 1         # stored in the next slot, round robin
-    assert _kernel._bus_find(pattern, 0, ns, fkey, words) == before % fresh._bus_cache[1].shape[0]
+    assert int(fkey[-1]) == before + 1
+    assert _kernel._bus_find(pattern, 0, ns, fkey, words) >= 0
     while code & 7 == 7:
         oc = int(w2.out[_kernel.O_ELEM])
         _kernel.bus_fill(fresh._pack_f, fresh._pack_i, fresh._pack_m, w2.sb, oc,
@@ -349,3 +350,34 @@ def test_a_rectifier_pattern_missing_from_the_cache_is_filled_and_the_solve_repe
     assert code & 7 == 0
     snap = ref.solve(tr, x, p, None, 1.0)
     np.testing.assert_array_equal(w2.wf[0, :n], snap.voltage_v)
+
+
+def test_the_cache_of_rectifier_patterns_empties_when_half_full_and_keeps_finding():
+    """bus_fill stores a pattern at its hash's first free slot and empties the cache when
+    half of it is used (no slot is ever evicted under a solve that is filling); every stored
+    pattern is found, none twice, and the matrices are those of the pattern."""
+    from power import _kernel
+    cfg = make_cfg([(1000.0 * k, 830.0, 0.02, False) for k in range(9)], line=(0.0, 9000.0))
+    net = build_network(cfg, backend="numba")
+    ckey, czb, cv0b = (np.full(16 * 1 + 2, -1, np.int64), np.zeros((16,) + net._bus_cache[1].shape[1:]),
+                       np.zeros((16, net._bus_cache[2].shape[1])))
+    ckey[-2:] = 0
+    rng = np.random.default_rng(5)
+    pats = [rng.random(9) < 0.5 for _ in range(40)]
+    cleared = 0
+    for q, pat in enumerate(pats):
+        had, stores, since = _kernel._bus_find(pat, 0, 9, ckey, 1) >= 0, int(ckey[-1]), int(ckey[-2])
+        _kernel.bus_fill(net._pack_f, net._pack_i, net._pack_m, pat, 0, ckey, czb, cv0b)
+        assert int(ckey[-1]) == stores + (not had)          # a pattern held is not stored twice
+        assert 1 <= ckey[-2] <= 8                           # half of 16 at most
+        cleared += int(ckey[-2]) < since
+        s = _kernel._bus_find(pat, 0, 9, ckey, 1)
+        assert s >= 0
+        zb, v0b, geff, island = _kernel._bus(net.bus.y_cond, net.sub_bus, net.bus.g, net.sub_e, pat)
+        np.testing.assert_array_equal(czb[s], zb)
+        np.testing.assert_array_equal(cv0b[s], v0b)
+        # the patterns stored since the cache was emptied are all found
+        since = int(ckey[-2])
+        for p in pats[max(0, q + 1 - since):q + 1]:
+            assert _kernel._bus_find(p, 0, 9, ckey, 1) >= 0
+    assert cleared >= 3                    # (40 patterns through 8 places)
