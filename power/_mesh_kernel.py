@@ -20,27 +20,28 @@ TOL_I = 1e-9
 FAST_DIODE_MOVES = 8    # rectifier state moves at unconverged iterates, before converged-only
 
 
-@njit(cache=True)
-def _matvec(a, x):
-    """``a @ x`` for a symmetric ``a``, without BLAS (small systems: a threaded BLAS call
+@njit(cache=True, _nrt=False)
+def _matvec_into(a, x, out):
+    """``out = a @ x`` for a symmetric ``a``, without BLAS (small systems: a threaded BLAS call
     costs more than it saves on a loaded machine): the rows of the nonzero entries of ``x``
     summed (a conducting rectifier's, an idle or dead train's current is 0)."""
     n = a.shape[0]
-    out = np.zeros(n)
+    for r in range(n):
+        out[r] = 0.0
     for c in range(n):
         xc = x[c]
         if xc != 0.0:
             for r in range(n):
                 out[r] += a[c, r] * xc
-    return out
 
 
-@njit(cache=True)
-def _currents(v, st, regen, i_cl, live, p, rate, imax, vcut, vcl, diode, dg, de):
+@njit(cache=True, _nrt=False)
+def _currents_into(v, st, regen, i_cl, live, p, rate, imax, vcut, vcl, diode, dg, de, i, d):
+    """The elements' currents ``i`` [A] and their derivatives ``d`` [A/V] at ``v``."""
     n = v.shape[0]
-    i = np.zeros(n)
-    d = np.zeros(n)
     for k in range(n):
+        i[k] = 0.0
+        d[k] = 0.0
         if not live[k]:
             continue
         if diode[k]:
@@ -75,20 +76,25 @@ def _currents(v, st, regen, i_cl, live, p, rate, imax, vcut, vcl, diode, dg, de)
                 dp = imax[k] if vk > V_FLOOR else 0.0
             i[k] = pw / vs
             d[k] = (dp - pw / vs) / vs
-    return i, d
 
 
-@njit(cache=True)
-def _residual(v, st, regen, i_cl, live, p, rate, imax, vcut, vcl, vmax, z, v0, icomp, vref, ni,
-              diode, dg, de):
+@njit(cache=True, _nrt=False)
+def _residual_into(v, st, regen, i_cl, live, p, rate, imax, vcut, vcl, vmax, z, v0, icomp, vref,
+                   ni, diode, dg, de, vv, i, d, zi, res, kcl):
+    """The residual at ``v`` into ``vv`` (the voltages, V_max for the clamped), ``i``, ``d``
+    (:func:`_currents_into`), ``res`` [V] and ``kcl`` (the islands' current sums [A];
+    ``zi``: scratch); returns its max-norm. The Newton iteration calls it once or twice an
+    iteration: it writes into the iteration's arrays (made once a solve) instead of making
+    six (a 30-train solve made some 175 arrays, with a reference count on each)."""
     n = v.shape[0]
-    vv = np.empty(n)
     for k in range(n):
         vv[k] = vmax if (regen[k] and st[k] == 1) else v[k]
-    i, d = _currents(vv, st, regen, i_cl, live, p, rate, imax, vcut, vcl, diode, dg, de)
-    zi = _matvec(z, i)
-    res = np.zeros(n)
-    kcl = np.zeros(ni)
+    _currents_into(vv, st, regen, i_cl, live, p, rate, imax, vcut, vcl, diode, dg, de, i, d)
+    _matvec_into(z, i, zi)
+    for k in range(n):
+        res[k] = 0.0
+    for c in range(ni):
+        kcl[c] = 0.0
     rn = 0.0
     for k in range(n):
         if live[k]:
@@ -99,7 +105,7 @@ def _residual(v, st, regen, i_cl, live, p, rate, imax, vcut, vcl, vmax, z, v0, i
             kcl[icomp[k]] += i[k]
     for c in range(ni):
         rn = max(rn, abs(kcl[c]))
-    return vv, i, d, res, kcl, rn
+    return rn
 
 
 @njit(cache=True)
@@ -137,16 +143,25 @@ def mesh_newton(z, v0, p, rate, imax, vcut, regen, live, icomp, ni, st, v, i_cl,
     changes = 0
     max_changes = 4 * n + 20
     hist = np.zeros((1, n), dtype=np.int64)     # grown at the first active-set change
-    vv, ii, di, res, kcl, rn = _residual(v, st, regen, i_cl, live, p, rate, imax, vcut, vcl,
-                                         vmax, z, v0, icomp, vref, ni, diode, dg, de)
+    # the iterate's residual arrays and the line search's trial's (swapped when a trial is
+    # taken), the Newton step's: made once a solve
+    vv, ii, di, res, kcl = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(ni)
+    vvt, iit, dit, rest, kclt = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(ni)
+    zi = np.empty(n)
+    cbuf = np.empty(n)
+    actbuf = np.empty(n, dtype=np.int64)
+    dxabuf = np.empty(n + ni)
+    dxbuf = np.empty(n + ni)
+    vt, it_cl, vrt = np.empty(n), np.empty(n), np.empty(vref.shape[0])
+    rn = _residual_into(v, st, regen, i_cl, live, p, rate, imax, vcut, vcl, vmax, z, v0, icomp,
+                        vref, ni, diode, dg, de, vv, ii, di, zi, res, kcl)
     have = True         # (vv, ii, di, res, kcl, rn) are those of the iterate (the line search's)
     while True:
         converged = False
         for _ in range(max_iter):
             if not have:
-                vv, ii, di, res, kcl, rn = _residual(v, st, regen, i_cl, live, p, rate, imax,
-                                                     vcut, vcl, vmax, z, v0, icomp, vref, ni,
-                                                     diode, dg, de)
+                rn = _residual_into(v, st, regen, i_cl, live, p, rate, imax, vcut, vcl, vmax, z,
+                                    v0, icomp, vref, ni, diode, dg, de, vv, ii, di, zi, res, kcl)
             have = False
             if fast < FAST_DIODE_MOVES and it > 0:
                 # the rectifiers' states follow every iterate at first (their law is
@@ -168,9 +183,9 @@ def mesh_newton(z, v0, p, rate, imax, vcut, regen, live, icomp, ni, st, v, i_cl,
                         moved = True
                 if moved:
                     fast += 1
-                    vv, ii, di, res, kcl, rn = _residual(v, st, regen, i_cl, live, p, rate, imax,
-                                                         vcut, vcl, vmax, z, v0, icomp, vref, ni,
-                                                         diode, dg, de)
+                    rn = _residual_into(v, st, regen, i_cl, live, p, rate, imax, vcut, vcl, vmax,
+                                        z, v0, icomp, vref, ni, diode, dg, de, vv, ii, di, zi,
+                                        res, kcl)
             if rn <= tol_v:
                 converged = True
                 break
@@ -178,10 +193,12 @@ def mesh_newton(z, v0, p, rate, imax, vcut, regen, live, icomp, ni, st, v, i_cl,
             # Jacobian J[k, j] = z[k, j] c_j + [free k] delta_kj, c_j = dI_j/dx_j. Columns with
             # c_j = 0 (a conducting rectifier, an idle or dead train) are unit vectors, so the
             # system is block triangular: solve the active block, then the rest row by row
-            c = np.zeros(n)
-            act = np.zeros(n, dtype=np.int64)
+            c = cbuf
+            act = actbuf
             na = 0
             for j in range(n):
+                c[j] = 0.0
+                act[j] = 0
                 isact[j] = False
                 if live[j]:
                     c[j] = 1.0 if (regen[j] and st[j] == 1) else di[j]
@@ -190,7 +207,7 @@ def mesh_newton(z, v0, p, rate, imax, vcut, regen, live, icomp, ni, st, v, i_cl,
                     isact[j] = True
                     na += 1
             ma = na + ni
-            dxa = np.empty(ma)
+            dxa = dxabuf[:ma]
             if not (structured and _woodbury_step(na, act, isact, c, res, regen, st, ntr, zloc,
                                                   gorder, gstart, gphi, gnphi, group, uq, yp,
                                                   fptr, fidx, kmat, kb, scale, ws_blk, ws_rhs,
@@ -223,7 +240,9 @@ def mesh_newton(z, v0, p, rate, imax, vcut, regen, live, icomp, ni, st, v, i_cl,
                 dxa, info, _sign = _lu_solve(jac, rhs)
                 if info != 0 or not np.isfinite(dxa).all():
                     return 2, v, ii, vref, it, st
-            dx = np.zeros(n + ni)
+            dx = dxbuf
+            for k in range(n + ni):
+                dx[k] = 0.0
             for a in range(na):
                 dx[act[a]] = dxa[a]
             for cc in range(ni):
@@ -239,9 +258,11 @@ def mesh_newton(z, v0, p, rate, imax, vcut, regen, live, icomp, ni, st, v, i_cl,
                         s += dx[n + icomp[k]]
                 dx[k] = s
             step = 1.0
-            vt = v.copy()
-            it_cl = i_cl.copy()
-            vrt = vref.copy()
+            for k in range(n):
+                vt[k] = v[k]
+                it_cl[k] = i_cl[k]
+            for cc in range(vref.shape[0]):
+                vrt[cc] = vref[cc]
             for _ in range(30):
                 for k in range(n):
                     if regen[k] and st[k] == 1:
@@ -252,16 +273,21 @@ def mesh_newton(z, v0, p, rate, imax, vcut, regen, live, icomp, ni, st, v, i_cl,
                         it_cl[k] = i_cl[k]
                 for c in range(ni):
                     vrt[c] = vref[c] - step * dx[n + c]
-                vvt, iit, dit, rest, kclt, mt = _residual(vt, st, regen, it_cl, live, p, rate,
-                                                          imax, vcut, vcl, vmax, z, v0, icomp,
-                                                          vrt, ni, diode, dg, de)
+                mt = _residual_into(vt, st, regen, it_cl, live, p, rate, imax, vcut, vcl, vmax,
+                                    z, v0, icomp, vrt, ni, diode, dg, de, vvt, iit, dit, zi,
+                                    rest, kclt)
                 if mt < rn:
                     break
                 step *= 0.5
             v[:] = vt
             i_cl[:] = it_cl
             vref[:] = vrt
-            vv, ii, di, res, kcl, rn = vvt, iit, dit, rest, kclt, mt
+            vv, vvt = vvt, vv
+            ii, iit = iit, ii
+            di, dit = dit, di
+            res, rest = rest, res
+            kcl, kclt = kclt, kcl
+            rn = mt
             have = True
         if not converged:
             return 1, v, ii, vref, it, st
@@ -335,9 +361,9 @@ def mesh_newton(z, v0, p, rate, imax, vcut, regen, live, icomp, ni, st, v, i_cl,
             elif low[k]:
                 st[k] = 1
                 i_cl[k] = 0.0
-    vv, ii, _, _, _, _ = _residual(v, st, regen, i_cl, live, p, rate, imax, vcut, vcl, vmax, z,
-                                   v0, icomp, vref, ni, diode, dg, de)
-    zi = _matvec(z, ii)
+    _residual_into(v, st, regen, i_cl, live, p, rate, imax, vcut, vcl, vmax, z, v0, icomp, vref,
+                   ni, diode, dg, de, vv, ii, di, zi, res, kcl)
+    _matvec_into(z, ii, zi)
     vlin = np.zeros(n)
     for k in range(n):
         if live[k]:
