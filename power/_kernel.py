@@ -184,7 +184,13 @@ def bus_cache_layout(ns, mb, max_outer, slots, max_bytes=16 << 20):
         k *= 2
     while k < need:
         k *= 2
-    return max(1, (ns + 61) // 62), k
+    return bus_words(ns), k
+
+
+@njit(cache=True, _nrt=False)
+def bus_words(ns):
+    """The int64 words of a rectifier pattern's bit mask: 62 substations each, at least one."""
+    return 1 if ns <= 62 else (ns + 61) // 62
 
 
 @njit(cache=True, _nrt=False)
@@ -245,7 +251,7 @@ def bus_fill(cf, ci, mats, bw, oc, ckey, czb, cv0b):
     the same numbers as a solve that built the matrices itself."""
     ns = ci[4]
     mb = ci[3]
-    words = 1 if ns <= 62 else (ns + 61) // 62
+    words = bus_words(ns)
     nslot = (ckey.shape[0] - 2) // words
     if _bus_find(bw, oc, ns, ckey, words) >= 0:
         return
@@ -489,7 +495,7 @@ def _solve_core(cf, ci, mats, track, xpos, preq_in, prate_in, imax_in, vcut_in, 
     busbar voltage); 7 = a rectifier pattern not in the cache (elem = its place in ``bw``).
     """
     tracks, max_iter, max_outer, mb, ns, nw = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5]
-    words = 1 if ns <= 62 else (ns + 61) // 62      # (bus_cache_layout)
+    words = bus_words(ns)
     oia = NI_HEAD                  # slot_ia (mb + 1), slot_ib (mb + 1)
     oib = oia + mb + 1
     osb = oib + mb + 1             # sub_bus (ns), reversible (ns), wess_bus (nw)
