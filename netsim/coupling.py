@@ -36,10 +36,8 @@ try:                                   # the chain snapshot's compiled ledger, w
     from power._kernel import same_trains as _same_trains
     from power._kernel import O_N as _O_N
     from power._kernel import tick_finish as _tick_finish
-    from power._kernel import bus_fill as _bus_fill
-    from power._kernel import O_ELEM as _O_ELEM
 except ImportError:                    # (numba missing: power._kernel cannot load)
-    _ledger_kernel = _same_trains = _bus_fill = _O_ELEM = None
+    _ledger_kernel = _same_trains = None
     _O_N, _tick_finish = 16, None       # (unused without the compiled kernel)
 
 
@@ -574,10 +572,9 @@ class TickLoop:
 
     def fill_pattern(self) -> None:
         """Compute and cache the rectifier pattern a call's solve did not find (it stopped
-        with status 7; see power._kernel.bus_fill): the call then goes on with that solve."""
-        net, work = self.supply.net, self.work
-        _bus_fill(net._pack_f, net._pack_i, net._pack_m, work.sb, int(work.out[_O_ELEM]),
-                  *net._bus_cache)
+        with status 7; see power.network.TickWork.fill_pattern): the call then goes on with
+        that solve."""
+        self.work.fill_pattern()
 
     def flush(self) -> None:
         """The loop's state into the supply (see the class): its counters, rows, sums, WESS

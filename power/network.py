@@ -745,8 +745,7 @@ class TickWork:
             fills += 1
             if fills > net._bus_cache[1].shape[0]:
                 raise RuntimeError("power flow: the cache of rectifier patterns does not settle")
-            _kernel.bus_fill(net._pack_f, net._pack_i, net._pack_m, self.sb,
-                             int(self.out[_kernel.O_ELEM]), *net._bus_cache)
+            self.fill_pattern()
             self.code = code = _kernel.tick_solve(*args)
             status = code & 7
         if status == 0:
@@ -767,6 +766,14 @@ class TickWork:
             e.warm_started = False
             raise
         return self._load(snap, dt_s)
+
+    def fill_pattern(self) -> None:
+        """Compute and cache (``power._kernel.bus_fill``) the rectifier pattern the last solve
+        on this work area did not find in the network's cache (status 7: the pattern is in
+        the scratch ``sb`` at ``out[O_ELEM]``); the same solve then finds it."""
+        net = self.net
+        _kernel.bus_fill(net._pack_f, net._pack_i, net._pack_m, self.sb,
+                         int(self.out[_kernel.O_ELEM]), *net._bus_cache)
 
     def _load(self, snap: Snapshot, dt_s) -> "TickWork":
         """A snapshot solved by the Snapshot path into the work area."""
